@@ -1,0 +1,152 @@
+"""Self-describing, atomically written checkpoints of Psi (``torch.load(weights_only=True)``).
+
+A checkpoint is a plain dict (only tensors, str, numbers, bools, None, lists and dicts, so the
+safe ``weights_only`` unpickler reads it)::
+
+    {"format": "grop_drake.fcn_checkpoint/1", "model_config": {...}, "train_config": {...}|None,
+     "dataset_manifest_sha256": str|None, "metrics": {...}, "split": {...}|None,
+     "image_geometry": {...}|None, "label_grid": {...}|None, "torch_version": str,
+     "state_dict": {...}}
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import pickle
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
+from grop_drake.learning.config import ModelConfig, TrainConfig
+from grop_drake.learning.models import MODELS, FeasibilityNet, build_model
+
+__all__ = ["FORMAT", "CheckpointError", "load_checkpoint", "save_checkpoint"]
+
+FORMAT = "grop_drake.fcn_checkpoint/1"
+_REQUIRED = ("format", "model_config", "state_dict")
+
+
+class CheckpointError(RuntimeError):
+    """A checkpoint that cannot be loaded; the message names the file and the problem."""
+
+
+def save_checkpoint(path: str | Path, model: torch.nn.Module, model_config: ModelConfig,
+                    train_config: TrainConfig | None, dataset_manifest_sha256: str | None,
+                    metrics: dict[str, Any] | None, *, split: dict[str, list[int]] | None = None,
+                    image_geometry: TopDownImageGeometry | None = None,
+                    label_grid: LabelGrid | None = None) -> Path:
+    """Writes a checkpoint atomically (temporary file in the same folder + ``os.replace``).
+
+    Args:
+        path: Destination file (its folder is created).
+        model: The model whose ``state_dict`` is saved.
+        model_config: Its configuration (rebuilds the model on load).
+        train_config: The training configuration, or None.
+        dataset_manifest_sha256: The training data's manifest digest, or None.
+        metrics: JSON-like metrics (numbers, strings, lists, dicts), or None.
+        split: The environment split ``{"train": [...], "val": [...], "test": [...]}``.
+        image_geometry: The image geometry the model was trained for.
+        label_grid: The label grid of the training data.
+
+    Returns:
+        The path written.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = {
+        "format": FORMAT,
+        "model_config": model_config.to_dict(),
+        "train_config": train_config.to_dict() if train_config is not None else None,
+        "dataset_manifest_sha256": dataset_manifest_sha256,
+        "metrics": dict(metrics or {}),
+        "split": {k: [int(e) for e in v] for k, v in split.items()} if split else None,
+        "image_geometry": dataclasses.asdict(image_geometry) if image_geometry else None,
+        "label_grid": dataclasses.asdict(label_grid) if label_grid else None,
+        "torch_version": torch.__version__,
+        "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
+    }
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    try:
+        with open(tmp, "wb") as f:
+            torch.save(payload, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def load_checkpoint(path: str | Path) -> tuple[FeasibilityNet, dict[str, Any]]:
+    """Loads a checkpoint with ``torch.load(weights_only=True)`` and rebuilds the model.
+
+    Returns:
+        ``(model, meta)``: the model in eval mode; ``meta`` is the checkpoint dict without
+        ``state_dict``, with ``model_config`` / ``train_config`` as dataclasses and
+        ``image_geometry`` / ``label_grid`` as geometry objects (or None).
+
+    Raises:
+        CheckpointError: on a missing, corrupt or truncated file, a missing key, a foreign
+            format, an unknown model name, or a state_dict that does not match the model.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint not found: {path}")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except (RuntimeError, pickle.UnpicklingError, EOFError, zipfile.BadZipFile, OSError,
+            ValueError, KeyError, AttributeError) as e:
+        raise CheckpointError(f"corrupt or truncated checkpoint {path}: "
+                              f"{type(e).__name__}: {e}") from e
+    if not isinstance(payload, dict):
+        raise CheckpointError(f"{path}: not a grop_drake checkpoint (a {type(payload).__name__})")
+    for key in _REQUIRED:
+        if key not in payload:
+            raise CheckpointError(f"{path}: missing key {key!r}")
+    if payload["format"] != FORMAT:
+        raise CheckpointError(f"{path}: format {payload['format']!r}, expected {FORMAT!r}")
+    try:
+        model_config = ModelConfig.from_dict(payload["model_config"])
+    except (TypeError, ValueError) as e:
+        raise CheckpointError(f"{path}: invalid model_config: {e}") from e
+    if model_config.name not in MODELS:
+        raise CheckpointError(f"{path}: unknown model name {model_config.name!r}; known: "
+                              f"{sorted(MODELS)}")
+    try:
+        train_config = (TrainConfig.from_dict(payload["train_config"])
+                        if payload.get("train_config") is not None else None)
+    except (TypeError, ValueError) as e:
+        raise CheckpointError(f"{path}: invalid train_config: {e}") from e
+    model = build_model(model_config)
+    state = payload["state_dict"]
+    if not isinstance(state, dict):
+        raise CheckpointError(f"{path}: state_dict is a {type(state).__name__}, not a dict")
+    own = model.state_dict()
+    missing = sorted(set(own) - set(state))
+    unexpected = sorted(set(state) - set(own))
+    wrong = sorted(k for k in set(own) & set(state)
+                   if not isinstance(state[k], torch.Tensor) or state[k].shape != own[k].shape)
+    if missing or unexpected or wrong:
+        parts = [f"{name} {keys[:5]}{'...' if len(keys) > 5 else ''}"
+                 for name, keys in (("missing", missing), ("unexpected", unexpected),
+                                    ("shape mismatch", wrong)) if keys]
+        raise CheckpointError(f"{path}: state_dict does not match model {model_config.name!r} "
+                              f"({model_config}): " + "; ".join(parts))
+    model.load_state_dict(state, strict=True)
+    model.eval()
+    meta = {k: v for k, v in payload.items() if k != "state_dict"}
+    meta["model_config"] = model_config
+    meta["train_config"] = train_config
+    try:
+        meta["image_geometry"] = (TopDownImageGeometry(**payload["image_geometry"])
+                                  if payload.get("image_geometry") else None)
+        meta["label_grid"] = (LabelGrid(**payload["label_grid"])
+                              if payload.get("label_grid") else None)
+    except TypeError as e:
+        raise CheckpointError(f"{path}: invalid geometry: {e}") from e
+    return model, meta

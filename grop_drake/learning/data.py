@@ -1,0 +1,261 @@
+"""Reading feasibility shards, the environment split, augmentation and label sampling.
+
+The collector writes one pickle-free ``.npz`` per task (keys in :data:`SHARD_KEYS`) and a
+``manifest.json`` listing them. :func:`read_shards` is a small stand-alone reader (the
+validating loader lives in ``grop_drake.dataset.store``); it accepts a dataset directory or
+explicit shard paths and stacks the arrays.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.nn import functional as F
+
+from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
+
+__all__ = [
+    "SHARD_KEYS",
+    "DatasetReadError",
+    "flip_batch",
+    "infer_geometry",
+    "manifest_sha256",
+    "read_manifest",
+    "read_shards",
+    "sample_at_uv",
+    "select",
+    "split_by_environment",
+]
+
+MANIFEST = "manifest.json"
+FORMAT = "grop_drake.dataset/1"
+
+#: Shard keys and their number of dimensions.
+SHARD_KEYS: dict[str, int] = {
+    "image": 3, "label": 2, "label_uv": 3, "cell_xy": 3, "target": 1,
+    "env_index": 0, "task_index": 0, "trials": 0, "successes": 2,
+}
+
+
+class DatasetReadError(ValueError):
+    """A dataset directory or shard that cannot be read (the message names the file)."""
+
+
+def read_manifest(dataset_dir: str | Path) -> dict:
+    """The parsed ``manifest.json`` of a dataset directory."""
+    path = Path(dataset_dir) / MANIFEST
+    try:
+        manifest = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise DatasetReadError(f"cannot read {path}: {e}") from e
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("shards"), list):
+        raise DatasetReadError(f"{path}: expected an object with a 'shards' list")
+    if manifest.get("format") != FORMAT:
+        raise DatasetReadError(f"{path}: format {manifest.get('format')!r} != {FORMAT!r}")
+    return manifest
+
+
+def manifest_sha256(dataset_dir: str | Path) -> str:
+    """The manifest's own ``manifest_sha256`` if present, else the sha256 of its bytes."""
+    manifest = read_manifest(dataset_dir)
+    digest = manifest.get("manifest_sha256")
+    if isinstance(digest, str) and digest:
+        return digest
+    return hashlib.sha256((Path(dataset_dir) / MANIFEST).read_bytes()).hexdigest()
+
+
+def _shard_paths(paths: str | Path | Iterable[str | Path], verify: bool) -> list[Path]:
+    items = [paths] if isinstance(paths, str | Path) else list(paths)
+    out: list[Path] = []
+    for item in items:
+        p = Path(item)
+        if p.is_dir():
+            manifest = read_manifest(p)
+            for entry in manifest["shards"]:
+                f = p / entry["file"]
+                if verify and "sha256" in entry:
+                    digest = hashlib.sha256(f.read_bytes()).hexdigest()
+                    if digest != entry["sha256"]:
+                        raise DatasetReadError(f"{f}: sha256 mismatch with {p / MANIFEST}")
+                out.append(f)
+        else:
+            out.append(p)
+    if not out:
+        raise DatasetReadError(f"no shards in {paths!r}")
+    return out
+
+
+def read_shards(paths: str | Path | Iterable[str | Path], *,
+                verify: bool = False) -> dict[str, np.ndarray]:
+    """Reads shards and stacks them: ``{key: array of shape (N, ...)}``.
+
+    Args:
+        paths: A dataset directory (its ``manifest.json`` lists the shards, in order), a shard
+            path, or an iterable of either.
+        verify: Check each listed shard's sha256 against the manifest.
+
+    Returns:
+        The keys of :data:`SHARD_KEYS`, each stacked along a new first axis.
+
+    Raises:
+        DatasetReadError: naming the file on a missing/unreadable shard, a missing key or
+            inconsistent shapes.
+    """
+    files = _shard_paths(paths, verify)
+    columns: dict[str, list[np.ndarray]] = {k: [] for k in SHARD_KEYS}
+    for f in files:
+        try:
+            with np.load(f, allow_pickle=False) as npz:
+                for key, ndim in SHARD_KEYS.items():
+                    if key not in npz.files:
+                        raise DatasetReadError(f"{f}: missing key {key!r}")
+                    a = npz[key]
+                    if a.ndim != ndim:
+                        raise DatasetReadError(f"{f}: {key!r} has {a.ndim} dims, expected {ndim}")
+                    columns[key].append(a)
+        except DatasetReadError:
+            raise
+        except (OSError, ValueError, EOFError) as e:
+            raise DatasetReadError(f"cannot read shard {f}: {e}") from e
+    out = {}
+    for key, arrays in columns.items():
+        shapes = {a.shape for a in arrays}
+        if len(shapes) != 1:
+            raise DatasetReadError(f"shards disagree on the shape of {key!r}: {sorted(shapes)}")
+        out[key] = np.stack(arrays)
+    n, rows, cols = out["label"].shape
+    if out["label_uv"].shape != (n, rows, cols, 2) or out["cell_xy"].shape != (n, rows, cols, 2):
+        raise DatasetReadError("label_uv / cell_xy must be (rows, cols, 2) like label")
+    if out["image"].shape[-1] != 3 or out["image"].dtype != np.uint8:
+        raise DatasetReadError(f"image must be uint8 (H, W, 3), got {out['image'].dtype} "
+                               f"{out['image'].shape[1:]}")
+    return out
+
+
+def select(arrays: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, np.ndarray]:
+    """The rows of every stacked array where ``mask`` (or at integer indices) holds."""
+    return {k: v[mask] for k, v in arrays.items()}
+
+
+def infer_geometry(arrays: dict[str, np.ndarray]) -> tuple[TopDownImageGeometry, LabelGrid]:
+    """The image geometry and label grid consistent with the stacked arrays.
+
+    The image size comes from ``image``; metres per pixel and the grid pitches are fitted from
+    ``cell_xy``, ``target`` and ``label_uv`` (``world = target + (uv - size/2) * s``).
+
+    Raises:
+        DatasetReadError: If the arrays are not consistent with one such geometry.
+    """
+    _, h, w, _ = arrays["image"].shape
+    _, rows, cols = arrays["label"].shape
+    d = arrays["cell_xy"][0].astype(float) - arrays["target"][0, :2]
+    uv = arrays["label_uv"][0].astype(float)
+    du = (uv[..., 0] - w / 2).ravel()
+    dv = (uv[..., 1] - h / 2).ravel()
+    s_u = float(du @ d[..., 1].ravel() / max(du @ du, 1e-12))
+    s_v = float(dv @ d[..., 0].ravel() / max(dv @ dv, 1e-12))
+    if not (s_u > 0 and abs(s_u - s_v) <= 1e-4 * s_u):
+        raise DatasetReadError(f"label_uv and cell_xy imply non-square or invalid pixels "
+                               f"({s_u:.6g} vs {s_v:.6g} m/px)")
+    pitch_along = float(np.mean(np.diff(d[:, 0, 0]))) if rows > 1 else 4 * s_v
+    pitch_across = float(np.mean(np.diff(d[0, :, 1]))) if cols > 1 else 2 * s_u
+    geometry = TopDownImageGeometry(int(w), int(h), round(s_u, 9))
+    grid = LabelGrid(int(rows), int(cols), round(pitch_along, 9), round(pitch_across, 9))
+    expected = grid.cell_uv(geometry)
+    if not np.allclose(expected, arrays["label_uv"], atol=1e-3):
+        raise DatasetReadError("label_uv is not the cell_uv of a regular label grid")
+    return geometry, grid
+
+
+def split_by_environment(env_index: np.ndarray, val_fraction: float, test_fraction: float,
+                         seed: int) -> dict[str, list[int]]:
+    """Splits the environments (not the tasks) into train / val / test.
+
+    The sorted unique environment ids are permuted with ``numpy.random.default_rng(seed)``;
+    the first ``round(test_fraction * E)`` go to test, the next ``round(val_fraction * E)`` to
+    val (each at least 1 when its fraction is > 0 and at least 3 environments exist), the rest
+    to train. No environment is in two splits.
+
+    Raises:
+        ValueError: If no environment would be left for training.
+
+    Returns:
+        ``{"train": [...], "val": [...], "test": [...]}`` sorted environment ids.
+    """
+    envs = np.unique(np.asarray(env_index))
+    n = len(envs)
+    perm = envs[np.random.default_rng(seed).permutation(n)]
+
+    def count(frac: float) -> int:
+        k = int(round(frac * n))
+        return max(k, 1) if frac > 0 and n >= 3 else k
+
+    n_test, n_val = count(test_fraction), count(val_fraction)
+    if n_test + n_val >= n:
+        raise ValueError(f"{n} environments cannot be split into train/val/test with "
+                         f"fractions {val_fraction}, {test_fraction}")
+    test = perm[:n_test]
+    val = perm[n_test:n_test + n_val]
+    train = perm[n_test + n_val:]
+    return {k: sorted(int(e) for e in v) for k, v in
+            (("train", train), ("val", val), ("test", test))}
+
+
+def flip_batch(image: torch.Tensor, label: torch.Tensor, label_uv: torch.Tensor,
+               rows: torch.Tensor | None = None,
+               cols: torch.Tensor | None = None) -> tuple[torch.Tensor, ...]:
+    """Label-consistent flips of a batch, applied per sample where the masks are True.
+
+    A row flip (along the table axis, world x -> 2 y_x - x) reverses the image rows and the
+    label rows and maps each cell's ``v -> H - v``; a column flip (across the table) reverses
+    the columns and maps ``u -> W - u``. The cell coordinates are transformed too, so the
+    result is correct even for a grid that is not symmetric about the image centre.
+
+    Args:
+        image: (B, H, W, C) images.
+        label: (B, rows, cols) labels.
+        label_uv: (B, rows, cols, 2) pixel coordinates [u, v] of the cells.
+        rows: (B,) bool, which samples to flip along the table; None: none.
+        cols: (B,) bool, which samples to flip across the table; None: none.
+
+    Returns:
+        The (image, label, label_uv) of the flipped batch (new tensors).
+    """
+    h, w = image.shape[1], image.shape[2]
+    image, label, label_uv = image.clone(), label.clone(), label_uv.clone()
+    for mask, img_dim, lab_dim, coord, size in ((rows, 1, 1, 1, h), (cols, 2, 2, 0, w)):
+        if mask is None or not bool(mask.any()):
+            continue
+        idx = torch.nonzero(mask).flatten()
+        image[idx] = image[idx].flip(img_dim)
+        label[idx] = label[idx].flip(lab_dim)
+        uv = label_uv[idx].flip(lab_dim)
+        uv[..., coord] = size - uv[..., coord]
+        label_uv[idx] = uv
+    return image, label, label_uv
+
+
+def sample_at_uv(dense: torch.Tensor, uv: torch.Tensor) -> torch.Tensor:
+    """Bilinear samples of a dense map at continuous pixel coordinates.
+
+    Matches :func:`grop_drake.image_geometry.bilinear_sample` (pixel centres at ``i + 0.5``,
+    border-clamped) via ``grid_sample(align_corners=False, padding_mode="border")`` with
+    ``u / W * 2 - 1`` and ``v / H * 2 - 1``.
+
+    Args:
+        dense: (B, 1, H, W) map (logits or probabilities).
+        uv: (B, rows, cols, 2) pixel coordinates [u, v].
+
+    Returns:
+        (B, rows, cols) samples.
+    """
+    h, w = dense.shape[-2:]
+    scale = torch.tensor([2.0 / w, 2.0 / h], dtype=dense.dtype)
+    grid = uv.to(dense.dtype) * scale - 1.0
+    return F.grid_sample(dense, grid, mode="bilinear", padding_mode="border",
+                         align_corners=False)[:, 0]

@@ -1,0 +1,1 @@
+"""Arm kinematics, inverse kinematics and collision-free arm motions."""

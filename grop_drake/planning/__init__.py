@@ -1,0 +1,1 @@
+"""grop_drake.planning."""

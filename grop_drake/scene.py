@@ -1,0 +1,186 @@
+"""Seeded environment generator: chairs (and seated people) around the banquet table.
+
+An *environment* is the scenario's static world plus a random chair configuration. It is plain
+data (picklable, hashable), so it crosses process boundaries and keys caches; the Drake models
+are added from it by :mod:`grop_drake.station`. Same ``(scenario, seed)`` gives the same
+environment, always.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.schema import Transform
+from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
+
+from grop_drake.scenario import Scenario
+
+CHAIR_URI = "package://grop_drake/chair.sdf"
+PERSON_URI = "package://grop_drake/person.sdf"
+CHAIR_HALF_DEPTH = 0.225
+
+
+@dataclass(frozen=True)
+class TableGeometry:
+    """An axis-aligned table: centre (x, y), size (length along x, width along y), top z."""
+
+    center: tuple[float, float]
+    size: tuple[float, float]
+    top_z: float
+
+    @property
+    def half(self) -> np.ndarray:
+        return 0.5 * np.asarray(self.size)
+
+    def contains_xy(self, p: np.ndarray, margin: float = 0.0) -> bool:
+        """True if the point is on the table top at least ``margin`` from every edge."""
+        d = np.abs(np.asarray(p, dtype=float)[:2] - np.asarray(self.center))
+        return bool(np.all(d <= self.half - margin))
+
+    def side_of(self, p: np.ndarray) -> str:
+        """The long side ('south' for y below the centre line, else 'north')."""
+        return "south" if float(p[1]) < self.center[1] else "north"
+
+
+#: The paper's banquet table: 4.8 m x 0.9 m, top at 0.75 m (matches banquet_table.sdf).
+BANQUET_TABLE = TableGeometry(center=(0.0, 0.0), size=(4.8, 0.9), top_z=0.75)
+
+
+@dataclass(frozen=True)
+class ChairPose:
+    """A chair on the floor: seat centre (x, y), yaw (facing direction), and whether occupied."""
+
+    x: float
+    y: float
+    yaw: float
+    occupied: bool = False
+
+    def __repr__(self) -> str:
+        who = "+person" if self.occupied else ""
+        return f"Chair({self.x:.2f},{self.y:.2f},{math.degrees(self.yaw):.0f}deg{who})"
+
+
+@dataclass(frozen=True)
+class Environment:
+    """One random obstacle configuration (the paper's "environment")."""
+
+    seed: int
+    chairs: tuple[ChairPose, ...]
+    table: TableGeometry = BANQUET_TABLE
+
+    def __repr__(self) -> str:
+        people = sum(c.occupied for c in self.chairs)
+        return f"Environment(seed={self.seed}, chairs={len(self.chairs)}, people={people})"
+
+    def directives(self) -> list[ModelDirective]:
+        """Model directives that add this environment's chairs and people (welded)."""
+        out = []
+        for i, chair in enumerate(self.chairs):
+            X_WC = Transform()
+            X_WC.translation = [chair.x, chair.y, 0.0]
+            X_WC.set_rotation_rpy_deg([0.0, 0.0, math.degrees(chair.yaw)])
+            out.append(ModelDirective(add_model=AddModel(name=f"chair_{i}", file=CHAIR_URI)))
+            out.append(ModelDirective(add_weld=AddWeld(
+                parent="world", child=f"chair_{i}::chair_link", X_PC=X_WC)))
+            if chair.occupied:
+                out.append(ModelDirective(add_model=AddModel(name=f"person_{i}",
+                                                             file=PERSON_URI)))
+                out.append(ModelDirective(add_weld=AddWeld(
+                    parent=f"chair_{i}::chair_link", child=f"person_{i}::person_link")))
+        return out
+
+    def to_dict(self) -> dict:
+        """Plain-JSON description (stored in dataset shards)."""
+        return {"seed": self.seed,
+                "table": {"center": list(self.table.center), "size": list(self.table.size),
+                          "top_z": self.table.top_z},
+                "chairs": [[c.x, c.y, c.yaw, bool(c.occupied)] for c in self.chairs]}
+
+    @staticmethod
+    def from_dict(d: dict) -> Environment:
+        t = d["table"]
+        return Environment(
+            seed=int(d["seed"]),
+            chairs=tuple(ChairPose(float(x), float(y), float(w), bool(o))
+                         for x, y, w, o in d["chairs"]),
+            table=TableGeometry(tuple(t["center"]), tuple(t["size"]), float(t["top_z"])))
+
+
+def _seat_slots(table: TableGeometry, pitch: float, end_chairs: bool):
+    """Nominal (x, y, outward normal angle) of every seat slot around the table."""
+    cx, cy = table.center
+    hx, hy = table.half
+    n = max(1, int(math.floor(2 * hx / pitch)))
+    xs = cx + (np.arange(n) - (n - 1) / 2) * pitch
+    slots = [(x, cy - hy, -math.pi / 2) for x in xs] + [(x, cy + hy, math.pi / 2) for x in xs]
+    if end_chairs:
+        slots += [(cx - hx, cy, math.pi), (cx + hx, cy, 0.0)]
+    return slots
+
+
+def MakeEnvironment(scenario: Scenario, seed: int,
+                    table: TableGeometry = BANQUET_TABLE) -> Environment:
+    """Draws a chair configuration around ``table`` from the scenario's parameters.
+
+    Args:
+        scenario: Supplies ``scenario.environment`` (counts, gaps, jitter, people).
+        seed: Environment seed; the only source of randomness.
+        table: The table the chairs surround.
+    """
+    params = scenario.environment
+    rng = np.random.default_rng(np.random.SeedSequence([0x5CE7E, int(seed)]))
+    slots = _seat_slots(table, params.seat_pitch, params.end_chairs)
+    count = int(rng.integers(params.min_chairs, min(params.max_chairs, len(slots)) + 1))
+    chosen = np.sort(rng.choice(len(slots), size=count, replace=False))
+    lo, hi = params.edge_gap_range
+    chairs = []
+    for k in chosen:
+        sx, sy, normal = slots[k]
+        gap = rng.uniform(lo, hi)
+        along = rng.uniform(-params.along_jitter, params.along_jitter)
+        nx, ny = math.cos(normal), math.sin(normal)
+        # Seat centre: out along the side normal by the gap, jittered along the edge.
+        x = sx + nx * gap - ny * along
+        y = sy + ny * gap + nx * along
+        # A chair faces the table (opposite its slot's outward normal), with some yaw jitter.
+        yaw = normal + math.pi + rng.uniform(-params.yaw_jitter, params.yaw_jitter)
+        occupied = bool(rng.random() < params.people_probability)
+        chairs.append(ChairPose(float(x), float(y), float(_wrap(yaw)), occupied))
+    return Environment(seed=int(seed), chairs=tuple(chairs), table=table)
+
+
+def SampleTargets(env: Environment, count: int, seed: int, margin: float = 0.1) -> np.ndarray:
+    """Uniform random unloading positions on the table top, ``margin`` from the edges.
+
+    Returns:
+        (count, 3) world positions [x, y, z] on the table top.
+    """
+    rng = np.random.default_rng(np.random.SeedSequence([0x7A6E7, int(env.seed), int(seed)]))
+    half = env.table.half - margin
+    xy = np.asarray(env.table.center) + rng.uniform(-half, half, size=(count, 2))
+    return np.column_stack([xy, np.full(count, env.table.top_z)])
+
+
+def ValidateTarget(env: Environment, target: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """Checks a target is finite and on the table top; returns it as a (3,) array.
+
+    Raises:
+        ValueError: naming the problem (non-finite, wrong shape, off the table).
+    """
+    t = np.asarray(target, dtype=float).reshape(-1)
+    if t.shape[0] == 2:
+        t = np.append(t, env.table.top_z)
+    if t.shape != (3,):
+        raise ValueError(f"target must be [x, y] or [x, y, z], got shape {t.shape}")
+    if not np.all(np.isfinite(t)):
+        raise ValueError(f"target has NaN/inf: {t}")
+    if not env.table.contains_xy(t, margin):
+        raise ValueError(f"target {t[:2]} is off the table (centre {env.table.center}, "
+                         f"size {env.table.size}, margin {margin})")
+    return t
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi

@@ -1,0 +1,1 @@
+"""Task-level planning: ASP (clingo) programs and the symbol-to-geometry table."""

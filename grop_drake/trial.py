@@ -1,0 +1,338 @@
+"""One trial: navigate to a 2D goal x, land at a noisy x', and try to unload at target y.
+
+:class:`TrialWorld` holds everything one environment needs (planning RobotDiagram, collision
+checker, occupancy map, navigator); build it once per worker and environment.
+:func:`RunTrial` is a pure function of ``(world, target, goal, seed)``.
+
+Success requires, in order (the first that fails is the failure reason):
+
+1. ``NAVIGATION_BLOCKED``: the goal pose (base + carried arm) is collision-free and reachable
+   from the start on the inflated occupancy map;
+2. ``BASE_COLLISION``: the landed pose x' = x + noise is collision-free;
+3. ``UNREACHABLE``: some top-down placement of the object within ``unload_tolerance`` of y
+   has a collision-free IK solution (place and pre-place poses);
+4. ``NO_MOTION``: a collision-free arm path carry -> pre-place -> place exists.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+
+from grop_drake.manipulation import ur5e_ik
+from grop_drake.manipulation.motion import ArmMotionPlanner, TimeArmPath
+from grop_drake.navigation import NavigationError, Navigator, OccupancyMapFromPlant
+from grop_drake.robot import (
+    Q_CARRY,
+    TCP_FRAME,
+    ArmJointIndices,
+    BaseJointIndices,
+)
+from grop_drake.scenario import Scenario
+from grop_drake.scene import Environment, ValidateTarget
+from grop_drake.station import MakeCollisionChecker, MakePlanningDiagram
+
+
+class FailureReason(enum.IntEnum):
+    """Why a trial failed (NONE on success). Stored as int8 in datasets."""
+
+    NONE = 0
+    NAVIGATION_BLOCKED = 1
+    BASE_COLLISION = 2
+    UNREACHABLE = 3
+    NO_MOTION = 4
+
+
+@dataclass(frozen=True)
+class TrialOutcome:
+    """Everything a trial produced.
+
+    Attributes:
+        success: Navigation and unloading both succeeded.
+        reason: The first failure (FailureReason.NONE on success).
+        goal: The commanded base pose x = [x, y, theta].
+        landed: The landed pose x' (equal to goal when navigation was blocked).
+        placed: Where the object was released [x, y, z] (None unless success).
+        nav_distance: Path length start -> goal (m; inf when unreachable).
+        arm_waypoints: (k, 6) arm path carry -> pre-place -> place (None unless success).
+        arm_times: (k,) time stamps of the waypoints (s).
+        base_path: (m, 2) base waypoints start -> goal, if requested.
+    """
+
+    success: bool
+    reason: FailureReason
+    goal: np.ndarray
+    landed: np.ndarray
+    placed: np.ndarray | None = None
+    nav_distance: float = math.inf
+    arm_waypoints: np.ndarray | None = None
+    arm_times: np.ndarray | None = None
+    base_path: np.ndarray | None = None
+
+    def __repr__(self) -> str:
+        status = "ok" if self.success else self.reason.name.lower()
+        x = self.landed
+        return f"TrialOutcome({status}, x'=({x[0]:.2f},{x[1]:.2f},{x[2]:.2f}))"
+
+    @property
+    def arm_duration(self) -> float:
+        return 0.0 if self.arm_times is None else float(self.arm_times[-1] - self.arm_times[0])
+
+    def nav_duration(self, velocity: float) -> float:
+        return self.nav_distance / velocity
+
+    def arm_trajectory(self):
+        """The unload motion as a Drake PiecewisePolynomial (None unless success)."""
+        if self.arm_waypoints is None:
+            return None
+        from pydrake.trajectories import PiecewisePolynomial
+
+        return PiecewisePolynomial.FirstOrderHold(self.arm_times, self.arm_waypoints.T)
+
+
+def X_WBase(pose: np.ndarray) -> RigidTransform:
+    """Base pose in the world from planar [x, y, theta]."""
+    return RigidTransform(RotationMatrix.MakeZRotation(float(pose[2])),
+                          [float(pose[0]), float(pose[1]), 0.0])
+
+
+def FacingHeading(xy: np.ndarray, target: np.ndarray) -> float:
+    """Heading that points the base at the target (how dataset goals are oriented)."""
+    return math.atan2(float(target[1] - xy[1]), float(target[0] - xy[0]))
+
+
+class TrialWorld:
+    """Planning models of one environment, reused across trials.
+
+    Args:
+        scenario: World and parameters.
+        environment: The chair configuration.
+        start: Navigation start pose (default: ``scenario.robot_start``).
+    """
+
+    def __init__(self, scenario: Scenario, environment: Environment,
+                 start: np.ndarray | None = None):
+        self.scenario = scenario
+        self.environment = environment
+        self.model = MakePlanningDiagram(scenario, environment)
+        plant = self.model.plant
+        self.plant = plant
+        man = scenario.manipulation
+        self.checker = MakeCollisionChecker(self.model, edge_step_size=man.edge_step)
+        self._diagram_context = self.model.diagram.CreateDefaultContext()
+        self.plant_context = plant.GetMyMutableContextFromRoot(self._diagram_context)
+        scene_graph = self.model.diagram.scene_graph()
+        query = scene_graph.get_query_output_port().Eval(
+            scene_graph.GetMyContextFromRoot(self._diagram_context))
+        self.occupancy = OccupancyMapFromPlant(plant, self.plant_context, query.inspector(),
+                                               query, self.model.robot_instances, scenario)
+        self.navigator = Navigator(self.occupancy)
+        self.arm_indices = ArmJointIndices(plant, self.model.robot)
+        self.base_indices = BaseJointIndices(plant, self.model.robot)
+        self.q_template = plant.GetPositions(self.plant_context).copy()
+        self.motion = ArmMotionPlanner(self.checker, self.arm_indices, man.edge_step)
+        self.tcp_frame = plant.GetFrameByName(TCP_FRAME, self.model.robot.gripper)
+        arm_base = plant.GetBodyByName("ur_base_link", self.model.robot.arm)
+        base = plant.GetBodyByName("base_link", self.model.robot.base)
+        # The arm mount is a weld, so X_BaseArm is constant: read it from the model.
+        self.X_BaseArm = plant.CalcRelativeTransform(self.plant_context, base.body_frame(),
+                                                     arm_base.body_frame())
+        start = scenario.robot_start if start is None else start
+        self.start = self.occupancy.check_pose(start)
+        self._reference_ik = None
+
+    def __repr__(self) -> str:
+        return f"TrialWorld({self.environment!r}, {self.occupancy!r})"
+
+    def q_full(self, base_pose: np.ndarray, q_arm: np.ndarray = Q_CARRY) -> np.ndarray:
+        q = self.q_template.copy()
+        q[self.base_indices] = base_pose
+        q[self.arm_indices] = q_arm
+        return q
+
+    def base_free(self, base_pose: np.ndarray) -> bool:
+        """True if the robot, arm in carry pose, is collision-free at ``base_pose``."""
+        if not bool(self.occupancy.grid.inside(np.asarray(base_pose)[:2])):
+            return False
+        return bool(self.checker.CheckConfigCollisionFree(self.q_full(base_pose)))
+
+    def goal_status(self, goal: np.ndarray) -> bool:
+        """True if the goal pose is free and reachable from the start."""
+        return self.base_free(goal) and self.navigator.reachable(self.start, goal)
+
+
+def _noisy_landing(goal: np.ndarray, scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
+    noise = scenario.noise
+    if noise.kind == "none":
+        return goal.copy()
+    e = rng.standard_normal(3) * (noise.sigma_xy, noise.sigma_xy, noise.sigma_theta)
+    return goal + e
+
+
+def _placement_candidates(world: TrialWorld, target: np.ndarray, X_W0: RigidTransform):
+    """TCP positions (arm-base frame) to try: y itself, then y moved by the tolerance toward
+    and away from the shoulder (the two points of the tolerance disc that are the easiest to
+    reach when y is too far or too close)."""
+    man = world.scenario.manipulation
+    p_W = np.array([target[0], target[1], world.environment.table.top_z + man.place_height])
+    shoulder = X_W0.translation()
+    u = p_W[:2] - shoulder[:2]
+    norm = np.linalg.norm(u)
+    u = u / norm if norm > 1e-9 else np.array([1.0, 0.0])
+    # Stay a little inside the tolerance so the object is unambiguously within it.
+    r = 0.95 * man.unload_tolerance
+    X_0W = X_W0.inverse()
+    out = []
+    for offset in (0.0, -r, r) if r > 0 else (0.0,):
+        p = p_W.copy()
+        p[:2] += offset * u
+        out.append((p, X_0W.multiply(p)))
+    return out
+
+
+def RunTrial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
+             *, record_path: bool = False, ik_mode: str | None = None) -> TrialOutcome:
+    """Runs one navigate-and-unload trial.
+
+    Args:
+        world: The environment's planning models.
+        target: Unloading position y, [x, y] or [x, y, z] on the table top.
+        goal: Navigation goal x = [x, y, theta] (world).
+        seed: An int or a sequence of ints (e.g. ``(env, task, cell, trial)``); the only
+            source of randomness.
+        record_path: Also return the base path start -> goal.
+        ik_mode: Override ``scenario.manipulation.ik_mode`` (``fast`` or ``reference``).
+
+    Raises:
+        ValueError: target off the table or non-finite; NavigationError: goal outside the
+        map or non-finite.
+    """
+    target = ValidateTarget(world.environment, target)
+    goal = world.occupancy.check_pose(goal)
+    if goal.shape != (3,):
+        raise NavigationError(f"goal must be [x, y, theta], got {goal}")
+    mode = ik_mode or world.scenario.manipulation.ik_mode
+    rng = np.random.default_rng(np.random.SeedSequence(
+        list(seed) if isinstance(seed, tuple | list) else int(seed)))
+
+    if not world.base_free(goal):
+        return TrialOutcome(False, FailureReason.NAVIGATION_BLOCKED, goal, goal.copy())
+    distance = world.navigator.distance(world.start, goal)
+    if not math.isfinite(distance):
+        return TrialOutcome(False, FailureReason.NAVIGATION_BLOCKED, goal, goal.copy())
+    base_path = None
+    if record_path:
+        path = world.navigator.plan(world.start, goal)
+        base_path = None if path is None else path.waypoints
+
+    landed = _noisy_landing(goal, world.scenario, rng)
+    if not world.base_free(landed):
+        return TrialOutcome(False, FailureReason.BASE_COLLISION, goal, landed,
+                            nav_distance=distance, base_path=base_path)
+
+    X_W0 = X_WBase(landed).multiply(world.X_BaseArm)
+    world.motion.set_base(world.q_full(landed))
+    solve = _FastPlacement if mode == "fast" else _ReferencePlacement
+    result = solve(world, target, landed, X_W0, rng)
+    if isinstance(result, FailureReason):
+        return TrialOutcome(False, result, goal, landed, nav_distance=distance,
+                            base_path=base_path)
+    placed, waypoints = result
+    traj = TimeArmPath(waypoints, world.scenario.manipulation.velocity_scale)
+    return TrialOutcome(True, FailureReason.NONE, goal, landed, placed=placed,
+                        nav_distance=distance, arm_waypoints=np.asarray(waypoints),
+                        arm_times=np.asarray(traj.get_segment_times()), base_path=base_path)
+
+
+def _motion_seed(rng: np.random.Generator) -> int:
+    return int(rng.integers(1, 2**31 - 1))
+
+
+def _finish(world: TrialWorld, q_place, q_pre, rng):
+    """Plans carry -> pre-place -> place; returns waypoints or None."""
+    to_pre = world.motion.plan(Q_CARRY, q_pre, seed=_motion_seed(rng))
+    if to_pre is None or not world.motion.edge_free(q_pre, q_place):
+        return None
+    return [*to_pre, q_place]
+
+
+def _FastPlacement(world: TrialWorld, target, landed, X_W0, rng):
+    """Closed-form IK screen + collision checks (the default, fast path)."""
+    man = world.scenario.manipulation
+    any_ik = False
+    free_pairs = []
+    for p_W, p_0 in _placement_candidates(world, target, X_W0):
+        yaw = ur5e_ik.top_down_yaw(p_0)
+        sols = ur5e_ik.select_solutions(ur5e_ik.ik_top_down(p_0, yaw), Q_CARRY)
+        if len(sols) == 0:
+            continue
+        p_pre = p_0 + (0.0, 0.0, man.approach_height)
+        pres = ur5e_ik.ik_top_down(p_pre, yaw)
+        if len(pres) == 0:
+            continue
+        any_ik = True
+        for q in sols:
+            pre = ur5e_ik.select_solutions(pres, q)
+            if len(pre) == 0:
+                continue
+            q_pre = pre[0]
+            if np.max(np.abs(q_pre - q)) > 0.6:
+                continue  # not the same IK branch
+            if world.motion.config_free(q) and world.motion.config_free(q_pre):
+                free_pairs.append((p_W, q, q_pre))
+        if free_pairs:
+            break
+    if not any_ik or not free_pairs:
+        return FailureReason.UNREACHABLE
+    for p_W, q, q_pre in free_pairs:
+        waypoints = _finish(world, q, q_pre, rng)
+        if waypoints is not None:
+            return p_W, waypoints
+    return FailureReason.NO_MOTION
+
+
+def _ReferencePlacement(world: TrialWorld, target, landed, X_W0, rng):
+    """Drake numerical IK only (with a collision constraint): the trusted reference."""
+    from grop_drake.manipulation.drake_ik import SolveTopDownIkDrake
+
+    man = world.scenario.manipulation
+    q_base = world.q_full(landed)
+    seeds = [world.q_full(landed, q) for q in _ReferenceSeeds(X_W0, target)]
+    arm = world.arm_indices
+    for p_W, _ in _placement_candidates(world, target, X_W0):
+        q_full = SolveTopDownIkDrake(world.plant, world.plant_context, world.tcp_frame, p_W,
+                                     seeds, min_distance=1e-4, fixed_positions=q_base,
+                                     arm_q_indices=arm)
+        if q_full is None:
+            continue
+        q = q_full[arm]
+        pre_full = SolveTopDownIkDrake(
+            world.plant, world.plant_context, world.tcp_frame,
+            p_W + (0.0, 0.0, man.approach_height), [q_full], min_distance=1e-4,
+            fixed_positions=q_base, arm_q_indices=arm)
+        if pre_full is None:
+            continue
+        q_pre = pre_full[arm]
+        if not (world.motion.config_free(q) and world.motion.config_free(q_pre)):
+            continue
+        waypoints = _finish(world, q, q_pre, rng)
+        if waypoints is not None:
+            return p_W, waypoints
+        return FailureReason.NO_MOTION
+    return FailureReason.UNREACHABLE
+
+
+def _ReferenceSeeds(X_W0: RigidTransform, target: np.ndarray) -> list[np.ndarray]:
+    """Generic arm seeds for Drake IK: pan toward the target, elbow up/down, wrist down."""
+    p_0 = X_W0.inverse().multiply(np.array([target[0], target[1], X_W0.translation()[2]]))
+    pan = math.atan2(p_0[1], p_0[0])
+    seeds = [Q_CARRY.copy()]
+    for pan_i in (pan + math.pi, pan):
+        for lift, elbow in ((-1.2, 1.6), (-2.0, -1.6)):
+            seeds.append(np.array([pan_i, lift, elbow, -math.pi / 2 - lift - elbow,
+                                   -math.pi / 2, 0.0]))
+    return [ur5e_ik.wrap_to_pi(s) for s in seeds]
