@@ -45,7 +45,13 @@ def MakeTopDownCameras(params: CameraParams) -> tuple[ColorRenderCamera, DepthRe
     """Colour and depth cameras with floor-plane resolution ``params.meters_per_pixel``."""
     h = params.height_above_floor
     fov_y = 2.0 * math.atan(0.5 * params.height * params.meters_per_pixel / h)
-    info = CameraInfo(params.width, params.height, fov_y)
+    focal = 0.5 * params.height / math.tan(0.5 * fov_y)
+    # Principal point at (W/2, H/2) in Drake's integer-pixel-centre coordinates: measured with
+    # RenderEngineVtk, this puts the optical axis on the image centre in the continuous
+    # convention of image_geometry (pixel i spans [i, i+1)); Drake's default (W/2 - 0.5)
+    # renders half a pixel off (tests/test_camera.py).
+    info = CameraInfo(params.width, params.height, focal, focal,
+                      0.5 * params.width, 0.5 * params.height)
     core = RenderCameraCore(RENDERER_NAME, info, ClippingRange(h - 3.0, h + 1.0),
                             RigidTransform())
     return ColorRenderCamera(core, False), DepthRenderCamera(core, DepthRange(h - 2.9, h + 0.9))

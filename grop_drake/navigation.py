@@ -208,12 +208,14 @@ class Navigator:
             self._fields[ij] = (cum, mcp)
         return ij, self._fields[ij]
 
-    def _snap_free(self, xy: np.ndarray) -> np.ndarray:
+    def _snap_free(self, xy: np.ndarray) -> np.ndarray | None:
         """The nearest free cell centre of the inflated map (for poses that sit in the
-        inflation band, e.g. a pose pressed against a table)."""
+        inflation band, e.g. a pose pressed against a table); None inside an obstacle."""
         ij = self.map.grid.to_index(xy)
         if not self.map.inflated[ij[0], ij[1]]:
             return np.asarray(xy, dtype=float)[:2]
+        if self.map.occupied[ij[0], ij[1]]:
+            return None
         free = np.argwhere(~self.map.inflated)
         if len(free) == 0:
             raise NavigationError("the map has no free cell")
@@ -229,6 +231,8 @@ class Navigator:
         s = self.map.check_pose(start)[:2]
         g = self.map.check_pose(goal)[:2]
         s_free, g_free = self._snap_free(s), self._snap_free(g)
+        if s_free is None or g_free is None:
+            return math.inf
         hop = float(np.linalg.norm(s - s_free) + np.linalg.norm(g - g_free))
         _, (cum, _) = self._field(s_free)
         gi = self.map.grid.to_index(g_free)
@@ -237,7 +241,10 @@ class Navigator:
 
     def distance_field(self, start: np.ndarray) -> np.ndarray:
         """Geodesic distance (m) from ``start`` to every cell (inf where unreachable)."""
-        _, (cum, _) = self._field(self._snap_free(self.map.check_pose(start)[:2]))
+        s_free = self._snap_free(self.map.check_pose(start)[:2])
+        if s_free is None:
+            return np.full(self.map.occupied.shape, np.inf)
+        _, (cum, _) = self._field(s_free)
         return cum * self.map.grid.resolution
 
     def reachable(self, start: np.ndarray, goal: np.ndarray) -> bool:
@@ -248,6 +255,8 @@ class Navigator:
         s = self.map.check_pose(start)[:2]
         g = self.map.check_pose(goal)[:2]
         s_free, g_free = self._snap_free(s), self._snap_free(g)
+        if s_free is None or g_free is None:
+            return None
         _, (cum, mcp) = self._field(s_free)
         gi = self.map.grid.to_index(g_free)
         if not math.isfinite(cum[gi[0], gi[1]]):

@@ -114,8 +114,8 @@ class ManipulationParams:
     approach_height: float = 0.10
     #: Joint-space step for collision checking of arm edges (rad).
     edge_step: float = 0.05
-    #: Time budget of the RRT-Connect fallback (s).
-    rrt_timeout: float = 0.05
+    #: Budget of the RRT-Connect fallback, in collision checks (deterministic, unlike time).
+    rrt_max_checks: int = 4000
     #: ``fast`` (closed-form IK screen + checks) or ``reference`` (Drake IK only).
     ik_mode: str = "fast"
     #: Scale applied to the UR5e velocity limits when timing arm trajectories.
@@ -176,7 +176,8 @@ class Scenario:
         man = self.manipulation
         _check(man.ik_mode in ("fast", "reference"),
                f"manipulation.ik_mode must be 'fast' or 'reference', got {man.ik_mode!r}")
-        _check(man.unload_tolerance >= 0 and man.edge_step > 0 and man.velocity_scale > 0,
+        _check(man.unload_tolerance >= 0 and man.edge_step > 0 and man.velocity_scale > 0
+               and man.rrt_max_checks >= 0,
                f"manipulation parameters invalid: {man}")
         return self
 
@@ -210,8 +211,8 @@ def LoadScenario(
     try:
         scenario = yaml_load_typed(schema=Scenario, filename=str(filename),
                                    child_name=scenario_name, defaults=Scenario())
-    except RuntimeError as e:
-        raise ScenarioError(f"{filename} [{scenario_name}]: {e}") from e
+    except (RuntimeError, KeyError) as e:
+        raise ScenarioError(f"{filename} [{scenario_name}]: {e!s}") from e
     if scenario_text.strip():
         try:
             scenario = yaml_load_typed(schema=Scenario, data=scenario_text, defaults=scenario)

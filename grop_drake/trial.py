@@ -252,12 +252,16 @@ def _motion_seed(rng: np.random.Generator) -> int:
     return int(rng.integers(1, 2**31 - 1))
 
 
-def _finish(world: TrialWorld, q_place, q_pre, rng):
+def _finish(world: TrialWorld, q_place, q_pre, rng, simple_only: bool = False):
     """Plans carry -> pre-place -> place; returns waypoints or None."""
-    to_pre = world.motion.plan(Q_CARRY, q_pre, seed=_motion_seed(rng))
-    if to_pre is None or not world.motion.edge_free(q_pre, q_place):
+    if not world.motion.edge_free(q_pre, q_place):
         return None
-    return [*to_pre, q_place]
+    if simple_only:
+        to_pre = world.motion.plan_simple(Q_CARRY, q_pre)
+    else:
+        to_pre = world.motion.plan(Q_CARRY, q_pre, seed=_motion_seed(rng),
+                                   max_checks=world.scenario.manipulation.rrt_max_checks)
+    return None if to_pre is None else [*to_pre, q_place]
 
 
 def _FastPlacement(world: TrialWorld, target, landed, X_W0, rng):
@@ -288,10 +292,15 @@ def _FastPlacement(world: TrialWorld, target, landed, X_W0, rng):
             break
     if not any_ik or not free_pairs:
         return FailureReason.UNREACHABLE
+    # Cheap paths on every IK branch first; RRT-Connect only on the preferred branch.
     for p_W, q, q_pre in free_pairs:
-        waypoints = _finish(world, q, q_pre, rng)
+        waypoints = _finish(world, q, q_pre, rng, simple_only=True)
         if waypoints is not None:
             return p_W, waypoints
+    p_W, q, q_pre = free_pairs[0]
+    waypoints = _finish(world, q, q_pre, rng)
+    if waypoints is not None:
+        return p_W, waypoints
     return FailureReason.NO_MOTION
 
 

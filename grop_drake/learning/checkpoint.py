@@ -66,7 +66,7 @@ def save_checkpoint(path: str | Path, model: torch.nn.Module, model_config: Mode
         "split": {k: [int(e) for e in v] for k, v in split.items()} if split else None,
         "image_geometry": dataclasses.asdict(image_geometry) if image_geometry else None,
         "label_grid": dataclasses.asdict(label_grid) if label_grid else None,
-        "torch_version": torch.__version__,
+        "torch_version": str(torch.__version__),
         "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
     }
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
@@ -101,8 +101,8 @@ def load_checkpoint(path: str | Path) -> tuple[FeasibilityNet, dict[str, Any]]:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except (RuntimeError, pickle.UnpicklingError, EOFError, zipfile.BadZipFile, OSError,
             ValueError, KeyError, AttributeError) as e:
-        raise CheckpointError(f"corrupt or truncated checkpoint {path}: "
-                              f"{type(e).__name__}: {e}") from e
+        raise CheckpointError(f"cannot load checkpoint {path} (corrupt, truncated or not a "
+                              f"weights-only file): {type(e).__name__}: {e}") from e
     if not isinstance(payload, dict):
         raise CheckpointError(f"{path}: not a grop_drake checkpoint (a {type(payload).__name__})")
     for key in _REQUIRED:

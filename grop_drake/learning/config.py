@@ -84,6 +84,11 @@ class TrainConfig:
         seed: Seeds the split, the initialisation, the shuffling and the augmentation.
         val_fraction: Fraction of *environments* held out for validation.
         test_fraction: Fraction of *environments* held out for testing.
+        dense_weight: Weight of the dense term: BCE at every pixel centre inside the label
+            grid against the grid's bilinear interpolation (keeps the map between cells, which
+            the cell term alone leaves unconstrained, consistent with the labels); 0: off.
+        outside_weight: Weight of the prior that pixels outside the label grid are infeasible
+            (BCE towards 0; the grid is taken to cover the reachable region); 0: off.
         flip_rows: Augment with a flip along the table axis (image rows with label rows).
         flip_cols: Augment with a flip across the table (image columns with label columns).
         num_threads: torch intra-op threads during training (fixed for determinism).
@@ -100,6 +105,8 @@ class TrainConfig:
     seed: int = 0
     val_fraction: float = 0.15
     test_fraction: float = 0.15
+    dense_weight: float = 0.5
+    outside_weight: float = 0.1
     flip_rows: bool = True
     flip_cols: bool = False
     num_threads: int = 2
@@ -110,6 +117,8 @@ class TrainConfig:
         if self.batch_size < 1 or self.epochs < 0 or self.patience < 1 or self.num_threads < 1:
             raise ValueError(f"TrainConfig: batch_size, patience, num_threads >= 1 and "
                              f"epochs >= 0 required: {self}")
+        if self.dense_weight < 0 or self.outside_weight < 0:
+            raise ValueError("TrainConfig: dense_weight and outside_weight must be >= 0")
         if not self.lr > 0:
             raise ValueError(f"TrainConfig.lr must be > 0, got {self.lr}")
         if (self.val_fraction < 0 or self.test_fraction < 0

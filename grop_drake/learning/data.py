@@ -22,6 +22,7 @@ from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
 __all__ = [
     "SHARD_KEYS",
     "DatasetReadError",
+    "dense_targets",
     "flip_batch",
     "infer_geometry",
     "manifest_sha256",
@@ -259,3 +260,39 @@ def sample_at_uv(dense: torch.Tensor, uv: torch.Tensor) -> torch.Tensor:
     grid = uv.to(dense.dtype) * scale - 1.0
     return F.grid_sample(dense, grid, mode="bilinear", padding_mode="border",
                          align_corners=False)[:, 0]
+
+
+def dense_targets(label: torch.Tensor, label_uv: torch.Tensor, height: int,
+                  width: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """The label grid interpolated to every pixel centre, and the mask of the grid's extent.
+
+    The value at a pixel is the label grid sampled bilinearly *in grid space* (clamped to the
+    border cells), i.e. exactly what :meth:`grop_drake.feasibility.Heatmap.from_label_grid`
+    returns there. The pixel -> grid map is the affine map fitted by the (regular) cell
+    coordinates ``label_uv`` of each sample, so flipped samples are handled too.
+
+    Args:
+        label: (B, rows, cols) labels.
+        label_uv: (B, rows, cols, 2) cell pixel coordinates [u, v] (rows, cols >= 2).
+        height: Image height H.
+        width: Image width W.
+
+    Returns:
+        ``(target (B, 1, H, W), inside (B, 1, H, W) bool)``; ``inside`` marks the pixel centres
+        within the cells' squares.
+    """
+    b, rows, cols = label.shape
+    uv = label_uv.to(torch.float32)
+    u0, v0 = uv[:, 0, 0, 0], uv[:, 0, 0, 1]
+    du = uv[:, 0, 1, 0] - u0 if cols > 1 else torch.ones(b)
+    dv = uv[:, 1, 0, 1] - v0 if rows > 1 else torch.ones(b)
+    u = torch.arange(width, dtype=torch.float32) + 0.5
+    v = torch.arange(height, dtype=torch.float32) + 0.5
+    c = (u[None, :] - u0[:, None]) / du[:, None] + 0.5  # (B, W) continuous column
+    r = (v[None, :] - v0[:, None]) / dv[:, None] + 0.5  # (B, H) continuous row
+    gx = (c / cols * 2 - 1)[:, None, :].expand(b, height, width)
+    gy = (r / rows * 2 - 1)[:, :, None].expand(b, height, width)
+    target = F.grid_sample(label[:, None].to(torch.float32), torch.stack([gx, gy], -1),
+                           mode="bilinear", padding_mode="border", align_corners=False)
+    inside = (((c >= 0) & (c <= cols))[:, None, :] & ((r >= 0) & (r <= rows))[:, :, None])
+    return target, inside[:, None]

@@ -4,8 +4,12 @@ The loss is the binary cross-entropy between the predicted success probability a
 labelled cell and the cell's success rate (a soft label in [0, 1]). The prediction at a cell is
 the dense *probability* map ``sigmoid(logits)`` sampled bilinearly at the cell's continuous
 pixel coordinates ``label_uv`` -- the same lookup :meth:`grop_drake.feasibility.Heatmap.fea_m`
-does at run time -- so pixels away from cell centres are supervised only through the network's
-smoothness.
+does at run time -- so pixels away from cell centres are not supervised by it. With the default
+``TrainConfig.dense_weight`` a second term asks every pixel inside the grid to match the label
+grid's bilinear interpolation (the value ``Heatmap.from_label_grid`` gives there), and
+``outside_weight`` pulls pixels outside the grid towards 0; without them the dense map shows
+stripes of arbitrary values between the supervised cell rows. The monitored validation loss is
+the cell term alone.
 """
 
 from __future__ import annotations
@@ -28,6 +32,7 @@ from tqdm import tqdm
 from grop_drake.learning.checkpoint import save_checkpoint
 from grop_drake.learning.config import ModelConfig, TrainConfig
 from grop_drake.learning.data import (
+    dense_targets,
     flip_batch,
     infer_geometry,
     manifest_sha256,
@@ -37,7 +42,8 @@ from grop_drake.learning.data import (
 )
 from grop_drake.learning.models import FeasibilityNet, build_model, count_parameters
 
-__all__ = ["TrainResult", "cell_loss", "predict_cells", "torch_determinism", "train"]
+__all__ = ["TrainResult", "cell_loss", "predict_cells", "torch_determinism", "train",
+           "training_loss"]
 
 _EPS = 1e-6
 
@@ -92,6 +98,26 @@ def cell_loss(logits: torch.Tensor, label: torch.Tensor, label_uv: torch.Tensor)
     """Mean soft-label BCE at the labelled cells (probabilities sampled at ``label_uv``)."""
     p = sample_at_uv(torch.sigmoid(logits), label_uv).clamp(_EPS, 1 - _EPS)
     return F.binary_cross_entropy(p, label)
+
+
+def training_loss(logits: torch.Tensor, label: torch.Tensor, label_uv: torch.Tensor,
+                  dense_weight: float = 0.0, outside_weight: float = 0.0) -> torch.Tensor:
+    """:func:`cell_loss` plus the optional dense and outside-grid terms of TrainConfig.
+
+    Dense term: mean BCE at the pixel centres inside the grid against
+    :func:`~grop_drake.learning.data.dense_targets`; outside term: mean ``-log(1 - p)`` at the
+    pixel centres outside the grid.
+    """
+    loss = cell_loss(logits, label, label_uv)
+    if dense_weight <= 0 and outside_weight <= 0:
+        return loss
+    p = torch.sigmoid(logits).clamp(_EPS, 1 - _EPS)
+    target, inside = dense_targets(label, label_uv, logits.shape[-2], logits.shape[-1])
+    if dense_weight > 0 and bool(inside.any()):
+        loss = loss + dense_weight * F.binary_cross_entropy(p[inside], target[inside])
+    if outside_weight > 0 and not bool(inside.all()):
+        loss = loss - outside_weight * torch.log1p(-p[~inside]).mean()
+    return loss
 
 
 def predict_cells(model: FeasibilityNet, images: np.ndarray | torch.Tensor,
@@ -210,7 +236,8 @@ def train(data: str | Path | dict[str, np.ndarray], out_dir: str | Path | None,
                 cols = torch.rand(len(b), generator=gen) < 0.5 if cfg.flip_cols else None
                 image, label, uv = flip_batch(t["image"][b], t["label"][b], t["label_uv"][b],
                                               rows, cols)
-                loss = cell_loss(model(image), label, uv)
+                loss = training_loss(model(image), label, uv, cfg.dense_weight,
+                                     cfg.outside_weight)
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()
@@ -264,7 +291,7 @@ def train(data: str | Path | dict[str, np.ndarray], out_dir: str | Path | None,
         "test_mae": test_mae,
         "stopped": stopped,
         "elapsed_s": elapsed,
-        "torch_version": torch.__version__,
+        "torch_version": str(torch.__version__),
     }
     if out is not None:
         metrics = {k: log[k] for k in ("best_epoch", "best_val_loss", "test_loss", "test_mae",

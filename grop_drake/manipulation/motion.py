@@ -54,6 +54,22 @@ class ArmMotionPlanner:
     def path_free(self, waypoints: list[np.ndarray]) -> bool:
         return all(self.edge_free(a, b) for a, b in zip(waypoints[:-1], waypoints[1:], strict=True))
 
+    def plan_simple(self, q_start: np.ndarray, q_goal: np.ndarray) -> list[np.ndarray] | None:
+        """The straight edge, or the shoulder-pan-first two-edge path, if collision-free.
+
+        Turning the pan first clears the table edge when the arm starts folded above the
+        base; both are cheap, so callers try them on every IK branch before any RRT.
+        """
+        q_start = np.asarray(q_start, dtype=float)
+        q_goal = np.asarray(q_goal, dtype=float)
+        if self.edge_free(q_start, q_goal):
+            return [q_start, q_goal]
+        q_turn = q_start.copy()
+        q_turn[0] = q_goal[0]
+        if self.config_free(q_turn) and self.path_free([q_start, q_turn, q_goal]):
+            return [q_start, q_turn, q_goal]
+        return None
+
     def plan(self, q_start: np.ndarray, q_goal: np.ndarray, seed: int,
              max_checks: int = 4000) -> list[np.ndarray] | None:
         """A collision-free joint-space path (list of waypoints) or None.
@@ -61,19 +77,13 @@ class ArmMotionPlanner:
         Args:
             q_start, q_goal: Arm configurations (both assumed collision-free).
             seed: Seeds the RRT-Connect fallback (deterministic given the seed).
-            max_checks: Budget of collision checks for RRT-Connect.
+            max_checks: Budget of collision checks for RRT-Connect (0: no RRT).
         """
-        q_start = np.asarray(q_start, dtype=float)
-        q_goal = np.asarray(q_goal, dtype=float)
-        if self.edge_free(q_start, q_goal):
-            return [q_start, q_goal]
-        # Turn the shoulder pan first, then move the rest: clears the table edge when the
-        # arm starts folded above the base.
-        q_turn = q_start.copy()
-        q_turn[0] = q_goal[0]
-        if self.config_free(q_turn) and self.path_free([q_start, q_turn, q_goal]):
-            return [q_start, q_turn, q_goal]
-        path = self._rrt_connect(q_start, q_goal, seed, max_checks)
+        simple = self.plan_simple(q_start, q_goal)
+        if simple is not None or max_checks <= 0:
+            return simple
+        path = self._rrt_connect(np.asarray(q_start, dtype=float),
+                                 np.asarray(q_goal, dtype=float), seed, max_checks)
         return None if path is None else self._shortcut(path)
 
     def _rrt_connect(self, q_start, q_goal, seed: int, max_checks: int):
