@@ -10,18 +10,22 @@ Every parallel entry point takes a plain :class:`concurrent.futures.Executor`, m
 * ``dask``: a Dask distributed cluster through ``Client.get_executor()``. Without an address a
   ``LocalCluster(n_workers=workers, threads_per_worker=1, processes=True)`` is started; with
   one, the client connects to a running scheduler. On a cluster, start the scheduler and
-  workers with the cluster's own tools and pass the address, e.g. SLURM::
+  workers with the cluster's own tools and pass the address, e.g. SLURM (``pip install
+  dask-jobqueue``; the scheduler lives in the Python process that made the cluster)::
 
-      from dask_jobqueue import SLURMCluster     # pip install dask-jobqueue
+      from dask_jobqueue import SLURMCluster
       cluster = SLURMCluster(cores=1, processes=1, memory="2GiB", walltime="01:00:00")
       cluster.scale(jobs=64)
-      # python -m experiments.collect_dataset --executor dask --scheduler <cluster.scheduler_address>
+      print(cluster.scheduler_address)  # then, while this process runs:
+      # python -m experiments.collect_dataset --executor dask --workers 64 --scheduler ADDR
 
   or Kubernetes (``pip install dask-kubernetes``)::
 
       from dask_kubernetes.operator import KubeCluster
       cluster = KubeCluster(name="grop", image="<image with grop_drake>", n_workers=64)
 
+  (or, in one script, ``with Client(cluster) as c: CollectDataset(..., c.get_executor(),
+  lanes=64)``). Every worker needs the same grop_drake and Drake installed.
   Use one thread per worker process: a Drake world is not thread-safe, so the cache below
   keeps one world per thread and a multi-threaded worker would hold several.
 

@@ -195,7 +195,8 @@ def _placement_candidates(world: TrialWorld, target: np.ndarray, X_W0: RigidTran
 
 
 def RunTrial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
-             *, record_path: bool = False, ik_mode: str | None = None) -> TrialOutcome:
+             *, record_path: bool = False, ik_mode: str | None = None,
+             start: np.ndarray | None = None) -> TrialOutcome:
     """Runs one navigate-and-unload trial.
 
     Args:
@@ -206,6 +207,8 @@ def RunTrial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
             source of randomness.
         record_path: Also return the base path start -> goal.
         ik_mode: Override ``scenario.manipulation.ik_mode`` (``fast`` or ``reference``).
+        start: Where the robot starts driving from (default: ``world.start``); episodes pass
+            the previous landing pose.
 
     Raises:
         ValueError: target off the table or non-finite; NavigationError: goal outside the
@@ -215,18 +218,19 @@ def RunTrial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
     goal = world.occupancy.check_pose(goal)
     if goal.shape != (3,):
         raise NavigationError(f"goal must be [x, y, theta], got {goal}")
+    start = world.start if start is None else world.occupancy.check_pose(start)
     mode = ik_mode or world.scenario.manipulation.ik_mode
     rng = np.random.default_rng(np.random.SeedSequence(
         list(seed) if isinstance(seed, tuple | list) else int(seed)))
 
     if not world.base_free(goal):
         return TrialOutcome(False, FailureReason.NAVIGATION_BLOCKED, goal, goal.copy())
-    distance = world.navigator.distance(world.start, goal)
+    distance = world.navigator.distance(start, goal)
     if not math.isfinite(distance):
         return TrialOutcome(False, FailureReason.NAVIGATION_BLOCKED, goal, goal.copy())
     base_path = None
     if record_path:
-        path = world.navigator.plan(world.start, goal)
+        path = world.navigator.plan(start, goal)
         base_path = None if path is None else path.waypoints
 
     landed = _noisy_landing(goal, world.scenario, rng)

@@ -1,1 +1,53 @@
-"""grop_drake.dataset."""
+"""Feasibility datasets: collection (:mod:`.collect`) and the on-disk format (:mod:`.store`)."""
+
+from grop_drake.dataset.collect import (
+    CollectDataset,
+    CollectionError,
+    CollectionPlan,
+    CollectParams,
+    CollectSummary,
+    ComputeHeatmap,
+    DatasetEnvironment,
+    DatasetTarget,
+    EnvironmentSeed,
+    GroundTruthHeatmap,
+    Heatmap,
+    PrepareCollection,
+    RunCollection,
+    TargetSeed,
+    TaskSeedKey,
+)
+from grop_drake.dataset.store import (
+    FORMAT,
+    SHARD_KEYS,
+    Dataset,
+    DatasetError,
+    LoadDataset,
+    ReadShard,
+    ShardName,
+)
+
+__all__ = [
+    "FORMAT",
+    "SHARD_KEYS",
+    "CollectDataset",
+    "CollectParams",
+    "CollectSummary",
+    "CollectionError",
+    "CollectionPlan",
+    "ComputeHeatmap",
+    "Dataset",
+    "DatasetEnvironment",
+    "DatasetError",
+    "DatasetTarget",
+    "EnvironmentSeed",
+    "GroundTruthHeatmap",
+    "Heatmap",
+    "LoadDataset",
+    "PrepareCollection",
+    "ReadShard",
+    "RunCollection",
+    "ShardName",
+    "TargetSeed",
+    "TaskSeedKey",
+]

@@ -129,6 +129,7 @@ def WriteAtomic(path: str | Path, data: bytes) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
+            os.fchmod(f.fileno(), 0o644)  # mkstemp's 0600 would hide datasets from others.
             f.write(data)
             f.flush()
             # Durable before it becomes visible: a crash never exposes a half-written file.
