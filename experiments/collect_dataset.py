@@ -70,7 +70,8 @@ def MakeParser() -> argparse.ArgumentParser:
                         help="label grid COLSxROWS (default: the scenario's, 24x8)")
     parser.add_argument("--trials", type=_Positive, default=5, help="trials per cell (N)")
     parser.add_argument("--seed", type=_NonNegative, default=0)
-    parser.add_argument("--workers", type=_Positive, default=2)
+    parser.add_argument("--workers", type=_Positive, default=2,
+                        help="worker processes (with --scheduler: tasks kept in flight)")
     parser.add_argument("--executor", choices=EXECUTOR_KINDS, default="process")
     parser.add_argument("--scheduler", default=None,
                         help="dask scheduler address (default: start a LocalCluster)")

@@ -192,7 +192,7 @@ def MapGrouped(executor: futures.Executor, fn: Callable, items: Sequence, *,
 class _WorldCache(threading.local):
     """Recently used worlds of this thread, keyed by (kind, scenario sha, environment json)."""
 
-    def __init__(self, maxsize: int = 2):
+    def __init__(self, maxsize: int = 4):
         self.maxsize = maxsize
         self.entries: OrderedDict = OrderedDict()
         self.scenarios: dict[str, Scenario] = {}

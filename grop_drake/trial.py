@@ -196,7 +196,7 @@ def _placement_candidates(world: TrialWorld, target: np.ndarray, X_W0: RigidTran
 
 def RunTrial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
              *, record_path: bool = False, ik_mode: str | None = None,
-             start: np.ndarray | None = None) -> TrialOutcome:
+             start: np.ndarray | None = None, noise: bool = True) -> TrialOutcome:
     """Runs one navigate-and-unload trial.
 
     Args:
@@ -209,6 +209,7 @@ def RunTrial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
         ik_mode: Override ``scenario.manipulation.ik_mode`` (``fast`` or ``reference``).
         start: Where the robot starts driving from (default: ``world.start``); episodes pass
             the previous landing pose.
+        noise: False lands exactly at the goal (nominal plans, e.g. cost estimates).
 
     Raises:
         ValueError: target off the table or non-finite; NavigationError: goal outside the
@@ -233,7 +234,7 @@ def RunTrial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
         path = world.navigator.plan(start, goal)
         base_path = None if path is None else path.waypoints
 
-    landed = _noisy_landing(goal, world.scenario, rng)
+    landed = _noisy_landing(goal, world.scenario, rng) if noise else goal.copy()
     if not world.base_free(landed):
         return TrialOutcome(False, FailureReason.BASE_COLLISION, goal, landed,
                             nav_distance=distance, base_path=base_path)

@@ -257,11 +257,12 @@ class UnitResult:
     pid: int
     peak_rss_mib: float
     seconds: float
+    cpu_seconds: float
 
 
 def RunUnit(unit: WorkUnit) -> UnitResult:
     """Worker entry point: runs a WorkUnit on this process's cached world."""
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     world = CachedTrialWorld(unit.scenario_yaml, unit.environment_json)
     image = None
     if unit.render:
@@ -269,7 +270,8 @@ def RunUnit(unit: WorkUnit) -> UnitResult:
             np.asarray(unit.target))
     heatmap = ComputeHeatmap(world, np.asarray(unit.target), LabelGrid(*unit.grid),
                              unit.trials, unit.seed_key, unit.rows)
-    return UnitResult(heatmap, image, os.getpid(), _PeakRssMib(), time.perf_counter() - start)
+    return UnitResult(heatmap, image, os.getpid(), _PeakRssMib(), time.perf_counter() - start,
+                      time.process_time() - cpu)
 
 
 def _PeakRssMib() -> float:

@@ -84,9 +84,9 @@ class TrainConfig:
         seed: Seeds the split, the initialisation, the shuffling and the augmentation.
         val_fraction: Fraction of *environments* held out for validation.
         test_fraction: Fraction of *environments* held out for testing.
-        dense_weight: Weight of the dense term: BCE at every pixel centre inside the label
-            grid against the grid's bilinear interpolation (keeps the map between cells, which
-            the cell term alone leaves unconstrained, consistent with the labels); 0: off.
+        dense_weight: Weight of the dense term: BCE at the pixels inside the label grid that
+            no cell sample reads, against the grid's bilinear interpolation (fills the gaps
+            between cell rows, which the cell term alone leaves unconstrained); 0: off.
         outside_weight: Weight of the prior that pixels outside the label grid are infeasible
             (BCE towards 0; the grid is taken to cover the reachable region); 0: off.
         flip_rows: Augment with a flip along the table axis (image rows with label rows).
@@ -105,7 +105,7 @@ class TrainConfig:
     seed: int = 0
     val_fraction: float = 0.15
     test_fraction: float = 0.15
-    dense_weight: float = 0.5
+    dense_weight: float = 0.1
     outside_weight: float = 0.1
     flip_rows: bool = True
     flip_cols: bool = False

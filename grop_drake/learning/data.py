@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import zipfile
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -121,7 +122,7 @@ def read_shards(paths: str | Path | Iterable[str | Path], *,
                     columns[key].append(a)
         except DatasetReadError:
             raise
-        except (OSError, ValueError, EOFError) as e:
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
             raise DatasetReadError(f"cannot read shard {f}: {e}") from e
     out = {}
     for key, arrays in columns.items():
@@ -165,12 +166,17 @@ def infer_geometry(arrays: dict[str, np.ndarray]) -> tuple[TopDownImageGeometry,
                                f"({s_u:.6g} vs {s_v:.6g} m/px)")
     pitch_along = float(np.mean(np.diff(d[:, 0, 0]))) if rows > 1 else 4 * s_v
     pitch_across = float(np.mean(np.diff(d[0, :, 1]))) if cols > 1 else 2 * s_u
-    geometry = TopDownImageGeometry(int(w), int(h), round(s_u, 9))
-    grid = LabelGrid(int(rows), int(cols), round(pitch_along, 9), round(pitch_across, 9))
+    geometry = TopDownImageGeometry(int(w), int(h), _round7(s_u))
+    grid = LabelGrid(int(rows), int(cols), _round7(pitch_along), _round7(pitch_across))
     expected = grid.cell_uv(geometry)
     if not np.allclose(expected, arrays["label_uv"], atol=1e-3):
         raise DatasetReadError("label_uv is not the cell_uv of a regular label grid")
     return geometry, grid
+
+
+def _round7(x: float) -> float:
+    """Rounds to 7 significant digits (the precision of the float32 cell coordinates)."""
+    return float(f"{x:.7g}")
 
 
 def split_by_environment(env_index: np.ndarray, val_fraction: float, test_fraction: float,
@@ -263,8 +269,8 @@ def sample_at_uv(dense: torch.Tensor, uv: torch.Tensor) -> torch.Tensor:
 
 
 def dense_targets(label: torch.Tensor, label_uv: torch.Tensor, height: int,
-                  width: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """The label grid interpolated to every pixel centre, and the mask of the grid's extent.
+                  width: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The label grid interpolated to every pixel centre, the grid's extent and the footprints.
 
     The value at a pixel is the label grid sampled bilinearly *in grid space* (clamped to the
     border cells), i.e. exactly what :meth:`grop_drake.feasibility.Heatmap.from_label_grid`
@@ -273,13 +279,14 @@ def dense_targets(label: torch.Tensor, label_uv: torch.Tensor, height: int,
 
     Args:
         label: (B, rows, cols) labels.
-        label_uv: (B, rows, cols, 2) cell pixel coordinates [u, v] (rows, cols >= 2).
+        label_uv: (B, rows, cols, 2) cell pixel coordinates [u, v] of a regular grid.
         height: Image height H.
         width: Image width W.
 
     Returns:
-        ``(target (B, 1, H, W), inside (B, 1, H, W) bool)``; ``inside`` marks the pixel centres
-        within the cells' squares.
+        ``(target, inside, footprint)``, each (B, 1, H, W): the interpolated labels; the pixel
+        centres within the cells' squares; the pixels that the bilinear sampling at some cell
+        centre reads (closer than 1 px to it along both axes).
     """
     b, rows, cols = label.shape
     uv = label_uv.to(torch.float32)
@@ -295,4 +302,8 @@ def dense_targets(label: torch.Tensor, label_uv: torch.Tensor, height: int,
     target = F.grid_sample(label[:, None].to(torch.float32), torch.stack([gx, gy], -1),
                            mode="bilinear", padding_mode="border", align_corners=False)
     inside = (((c >= 0) & (c <= cols))[:, None, :] & ((r >= 0) & (r <= rows))[:, :, None])
-    return target, inside[:, None]
+    # Pixel distance to the nearest cell centre along each axis.
+    near_c = (c - 0.5 - torch.round(c - 0.5)).abs() * du.abs()[:, None] < 1.0
+    near_r = (r - 0.5 - torch.round(r - 0.5)).abs() * dv.abs()[:, None] < 1.0
+    footprint = inside & near_c[:, None, :] & near_r[:, :, None]
+    return target, inside[:, None], footprint[:, None]

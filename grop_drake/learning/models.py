@@ -11,21 +11,21 @@ Registry (:data:`MODELS`, :func:`build_model`):
 
 * ``fcn_small`` (default): a compact encoder-decoder for CPU: a full-resolution stem, two
   stride-2 stages (H/2, H/4), FCN-style additive skip fusion on the way up (1x1 projection,
-  bilinear upsampling, add the skip, 3x3 conv), a 1x1 scoring head. ~80k parameters at width
+  bilinear upsampling, add the skip, 3x3 conv), a 1x1 scoring head. ~84k parameters at width
   16, receptive field 27 px (1.7 m at 6.25 cm/px).
 * ``fcn_vgg16``: FCN-8s on the VGG16 conv blocks (2-2-3-3-3 convs of 64-128-256-512-512 x
   ``width/64``, each block followed by 2x2 max pooling), conv6/conv7 as convolutions with
   ``fc_channels`` channels and dropout, score layers, and FCN-8s fusion: 2x transposed conv of
   the stride-32 scores + scores of pool4, 2x transposed conv + scores of pool3, 8x transposed
-  conv (``upscore_final``) to the input size (transposed convs initialised to bilinear interpolation, score layers
-  of the skips zero-initialised, as in FCN). Adaptation to the 64x32 input: all convs use
-  "same" padding instead of FCN's 100-px pad and crop layers, so sizes stay exact; the number
-  of pooling stages is ``n = min(5, floor(log2(min(H, W))))`` so that the coarsest map is at
-  least 1 px (for 32x64 all five pools stay and pool5 is 1x2; for smaller inputs the last
-  ``5 - n`` blocks run unpooled, DeepLab-style); the skips are taken from the last two pooled
-  stages before the coarsest. conv6 is 3x3 instead of 7x7: on the 1x2 pool5 map a 3x3 kernel
-  already sees the whole map, and it needs 5.4x fewer weights. Trained from scratch (no
-  ImageNet weights can be fetched here).
+  conv (``upscore_final``) to the input size (transposed convs initialised to bilinear
+  interpolation, score layers of the skips zero-initialised, as in FCN). Adaptation to the 64x32
+  input: all convs use "same" padding instead of FCN's 100-px pad and crop layers, so sizes stay
+  exact; the number of pooling stages is ``n = min(5, floor(log2(min(H, W))))`` so that the
+  coarsest map is at least 1 px (for 32x64 all five pools stay and pool5 is 1x2; for smaller
+  inputs the last ``5 - n`` blocks run unpooled, DeepLab-style); the skips are taken from the
+  last two pooled stages before the coarsest. conv6 is 3x3 instead of 7x7: on the 1x2 pool5 map
+  a 3x3 kernel already sees the whole map, and it needs 5.4x fewer weights. Trained from scratch
+  (no ImageNet weights can be fetched here).
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ def _conv(cin: int, cout: int, norm: str, *, kernel: int = 3, stride: int = 1) -
 
 
 def _bilinear_kernel(channels: int, kernel: int) -> torch.Tensor:
-    """Weights of a (channels -> channels, per channel) transposed conv doing bilinear upsampling."""
+    """Weights of a per-channel transposed conv that upsamples bilinearly."""
     factor = (kernel + 1) // 2
     center = factor - 1 if kernel % 2 == 1 else factor - 0.5
     og = np.ogrid[:kernel, :kernel]

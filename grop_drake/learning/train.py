@@ -5,10 +5,11 @@ labelled cell and the cell's success rate (a soft label in [0, 1]). The predicti
 the dense *probability* map ``sigmoid(logits)`` sampled bilinearly at the cell's continuous
 pixel coordinates ``label_uv`` -- the same lookup :meth:`grop_drake.feasibility.Heatmap.fea_m`
 does at run time -- so pixels away from cell centres are not supervised by it. With the default
-``TrainConfig.dense_weight`` a second term asks every pixel inside the grid to match the label
-grid's bilinear interpolation (the value ``Heatmap.from_label_grid`` gives there), and
-``outside_weight`` pulls pixels outside the grid towards 0; without them the dense map shows
-stripes of arbitrary values between the supervised cell rows. The monitored validation loss is
+``TrainConfig.dense_weight`` a second term asks the pixels inside the grid that no cell sample
+reads to match the label grid's bilinear interpolation (the value that
+``Heatmap.from_label_grid`` gives there), and ``outside_weight`` pulls pixels outside the grid
+towards 0; without them the dense map shows stripes of arbitrary values between the supervised
+cell rows. The monitored validation loss is
 the cell term alone.
 """
 
@@ -104,17 +105,20 @@ def training_loss(logits: torch.Tensor, label: torch.Tensor, label_uv: torch.Ten
                   dense_weight: float = 0.0, outside_weight: float = 0.0) -> torch.Tensor:
     """:func:`cell_loss` plus the optional dense and outside-grid terms of TrainConfig.
 
-    Dense term: mean BCE at the pixel centres inside the grid against
-    :func:`~grop_drake.learning.data.dense_targets`; outside term: mean ``-log(1 - p)`` at the
-    pixel centres outside the grid.
+    Dense term: mean BCE against :func:`~grop_drake.learning.data.dense_targets` at the pixels
+    inside the grid that no cell sample reads (outside every cell's bilinear footprint, e.g.
+    the pixel rows between two cell rows), so it fills the gaps without biasing the values
+    the cell term fits. Outside term: mean ``-log(1 - p)`` at the pixels outside the grid.
     """
     loss = cell_loss(logits, label, label_uv)
     if dense_weight <= 0 and outside_weight <= 0:
         return loss
     p = torch.sigmoid(logits).clamp(_EPS, 1 - _EPS)
-    target, inside = dense_targets(label, label_uv, logits.shape[-2], logits.shape[-1])
-    if dense_weight > 0 and bool(inside.any()):
-        loss = loss + dense_weight * F.binary_cross_entropy(p[inside], target[inside])
+    target, inside, footprint = dense_targets(label, label_uv, logits.shape[-2],
+                                              logits.shape[-1])
+    gaps = inside & ~footprint
+    if dense_weight > 0 and bool(gaps.any()):
+        loss = loss + dense_weight * F.binary_cross_entropy(p[gaps], target[gaps])
     if outside_weight > 0 and not bool(inside.all()):
         loss = loss - outside_weight * torch.log1p(-p[~inside]).mean()
     return loss
@@ -198,7 +202,7 @@ def train(data: str | Path | dict[str, np.ndarray], out_dir: str | Path | None,
         arrays = data
     else:
         arrays = read_shards(data)
-        if dataset_sha256 is None and Path(data).is_dir():
+        if dataset_sha256 is None and isinstance(data, str | Path) and Path(data).is_dir():
             dataset_sha256 = manifest_sha256(data)
     geometry, grid = infer_geometry(arrays)
     model_config = dataclasses.replace(model_config, input_height=geometry.height,
@@ -246,7 +250,7 @@ def train(data: str | Path | dict[str, np.ndarray], out_dir: str | Path | None,
             train_loss = total / max(count, 1)
             model.eval()
             val_loss, val_mae = _evaluate(model, t, idx["val"])
-            monitored = val_loss if monitor == "val" else train_loss
+            monitored = val_loss if monitor == "val" else _evaluate(model, t, idx["train"])[0]
             history.append({"epoch": epoch, "train_loss": train_loss, "val_loss": val_loss,
                             "val_mae": val_mae, "seconds": time.perf_counter() - start})
             bar.set_postfix(train=f"{train_loss:.4f}", val=f"{val_loss:.4f}",
@@ -276,7 +280,7 @@ def train(data: str | Path | dict[str, np.ndarray], out_dir: str | Path | None,
     log = {
         "model_config": model_config.to_dict(),
         "train_config": cfg.to_dict(),
-        "dataset": None if isinstance(data, dict) else str(data),
+        "dataset": str(data) if isinstance(data, str | Path) else None,
         "dataset_manifest_sha256": dataset_sha256,
         "image_geometry": dataclasses.asdict(geometry),
         "label_grid": dataclasses.asdict(grid),

@@ -1,1 +1,13 @@
-"""grop_drake.planning."""
+"""GROP task-motion planning (Zhang et al., Algorithm 1), its baselines and plan execution.
+
+Modules, by concern:
+
+* :mod:`~grop_drake.planning.locations`: symbolic locations -> candidate base poses (the
+  motion-layer functions of ``GEOMETRY_FUNCTIONS``);
+* :mod:`~grop_drake.planning.evaluators`: Psi, target -> heatmap (FCN, ground truth, uniform);
+* :mod:`~grop_drake.planning.costs`: Cst, seconds per action (navigation, unload, load);
+* :mod:`~grop_drake.planning.grop`: Algorithm 1, ``score_plan`` (Eq. 1) and ranking;
+* :mod:`~grop_drake.planning.baselines`: Satisficing, PETLON, DVH, FCN-Planning (``METHODS``);
+* :mod:`~grop_drake.planning.execution`: runs a plan with noisy landings and real unloads;
+* :mod:`~grop_drake.planning.episode`: Meshcat replay and top-down figure of an episode.
+"""

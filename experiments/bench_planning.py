@@ -1,0 +1,124 @@
+"""Planning time of GROP and each baseline on a three-object task (48 task plans).
+
+    python -m experiments.bench_planning [--json] [--repeats N] [--checkpoint PATH]
+
+Each repeat builds a fresh planner and a fresh Navigator (no cached distance fields, no cached
+nominal unloads), so it measures a whole planning call. Two medians per method:
+
+* ``median_s``: excluding the one-off per-target work of Psi (render IM^y + FCN forward),
+  i.e. with the evaluator's per-target heatmaps already cached;
+* ``median_incl_fcn_s``: including it (a fresh evaluator cache each repeat; the renderer's
+  diagram, built once per environment, is reported separately as ``renderer_build_s``).
+
+The text output also shows where GROP's time goes (per-phase timers and the top cProfile
+entries of one call). ``--json`` prints one JSON object whose ``median_s`` maps every method
+(``grop``, ``petlon``, ``dvh``, ``satisficing``, ``fcn_planning``) to seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import io
+import json
+import pstats
+import statistics
+import time
+
+from grop_drake.planning.baselines import METHODS, MakePlanner
+from grop_drake.planning.costs import CostModel
+from grop_drake.planning.evaluators import FcnEvaluator
+from grop_drake.planning.locations import LocationGeometry
+from grop_drake.scenario import AddScenarioArguments, ScenarioFromArgs
+
+
+def _Parser() -> argparse.ArgumentParser:
+    from grop_drake.demo import DEFAULT_CHECKPOINT, DEFAULT_ENV_SEED, DEFAULT_TARGETS
+
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    AddScenarioArguments(parser)
+    parser.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT),
+                        help="FCN checkpoint (default: the shipped fcn_small.pt)")
+    parser.add_argument("--seed", type=int, default=0, help="planner seed")
+    parser.add_argument("--env_seed", type=int, default=DEFAULT_ENV_SEED)
+    parser.add_argument("--targets", default=DEFAULT_TARGETS, help="'x,y;x,y;x,y'")
+    parser.add_argument("--repeats", type=int, default=10)
+    parser.add_argument("--json", action="store_true", help="print only the JSON summary")
+    return parser
+
+
+def main(argv=None) -> int:
+    from grop_drake.demo import _parse_targets
+    from grop_drake.learning.checkpoint import CheckpointError
+    from grop_drake.navigation import Navigator
+    from grop_drake.scene import MakeEnvironment, ValidateTarget
+    from grop_drake.systems.diagrams import DefaultTask
+    from grop_drake.trial import TrialWorld
+
+    args = _Parser().parse_args(argv)
+    if args.repeats < 1:
+        raise SystemExit("--repeats must be >= 1")
+    scenario = ScenarioFromArgs(args)
+    env = MakeEnvironment(scenario, args.env_seed)
+    targets = {k: ValidateTarget(env, v) for k, v in _parse_targets(args.targets).items()}
+    world = TrialWorld(scenario, env)
+    start = time.perf_counter()
+    try:
+        evaluator = FcnEvaluator.from_checkpoint(args.checkpoint, scenario, env)
+    except (CheckpointError, ValueError) as e:
+        raise SystemExit(f"error: {e}") from None
+    renderer_build = time.perf_counter() - start
+    task = DefaultTask(tuple(targets))
+    cost_model = CostModel.from_scenario(scenario)
+    for t in targets.values():  # warm-up: VTK's first render, torch's first forward
+        evaluator.heatmap(t)
+
+    def run(method: str, fresh_heatmaps: bool):
+        if fresh_heatmaps:
+            evaluator.clear()
+        geometry = LocationGeometry(world, targets, navigator=Navigator(world.occupancy))
+        planner = MakePlanner(method, evaluator, cost_model, args.seed)
+        t0 = time.perf_counter()
+        result = planner.plan(task, geometry)
+        return time.perf_counter() - t0, result
+
+    excl, incl, phases, plans = {}, {}, {}, {}
+    for method in METHODS:
+        run(method, False)
+        times = [run(method, False) for _ in range(args.repeats)]
+        excl[method] = statistics.median(t for t, _ in times)
+        phases[method] = {k: statistics.median(r.timings[k] for _, r in times)
+                          for k in times[0][1].timings}
+        plans[method] = len(times[0][1].ranked)
+        incl[method] = statistics.median(run(method, True)[0] for _ in range(args.repeats))
+    for t in targets.values():
+        evaluator.heatmap(t)
+
+    summary = {"median_s": excl, "median_incl_fcn_s": incl, "renderer_build_s": renderer_build,
+               "num_plans": plans["grop"], "repeats": args.repeats}
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(f"{env}, {len(targets)} targets, {plans['grop']} task plans, "
+          f"{args.repeats} repeats; renderer + checkpoint load {renderer_build:.3f} s (once)")
+    print(f"{'method':<13} {'median excl. FCN':>17} {'incl. FCN':>10}   phases (median s)")
+    for method in METHODS:
+        ph = phases[method]
+        print(f"{method:<13} {excl[method]:17.4f} {incl[method]:10.4f}   "
+              + " ".join(f"{k}={ph[k]:.4f}" for k in ("task_planning", "evaluation", "scoring",
+                                                      "motion")))
+    profile = cProfile.Profile()
+    profile.enable()
+    run("grop", False)
+    profile.disable()
+    text = io.StringIO()
+    pstats.Stats(profile, stream=text).sort_stats("cumulative").print_stats(18)
+    print("\ncProfile of one GROP call (cumulative):")
+    print("\n".join(line for line in text.getvalue().splitlines()[6:] if line.strip()))
+    print(json.dumps(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

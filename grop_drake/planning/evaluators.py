@@ -1,0 +1,232 @@
+"""Feasibility evaluators Psi: target y -> heatmap h^y (GROP Eq. 3 and its stand-ins).
+
+* :class:`FcnEvaluator`: renders IM^y with :class:`~grop_drake.camera.TopDownRenderer` and
+  runs the trained FCN (Eq. 3); the dense heatmap is cached per target.
+* :class:`GroundTruthEvaluator`: Monte-Carlo success rates of ``trials`` trials per label-grid
+  cell (:func:`grop_drake.dataset.collect.ComputeHeatmap`), for oracle experiments.
+* :class:`UniformEvaluator`: one value everywhere ("all actions share the same feasibility",
+  the Satisficing / PETLON baselines).
+* :class:`FixedEvaluator`: heatmaps computed elsewhere (e.g. arriving on a Drake input port).
+
+Every evaluator counts its one-off work in :attr:`seconds` (render, network, trials), so
+planning times can be reported with and without it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from grop_drake.feasibility import Heatmap
+from grop_drake.image_geometry import TopDownImageGeometry, geometry_from_scenario
+
+__all__ = ["FcnEvaluator", "FeasibilityEvaluator", "FixedEvaluator", "GroundTruthEvaluator",
+           "UniformEvaluator", "target_key"]
+
+
+def target_key(target: np.ndarray) -> tuple[int, int]:
+    """A hashable, non-negative integer key of a target's (x, y) in millimetres.
+
+    Used for caches and as the target's id in seeds (so seeds do not depend on names or on
+    the order in which targets are queried).
+    """
+    t = np.asarray(target, dtype=float).reshape(-1)
+    return (int(round(float(t[0]) * 1000.0)) + 1_000_000,
+            int(round(float(t[1]) * 1000.0)) + 1_000_000)
+
+
+@runtime_checkable
+class FeasibilityEvaluator(Protocol):
+    """Psi: the feasibility heatmap h^y around an unloading target y."""
+
+    def heatmap(self, target: np.ndarray) -> Heatmap:
+        """The heatmap centred on ``target`` ([x, y, z] world)."""
+        ...
+
+
+class _Cached:
+    """Per-target cache and one-off-time accounting shared by the evaluators."""
+
+    def __init__(self) -> None:
+        self._cache: dict[tuple[int, int], Heatmap] = {}
+        #: Seconds spent computing heatmaps (cache misses only).
+        self.seconds = 0.0
+        #: Number of cache misses.
+        self.computed = 0
+
+    def heatmap(self, target: np.ndarray) -> Heatmap:
+        """The (cached) heatmap centred on ``target``."""
+        key = target_key(target)
+        hit = self._cache.get(key)
+        if hit is None:
+            start = time.perf_counter()
+            hit = self._compute(np.asarray(target, dtype=float).reshape(-1))
+            self.seconds += time.perf_counter() - start
+            self.computed += 1
+            self._cache[key] = hit
+        return hit
+
+    def clear(self) -> None:
+        """Forgets every cached heatmap (and resets the timers)."""
+        self._cache.clear()
+        self.seconds = 0.0
+        self.computed = 0
+
+    def _compute(self, target: np.ndarray) -> Heatmap:  # pragma: no cover
+        raise NotImplementedError
+
+
+class UniformEvaluator(_Cached):
+    """Every position has feasibility ``value`` (baselines without a learned Psi).
+
+    Args:
+        value: The feasibility in [0, 1].
+        image_geometry: Geometry of the (dense) map.
+    """
+
+    def __init__(self, value: float, image_geometry: TopDownImageGeometry):
+        super().__init__()
+        if not 0.0 <= float(value) <= 1.0:
+            raise ValueError(f"value must be in [0, 1], got {value}")
+        self.value = float(value)
+        self.image_geometry = image_geometry
+
+    @classmethod
+    def from_scenario(cls, value: float, scenario) -> UniformEvaluator:
+        """A uniform evaluator with the scenario's image geometry."""
+        return cls(value, geometry_from_scenario(scenario)[0])
+
+    def __repr__(self) -> str:
+        return f"UniformEvaluator({self.value:g})"
+
+    def _compute(self, target: np.ndarray) -> Heatmap:
+        return Heatmap.uniform(self.value, self.image_geometry, target)
+
+
+class FixedEvaluator(_Cached):
+    """Heatmaps given up front (matched to queries by target position, to the millimetre).
+
+    Args:
+        heatmaps: The heatmaps; each one's ``target`` is its key.
+    """
+
+    def __init__(self, heatmaps: Iterable[Heatmap]):
+        super().__init__()
+        for h in heatmaps:
+            self._cache[target_key(h.target)] = h
+
+    def __repr__(self) -> str:
+        return f"FixedEvaluator({len(self._cache)} heatmaps)"
+
+    def _compute(self, target: np.ndarray) -> Heatmap:
+        raise KeyError(f"no heatmap was given for target {np.round(target, 3)}; known: "
+                       f"{[np.round(h.target[:2], 3).tolist() for h in self._cache.values()]}")
+
+
+class FcnEvaluator(_Cached):
+    """Eq. 3: ``h^y = Psi(IM^y)`` with a trained FCN and the top-down renderer.
+
+    Args:
+        model: A :class:`~grop_drake.learning.models.FeasibilityNet` (eval mode).
+        renderer: Anything with ``Render(target) -> (H, W, 3) uint8`` (normally a
+            :class:`~grop_drake.camera.TopDownRenderer` of the environment).
+        image_geometry: The image geometry (must match the model's training geometry).
+        num_threads: torch intra-op threads for the forward pass (the caller's setting is
+            restored afterwards); None keeps the caller's. Default 1: for this small input a
+            single thread is fastest, and with two threads on a busy 2-core machine a
+            ``fcn_small`` forward pass took ~220 ms instead of ~2 ms (OpenMP contention).
+    """
+
+    def __init__(self, model, renderer, image_geometry: TopDownImageGeometry,
+                 num_threads: int | None = 1):
+        super().__init__()
+        self.model = model
+        self.renderer = renderer
+        self.image_geometry = image_geometry
+        self.num_threads = num_threads
+        #: Seconds spent rendering (part of :attr:`seconds`).
+        self.render_seconds = 0.0
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, scenario, environment,
+                        num_threads: int | None = 1) -> FcnEvaluator:
+        """Loads a checkpoint and builds the environment's renderer.
+
+        Raises:
+            grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint.
+            ValueError: the checkpoint was trained for another image geometry.
+        """
+        from grop_drake.camera import TopDownRenderer
+        from grop_drake.learning.checkpoint import load_checkpoint
+
+        model, meta = load_checkpoint(path)
+        geometry = geometry_from_scenario(scenario)[0]
+        trained = meta.get("image_geometry")
+        if trained is not None and trained != geometry:
+            raise ValueError(f"checkpoint {path} was trained on images {trained}, the "
+                             f"scenario renders {geometry}")
+        return cls(model, TopDownRenderer(scenario, environment), geometry, num_threads)
+
+    def __repr__(self) -> str:
+        name = getattr(getattr(self.model, "config", None), "name", type(self.model).__name__)
+        return f"FcnEvaluator({name}, {len(self._cache)} cached)"
+
+    def image(self, target: np.ndarray) -> np.ndarray:
+        """IM^y, the rendered top-down image above ``target``."""
+        start = time.perf_counter()
+        image = self.renderer.Render(np.asarray(target, dtype=float))
+        self.render_seconds += time.perf_counter() - start
+        return image
+
+    def predict(self, image: np.ndarray) -> np.ndarray:
+        """The dense heatmap values Psi(IM) of one image, (H, W) float."""
+        import torch
+
+        threads = torch.get_num_threads()
+        if self.num_threads is not None:
+            torch.set_num_threads(int(self.num_threads))
+        try:
+            return self.model.predict(image)[0, 0].numpy().astype(float)
+        finally:
+            torch.set_num_threads(threads)
+
+    def _compute(self, target: np.ndarray) -> Heatmap:
+        return Heatmap(self.predict(self.image(target)), self.image_geometry, target)
+
+
+class GroundTruthEvaluator(_Cached):
+    """Monte-Carlo ground truth: ``trials`` RunTrials per label-grid cell.
+
+    Trial ``k`` at cell ``(r, c)`` of the target with key ``(kx, ky)`` (:func:`target_key`) is
+    seeded ``(seed, kx, ky, r, c, k)``.
+
+    Args:
+        world: The environment's :class:`~grop_drake.trial.TrialWorld`.
+        trials: Trials per cell (N).
+        seed: Root seed of the trials.
+    """
+
+    def __init__(self, world, trials: int = 5, seed: int = 0):
+        super().__init__()
+        if int(trials) < 1:
+            raise ValueError(f"trials must be >= 1, got {trials}")
+        self.world = world
+        self.trials = int(trials)
+        self.seed = int(seed)
+        self.image_geometry, self.grid = geometry_from_scenario(world.scenario)
+
+    def __repr__(self) -> str:
+        return f"GroundTruthEvaluator(trials={self.trials}, seed={self.seed})"
+
+    def _compute(self, target: np.ndarray) -> Heatmap:
+        from grop_drake.dataset.collect import ComputeHeatmap
+
+        t = target if target.shape == (3,) else np.append(target[:2],
+                                                           self.world.environment.table.top_z)
+        result = ComputeHeatmap(self.world, t, self.grid, self.trials,
+                                (self.seed, *target_key(t)))
+        return Heatmap.from_label_grid(result.label, self.grid, self.image_geometry, t)

@@ -1,0 +1,576 @@
+"""GROP (Zhang et al., Algorithm 1): rank satisficing task plans by U(p) = R F(p) - C(p).
+
+Line by line (``Grop.plan``)::
+
+    3   P^t <- Plnr^t(T)                      TaskPlanner.plan(task)
+    4   for p^t in P^t:
+    5     X^seq <- [x^init]; tmp_f, tmp_c <- 0
+    7     for <a^n_{l,l'}, a^m_{o,l'}> in p^t:
+    8       IM <- image of l' (target y)         evaluator.heatmap(y) renders IM^y ...
+    9       h <- Psi(IM)                        ... and runs the FCN (cached per target)
+    10      tmp_f += Fea^t (Eq. 4)              fea_t(h, region(l'), n_samples, rng)
+    11      x' <- Smp(l', h); X^seq += x'       smp(h, region(l'), 1, rng)  (or random)
+    12      tmp_c += Cst(a^n) + Cst(a^m)        CostModel: geodesic(x_prev, x')/v + arm time
+    14-17 p^m <- Plnr^m(x_i, x_{i+1})          MotionPlan(): for p* only (see below)
+    19-20 F, C, U                               score_plan(...)
+    22    p* <- argmax U                        rank_plans(...)
+
+Design decisions (also in BUILD-notes.md):
+
+* Loads at the loading table count as pairs of feasibility ``load_feasibility`` (1.0: the
+  paper assumes no manipulation noise and its tables only evaluate unloading), with the
+  constant load cost of the CostModel. Every plan has the same loads, so neither changes a
+  ranking.
+* ``feasibility_combination="sum"`` (default; Algorithm 1's ``tmp_f += Fea^t``): with loads
+  at 1, ``F = #loads + sum of unload Fea^t`` is the expected number of successful pairs, so
+  ``R F`` rewards every expected completed seat with R. ``"product"`` makes F the probability
+  that *all* pairs succeed (all-or-nothing). The experiments use ``"sum"``.
+* Fea^t, the goal x' and the manipulation cost depend only on ``(target, side)`` and the
+  navigation cost only on consecutive goals, so they are computed once per call and shared
+  by all plans: 48 three-object plans cost three heatmaps (one per target), six Fea^t, six
+  goal samples, six nominal unload motions and a few distance fields.
+* Lines 14-17 (motion plans) do not change U (the navigation cost is the geodesic length the
+  path planner realises), so base paths and arm trajectories are planned for p* only;
+  :func:`MotionPlan` computes them for any other scored plan on demand.
+* Everything random comes from ``seed`` and ids: Fea^t's samples and the goal of
+  ``near(t, side)`` use ``SeedSequence((seed, tag, *target_key(t), crc32(side)))``.
+* Baselines (:mod:`grop_drake.planning.baselines`) are this class with other flags:
+  ``objective`` (``utility``: U; ``cost``: -C; ``feasibility``: F; ``none``: 0),
+  ``goal_selection`` (``heatmap``: Smp; ``random``: a random obstacle-free pose close to the
+  target) and ``tie_break`` (``first``: planner order; ``random``: a seeded permutation).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import zlib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from grop_drake.feasibility import Heatmap, fea_t, smp
+from grop_drake.navigation import Path2D
+from grop_drake.planning.costs import CostModel, NominalUnloads, pose_key
+from grop_drake.planning.evaluators import FeasibilityEvaluator, target_key
+from grop_drake.planning.locations import DEFAULT_REACH_RADIUS, LocationGeometry, Region
+from grop_drake.task_planning.planner import (
+    ActionPair,
+    Load,
+    Location,
+    TaskDescription,
+    TaskPlan,
+    TaskPlanner,
+    Unload,
+)
+from grop_drake.trial import FacingHeading, TrialOutcome
+
+__all__ = [
+    "FEASIBILITY_COMBINATIONS",
+    "GOAL_SELECTIONS",
+    "OBJECTIVES",
+    "TIE_BREAKS",
+    "Grop",
+    "GropResult",
+    "MotionPlan",
+    "PairScore",
+    "PlanScore",
+    "ScoredPlan",
+    "TaskMotionPlan",
+    "objective_value",
+    "rank_plans",
+    "score_plan",
+]
+
+FEASIBILITY_COMBINATIONS = ("sum", "product")
+GOAL_SELECTIONS = ("heatmap", "random")
+OBJECTIVES = ("utility", "cost", "feasibility", "none")
+TIE_BREAKS = ("first", "random")
+
+_FEA_TAG = 0xFEA7
+_GOAL_TAG = 0x60A1
+_TIE_TAG = 0x71E5
+#: At most this many random close candidates get the exact-footprint check.
+_MAX_FOOTPRINT_CHECKS = 64
+
+
+# --------------------------------------------------------------------------- scoring (Eq. 1)
+@dataclass(frozen=True)
+class PlanScore:
+    """F(p), C(p) and U(p) = R F(p) - C(p)."""
+
+    F: float
+    C: float
+    U: float
+
+    def __repr__(self) -> str:
+        return f"PlanScore(F={self.F:.3f}, C={self.C:.2f}, U={self.U:.2f})"
+
+
+def score_plan(pair_feasibilities: Sequence[float], pair_costs: Sequence[float],
+               R: float = 40.0, combination: str = "sum") -> PlanScore:
+    """Eq. 1 over a plan's action pairs (Algorithm 1, lines 10, 12, 19-20).
+
+    Args:
+        pair_feasibilities: Fea^t of every pair.
+        pair_costs: Cst(a^n) + Cst(a^m) of every pair (seconds).
+        R: Success bonus.
+        combination: ``sum`` (Algorithm 1: tmp_f += Fea^t) or ``product`` (probability that
+            every pair succeeds).
+
+    Returns:
+        The plan's F, C and U; C (and so -U) is inf when any pair is unreachable.
+    """
+    f = [float(v) for v in pair_feasibilities]
+    c = [float(v) for v in pair_costs]
+    if combination == "sum":
+        F = float(sum(f))
+    elif combination == "product":
+        F = float(math.prod(f))
+    else:
+        raise ValueError(f"combination must be one of {FEASIBILITY_COMBINATIONS}, got "
+                         f"{combination!r}")
+    C = float(sum(c))
+    U = R * F - C if math.isfinite(C) else -math.inf
+    return PlanScore(F, C, U)
+
+
+def objective_value(score: PlanScore, objective: str) -> float:
+    """What a planner maximises: U (GROP), -C (PETLON), F (DVH) or nothing (Satisficing)."""
+    if objective == "utility":
+        return score.U
+    if objective == "cost":
+        return -score.C
+    if objective == "feasibility":
+        return score.F
+    if objective == "none":
+        return 0.0
+    raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+
+
+def rank_plans(scores: Sequence[PlanScore], objective: str = "utility",
+               tie_break: str = "first", seed: int = 0) -> list[int]:
+    """Indices of ``scores`` best first (Algorithm 1, line 22: p* = argmax).
+
+    Ties (equal objective values) keep the planner's order (``first``) or follow a
+    permutation seeded by ``seed`` (``random``: an arbitrary but reproducible choice).
+    """
+    if tie_break == "first":
+        order = np.arange(len(scores))
+    elif tie_break == "random":
+        order = np.random.default_rng(np.random.SeedSequence((_TIE_TAG, int(seed)))) \
+            .permutation(len(scores))
+    else:
+        raise ValueError(f"tie_break must be one of {TIE_BREAKS}, got {tie_break!r}")
+    rank_of = np.empty(len(scores), dtype=int)
+    rank_of[order] = np.arange(len(scores))
+    values = [objective_value(s, objective) for s in scores]
+    return sorted(range(len(scores)), key=lambda i: (-values[i], rank_of[i]))
+
+
+# ------------------------------------------------------------------------------ value objects
+def _fmt_xy(p: np.ndarray | None) -> str:
+    return "-" if p is None else f"({p[0]:.2f},{p[1]:.2f})"
+
+
+@dataclass(frozen=True, eq=False)
+class PairScore:
+    """One evaluated action pair <a^n_{l,l'}, a^m_{o,l'}>.
+
+    Attributes:
+        pair: The task-level pair.
+        feasibility: Fea^t (Eq. 4) for unloads, ``load_feasibility`` for loads.
+        goal: The navigation goal x' [x, y, theta] (None: no candidate pose at l').
+        nav_cost: Cst(Plnr^m(a^n)) in seconds (0 for ``stay``).
+        manip_cost: Cst(Plnr^m(a^m)) in seconds.
+        goal_feasibility: Fea^m(x', y) (Eq. 2) at the chosen goal (1 for loads).
+        target: The unloading target y (None for loads).
+    """
+
+    pair: ActionPair
+    feasibility: float
+    goal: np.ndarray | None
+    nav_cost: float
+    manip_cost: float
+    goal_feasibility: float = 1.0
+    target: np.ndarray | None = None
+
+    @property
+    def cost(self) -> float:
+        return self.nav_cost + self.manip_cost
+
+    @property
+    def is_unload(self) -> bool:
+        return isinstance(self.pair.manipulate, Unload)
+
+    def __repr__(self) -> str:
+        return (f"{self.pair.manipulate!r}@{self.pair.location!r} Fea={self.feasibility:.3f} "
+                f"x'={_fmt_xy(self.goal)} c={self.nav_cost:.1f}+{self.manip_cost:.1f}")
+
+
+@dataclass(frozen=True, eq=False)
+class ScoredPlan:
+    """A task plan with its per-pair evaluation and score.
+
+    Attributes:
+        index: Position in the task planner's list of plans.
+        plan: The task plan p^t.
+        pairs: One PairScore per action pair.
+        score: F, C, U.
+        objective: The value the planner ranked by.
+    """
+
+    index: int
+    plan: TaskPlan
+    pairs: tuple[PairScore, ...]
+    score: PlanScore
+    objective: float
+
+    @property
+    def F(self) -> float:
+        return self.score.F
+
+    @property
+    def C(self) -> float:
+        return self.score.C
+
+    @property
+    def U(self) -> float:
+        return self.score.U
+
+    @property
+    def unload_sides(self) -> tuple[tuple[str, str], ...]:
+        """(target, side) of the unloads, in execution order."""
+        return tuple((p.manipulate.target, p.location.side) for p in self.plan.unload_pairs)
+
+    def summary(self) -> str:
+        """The unload sequence, e.g. ``t2:S t1:N t3:S``."""
+        return " ".join(f"{t}:{s[0].upper()}" for t, s in self.unload_sides)
+
+    def __repr__(self) -> str:
+        return (f"ScoredPlan(#{self.index} U={self.U:.2f} F={self.F:.3f} C={self.C:.2f} "
+                f"[{self.summary()}])")
+
+
+@dataclass(frozen=True, eq=False)
+class TaskMotionPlan:
+    """p = <p^t, p^m>: a scored task plan and its motion plan.
+
+    Attributes:
+        scored: The scored task plan (goals, costs, feasibilities).
+        base_paths: Per pair, the base path from the previous goal to this goal (None for
+            ``stay`` or an unreachable goal).
+        arm_motions: Per pair, the nominal (noise-free) unload at the goal, whose
+            ``arm_waypoints`` / ``arm_times`` are the arm trajectory (None for loads).
+    """
+
+    scored: ScoredPlan
+    base_paths: tuple[Path2D | None, ...]
+    arm_motions: tuple[TrialOutcome | None, ...]
+
+    @property
+    def task_plan(self) -> TaskPlan:
+        return self.scored.plan
+
+    @property
+    def goals(self) -> tuple[np.ndarray | None, ...]:
+        return tuple(p.goal for p in self.scored.pairs)
+
+    def __repr__(self) -> str:
+        n = sum(p is not None for p in self.base_paths)
+        length = sum(p.length for p in self.base_paths if p is not None)
+        arms = sum(a is not None and a.success for a in self.arm_motions)
+        return f"TaskMotionPlan({self.scored!r}, {n} paths {length:.1f} m, {arms} arm plans)"
+
+
+@dataclass(frozen=True, eq=False)
+class GropResult:
+    """Everything one planning call produced.
+
+    Attributes:
+        method: The planner's name (``grop``, ``petlon``, ...).
+        ranked: All scored plans, best first.
+        best: p*, the best task-motion plan.
+        heatmaps: Target name -> h^y.
+        regions: (target, side) -> the candidate region of ``near(target, side)``.
+        side_feasibility: (target, side) -> Fea^t.
+        side_goals: (target, side) -> x' (None: empty region).
+        timings: Seconds per phase: ``task_planning``, ``feasibility`` (one-off heatmap
+            work: render + network, or trials), ``evaluation`` (Fea^t, goals, costs),
+            ``scoring``, ``motion`` (p*'s motion plan), ``total``, ``total_excl_feasibility``.
+    """
+
+    method: str
+    ranked: tuple[ScoredPlan, ...]
+    best: TaskMotionPlan
+    heatmaps: Mapping[str, Heatmap]
+    regions: Mapping[tuple[str, str], Region]
+    side_feasibility: Mapping[tuple[str, str], float]
+    side_goals: Mapping[tuple[str, str], np.ndarray | None]
+    timings: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def best_plan(self) -> ScoredPlan:
+        return self.ranked[0]
+
+    def __repr__(self) -> str:
+        b = self.ranked[0]
+        return (f"GropResult({self.method}, {len(self.ranked)} plans, best #{b.index} "
+                f"U={b.U:.2f} [{b.summary()}], {self.timings.get('total', 0.0):.3f} s)")
+
+    def table(self, top: int = 10) -> str:
+        """The ranked plans as text: rank, index, F, C, U, unload order."""
+        n = len(self.ranked)
+        lines = [f"{n} task plans ({self.method}); top {min(top, n)}:",
+                 f"{'rank':>4} {'plan':>5} {'F':>7} {'C':>8} {'U':>8}  unloads"]
+        for r, s in enumerate(self.ranked[:top], 1):
+            lines.append(f"{r:>4} {'#' + str(s.index):>5} {s.F:7.3f} {s.C:8.2f} {s.U:8.2f}  "
+                         f"{s.summary()}")
+        return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------- planner
+class Grop:
+    """The GROP planner and, with other flags, its baselines.
+
+    Args:
+        task_planner: Plnr^t (default ``TaskPlanner()``).
+        evaluator: Psi (a :class:`~grop_drake.planning.evaluators.FeasibilityEvaluator`).
+        cost_model: Cst (default ``CostModel()``; use ``CostModel.from_scenario``).
+        R: Success bonus.
+        n_samples: N of Eq. 4.
+        feasibility_combination: ``sum`` (default) or ``product``.
+        goal_selection: ``heatmap`` (Smp) or ``random`` (close obstacle-free pose).
+        seed: Seeds Fea^t's samples, the goals and random tie breaks.
+        objective: ``utility`` | ``cost`` | ``feasibility`` | ``none``.
+        tie_break: ``first`` | ``random``.
+        reach_radius: "Close to the target" for random goals (m).
+        load_feasibility: Fea^t of a load pair.
+        name: Reported in results.
+    """
+
+    def __init__(self, task_planner: TaskPlanner | None = None,
+                 evaluator: FeasibilityEvaluator | None = None,
+                 cost_model: CostModel | None = None, R: float = 40.0, n_samples: int = 100,
+                 feasibility_combination: str = "sum", goal_selection: str = "heatmap",
+                 seed: int = 0, *, objective: str = "utility", tie_break: str = "first",
+                 reach_radius: float = DEFAULT_REACH_RADIUS, load_feasibility: float = 1.0,
+                 name: str = "grop"):
+        if evaluator is None:
+            raise ValueError("Grop needs a feasibility evaluator")
+        if feasibility_combination not in FEASIBILITY_COMBINATIONS:
+            raise ValueError(f"feasibility_combination must be one of "
+                             f"{FEASIBILITY_COMBINATIONS}, got {feasibility_combination!r}")
+        if goal_selection not in GOAL_SELECTIONS:
+            raise ValueError(f"goal_selection must be one of {GOAL_SELECTIONS}, got "
+                             f"{goal_selection!r}")
+        if objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+        if tie_break not in TIE_BREAKS:
+            raise ValueError(f"tie_break must be one of {TIE_BREAKS}, got {tie_break!r}")
+        if int(n_samples) < 1:
+            raise ValueError(f"n_samples must be >= 1, got {n_samples}")
+        self.task_planner = task_planner if task_planner is not None else TaskPlanner()
+        self.evaluator = evaluator
+        self.cost_model = cost_model if cost_model is not None else CostModel()
+        self.R = float(R)
+        self.n_samples = int(n_samples)
+        self.feasibility_combination = feasibility_combination
+        self.goal_selection = goal_selection
+        self.seed = int(seed)
+        self.objective = objective
+        self.tie_break = tie_break
+        self.reach_radius = float(reach_radius)
+        self.load_feasibility = float(load_feasibility)
+        self.name = name
+        self._nominal: dict[int, NominalUnloads] = {}
+
+    def __repr__(self) -> str:
+        return (f"Grop({self.name}: objective={self.objective}, goals={self.goal_selection}, "
+                f"F={self.feasibility_combination}, R={self.R:g}, N={self.n_samples}, "
+                f"seed={self.seed})")
+
+    def nominal_unloads(self, geometry: LocationGeometry) -> NominalUnloads:
+        """The (cached) noise-free unload planner of the geometry's world."""
+        key = id(geometry.world)
+        hit = self._nominal.get(key)
+        if hit is None or hit.source is not geometry.world:
+            hit = self._nominal[key] = NominalUnloads(geometry.world)
+        return hit
+
+    def plan(self, task: TaskDescription, geometry: LocationGeometry,
+             x_init: np.ndarray | None = None) -> GropResult:
+        """Algorithm 1: all satisficing plans, scored and ranked, and p*'s motion plan.
+
+        Args:
+            task: The task description T (target names must be keys of
+                ``geometry.targets``).
+            geometry: The location binding of the environment.
+            x_init: The robot's initial pose (default ``geometry.x_init``).
+
+        Returns:
+            The :class:`GropResult`.
+        """
+        t0 = time.perf_counter()
+        if x_init is not None:
+            geometry = geometry.with_start(x_init)
+        feas0 = float(getattr(self.evaluator, "seconds", 0.0))
+        plans = self.task_planner.plan(task)  # line 3
+        t_tp = time.perf_counter()
+        session = _Session(self, geometry)
+        pair_scores = []
+        for p in plans:  # line 4
+            x_prev = geometry.x_init  # line 5: X^seq = [x^init]
+            scores = []
+            for pair in p.pairs:  # line 7
+                ps = session.evaluate(pair, x_prev)  # lines 8-12
+                scores.append(ps)
+                if ps.goal is not None:
+                    x_prev = ps.goal
+            pair_scores.append(tuple(scores))
+        t_eval = time.perf_counter()
+        totals = [score_plan([s.feasibility for s in ps], [s.cost for s in ps], self.R,
+                             self.feasibility_combination) for ps in pair_scores]  # 19-20
+        scored = [ScoredPlan(i, p, ps, sc, objective_value(sc, self.objective))
+                  for i, (p, ps, sc) in enumerate(zip(plans, pair_scores, totals, strict=True))]
+        order = rank_plans(totals, self.objective, self.tie_break, self.seed)  # line 22
+        ranked = tuple(scored[i] for i in order)
+        t_score = time.perf_counter()
+        best = MotionPlan(geometry, ranked[0], self.nominal_unloads(geometry))  # 14-17 for p*
+        t_end = time.perf_counter()
+        feasibility = float(getattr(self.evaluator, "seconds", 0.0)) - feas0
+        total = t_end - t0
+        timings = {"task_planning": t_tp - t0, "feasibility": feasibility,
+                   "evaluation": t_eval - t_tp - feasibility, "scoring": t_score - t_eval,
+                   "motion": t_end - t_score, "total": total,
+                   "total_excl_feasibility": total - feasibility}
+        return GropResult(self.name, ranked, best, MappingProxyType(dict(session.heatmaps)),
+                          MappingProxyType(dict(session.regions)),
+                          MappingProxyType(dict(session.fea)),
+                          MappingProxyType(dict(session.goals)), MappingProxyType(timings))
+
+
+def MotionPlan(geometry: LocationGeometry, scored: ScoredPlan,
+               nominal: NominalUnloads | None = None) -> TaskMotionPlan:
+    """Algorithm 1, lines 14-17: base paths between consecutive goals, arm motion per unload.
+
+    Args:
+        geometry: The location binding (its navigator plans the base paths).
+        scored: The scored plan (its goals).
+        nominal: The noise-free unload planner (default: a new one for the world).
+    """
+    nominal = nominal if nominal is not None else NominalUnloads(geometry.world)
+    x_prev = geometry.x_init
+    paths: list[Path2D | None] = []
+    arms: list[TrialOutcome | None] = []
+    for ps in scored.pairs:
+        goal = ps.goal
+        if goal is None or ps.pair.navigate.is_stay:
+            paths.append(None)
+        else:
+            paths.append(geometry.navigator.plan(x_prev, goal))
+        if ps.is_unload and goal is not None:
+            arms.append(nominal(ps.target, goal))
+        else:
+            arms.append(None)
+        if goal is not None:
+            x_prev = goal
+    return TaskMotionPlan(scored, tuple(paths), tuple(arms))
+
+
+class _Session:
+    """Per-call caches: heatmaps per target, regions/Fea^t/goals/costs per (target, side),
+    distances per (source, goal)."""
+
+    def __init__(self, grop: Grop, geometry: LocationGeometry):
+        self.grop = grop
+        self.geometry = geometry
+        self.heatmaps: dict[str, Heatmap] = {}
+        self.regions: dict[tuple[str, str], Region] = {}
+        self.fea: dict[tuple[str, str], float] = {}
+        self.goals: dict[tuple[str, str], np.ndarray | None] = {}
+        self.goal_fea: dict[tuple[str, str], float] = {}
+        self.manip: dict[tuple[str, str], float] = {}
+        self._dist: dict[tuple, float] = {}
+        self._nominal = grop.nominal_unloads(geometry) if grop.cost_model.plans_unloads \
+            else None
+
+    def _rng(self, tag: int, target: np.ndarray, side: str) -> np.random.Generator:
+        return np.random.default_rng(np.random.SeedSequence(
+            (self.grop.seed, tag, *target_key(target), zlib.crc32(side.encode()))))
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> float:
+        key = (pose_key(a)[:2], pose_key(b)[:2])
+        hit = self._dist.get(key)
+        if hit is None:
+            hit = self._dist[key] = self.geometry.distance(a, b)
+        return hit
+
+    def nav_cost(self, pair: ActionPair, x_prev: np.ndarray, goal: np.ndarray | None) -> float:
+        if pair.navigate.is_stay:
+            return 0.0
+        if goal is None:
+            return math.inf
+        return self.grop.cost_model.navigation_cost(self.distance(x_prev, goal))
+
+    def evaluate(self, pair: ActionPair, x_prev: np.ndarray) -> PairScore:
+        manipulation = pair.manipulate
+        if isinstance(manipulation, Load):
+            goal = self.geometry.region(pair.location).poses[0]
+            return PairScore(pair, self.grop.load_feasibility, goal,
+                             self.nav_cost(pair, x_prev, goal), self.grop.cost_model.load_cost())
+        key = (manipulation.target, pair.location.side)
+        if key not in self.fea:
+            self._evaluate_side(pair.location, key)
+        goal = self.goals[key]
+        return PairScore(pair, self.fea[key], goal, self.nav_cost(pair, x_prev, goal),
+                         self.manip[key], self.goal_fea[key],
+                         self.geometry.target_position(manipulation.target))
+
+    def _evaluate_side(self, location: Location, key: tuple[str, str]) -> None:
+        grop, geometry = self.grop, self.geometry
+        name, side = key
+        target = geometry.target_position(name)
+        region = self.regions[key] = geometry.region(location)
+        if name not in self.heatmaps:
+            self.heatmaps[name] = grop.evaluator.heatmap(target)  # lines 8-9
+        h = self.heatmaps[name]
+        if region.is_empty:
+            self.fea[key], self.goals[key], self.goal_fea[key] = 0.0, None, 0.0
+            self.manip[key] = grop.cost_model.unload_cost(None)
+            return
+        self.fea[key] = fea_t(h, region.xy, grop.n_samples,
+                              self._rng(_FEA_TAG, target, side))  # line 10 (Eq. 4)
+        rng = self._rng(_GOAL_TAG, target, side)
+        if grop.goal_selection == "heatmap":  # line 11: x' = Smp(l', h)
+            xy = smp(h, region.xy, 1, rng)[0]
+            goal = np.array([xy[0], xy[1], FacingHeading(xy, target)])
+        else:
+            goal = _random_close_goal(geometry, location, grop.reach_radius, rng)
+        self.goals[key] = goal
+        self.goal_fea[key] = float(h.fea_m(goal[:2]))
+        nominal = self._nominal(target, goal) if self._nominal is not None else None
+        self.manip[key] = grop.cost_model.unload_cost(nominal)
+
+
+def _random_close_goal(geometry: LocationGeometry, location: Location, reach_radius: float,
+                       rng: np.random.Generator) -> np.ndarray:
+    """The baselines' goal: a random obstacle-free pose of ``near(t, side)`` close to ``t``.
+
+    "Close": base centre within ``reach_radius`` of the target; "obstacle-free": free in the
+    inflated map (the region) *and* the exact base footprint (arm in carry) collision-free.
+    Candidates within the radius are tried in a seeded random order; if none passes, the
+    remaining candidates are tried nearest first; if still none, the nearest candidate.
+    """
+    region = geometry.region(location)
+    d = np.linalg.norm(region.xy - region.target[:2], axis=1)
+    close = np.flatnonzero(d <= reach_radius)
+    rest = np.setdiff1d(np.argsort(d, kind="stable"), close, assume_unique=True)
+    rest = rest[np.argsort(d[rest], kind="stable")]
+    order = np.concatenate([rng.permutation(close), rest]).astype(int)
+    for k in order[:_MAX_FOOTPRINT_CHECKS]:
+        if geometry.pose_free(region.poses[k]):
+            return np.array(region.poses[k])
+    return np.array(region.poses[int(np.argmin(d))])

@@ -1,0 +1,148 @@
+"""The GROP perception-planning diagram: ceiling cameras -> Psi per target -> GropPlanner.
+
+::
+
+    SceneGraph --query--> camera_<t> (RgbdSensor above target t) --rgb_image--+
+                          target_<t> (ConstantVectorSource y) ------target----+--> feasibility_<t>
+    feasibility_<t> --feasibility_map--> GropPlanner.feasibility_map_i
+    robot_pose (exported input) --> GropPlanner.robot_pose
+    GropPlanner.plan / .base_goals --> exported outputs ``plan`` / ``base_goals``
+
+The scene holds the static world and the environment's chairs (obstacles only, like the
+dataset's images); each camera is :func:`~grop_drake.camera.AddTopDownCamera` with its
+default ``X_PB`` set above its target.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from grop_drake.camera import AddTopDownCamera, X_WCamera
+from grop_drake.image_geometry import TopDownImageGeometry
+from grop_drake.planning.baselines import MakePlanner
+from grop_drake.planning.costs import CostModel
+from grop_drake.planning.evaluators import UniformEvaluator
+from grop_drake.planning.locations import LocationGeometry
+from grop_drake.scenario import Scenario
+from grop_drake.scene import Environment
+from grop_drake.systems.grop_planner import GropPlanner
+from grop_drake.task_planning.planner import TaskDescription
+from grop_drake.trial import TrialWorld
+
+__all__ = ["DefaultTask", "GropPlanningDiagram", "MakeGropPlanningDiagram"]
+
+#: ``(model, meta, image_geometry) -> LeafSystem`` with ports ``rgb_image``, ``target`` in and
+#: ``feasibility_map`` out.
+PredictorFactory = Callable[[object, dict, TopDownImageGeometry], object]
+
+
+def DefaultTask(target_names) -> TaskDescription:
+    """Objects ``o1..on`` on the loading table, object ``oi`` to the i-th target."""
+    names = tuple(target_names)
+    objects = tuple(f"o{i + 1}" for i in range(len(names)))
+    return TaskDescription(objects=objects, goals=dict(zip(objects, names, strict=True)),
+                           targets=names)
+
+
+def _DefaultPredictor(model, meta: dict, image_geometry: TopDownImageGeometry):
+    from grop_drake.systems.feasibility_predictor import FeasibilityPredictor
+
+    return FeasibilityPredictor(model, image_geometry)
+
+
+@dataclass
+class GropPlanningDiagram:
+    """The built diagram and handles to its parts.
+
+    Attributes:
+        diagram: The Diagram (input ``robot_pose``; outputs ``plan``, ``base_goals`` and
+            ``rgb_image_<t>`` per target).
+        planner: The GropPlanner.
+        geometry: The location binding the planner uses.
+        task: The task description.
+        sensors: Target name -> RgbdSensor.
+        predictors: Target name -> feasibility predictor system.
+    """
+
+    diagram: object
+    planner: GropPlanner
+    geometry: LocationGeometry
+    task: TaskDescription
+    sensors: dict
+    predictors: dict
+
+
+def MakeGropPlanningDiagram(scenario: Scenario, environment: Environment,
+                            targets: Mapping[str, np.ndarray], checkpoint: str | Path, *,
+                            task: TaskDescription | None = None, method: str = "grop",
+                            seed: int = 0, world: TrialWorld | None = None,
+                            cost_model: CostModel | None = None,
+                            predictor_factory: PredictorFactory | None = None,
+                            **grop_options) -> GropPlanningDiagram:
+    """Builds cameras -> FeasibilityPredictor per target -> GropPlanner.
+
+    Args:
+        scenario: The world description.
+        environment: The chair configuration.
+        targets: Target name -> world position [x, y(, z)].
+        checkpoint: The FCN checkpoint (``load_checkpoint``).
+        task: The task (default :func:`DefaultTask` over the targets).
+        method: A key of :data:`~grop_drake.planning.baselines.METHODS`.
+        seed: The planner's seed.
+        world: The environment's TrialWorld (built when None).
+        cost_model: Cst (default: the scenario's velocity, planned unloads).
+        predictor_factory: Builds each predictor (default: ``FeasibilityPredictor(model,
+            image_geometry)``).
+        **grop_options: Further Grop keyword arguments.
+
+    Raises:
+        grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint.
+    """
+    from grop_drake.learning.checkpoint import load_checkpoint
+    from grop_drake.station import AddWorld
+
+    model, meta = load_checkpoint(checkpoint)
+    world = world if world is not None else TrialWorld(scenario, environment)
+    geometry = LocationGeometry(world, targets)
+    names = tuple(geometry.targets)
+    task = task if task is not None else DefaultTask(names)
+    cost_model = cost_model if cost_model is not None else CostModel.from_scenario(scenario)
+    # The planner's own evaluator is replaced by the input ports; any placeholder will do.
+    grop = MakePlanner(method, UniformEvaluator(1.0, geometry.image_geometry), cost_model,
+                       seed, **grop_options)
+    factory = predictor_factory if predictor_factory is not None else _DefaultPredictor
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    AddWorld(plant, scenario, environment)
+    plant.Finalize()
+    planner = builder.AddNamedSystem("grop_planner", GropPlanner(grop, geometry, task, names))
+    sensors, predictors = {}, {}
+    for i, name in enumerate(names):
+        target = geometry.target_position(name)
+        sensor = AddTopDownCamera(builder, scene_graph, scenario.camera, name=f"camera_{name}")
+        sensor.set_default_X_PB(X_WCamera(target, scenario.camera))
+        predictor = builder.AddNamedSystem(f"feasibility_{name}",
+                                           factory(model, meta, geometry.image_geometry))
+        target_port = predictor.GetInputPort("target")
+        source = builder.AddNamedSystem(f"target_{name}",
+                                        ConstantVectorSource(target[:target_port.size()]))
+        builder.Connect(source.get_output_port(), target_port)
+        builder.Connect(sensor.color_image_output_port(), predictor.GetInputPort("rgb_image"))
+        builder.Connect(predictor.GetOutputPort("feasibility_map"),
+                        planner.GetInputPort(f"feasibility_map_{i}"))
+        builder.ExportOutput(sensor.color_image_output_port(), f"rgb_image_{name}")
+        sensors[name], predictors[name] = sensor, predictor
+    builder.ExportInput(planner.GetInputPort("robot_pose"), "robot_pose")
+    builder.ExportOutput(planner.GetOutputPort("plan"), "plan")
+    builder.ExportOutput(planner.GetOutputPort("base_goals"), "base_goals")
+    diagram = builder.Build()
+    diagram.set_name("grop_planning")
+    return GropPlanningDiagram(diagram, planner, geometry, task, sensors, predictors)

@@ -1,0 +1,21 @@
+"""Smoke test of experiments.bench_trials on a tiny task set (no speed assertion)."""
+
+import json
+
+from experiments import bench_trials
+
+
+def test_bench_json_keys_and_types(capsys):
+    argv = ["--json", "--envs", "1", "--targets", "1", "--grid", "6x2", "--trials", "2",
+            "--agreement_samples", "2",
+            "--scenario_text", "{label_grid: {pitch_across: 0.5, pitch_along: 0.6}}"]
+    assert bench_trials.main(argv) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1
+    result = json.loads(out[0])
+    assert set(result) == {"trials_per_s", "speedup", "agreement", "trials"}
+    assert set(result["trials_per_s"]) == {"1", "2"}
+    assert all(isinstance(v, float) and v > 0 for v in result["trials_per_s"].values())
+    assert isinstance(result["speedup"], float) and result["speedup"] > 0
+    assert isinstance(result["agreement"], float) and 0.0 <= result["agreement"] <= 1.0
+    assert result["trials"] == 1 * 1 * 6 * 2 * 2

@@ -1,0 +1,81 @@
+"""The demo entry point (plan, execute, save the episode) and the planning benchmark."""
+
+import json
+
+import pytest
+
+from grop_drake import demo
+
+
+def _tiny_checkpoint(folder):
+    """A real (tiny, 1-epoch) FCN trained on the synthetic dataset."""
+    from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
+    from grop_drake.learning.checkpoint import save_checkpoint
+    from grop_drake.learning.config import ModelConfig, TrainConfig
+    from grop_drake.learning.synthetic import SyntheticConfig, make_synthetic_dataset
+    from grop_drake.learning.train import train
+
+    data = make_synthetic_dataset(folder / "data", SyntheticConfig(num_envs=3, tasks_per_env=2))
+    run = train(data, None, ModelConfig(width=4), TrainConfig(epochs=1, batch_size=4),
+                progress=False)
+    return save_checkpoint(folder / "fcn.pt", run.model, run.model_config, None, None, {},
+                           image_geometry=TopDownImageGeometry(), label_grid=LabelGrid())
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    return _tiny_checkpoint(tmp_path_factory.mktemp("fcn"))
+
+
+def test_demo_plans_executes_and_writes_the_episode(checkpoint, tmp_path, capsys):
+    out = tmp_path / "demo"
+    assert demo.main(["--checkpoint", str(checkpoint), "--out", str(out), "--seed", "1"]) == 0
+    text = capsys.readouterr().out
+    assert "48 task plans (grop); top 10:" in text
+    assert "rank  plan       F        C        U" in text
+    assert "completion" in text and "ExecutionResult(grop" in text
+    html = (out / "episode.html").read_text()
+    assert len(html) > 100_000 and "animation" in html.lower()
+    assert (out / "episode.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["num_plans"] == 48 and summary["method"] == "grop"
+    assert set(summary["seats"]) == {"t1", "t2", "t3"}
+    assert summary["completion_rate"] == pytest.approx(
+        sum(summary["seats"].values()) / 3)
+    # Same seed, same outcome.
+    again = tmp_path / "again"
+    assert demo.main(["--checkpoint", str(checkpoint), "--out", str(again), "--seed", "1",
+                      "--no_html"]) == 0
+    assert json.loads((again / "summary.json").read_text())["best"] == summary["best"]
+
+
+def test_demo_reports_a_missing_or_corrupt_checkpoint(tmp_path, capsys):
+    assert demo.main(["--checkpoint", str(tmp_path / "nope.pt"), "--out",
+                      str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "checkpoint not found" in err and "nope.pt" in err
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"\x00" * 64)
+    assert demo.main(["--checkpoint", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "cannot load checkpoint" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_demo_help_documents_the_defaults(capsys):
+    with pytest.raises(SystemExit):
+        demo.main(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "default: demo_out" in text and "fcn_small.pt" in text
+    assert "--scenario_file" in text and "--seed" in text
+
+
+def test_bench_planning_json(checkpoint, capsys):
+    from experiments import bench_planning
+
+    assert bench_planning.main(["--checkpoint", str(checkpoint), "--repeats", "1",
+                                "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert set(summary["median_s"]) == {"grop", "petlon", "dvh", "satisficing",
+                                        "fcn_planning"}
+    assert all(v > 0 for v in summary["median_s"].values())
+    assert summary["num_plans"] == 48

@@ -1,0 +1,340 @@
+"""Tests of grop_drake.learning: data, models, training, checkpoints, evaluation, CLIs."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+
+import numpy as np
+import pytest
+import torch
+
+from grop_drake.feasibility import Heatmap
+from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry, bilinear_sample
+from grop_drake.learning.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from grop_drake.learning.config import ModelConfig, TrainConfig, default_model_config
+from grop_drake.learning.data import (
+    DatasetReadError,
+    dense_targets,
+    flip_batch,
+    infer_geometry,
+    manifest_sha256,
+    read_shards,
+    sample_at_uv,
+    split_by_environment,
+)
+from grop_drake.learning.evaluate import evaluate, expected_calibration_error
+from grop_drake.learning.models import MODELS, build_model, count_parameters
+from grop_drake.learning.synthetic import SyntheticConfig, make_synthetic_dataset
+from grop_drake.learning.train import torch_determinism, train, training_loss
+
+TINY = ModelConfig(name="fcn_small", width=4)
+FAST = TrainConfig(epochs=3, patience=5, seed=0, num_threads=1)
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("syn")
+    data = make_synthetic_dataset(root / "data", SyntheticConfig(num_envs=6, tasks_per_env=3,
+                                                                 trials=5))
+    mc = make_synthetic_dataset(root / "mc", SyntheticConfig(num_envs=6, tasks_per_env=3,
+                                                             trials=100, label_seed=9))
+    return data, mc
+
+
+@pytest.fixture(scope="module")
+def trained(dataset, tmp_path_factory):
+    run = tmp_path_factory.mktemp("run")
+    return train(dataset[0], run, TINY, FAST, progress=False), run
+
+
+# ---------------------------------------------------------------------------------- data
+def test_read_shards_dir_and_paths(dataset):
+    data, _ = dataset
+    a = read_shards(data, verify=True)
+    assert a["image"].shape == (18, 32, 64, 3) and a["image"].dtype == np.uint8
+    assert a["label"].shape == (18, 8, 24) and a["label_uv"].shape == (18, 8, 24, 2)
+    files = [data / e["file"] for e in json.loads((data / "manifest.json").read_text())["shards"]]
+    b = read_shards(files[:4])
+    np.testing.assert_array_equal(b["label"], a["label"][:4])
+    assert len(manifest_sha256(data)) == 64
+    geometry, grid = infer_geometry(a)
+    assert geometry == TopDownImageGeometry() and grid == LabelGrid()
+
+
+def test_read_shards_errors(dataset, tmp_path):
+    data, _ = dataset
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, image=np.zeros((32, 64, 3), np.uint8))
+    with pytest.raises(DatasetReadError, match="missing key 'label'"):
+        read_shards([bad])
+    trunc = tmp_path / "trunc.npz"
+    trunc.write_bytes((data / "task_00000.npz").read_bytes()[:100])
+    with pytest.raises(DatasetReadError, match="trunc.npz"):
+        read_shards([trunc])
+    with pytest.raises(DatasetReadError, match="manifest"):
+        read_shards(tmp_path)
+
+
+def test_split_by_environment():
+    env = np.repeat(np.arange(20), 3)
+    s = split_by_environment(env, 0.15, 0.15, seed=3)
+    sets = [set(s[k]) for k in ("train", "val", "test")]
+    assert set().union(*sets) == set(range(20))
+    assert sum(len(x) for x in sets) == 20 and len(s["test"]) == 3 and len(s["val"]) == 3
+    assert s == split_by_environment(env, 0.15, 0.15, seed=3)
+    assert s != split_by_environment(env, 0.15, 0.15, seed=4)
+    with pytest.raises(ValueError):
+        split_by_environment(np.array([0, 1]), 0.5, 0.5, 0)
+
+
+def test_sample_at_uv_matches_numpy_bilinear():
+    rng = np.random.default_rng(0)
+    dense = rng.uniform(size=(2, 1, 32, 64))
+    uv = rng.uniform(-2, 66, size=(2, 5, 7, 2))
+    uv[..., 1] = rng.uniform(-2, 34, size=(2, 5, 7))
+    got = sample_at_uv(torch.tensor(dense), torch.tensor(uv)).numpy()
+    for i in range(2):
+        np.testing.assert_allclose(got[i], bilinear_sample(dense[i, 0], uv[i]), atol=1e-9)
+
+
+def test_flip_batch_is_label_consistent(dataset):
+    a = read_shards(dataset[0])
+    image = torch.from_numpy(a["image"][:4])
+    label = torch.from_numpy(a["label"][:4])
+    uv = torch.from_numpy(a["label_uv"][:4])
+    # A "model" that reads the image: sampling it at the cells must commute with the flip.
+    before = sample_at_uv(image[..., :1].permute(0, 3, 1, 2).double(), uv.double())
+    for rows, cols in [(torch.tensor([True, False, True, True]), None),
+                       (None, torch.tensor([True, True, False, True]))]:
+        img2, lab2, uv2 = flip_batch(image, label, uv, rows, cols)
+        after = sample_at_uv(img2[..., :1].permute(0, 3, 1, 2).double(), uv2.double())
+        mask = rows if rows is not None else cols
+        dim = 1 if rows is not None else 2
+        for i in range(4):
+            exp_lab = label[i].flip(dim - 1) if mask[i] else label[i]
+            exp_val = before[i].flip(dim - 1) if mask[i] else before[i]
+            torch.testing.assert_close(lab2[i], exp_lab)
+            torch.testing.assert_close(after[i], exp_val)
+        # The default grid is symmetric: the flipped cells have the original coordinates.
+        torch.testing.assert_close(uv2, uv)
+
+
+def test_dense_targets_match_grid_heatmap(dataset):
+    a = read_shards(dataset[0])
+    geometry, grid = infer_geometry(a)
+    target, inside, footprint = dense_targets(torch.from_numpy(a["label"][:2]),
+                                              torch.from_numpy(a["label_uv"][:2]), 32, 64)
+    h = Heatmap.from_label_grid(a["label"][0], grid, geometry, a["target"][0])
+    expected = h.fea_m(geometry.pixel_centers_world(a["target"][0]))
+    ins = inside[0, 0].numpy()
+    np.testing.assert_allclose(target[0, 0].numpy()[ins], expected[ins], atol=1e-6)
+    assert ins[:, :8].sum() == 0 and ins[:, 8:56].all()  # grid spans u in [8, 56]
+    # Cells at v = 2 + 4 r read rows 4r+1, 4r+2; all columns of the grid are read.
+    rows_read = footprint[0, 0].numpy().any(1)
+    np.testing.assert_array_equal(np.flatnonzero(rows_read),
+                                  sorted([4 * r + 1 for r in range(8)] + [4 * r + 2
+                                                                          for r in range(8)]))
+
+
+# -------------------------------------------------------------------------------- models
+def test_models_shapes_inputs_and_registry():
+    x = torch.randint(0, 256, (2, 32, 64, 3), dtype=torch.uint8)
+    configs = [default_model_config("fcn_small"),
+               default_model_config("fcn_vgg16", width=4, fc_channels=16),
+               default_model_config("fcn_small", width=4, norm="group", coord_channels=False)]
+    for cfg in configs:
+        torch.manual_seed(0)
+        m = build_model(cfg).eval()
+        logits = m(x)
+        assert logits.shape == (2, 1, 32, 64)
+        p = m.predict(x)
+        assert p.shape == (2, 1, 32, 64) and float(p.min()) >= 0 and float(p.max()) <= 1
+        torch.testing.assert_close(m.predict(x.float()), p)  # float [0, 255] works too
+        rgba = torch.cat([x, torch.full((2, 32, 64, 1), 255, dtype=torch.uint8)], -1)
+        torch.testing.assert_close(m.predict(rgba), p)  # alpha is dropped
+        torch.testing.assert_close(m.predict(x[0].numpy()), p[:1])  # numpy (H, W, 3)
+    small = build_model(default_model_config("fcn_small"))
+    assert 10_000 <= count_parameters(small) <= 100_000
+    vgg = build_model(default_model_config("fcn_vgg16", width=4, fc_channels=8,
+                                           input_height=16, input_width=32))
+    assert vgg.num_pools == 4 and vgg(torch.zeros(1, 16, 32, 3)).shape == (1, 1, 16, 32)
+    assert set(MODELS) == {"fcn_small", "fcn_vgg16"}
+    with pytest.raises(KeyError, match="known"):
+        build_model(ModelConfig(name="nope"))
+
+
+def test_fcn_small_inference_time():
+    torch.manual_seed(0)
+    m = build_model(default_model_config("fcn_small")).eval()
+    x = torch.zeros(1, 32, 64, 3, dtype=torch.uint8)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with torch.inference_mode():
+            for _ in range(10):
+                m(x)
+            t0 = time.perf_counter()
+            for _ in range(20):
+                m(x)
+    finally:
+        torch.set_num_threads(threads)
+    ms = (time.perf_counter() - t0) / 20 * 1e3
+    assert ms < 20.0  # ~1.5 ms measured on the dev machine; loose for loaded CI machines
+
+
+def test_configs_round_trip():
+    for cfg in (default_model_config("fcn_vgg16"), TrainConfig(lr=3e-4, max_train_seconds=5)):
+        assert type(cfg).from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+    with pytest.raises(ValueError, match="unknown keys"):
+        TrainConfig.from_dict({"lrr": 1})
+    with pytest.raises(ValueError):
+        ModelConfig(norm="layer")
+
+
+def test_training_loss_terms():
+    torch.manual_seed(0)
+    logits = torch.randn(2, 1, 32, 64, requires_grad=True)
+    label = torch.rand(2, 8, 24)
+    uv = torch.from_numpy(LabelGrid().cell_uv(TopDownImageGeometry())).float().expand(2, -1, -1,
+                                                                                      -1)
+    base = training_loss(logits, label, uv)
+    full = training_loss(logits, label, uv, dense_weight=0.5, outside_weight=0.1)
+    assert float(full.detach()) > float(base.detach()) > 0
+    full.backward()
+    assert logits.grad[:, :, :, :8].abs().sum() > 0  # the outside prior reaches the border
+
+
+# ------------------------------------------------------------------------------ training
+def test_train_end_to_end_and_deterministic(dataset, trained, tmp_path):
+    result, run = trained
+    assert (run / "model.pt").is_file() and (run / "learning_curve.png").is_file()
+    log = json.loads((run / "train_log.json").read_text())
+    split = log["split"]
+    assert not set(split["train"]) & set(split["test"])
+    assert not set(split["train"]) & set(split["val"])
+    assert len(log["history"]) == 3
+    assert log["history"][-1]["train_loss"] < log["history"][0]["train_loss"]
+    assert log["dataset_manifest_sha256"] == manifest_sha256(dataset[0])
+    again = train(dataset[0], None, TINY, FAST, progress=False)
+    assert again.history == [{**h, "seconds": g["seconds"]} for h, g in
+                             zip(result.history, again.history, strict=True)]
+    for k, v in result.model.state_dict().items():
+        torch.testing.assert_close(again.model.state_dict()[k], v, rtol=0, atol=0)
+
+
+def test_torch_determinism_restores_state():
+    threads, det = torch.get_num_threads(), torch.are_deterministic_algorithms_enabled()
+    state = torch.random.get_rng_state()
+    with torch_determinism(5, 1):
+        assert torch.are_deterministic_algorithms_enabled() and torch.get_num_threads() == 1
+        torch.rand(3)
+    assert torch.get_num_threads() == threads
+    assert torch.are_deterministic_algorithms_enabled() == det
+    assert torch.equal(torch.random.get_rng_state(), state)
+
+
+# --------------------------------------------------------------------------- checkpoints
+def test_checkpoint_round_trip(trained, tmp_path):
+    result, run = trained
+    model, meta = load_checkpoint(run / "model.pt")
+    assert meta["model_config"] == result.model_config
+    assert meta["train_config"] == FAST
+    assert meta["split"] == result.split
+    assert meta["image_geometry"] == TopDownImageGeometry()
+    x = torch.randint(0, 256, (1, 32, 64, 3), dtype=torch.uint8)
+    torch.testing.assert_close(model.predict(x), result.model.predict(x))
+    assert not [p for p in run.iterdir() if ".tmp" in p.name]
+
+
+def test_checkpoint_errors(trained, tmp_path):
+    _, run = trained
+    good = (run / "model.pt").read_bytes()
+    (tmp_path / "trunc.pt").write_bytes(good[: len(good) // 2])
+    with pytest.raises(CheckpointError, match="corrupt, truncated"):
+        load_checkpoint(tmp_path / "trunc.pt")
+    (tmp_path / "junk.pt").write_bytes(os.urandom(256))
+    with pytest.raises(CheckpointError, match="junk.pt"):
+        load_checkpoint(tmp_path / "junk.pt")
+    with pytest.raises(CheckpointError, match="not found"):
+        load_checkpoint(tmp_path / "missing.pt")
+    payload = torch.load(run / "model.pt", weights_only=True)
+    for key in ("state_dict", "model_config"):
+        torch.save({k: v for k, v in payload.items() if k != key}, tmp_path / "nokey.pt")
+        with pytest.raises(CheckpointError, match=f"missing key '{key}'"):
+            load_checkpoint(tmp_path / "nokey.pt")
+    torch.save({**payload, "model_config": {**payload["model_config"], "name": "resnet"}},
+               tmp_path / "name.pt")
+    with pytest.raises(CheckpointError, match="unknown model name 'resnet'"):
+        load_checkpoint(tmp_path / "name.pt")
+    wide = build_model(ModelConfig(width=8))
+    save_checkpoint(tmp_path / "wide.pt", wide, TINY, None, None, {})
+    with pytest.raises(CheckpointError, match="shape mismatch"):
+        load_checkpoint(tmp_path / "wide.pt")
+    state = dict(payload["state_dict"])
+    state.pop(next(iter(state)))
+    torch.save({**payload, "state_dict": state}, tmp_path / "partial.pt")
+    with pytest.raises(CheckpointError, match="missing"):
+        load_checkpoint(tmp_path / "partial.pt")
+
+
+# ---------------------------------------------------------------------------- evaluation
+def test_evaluate_with_and_without_mc(dataset, trained, tmp_path):
+    data, mc = dataset
+    _, run = trained
+    m = evaluate(run / "model.pt", data, tmp_path / "eval", mc_data=mc, n_samples=16,
+                 num_examples=2, progress=False)
+    for key in ("mae_labels", "brier_labels", "mae_mc", "brier_mc", "ece_mc", "fea_t_mae",
+                "fea_t_mae_south", "fea_t_mae_north", "fea_t_mae_mc", "inference_ms"):
+        assert isinstance(m[key], float), key
+    assert m["mc_tasks_matched"] == m["num_test_tasks"] > 0
+    split = json.loads((run / "train_log.json").read_text())["split"]
+    assert m["test_envs"] == split["test"]
+    out = tmp_path / "eval"
+    assert json.loads((out / "metrics.json").read_text()) == m
+    assert (out / "reliability.png").is_file() and len(list((out / "examples").glob("*.png"))) == 2
+    rows = json.loads((out / "fea_t.json").read_text())
+    assert {r["side"] for r in rows} == {"south", "north"}
+    m2 = evaluate(run / "model.pt", data, None, progress=False, n_samples=8)
+    assert m2["mae_mc"] is None and m2["ece_mc"] is None and "no --mc_data" in m2["mc_note"]
+    assert m2["mae_labels"] == m["mae_labels"] and m2["fea_t_mae"] is not None
+
+
+def test_ece():
+    pred = np.array([0.05, 0.15, 0.95, 0.9])
+    assert expected_calibration_error(pred, pred) == pytest.approx(0.0)
+    assert expected_calibration_error(np.full(4, 0.8), np.full(4, 0.5)) == pytest.approx(0.3)
+
+
+# ---------------------------------------------------------------------------------- CLIs
+def test_experiment_clis(dataset, tmp_path, capsys):
+    from experiments import bench_fcn, evaluate_fcn, train_fcn
+
+    data, mc = dataset
+    assert train_fcn.main(["--data", str(data), "--out", str(tmp_path / "run"), "--width", "4",
+                           "--epochs", "1", "--num_threads", "1", "--no_progress"]) == 0
+    assert (tmp_path / "run" / "model.pt").is_file()
+    assert evaluate_fcn.main(["--checkpoint", str(tmp_path / "run" / "model.pt"), "--data",
+                              str(data), "--out", str(tmp_path / "ev"), "--num_examples", "1",
+                              "--n_samples", "8", "--no_progress"]) == 0
+    assert "no --mc_data" in capsys.readouterr().out
+    assert bench_fcn.main(["--models", "fcn_small", "--runs", "3", "--warmup", "1",
+                           "--json"]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert result["models"]["fcn_small"]["params"] > 0
+
+
+def test_train_without_validation_split_and_sha_check(dataset, tmp_path):
+    data, _ = dataset
+    cfg = TrainConfig(epochs=1, patience=2, val_fraction=0.0, test_fraction=0.2, num_threads=1)
+    result = train(read_shards(data), None, TINY, cfg, progress=False)
+    assert result.split["val"] == [] and result.log["monitor"] == "train_loss"
+    assert result.checkpoint is None and result.log["dataset"] is None
+    copy = tmp_path / "copy"
+    copy.mkdir()
+    for f in data.iterdir():
+        (copy / f.name).write_bytes(f.read_bytes())
+    (copy / "task_00001.npz").write_bytes((data / "task_00000.npz").read_bytes())
+    with pytest.raises(DatasetReadError, match="sha256 mismatch"):
+        read_shards(copy, verify=True)
