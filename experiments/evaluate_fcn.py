@@ -33,6 +33,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--num_examples", type=int, default=6)
     p.add_argument("--no_progress", action="store_true")
+    p.add_argument("--all_envs", action="store_true",
+                   help="--data is a held-out dataset (another --seed): use all its environments")
     return p
 
 
@@ -40,6 +42,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point."""
     args = build_parser().parse_args(argv)
     metrics = evaluate(args.checkpoint, args.data, args.out, mc_data=args.mc_data,
+                       environments="all" if args.all_envs else "test",
                        side_split_y=args.side_split_y, n_samples=args.n_samples,
                        seed=args.seed, num_examples=args.num_examples,
                        progress=not args.no_progress)

@@ -38,8 +38,8 @@ class EnvironmentParams:
     ``edge_gap_range``, along-edge offset within +-``along_jitter``, yaw within +-``yaw_jitter``.
     """
 
-    min_chairs: int = 6
-    max_chairs: int = 16
+    min_chairs: int = 3
+    max_chairs: int = 10
     seat_pitch: float = 0.6
     edge_gap_range: list[float] = field(default_factory=lambda: [0.25, 0.75])
     along_jitter: float = 0.06

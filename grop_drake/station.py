@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from pydrake.common import Parallelism
 from pydrake.multibody.parsing import ProcessModelDirectives
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
@@ -81,6 +82,8 @@ def MakeCollisionChecker(model: PlanningModel, edge_step_size: float = 0.05):
         edge_step_size=edge_step_size,
         env_collision_padding=0.0,
         self_collision_padding=0.0,
+        # One context: our workers are processes; more only logs and allocates.
+        implicit_context_parallelism=Parallelism(1),
     )
 
 

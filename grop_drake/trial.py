@@ -143,7 +143,7 @@ class TrialWorld:
                                                      arm_base.body_frame())
         start = scenario.robot_start if start is None else start
         self.start = self.occupancy.check_pose(start)
-        self._reference_ik = None
+        self._goal_cache: dict[tuple[bytes, bytes], tuple[bool, float]] = {}
 
     def __repr__(self) -> str:
         return f"TrialWorld({self.environment!r}, {self.occupancy!r})"
@@ -160,9 +160,18 @@ class TrialWorld:
             return False
         return bool(self.checker.CheckConfigCollisionFree(self.q_full(base_pose)))
 
-    def goal_status(self, goal: np.ndarray) -> bool:
-        """True if the goal pose is free and reachable from the start."""
-        return self.base_free(goal) and self.navigator.reachable(self.start, goal)
+    def goal_check(self, start: np.ndarray, goal: np.ndarray) -> tuple[bool, float]:
+        """(goal pose collision-free, path length start -> goal), cached per (start, goal):
+        the N trials of a label cell share the goal."""
+        key = (start.tobytes(), goal.tobytes())
+        hit = self._goal_cache.get(key)
+        if hit is None:
+            free = self.base_free(goal)
+            hit = (free, self.navigator.distance(start, goal) if free else math.inf)
+            if len(self._goal_cache) >= 4096:
+                self._goal_cache.clear()
+            self._goal_cache[key] = hit
+        return hit
 
 
 def _noisy_landing(goal: np.ndarray, scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
@@ -221,13 +230,12 @@ def RunTrial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
         raise NavigationError(f"goal must be [x, y, theta], got {goal}")
     start = world.start if start is None else world.occupancy.check_pose(start)
     mode = ik_mode or world.scenario.manipulation.ik_mode
-    rng = np.random.default_rng(np.random.SeedSequence(
-        list(seed) if isinstance(seed, tuple | list) else int(seed)))
+    key = [int(v) for v in seed] if isinstance(seed, tuple | list) else [int(seed)]
+    # SeedSequence ignores trailing zeros; the length and a tag keep (a, b) != (a, b, 0).
+    rng = np.random.default_rng(np.random.SeedSequence([*key, len(key), 0x7B1A1]))
 
-    if not world.base_free(goal):
-        return TrialOutcome(False, FailureReason.NAVIGATION_BLOCKED, goal, goal.copy())
-    distance = world.navigator.distance(start, goal)
-    if not math.isfinite(distance):
+    free, distance = world.goal_check(start, goal)
+    if not free or not math.isfinite(distance):
         return TrialOutcome(False, FailureReason.NAVIGATION_BLOCKED, goal, goal.copy())
     base_path = None
     if record_path:
@@ -297,7 +305,12 @@ def _FastPlacement(world: TrialWorld, target, landed, X_W0, rng):
             break
     if not any_ik or not free_pairs:
         return FailureReason.UNREACHABLE
-    # Cheap paths on every IK branch first; RRT-Connect only on the preferred branch.
+    return _MotionStage(world, free_pairs, rng)
+
+
+def _MotionStage(world: TrialWorld, free_pairs, rng):
+    """Shared by both IK modes: cheap paths on every IK branch first (ordered by distance to
+    the carry pose), then RRT-Connect only on the preferred branch."""
     for p_W, q, q_pre in free_pairs:
         waypoints = _finish(world, q, q_pre, rng, simple_only=True)
         if waypoints is not None:
@@ -310,7 +323,11 @@ def _FastPlacement(world: TrialWorld, target, landed, X_W0, rng):
 
 
 def _ReferencePlacement(world: TrialWorld, target, landed, X_W0, rng):
-    """Drake numerical IK only (with a collision constraint): the trusted reference."""
+    """Drake numerical IK only (with a collision constraint): the trusted reference.
+
+    Each seed is solved separately, so several IK branches can be found (the fast path
+    enumerates all 8 in closed form); the motion stage is the same as the fast path's.
+    """
     from grop_drake.manipulation.drake_ik import SolveTopDownIkDrake
 
     man = world.scenario.manipulation
@@ -318,25 +335,31 @@ def _ReferencePlacement(world: TrialWorld, target, landed, X_W0, rng):
     seeds = [world.q_full(landed, q) for q in _ReferenceSeeds(X_W0, target)]
     arm = world.arm_indices
     for p_W, _ in _placement_candidates(world, target, X_W0):
-        q_full = SolveTopDownIkDrake(world.plant, world.plant_context, world.tcp_frame, p_W,
-                                     seeds, min_distance=1e-4, fixed_positions=q_base,
-                                     arm_q_indices=arm)
-        if q_full is None:
-            continue
-        q = q_full[arm]
-        pre_full = SolveTopDownIkDrake(
-            world.plant, world.plant_context, world.tcp_frame,
-            p_W + (0.0, 0.0, man.approach_height), [q_full], min_distance=1e-4,
-            fixed_positions=q_base, arm_q_indices=arm)
-        if pre_full is None:
-            continue
-        q_pre = pre_full[arm]
-        if not (world.motion.config_free(q) and world.motion.config_free(q_pre)):
-            continue
-        waypoints = _finish(world, q, q_pre, rng)
-        if waypoints is not None:
-            return p_W, waypoints
-        return FailureReason.NO_MOTION
+        found = []
+        for seed in seeds:
+            q_full = SolveTopDownIkDrake(world.plant, world.plant_context, world.tcp_frame,
+                                         p_W, [seed], min_distance=1e-4,
+                                         fixed_positions=q_base, arm_q_indices=arm)
+            if q_full is None:
+                continue
+            q = ur5e_ik.select_solutions(q_full[arm][None, :], Q_CARRY)
+            if len(q) == 0 or any(np.max(np.abs(q[0] - f)) < 1e-3 for f in found):
+                continue
+            found.append(q[0])
+        pairs = []
+        for q in found:
+            pre_full = SolveTopDownIkDrake(
+                world.plant, world.plant_context, world.tcp_frame,
+                p_W + (0.0, 0.0, man.approach_height), [world.q_full(landed, q)],
+                min_distance=1e-4, fixed_positions=q_base, arm_q_indices=arm)
+            if pre_full is None:
+                continue
+            q_pre = pre_full[arm]
+            if world.motion.config_free(q) and world.motion.config_free(q_pre):
+                pairs.append((p_W, q, q_pre))
+        if pairs:
+            pairs.sort(key=lambda pair: float(np.sum((pair[1] - Q_CARRY) ** 2)))
+            return _MotionStage(world, pairs, rng)
     return FailureReason.UNREACHABLE
 
 

@@ -2,25 +2,21 @@
 
 from __future__ import annotations
 
-import os
+import numpy as np
+import pytest
+import torch
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource
+from pydrake.systems.sensors import ImageRgba8U
 
-os.environ["DRAKE_ALLOW_NETWORK"] = "meshcat"
-
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-import torch  # noqa: E402
-from pydrake.common.value import AbstractValue  # noqa: E402
-from pydrake.systems.analysis import Simulator  # noqa: E402
-from pydrake.systems.framework import DiagramBuilder  # noqa: E402
-from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource  # noqa: E402
-from pydrake.systems.sensors import ImageRgba8U  # noqa: E402
-
-from grop_drake.feasibility import Heatmap  # noqa: E402
-from grop_drake.image_geometry import TopDownImageGeometry  # noqa: E402
-from grop_drake.learning.checkpoint import save_checkpoint  # noqa: E402
-from grop_drake.learning.config import ModelConfig  # noqa: E402
-from grop_drake.learning.models import build_model  # noqa: E402
-from grop_drake.systems.feasibility_predictor import FeasibilityPredictor  # noqa: E402
+from grop_drake.feasibility import Heatmap
+from grop_drake.image_geometry import TopDownImageGeometry
+from grop_drake.learning.checkpoint import save_checkpoint
+from grop_drake.learning.config import ModelConfig
+from grop_drake.learning.models import build_model
+from grop_drake.systems.feasibility_predictor import FeasibilityPredictor
 
 CFG = ModelConfig(name="fcn_small", width=4)
 

@@ -1,22 +1,20 @@
 """Every shipped model parses strictly, offline, and has the frames/bodies other code relies on."""
 
-import os
 
 # Drake 1.51 (pip wheel): with "package_map" NOT allowed, every default PackageMap (so every
 # Parser) throws at construction, because the built-in ``drake_models`` remote has no local
 # fallback. Allowing "package_map" only permits *lazy* downloads; none happen because no model
 # uses ``package://drake_models`` (checked below).
-os.environ["DRAKE_ALLOW_NETWORK"] = "meshcat:package_map"
 
-from pathlib import Path  # noqa: E402
+from pathlib import Path
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-from pydrake.geometry import Capsule, Cylinder, Sphere  # noqa: E402
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph  # noqa: E402
-from pydrake.systems.framework import DiagramBuilder  # noqa: E402
+import numpy as np
+import pytest
+from pydrake.geometry import Capsule, Cylinder, Sphere
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
+from pydrake.systems.framework import DiagramBuilder
 
-from grop_drake.models import MODELS_DIR, MakeParser  # noqa: E402
+from grop_drake.models import MODELS_DIR, MakeParser
 
 SDF_FILES = sorted(MODELS_DIR.glob("*.sdf"))
 DMD_FILES = sorted(MODELS_DIR.glob("*.dmd.yaml"))

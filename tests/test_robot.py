@@ -1,20 +1,18 @@
 """Tests of the mobile manipulator model (grop_drake.robot + models/sdf/robot.dmd.yaml)."""
 
-import os
 
 # See tests/test_models.py: "package_map" must be allowed for Drake 1.51 to construct a Parser
 # at all; no model downloads anything (no package://drake_models URIs).
-os.environ["DRAKE_ALLOW_NETWORK"] = "meshcat:package_map"
 
-import itertools  # noqa: E402
+import itertools
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-from pydrake.math import RigidTransform, RotationMatrix  # noqa: E402
-from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker  # noqa: E402
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 
-from grop_drake.manipulation import ur5e_dh  # noqa: E402
-from grop_drake.robot import (  # noqa: E402
+from grop_drake.manipulation import ur5e_dh
+from grop_drake.robot import (
     ARM_BASE_BODY,
     BASE_BODY,
     BASE_HALF_EXTENTS,

@@ -11,11 +11,11 @@ from grop_drake.dataset.collect import (
     DatasetTarget,
     EnvironmentSeed,
     GroundTruthHeatmap,
-    Heatmap,
     PrepareCollection,
     RunCollection,
     TargetSeed,
     TaskSeedKey,
+    TrialHeatmap,
 )
 from grop_drake.dataset.store import (
     FORMAT,
@@ -42,7 +42,7 @@ __all__ = [
     "DatasetTarget",
     "EnvironmentSeed",
     "GroundTruthHeatmap",
-    "Heatmap",
+    "TrialHeatmap",
     "LoadDataset",
     "PrepareCollection",
     "ReadShard",

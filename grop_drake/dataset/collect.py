@@ -136,7 +136,7 @@ def ScenarioLabelGrid(scenario: Scenario, grid: tuple[int, int] | None = None) -
 # Heatmaps.
 
 @dataclass(frozen=True)
-class Heatmap:
+class TrialHeatmap:
     """Outcomes of N trials at every cell of a label grid around one target (plain arrays).
 
     Attributes:
@@ -162,14 +162,14 @@ class Heatmap:
         return int(self.trial_success.shape[2])
 
     @staticmethod
-    def concat(parts: Sequence[Heatmap]) -> Heatmap:
+    def concat(parts: Sequence[TrialHeatmap]) -> TrialHeatmap:
         """Stacks row blocks (in order) into one heatmap."""
-        return Heatmap(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
-                          for f in dataclasses.fields(Heatmap)})
+        return TrialHeatmap(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
+                          for f in dataclasses.fields(TrialHeatmap)})
 
 
 def ComputeHeatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, trials: int,
-                   seed_key: Sequence[int], rows: Iterable[int] | None = None) -> Heatmap:
+                   seed_key: Sequence[int], rows: Iterable[int] | None = None) -> TrialHeatmap:
     """Runs ``trials`` trials at every cell (or at the given grid rows only).
 
     Cell ``(r, c)``'s goal is its centre, facing the target; trial ``k`` is seeded with
@@ -215,7 +215,7 @@ def ComputeHeatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, trial
                 reason[i, c, k] = int(outcome.reason)
                 landed[i, c, k] = outcome.landed
     successes = success.sum(axis=2).astype(np.int16)
-    return Heatmap(label=(successes / np.float32(trials)).astype(np.float32),
+    return TrialHeatmap(label=(successes / np.float32(trials)).astype(np.float32),
                    successes=successes, trial_success=success, trial_reason=reason,
                    trial_landed=landed, goal_theta=theta, cell_xy=cells.astype(np.float32))
 
@@ -252,7 +252,7 @@ class WorkUnit:
 class UnitResult:
     """What a worker sends back: the heatmap, the image if asked, and resource use."""
 
-    heatmap: Heatmap
+    heatmap: TrialHeatmap
     image: np.ndarray | None
     pid: int
     peak_rss_mib: float
@@ -286,7 +286,7 @@ def _GridTuple(grid: LabelGrid) -> tuple[int, int, float, float]:
 def GroundTruthHeatmap(scenario: Scenario, environment: Environment, target: np.ndarray,
                        trials: int, grid: LabelGrid | LabelGridParams | None = None,
                        seed: int | Sequence[int] = 0, *,
-                       executor: futures.Executor | None = None, lanes: int = 1) -> Heatmap:
+                       executor: futures.Executor | None = None, lanes: int = 1) -> TrialHeatmap:
     """Dense ground truth: ``trials`` trials at every cell of any grid around ``target``.
 
     Uses the same trial machinery as dataset collection. Passing a dataset task's
@@ -306,7 +306,7 @@ def GroundTruthHeatmap(scenario: Scenario, environment: Environment, target: np.
         lanes: Units in flight (the executor's worker count).
 
     Returns:
-        The Heatmap.
+        The TrialHeatmap.
     """
     if grid is None:
         grid = ScenarioLabelGrid(scenario)
@@ -324,10 +324,10 @@ def GroundTruthHeatmap(scenario: Scenario, environment: Environment, target: np.
                               key)
     units = [WorkUnit(scenario_yaml, env_json, tuple(map(float, target)), _GridTuple(grid),
                       int(trials), key, rows=(r,)) for r in range(grid.rows)]
-    parts: list[Heatmap | None] = [None] * len(units)
+    parts: list[TrialHeatmap | None] = [None] * len(units)
     for index, result in MapGrouped(executor, RunUnit, units, lanes=lanes):
         parts[index] = result.heatmap
-    return Heatmap.concat(parts)
+    return TrialHeatmap.concat(parts)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -212,8 +212,9 @@ def _match_mc(arrays: dict[str, np.ndarray], mc: dict[str, np.ndarray]) -> np.nd
 def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
              data: str | Path, out_dir: str | Path | None, *, mc_data: str | Path | None = None,
              side_split_y: float = 0.0, n_samples: int = 64, seed: int = 0,
-             num_examples: int = 6, progress: bool = True) -> dict[str, Any]:
-    """Evaluates a checkpoint on the test environments recorded in it.
+             num_examples: int = 6, progress: bool = True,
+             environments: str = "test") -> dict[str, Any]:
+    """Evaluates a checkpoint on the test environments recorded in it (or on a held-out set).
 
     Args:
         checkpoint: A checkpoint path or a loaded ``(model, meta)`` pair.
@@ -227,6 +228,9 @@ def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
         seed: Seeds the Eq. 4 samplers.
         num_examples: Number of example figures.
         progress: Show a progress bar.
+        environments: ``test`` (the checkpoint's test split of ``data``) or ``all`` (every
+            environment of ``data``, a held-out dataset collected with another seed; it must
+            not be the training dataset).
 
     Returns:
         The metrics dict (also written to ``metrics.json``).
@@ -238,7 +242,17 @@ def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
     if meta.get("image_geometry") is not None and meta["image_geometry"] != geometry:
         raise ValueError(f"data geometry {geometry} != checkpoint's {meta['image_geometry']}")
     split = meta.get("split")
-    if split and split.get("test"):
+    if environments not in ("test", "all"):
+        raise ValueError(f"environments must be 'test' or 'all', got {environments!r}")
+    if environments == "all":
+        from grop_drake.learning.data import manifest_sha256
+
+        if manifest_sha256(data) == meta.get("dataset_manifest_sha256"):
+            raise ValueError(f"{data} is the checkpoint's training dataset: evaluate its test "
+                             "split (environments='test') or pass a held-out dataset")
+        envs = sorted(int(e) for e in np.unique(arrays["env_index"]))
+        split_note = "all environments of a held-out dataset"
+    elif split and split.get("test"):
         envs, split_note = list(split["test"]), "checkpoint test split"
     else:
         envs, split_note = sorted(int(e) for e in np.unique(arrays["env_index"])), \

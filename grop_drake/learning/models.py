@@ -113,17 +113,29 @@ class FeasibilityNet(nn.Module):
         raise NotImplementedError
 
     @torch.no_grad()
-    def predict(self, images: np.ndarray | torch.Tensor) -> torch.Tensor:
+    def predict(self, images: np.ndarray | torch.Tensor,
+                num_threads: int | None = 1) -> torch.Tensor:
         """The heatmaps ``sigmoid(logits)`` in [0, 1], ``(B, 1, H, W)`` (no grad, eval mode).
+
+        Args:
+            images: Raw channels-last images.
+            num_threads: torch intra-op threads for this call (None: leave as is). One thread
+                is fastest for these small images, and two threads on a busy 2-core machine
+                were measured 100x slower; the caller's setting is restored.
 
         The module's train/eval mode is restored afterwards.
         """
         was_training = self.training
+        threads = torch.get_num_threads()
+        if num_threads is not None:
+            torch.set_num_threads(int(num_threads))
         self.eval()
         try:
-            return torch.sigmoid(self(images_to_tensor(images)))
+            with torch.inference_mode():
+                return torch.sigmoid(self(images_to_tensor(images)))
         finally:
             self.train(was_training)
+            torch.set_num_threads(threads)
 
 
 class FcnSmall(FeasibilityNet):

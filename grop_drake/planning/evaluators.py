@@ -184,15 +184,7 @@ class FcnEvaluator(_Cached):
 
     def predict(self, image: np.ndarray) -> np.ndarray:
         """The dense heatmap values Psi(IM) of one image, (H, W) float."""
-        import torch
-
-        threads = torch.get_num_threads()
-        if self.num_threads is not None:
-            torch.set_num_threads(int(self.num_threads))
-        try:
-            return self.model.predict(image)[0, 0].numpy().astype(float)
-        finally:
-            torch.set_num_threads(threads)
+        return self.model.predict(image, self.num_threads)[0, 0].numpy().astype(float)
 
     def _compute(self, target: np.ndarray) -> Heatmap:
         return Heatmap(self.predict(self.image(target)), self.image_geometry, target)

@@ -1,0 +1,75 @@
+"""How Ψ's accuracy grows with the amount of data (issue 4, "beyond the paper").
+
+Trains one model per training dataset (e.g. 100 / 300 / 1,000 tasks, 5 or 20 trials per cell)
+with the same configuration and seed, and evaluates every model on the same held-out dataset
+(environments collected with another ``--seed``) against its labels and against a dense
+Monte-Carlo ground truth of the same tasks::
+
+    python -m experiments.fcn_data_scaling --train data/train_n100 data/train_n300 \\
+        --eval data/eval_s1000 --mc data/eval_s1000_mc --out runs/scaling
+
+Writes ``results.json`` (one entry per training set: tasks, trials per cell, training
+seconds, best epoch and the held-out metrics) and ``results.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+
+def main(argv: list[str] | None = None) -> int:
+    from grop_drake.learning.config import TrainConfig, default_model_config
+    from grop_drake.learning.data import read_manifest
+    from grop_drake.learning.evaluate import evaluate
+    from grop_drake.learning.train import train
+
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--train", nargs="+", required=True, help="training dataset dirs")
+    parser.add_argument("--eval", required=True, help="held-out dataset (another --seed)")
+    parser.add_argument("--mc", default=None, help="dense ground truth of the --eval tasks")
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--model", default="fcn_small")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--epochs", type=int, default=40)
+    args = parser.parse_args(argv)
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for data in args.train:
+        name = Path(data).name
+        params = read_manifest(data)["params"]
+        run = out / name
+        start = time.perf_counter()
+        result = train(data, run, default_model_config(args.model),
+                       TrainConfig(seed=args.seed, epochs=args.epochs), progress=False)
+        seconds = time.perf_counter() - start
+        metrics = evaluate(result.checkpoint, args.eval, run / "eval", mc_data=args.mc,
+                           environments="all", progress=False)
+        rows.append({"dataset": name,
+                     "tasks": params["num_envs"] * params["tasks_per_env"],
+                     "trials_per_cell": params["trials"], "train_s": round(seconds, 1),
+                     "best_epoch": result.best_epoch, "checkpoint": str(result.checkpoint),
+                     **{k: metrics.get(k) for k in ("mae_labels", "mae_mc", "brier_mc",
+                                                    "ece_mc", "fea_t_mae", "fea_t_mae_mc")}})
+        print(json.dumps(rows[-1]))
+    (out / "results.json").write_text(json.dumps({"model": args.model, "eval": args.eval,
+                                                  "mc": args.mc, "runs": rows}, indent=2))
+    keys = ["dataset", "tasks", "trials_per_cell", "train_s", "best_epoch", "mae_labels",
+            "mae_mc", "brier_mc", "ece_mc", "fea_t_mae", "fea_t_mae_mc"]
+    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    for r in rows:
+        lines.append("| " + " | ".join(
+            f"{r[k]:.4f}" if isinstance(r[k], float) and k not in ("train_s",) else str(r[k])
+            for k in keys) + " |")
+    (out / "results.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,308 @@
+"""Closed-loop GROP: re-capture, re-plan the remaining objects after every unload attempt.
+
+The paper's GROP plans once and executes p* open loop: a failed unload leaves its seat empty.
+:class:`ClosedLoopGrop` wraps any :class:`~grop_drake.planning.grop.Grop` planner in a
+sense-plan-act loop:
+
+1. Round 0 plans the whole task from the robot's start (exactly the open-loop plan when the
+   round-0 seed is the open-loop planner's seed) and executes its loads and its *first* unload.
+2. After every unload attempt, success or failure, the state is updated -- placed objects are
+   at their targets, the others still in the robot's hand (or on the loading table, with a
+   limited capacity) -- the top-down images are re-captured and the *remaining* objects are
+   re-planned from the robot's actual pose (its noisy landing): a new
+   :class:`~grop_drake.task_planning.planner.TaskDescription` with ``robot_start="start"``
+   bound to that pose, ``object_locations`` from the state and goals only for the objects
+   still to place. Again only the first unload of the new p* is executed.
+3. A failed object stays in the hand and keeps its goal: it may be retried ``max_retries``
+   times (default once), on either side, with a freshly sampled goal; after that its goal is
+   dropped (the seat stays empty and the object stays in the hand).
+4. Obstacle changes: ``changes[a]`` (after the ``a``-th unload attempt, 0-based) replaces the
+   true world *and* the evaluator (whose renderer sees the changed scene), so the images are
+   re-captured in the new scene and the next plans use the new heatmaps.
+
+Re-capturing in an unchanged scene renders the same image (the renderer is deterministic and
+the images show obstacles only, like the dataset's), so the evaluator's per-target heatmap
+cache is reused there; a change of scene comes with a new evaluator. Round ``r > 0`` plans
+with seed ``SeedSequence((REPLAN_TAG, seed, r))`` so that a retried side gets a new goal
+sample. Execution mirrors :func:`~grop_drake.planning.execution.ExecutePlan` (same landing
+and failure rules); the ``i``-th executed action pair (loads included, over all rounds) is
+seeded ``(exec_seed, i)``, so up to the first failure the landing noise is the open-loop
+run's.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from grop_drake.navigation import NavigationError
+from grop_drake.planning.evaluators import FeasibilityEvaluator
+from grop_drake.planning.execution import ExecutedAction, ExecutionResult
+from grop_drake.planning.grop import Grop, GropResult, PairScore
+from grop_drake.planning.locations import LocationGeometry
+from grop_drake.task_planning.planner import IN_HAND, Load, TaskDescription
+from grop_drake.trial import FailureReason, RunTrial, TrialWorld
+
+__all__ = ["REPLAN_TAG", "ClosedLoopGrop", "ClosedLoopResult", "ReplanRound"]
+
+REPLAN_TAG = 0x2E91A
+
+#: ``(seed, evaluator) -> Grop``: the planner of one round.
+PlannerFactory = Callable[[int, FeasibilityEvaluator], Grop]
+
+
+@dataclass(frozen=True, eq=False)
+class ReplanRound:
+    """One sense-plan-act round.
+
+    Attributes:
+        index: Round number (0 = the initial plan).
+        seed: The planner seed of this round.
+        result: The planning result (p* and its alternatives).
+        executed: The pairs executed in this round (loads, then one unload attempt).
+        start: The robot pose the round planned from.
+    """
+
+    index: int
+    seed: int
+    result: GropResult
+    executed: tuple[ExecutedAction, ...]
+    start: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class ClosedLoopResult:
+    """The outcome of a closed-loop run.
+
+    Attributes:
+        method: Reported name.
+        rounds: Every round, in order.
+        actions: Every executed pair, in order (loads and all unload attempts).
+        targets: The task's targets with a goal object.
+        velocity: Base speed for the execution time (m/s).
+    """
+
+    method: str
+    rounds: tuple[ReplanRound, ...]
+    actions: tuple[ExecutedAction, ...]
+    targets: tuple[str, ...]
+    velocity: float
+
+    @property
+    def unload_attempts(self) -> tuple[ExecutedAction, ...]:
+        return tuple(a for a in self.actions if a.is_unload)
+
+    @property
+    def seats(self) -> dict[str, bool]:
+        """Target -> whether some attempt set its seat."""
+        out = {t: False for t in self.targets}
+        for a in self.unload_attempts:
+            out[a.target_name] = out.get(a.target_name, False) or bool(a.success)
+        return out
+
+    @property
+    def completion_rate(self) -> float:
+        """Fraction of the targets whose seat is set (retries do not count twice)."""
+        seats = self.seats
+        return sum(seats.values()) / len(seats) if seats else 1.0
+
+    @property
+    def nav_distance(self) -> float:
+        return float(sum(a.nav_distance for a in self.actions))
+
+    @property
+    def arm_time(self) -> float:
+        return float(sum(a.arm_duration for a in self.actions))
+
+    @property
+    def total_time(self) -> float:
+        """Driven distance / velocity + arm time over every executed pair (s)."""
+        return self.nav_distance / self.velocity + self.arm_time
+
+    def execution(self) -> ExecutionResult:
+        """The executed pairs as an :class:`ExecutionResult` (for figures and replays; its
+        ``completion_rate`` counts attempts, use :attr:`completion_rate` instead)."""
+        return ExecutionResult(self.method, self.actions, self.velocity)
+
+    def __repr__(self) -> str:
+        done = sum(self.seats.values())
+        return (f"ClosedLoopResult({self.method}: {done}/{len(self.targets)} seats, "
+                f"{len(self.rounds)} rounds, {len(self.unload_attempts)} attempts, "
+                f"{self.nav_distance:.1f} m, {self.total_time:.1f} s)")
+
+
+class ClosedLoopGrop:
+    """GROP in a sense-plan-act loop (see the module docstring).
+
+    Args:
+        make_planner: ``(seed, evaluator) -> Grop``, the planner of one round (e.g.
+            ``lambda s, ev: MakePlanner("grop", ev, cost_model, s)``).
+        seed: Round 0's planner seed (use the open-loop planner's seed to share its p*).
+        max_retries: Extra attempts per failed object.
+        name: Reported method name.
+    """
+
+    def __init__(self, make_planner: PlannerFactory, seed: int, *, max_retries: int = 1,
+                 name: str = "grop_replan"):
+        if int(max_retries) < 0:
+            raise ValueError(f"max_retries must be >= 0, got {max_retries}")
+        self.make_planner = make_planner
+        self.seed = int(seed)
+        self.max_retries = int(max_retries)
+        self.name = name
+
+    def __repr__(self) -> str:
+        return f"ClosedLoopGrop({self.name}, seed={self.seed}, max_retries={self.max_retries})"
+
+    def round_seed(self, index: int) -> int:
+        """The planner seed of round ``index``."""
+        if index == 0:
+            return self.seed
+        return int(np.random.SeedSequence((REPLAN_TAG, self.seed, int(index)))
+                   .generate_state(1)[0])
+
+    def run(self, world: TrialWorld, evaluator: FeasibilityEvaluator, task: TaskDescription,
+            targets: Mapping[str, np.ndarray], exec_seed: int, *,
+            x_init: np.ndarray | None = None, velocity: float | None = None,
+            record_paths: bool = False,
+            changes: Mapping[int, tuple[TrialWorld, FeasibilityEvaluator]] | None = None,
+            ) -> ClosedLoopResult:
+        """Plans and executes ``task`` in closed loop.
+
+        Args:
+            world: The true world (its navigator and trial machinery).
+            evaluator: Psi in the current scene.
+            task: The task (objects on the loading table, goals = targets).
+            targets: Target name -> world position.
+            exec_seed: Execution seed; the i-th executed pair is seeded ``(exec_seed, i)``.
+            x_init: Robot start pose (default ``world.start``).
+            velocity: Base speed for the execution time (default: the scenario's).
+            record_paths: Record driven base paths (figures, replays).
+            changes: Attempt index -> (new world, new evaluator) after that attempt.
+
+        Returns:
+            The :class:`ClosedLoopResult`.
+        """
+        changes = dict(changes or {})
+        velocity = float(velocity if velocity is not None
+                         else world.scenario.navigation.velocity)
+        pose = np.array(world.start if x_init is None else world.occupancy.check_pose(x_init),
+                        dtype=float)
+        goals = {o: g for o, g in task.goals.items() if g != IN_HAND}
+        in_hand = {o for o, p in task.object_locations.items() if p == IN_HAND}
+        placed: dict[str, str] = {o: p for o, p in task.object_locations.items()
+                                  if p not in (IN_HAND,) and p in task.targets}
+        failures: dict[str, int] = {}
+        dropped: set[str] = set()
+        actions: list[ExecutedAction] = []
+        rounds: list[ReplanRound] = []
+        attempts = 0
+        max_rounds = len(task.objects) * (self.max_retries + 1) + 1
+        for index in range(max_rounds):
+            pending = {o: g for o, g in goals.items()
+                       if o not in dropped and placed.get(o) != g}
+            if not pending:
+                break
+            if index == 0:
+                description = task
+            else:
+                locations = {o: IN_HAND for o in in_hand}
+                locations.update({o: t for o, t in placed.items()})
+                for o, p in task.object_locations.items():
+                    if o not in locations and o not in in_hand and p not in (IN_HAND,):
+                        locations[o] = p
+                description = TaskDescription(
+                    objects=task.objects, goals=pending, targets=task.targets,
+                    sides=task.sides, loading_sides=task.loading_sides,
+                    object_locations=locations, robot_start="start", capacity=task.capacity,
+                    forbidden=task.forbidden)
+            seed = self.round_seed(index)
+            geometry = LocationGeometry(world, targets, x_init=pose)
+            result = self.make_planner(seed, evaluator).plan(description, geometry)
+            start_pose = pose.copy()
+            executed: list[ExecutedAction] = []
+            attempted = False
+            for ps in result.best_plan.pairs:
+                i = len(actions)
+                if isinstance(ps.pair.manipulate, Load):
+                    action, pose = _ExecuteLoad(world, ps, pose, i, record_paths)
+                    in_hand.add(ps.pair.manipulate.obj)
+                else:
+                    action, pose = _ExecuteUnload(world, ps, pose, (int(exec_seed), i), i,
+                                                  record_paths)
+                    attempted = True
+                    obj = ps.pair.manipulate.obj
+                    if action.success:
+                        placed[obj] = ps.pair.manipulate.target
+                        in_hand.discard(obj)
+                    else:
+                        failures[obj] = failures.get(obj, 0) + 1
+                        if failures[obj] > self.max_retries:
+                            dropped.add(obj)
+                actions.append(action)
+                executed.append(action)
+                if attempted:
+                    break
+            rounds.append(ReplanRound(index, seed, result, tuple(executed), start_pose))
+            if not attempted:
+                break
+            if attempts in changes:
+                world, evaluator = changes[attempts]
+            attempts += 1
+        return ClosedLoopResult(self.name, tuple(rounds), tuple(actions),
+                                tuple(sorted(set(goals.values()))), velocity)
+
+
+def _ExecuteLoad(world: TrialWorld, ps: PairScore, pose: np.ndarray, index: int,
+                 record_paths: bool) -> tuple[ExecutedAction, np.ndarray]:
+    """A load, as ExecutePlan does it: drive to the loading pose, land exactly, assume success."""
+    start = pose.copy()
+    distance, path = 0.0, None
+    if not ps.pair.navigate.is_stay:
+        distance = world.navigator.distance(start, ps.goal)
+        if record_paths:
+            p = world.navigator.plan(start, ps.goal)
+            path = None if p is None else p.waypoints
+        pose = np.array(ps.goal, dtype=float)
+    action = ExecutedAction(index=index, pair=ps.pair, target_name=None, target=None,
+                            predicted_feasibility=ps.feasibility,
+                            goal_feasibility=ps.goal_feasibility, predicted_cost=ps.cost,
+                            goal=ps.goal, start=start, landed=pose.copy(),
+                            end_pose=pose.copy(), success=True, reason="assumed",
+                            nav_distance=float(distance), arm_duration=ps.manip_cost,
+                            base_path=path)
+    return action, pose
+
+
+def _ExecuteUnload(world: TrialWorld, ps: PairScore, pose: np.ndarray, seed: tuple[int, int],
+                   index: int, record_paths: bool) -> tuple[ExecutedAction, np.ndarray]:
+    """One unload attempt with ExecutePlan's rules (noisy landing, where the robot ends up)."""
+    start = pose.copy()
+    common = dict(index=index, pair=ps.pair, target_name=ps.pair.manipulate.target,
+                  target=ps.target, predicted_feasibility=ps.feasibility,
+                  goal_feasibility=ps.goal_feasibility, predicted_cost=ps.cost, goal=ps.goal,
+                  start=start)
+    if ps.goal is None:
+        return ExecutedAction(**common, landed=start.copy(), end_pose=start.copy(),
+                              success=False, reason="no_goal", nav_distance=0.0,
+                              arm_duration=0.0), pose
+    try:
+        out = RunTrial(world, ps.target, ps.goal, seed, start=start, record_path=record_paths)
+    except NavigationError:
+        return ExecutedAction(**common, landed=start.copy(), end_pose=start.copy(),
+                              success=False, reason="navigation_blocked", nav_distance=0.0,
+                              arm_duration=0.0), pose
+    if out.reason == FailureReason.NAVIGATION_BLOCKED:
+        distance, path, landed = 0.0, None, start.copy()
+    else:
+        distance, path, landed = out.nav_distance, out.base_path, np.array(out.landed)
+        pose = np.array(ps.goal if out.reason == FailureReason.BASE_COLLISION else out.landed,
+                        dtype=float)
+    action = ExecutedAction(**common, landed=landed, end_pose=pose.copy(), success=out.success,
+                            reason="ok" if out.success else out.reason.name.lower(),
+                            nav_distance=float(distance), arm_duration=out.arm_duration,
+                            base_path=path, arm_times=out.arm_times,
+                            arm_waypoints=out.arm_waypoints, placed=out.placed)
+    return action, pose
