@@ -425,6 +425,18 @@ def RunTask(method: str, task: TaskSpec, velocity: float, context: Context, *,
         extra = {"replans": 1, "attempts": [[a.target_name, a.pair.location.side,
                                              bool(a.success)] for a in execution.unloads]}
     best = first.best_plan
+    world = context.world
+    side_dist: dict[str, dict[str, float | None]] = {}
+    for (t, s), goal in sorted(first.side_goals.items()):
+        d = world.navigator.distance(world.start, goal) if goal is not None else math.inf
+        side_dist.setdefault(t, {})[s] = _r(d, 3)
+    far = 0
+    for t, s in sides.items():
+        d = side_dist.get(t, {})
+        other = [v for k, v in d.items() if k != s]
+        mine = d.get(s)
+        if mine is not None and other and other[0] is not None and mine > other[0]:
+            far += 1
     uses_psi = method in ("grop", "dvh", "fcn_planning", "grop_replan", "grop_oracle")
     side_fea: dict[str, dict[str, float]] = {}
     if uses_psi:
@@ -439,6 +451,7 @@ def RunTask(method: str, task: TaskSpec, velocity: float, context: Context, *,
         "sides": sides, "order": order,
         "F": _r(best.F), "C": _r(best.C), "U": _r(best.U),
         "unload_fea": unload_fea, "side_feasibility": side_fea,
+        "side_distance_m": side_dist, "far_sides": far,
         "seats": {t: bool(v) for t, v in seats.items()}, "reasons": reasons,
         **extra, "planning_s": round(seconds, 4),
     }
@@ -455,7 +468,7 @@ def GroundTruthHeatmaps(task: TaskSpec, context: Context, trials: int) -> dict:
     ``(DIFFICULTY_TAG, *task.seed_key, j, r, c, trial)`` for target ``j``.
 
     Returns:
-        Target name -> :class:`grop_drake.dataset.collect.Heatmap`.
+        Target name -> :class:`grop_drake.dataset.collect.TrialHeatmap`.
     """
     from grop_drake.dataset.collect import ComputeHeatmap
     from grop_drake.image_geometry import geometry_from_scenario
@@ -785,9 +798,15 @@ def _TrainingEnvironmentSeeds(meta: Mapping, train_data: str | Path | None,
         seeds = set()
         for entry in manifest["shards"]:
             arrays = store.ReadShard(Path(train_data) / entry["file"])
-            seeds.add(int(json.loads(str(arrays["environment_json"]))["seed"]))
-        root = int(manifest["params"]["seed"])
-        seeds |= {EnvironmentSeed(root, e) for e in range(int(manifest["params"]["num_envs"]))}
+            if "environment_json" in arrays:
+                seeds.add(int(json.loads(str(arrays["environment_json"]))["seed"]))
+        params = manifest.get("params", {})
+        root = params.get("seed")
+        if root is not None and params.get("num_envs") is not None:
+            seeds |= {EnvironmentSeed(int(root), e) for e in range(int(params["num_envs"]))}
+        if not seeds:
+            raise ExperimentError(f"--train_data {train_data}: no environment seeds found "
+                                  f"(not a collect_dataset dataset?)")
         return seeds, (f"read from the training dataset {Path(train_data).name} (manifest "
                        f"sha256 {digest[:12]}..., matching the checkpoint): {len(seeds)} "
                        f"environment seeds (root seed {root})")
@@ -990,6 +1009,14 @@ class Setup:
         return {"experiment": experiment, "scenario_sha256": self.scenario_sha256,
                 "checkpoint_sha256": self.checkpoint_sha256, "seed": int(self.args.seed),
                 **extra}
+
+    def run_info(self, **extra) -> dict:
+        """Per-invocation facts for :func:`RecordRunInfo` (executor, checkpoint file)."""
+        a = self.args
+        return {"workers": a.workers, "executor": a.executor,
+                "checkpoint": {k: self.checkpoint_info.get(k) for k in
+                               ("path", "sha256", "mtime", "size")} if self.checkpoint_info
+                else None, **extra}
 
     def run(self, store: ResultStore, units: Sequence[TaskUnit], desc: str,
             fn: Callable = RunTaskUnit) -> float:

@@ -293,8 +293,7 @@ def main(argv: list[str] | None = None) -> int:
     Plot(results, out / "fig3_methods.png")
     command = C.CommandLine("experiments.fig3_methods", argv)
     info = C.RecordRunInfo(out, command, time.perf_counter() - start, len(units),
-                           {"workers": args.workers, "executor": args.executor,
-                            "task_wall_s": round(wall, 2)})
+                           setup.run_info(task_wall_s=round(wall, 2)))
     total = sum(r["wall_s"] for r in C.ReadRunInfo(out))
     settings = {**results["settings"], "checkpoint": setup.checkpoint_info.get("path"),
                 "checkpoint_mtime": setup.checkpoint_info.get("mtime")}

@@ -223,21 +223,29 @@ class Navigator:
         return self.map.grid.to_world(free[k])
 
     def distance(self, start: np.ndarray, goal: np.ndarray) -> float:
-        """Geodesic path length (m); ``inf`` when the goal is not reachable.
+        """Path length (m) start -> goal; ``inf`` when the goal is not reachable.
 
-        Poses inside the inflation band are first moved to the nearest free cell (the base
-        is not a disc; the exact footprint is checked elsewhere), and that hop is added.
+        The straight line when it is free on the inflated map; otherwise the geodesic
+        distance between the two cells plus the legs from the poses to their cell centres,
+        which bounds the length of :meth:`plan`'s path from above. Poses inside the inflation
+        band are first moved to the nearest free cell (the base is not a disc; the exact
+        footprint is checked elsewhere), and that hop is added.
         """
         s = self.map.check_pose(start)[:2]
         g = self.map.check_pose(goal)[:2]
         s_free, g_free = self._snap_free(s), self._snap_free(g)
         if s_free is None or g_free is None:
             return math.inf
+        if _segment_free(s, g, self.map):
+            return float(np.linalg.norm(g - s))
+        grid = self.map.grid
         hop = float(np.linalg.norm(s - s_free) + np.linalg.norm(g - g_free))
+        legs = float(np.linalg.norm(s_free - grid.to_world(grid.to_index(s_free)))
+                     + np.linalg.norm(g_free - grid.to_world(grid.to_index(g_free))))
         _, (cum, _) = self._field(s_free)
-        gi = self.map.grid.to_index(g_free)
-        d = float(cum[gi[0], gi[1]]) * self.map.grid.resolution
-        return d + hop if math.isfinite(d) else math.inf
+        gi = grid.to_index(g_free)
+        d = float(cum[gi[0], gi[1]]) * grid.resolution
+        return d + hop + legs if math.isfinite(d) else math.inf
 
     def distance_field(self, start: np.ndarray) -> np.ndarray:
         """Geodesic distance (m) from ``start`` to every cell (inf where unreachable)."""

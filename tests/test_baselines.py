@@ -15,28 +15,13 @@ from grop_drake.trial import FacingHeading, TrialWorld
 TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}
 
 
-def _tiny_checkpoint(folder):
-    """A real (tiny, 1-epoch) FCN trained on the synthetic dataset."""
-    from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
-    from grop_drake.learning.checkpoint import save_checkpoint
-    from grop_drake.learning.config import ModelConfig, TrainConfig
-    from grop_drake.learning.synthetic import SyntheticConfig, make_synthetic_dataset
-    from grop_drake.learning.train import train
-
-    data = make_synthetic_dataset(folder / "data", SyntheticConfig(num_envs=3, tasks_per_env=2))
-    run = train(data, None, ModelConfig(width=4), TrainConfig(epochs=1, batch_size=4),
-                progress=False)
-    return save_checkpoint(folder / "fcn.pt", run.model, run.model_config, None, None, {},
-                           image_geometry=TopDownImageGeometry(), label_grid=LabelGrid())
-
-
 @pytest.fixture(scope="module")
-def setup(tmp_path_factory):
+def setup(tiny_checkpoint):
     scenario = LoadScenario()
     env = MakeEnvironment(scenario, 5)
     world = TrialWorld(scenario, env)
     geometry = LocationGeometry(world, TARGETS)
-    fcn = FcnEvaluator.from_checkpoint(_tiny_checkpoint(tmp_path_factory.mktemp("fcn")),
+    fcn = FcnEvaluator.from_checkpoint(tiny_checkpoint,
                                        scenario, env)
     return scenario, world, geometry, fcn, DefaultTask(tuple(TARGETS))
 

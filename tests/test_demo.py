@@ -7,24 +7,9 @@ import pytest
 from grop_drake import demo
 
 
-def _tiny_checkpoint(folder):
-    """A real (tiny, 1-epoch) FCN trained on the synthetic dataset."""
-    from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
-    from grop_drake.learning.checkpoint import save_checkpoint
-    from grop_drake.learning.config import ModelConfig, TrainConfig
-    from grop_drake.learning.synthetic import SyntheticConfig, make_synthetic_dataset
-    from grop_drake.learning.train import train
-
-    data = make_synthetic_dataset(folder / "data", SyntheticConfig(num_envs=3, tasks_per_env=2))
-    run = train(data, None, ModelConfig(width=4), TrainConfig(epochs=1, batch_size=4),
-                progress=False)
-    return save_checkpoint(folder / "fcn.pt", run.model, run.model_config, None, None, {},
-                           image_geometry=TopDownImageGeometry(), label_grid=LabelGrid())
-
-
 @pytest.fixture(scope="module")
-def checkpoint(tmp_path_factory):
-    return _tiny_checkpoint(tmp_path_factory.mktemp("fcn"))
+def checkpoint(tiny_checkpoint):
+    return tiny_checkpoint
 
 
 def test_demo_plans_executes_and_writes_the_episode(checkpoint, tmp_path, capsys):

@@ -198,7 +198,6 @@ class ClosedLoopGrop:
         dropped: set[str] = set()
         actions: list[ExecutedAction] = []
         rounds: list[ReplanRound] = []
-        attempts = 0
         max_rounds = len(task.objects) * (self.max_retries + 1) + 1
         for index in range(max_rounds):
             pending = {o: g for o, g in goals.items()
@@ -248,9 +247,9 @@ class ClosedLoopGrop:
             rounds.append(ReplanRound(index, seed, result, tuple(executed), start_pose))
             if not attempted:
                 break
-            if attempts in changes:
-                world, evaluator = changes[attempts]
-            attempts += 1
+            # Every round makes exactly one attempt, so round ``index`` is attempt ``index``.
+            if index in changes:
+                world, evaluator = changes[index]
         return ClosedLoopResult(self.name, tuple(rounds), tuple(actions),
                                 tuple(sorted(set(goals.values()))), velocity)
 

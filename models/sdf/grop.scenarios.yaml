@@ -21,3 +21,37 @@ banquet_no_noise:
       file: package://grop_drake/banquet_hall.dmd.yaml
   noise:
     kind: none
+
+# Loading demo (experiments/loading_demo.py): the paper's Fig. 5 real-robot scene in sim. An
+# object on a small table with two loading sides, south (near the start, partly blocked by a
+# box in T1) and east (a long detour around two walls); the robot starts far away in the
+# south-west; cost = distance / 0.6 m/s. T1 has the obstacle, T2 is the same without it.
+loading_demo_t1:
+  directives:
+  - add_directives:
+      file: package://grop_drake/loading_demo.dmd.yaml
+  - add_directives:
+      file: package://grop_drake/loading_demo_obstacle.dmd.yaml
+  robot_start: [-3.5, -3.2, 0.0]
+  loading_poses:
+    south: [-0.3, -0.8, 0.7700000000000000]
+    east: [1.2, -0.12, 3.141592653589793]
+  environment:
+    min_chairs: 0
+    max_chairs: 0
+  navigation:
+    velocity: 0.6
+
+loading_demo_t2:
+  directives:
+  - add_directives:
+      file: package://grop_drake/loading_demo.dmd.yaml
+  robot_start: [-3.5, -3.2, 0.0]
+  loading_poses:
+    south: [-0.3, -0.8, 0.7700000000000000]
+    east: [1.2, -0.12, 3.141592653589793]
+  environment:
+    min_chairs: 0
+    max_chairs: 0
+  navigation:
+    velocity: 0.6

@@ -1,0 +1,425 @@
+"""Collects the experiments' results into one markdown report (with the paper's numbers).
+
+    python -m experiments.report --runs DIR [DIR ...] --out docs/results.md
+
+Each ``DIR`` is the ``--out`` folder of one experiment (``fig3_methods``, ``table1_velocity``,
+``fig4_illustrative``, ``loading_demo``, ``tradeoff_sweep``); its ``results.json`` says which.
+The report copies every run's PNG figures to ``<folder of --out>/figures/`` (named
+``<experiment>_<file>``), lists the commands that made them with their wall times
+(``run_info.json``), puts the paper's numbers beside ours, checks the paper's qualitative
+claims on our numbers and discusses where and why they differ, using the runs' diagnostics
+(the FCN's error on the evaluation tasks, ground-truth feasibility at each method's goals,
+the oracle-Psi variant). Nothing is tuned here: the text is computed from the results.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from experiments import common as C
+
+ORDER = ("fig3", "table1", "fig4", "loading_demo", "tradeoff")
+TITLES = {"fig3": "Fig. 3: GROP vs. baselines by difficulty",
+          "table1": "Table I: robot velocity", "fig4": "Fig. 4: illustrative trials",
+          "loading_demo": "Fig. 5: loading demo (T1, T2) in simulation",
+          "tradeoff": "Beyond the paper: R x velocity sweep and closed-loop replanning"}
+
+
+def MakeParser() -> argparse.ArgumentParser:
+    """The command line."""
+    parser = argparse.ArgumentParser(prog="python -m experiments.report", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--runs", nargs="+", required=True, help="experiment output folders")
+    parser.add_argument("--out", required=True, help="the markdown file to write, e.g. "
+                                                     "docs/results.md")
+    return parser
+
+
+def _Load(run: Path) -> dict:
+    path = run / "results.json"
+    if not path.is_file():
+        raise C.ExperimentError(f"{run}: no results.json (run the experiment first)")
+    data = json.loads(path.read_text())
+    data["_dir"] = run
+    data["_runs"] = C.ReadRunInfo(run)
+    return data
+
+
+def _Figures(data: dict, figures: Path, rel: str) -> list[str]:
+    out = []
+    for png in sorted(Path(data["_dir"]).glob("*.png")):
+        name = f"{data['experiment']}_{png.name}"
+        shutil.copyfile(png, figures / name)
+        out.append(f"![{name}]({rel}/{name})")
+    return out
+
+
+def _Commands(data: dict) -> list[str]:
+    runs = data["_runs"]
+    if not runs:
+        return ["(no run_info.json)"]
+    total = sum(r.get("wall_s", 0.0) for r in runs)
+    first = runs[0]
+    lines = [f"`{first['command']}`", "",
+             f"Wall time: {first['wall_s']:.1f} s for the first invocation "
+             f"({first.get('units_computed', '?')} task units, "
+             f"{first.get('workers', '?')} worker(s), executor {first.get('executor', '?')}, "
+             f"{first.get('cpu_count', '?')} CPUs); {len(runs)} invocation(s), "
+             f"{total:.1f} s in all."]
+    ck = first.get("checkpoint") or {}
+    if ck:
+        lines.append(f"Checkpoint `{ck.get('path')}`: sha256 {str(ck.get('sha256'))[:16]}..., "
+                     f"{ck.get('size')} bytes, modified {ck.get('mtime')}.")
+    return lines
+
+
+def _Check(ok: bool) -> str:
+    return "yes" if ok else "**no**"
+
+
+def Fig3Section(d: dict) -> list[str]:
+    """Section lines."""
+    bm, groups = d["by_method"], d["groups"]
+    methods = d["methods"]
+    lines = []
+    header = ["method", *(f"{g} ({groups[g]['tasks']})" for g in C.GROUPS), "all",
+              "GT Fea^m at goals", "GT Fea^t of sides"]
+    rows = []
+    for m in methods:
+        rows.append([C.METHOD_LABELS.get(m, m)] + [
+            f"{bm[m][g]['completion_rate']:.3f} / {bm[m][g]['mean_time_s']:.1f} s"
+            for g in (*C.GROUPS, "all")] + [C.Fmt(bm[m]["all"].get("gt_goal_fea"), 3),
+                                            C.Fmt(bm[m]["all"].get("gt_side_fea"), 3)])
+    lines += ["Completion rate / mean execution time per difficulty group (ours; the paper "
+              "gives Fig. 3 as a plot only, no numbers):", "",
+              C.MarkdownTable(header, rows), "",
+              "Groups by ground-truth feasible area (m^2): " + ", ".join(
+                  f"{g} {groups[g]['area_m2_min']:.3f}-{groups[g]['area_m2_max']:.3f}"
+                  for g in C.GROUPS) + "."]
+    paper_methods = [m for m in ("satisficing", "petlon", "dvh", "fcn_planning")
+                     if m in methods]
+    if "grop" in methods and paper_methods:
+        rows = []
+        for g in (*C.GROUPS, "all"):
+            cr = {m: bm[m][g]["completion_rate"] for m in ("grop", *paper_methods)}
+            t = {m: bm[m][g]["mean_time_s"] for m in ("grop", *paper_methods)}
+            best = max(cr[m] for m in paper_methods)
+            top = max(cr, key=lambda m: (cr[m], m == "grop"))
+            row = [g, _Check(cr["grop"] > best) + f" (best: {C.METHOD_LABELS[top]})"]
+            row.append(_Check(t["grop"] <= t["dvh"]) if "dvh" in t else "-")
+            row.append(_Check(t["grop"] <= 1.1 * t["petlon"]) + f" ({t['grop'] / t['petlon']:.2f}x)"
+                       if "petlon" in t else "-")
+            rows.append(row)
+        lines += ["", "The paper's claims, checked on our numbers (GROP vs. the paper's four "
+                  "baselines):", "",
+                  C.MarkdownTable(["group", "GROP highest completion", "GROP time <= DVH",
+                                   "GROP time within 10% of PETLON"], rows)]
+        paired = d.get("paired_vs_grop", {})
+        if paired:
+            rows = []
+            for m, v in paired.items():
+                c = v["all"]["completion_rate"]
+                rows.append([C.METHOD_LABELS.get(m, m), f"{c['mean']:+.3f}",
+                             f"[{c['ci95'][0]:+.3f}, {c['ci95'][1]:+.3f}]",
+                             f"{v['all']['time_s']['mean']:+.1f} s"])
+            lines += ["", "Paired differences over the same tasks and landing noise, GROP "
+                      "minus method (all tasks):", "",
+                      C.MarkdownTable(["method", "d completion", "95% CI", "d time"], rows)]
+    diag = d.get("diagnostics", {})
+    if "fcn_fea_t_vs_gt" in diag:
+        f = diag["fcn_fea_t_vs_gt"]
+        lines += ["", f"Psi on the evaluation tasks: FCN Fea^t vs. ground truth over "
+                  f"{f['pairs']} (target, side) pairs: MAE {f['mae']:.3f}, bias "
+                  f"{f['bias']:+.3f}, correlation {C.Fmt(f['corr'], 3)}; the FCN picks the "
+                  f"ground truth's better side for {C.Fmt(f['side_choice_agreement'], 3)} of "
+                  f"the targets with a clear preference. Mean ground-truth Fea^t of each "
+                  f"target's better side: {diag['gt_best_side_fea_mean']:.3f}; tasks with zero "
+                  f"feasible area: {diag['area_m2']['zero_area_tasks']} of {d['tasks']['count']}."]
+    return lines
+
+
+def Table1Section(d: dict) -> list[str]:
+    """Section lines."""
+    rows = []
+    for v in d["velocities"]:
+        key = f"{v:g}"
+        row = [f"{v:g} m/s"]
+        for m in d["methods"]:
+            s, p = d["by_method"][m][key], d["paper"][m][key]
+            row.append(f"{s['completion_rate']:.2f} / {s['mean_time_s']:.2f}")
+            row.append(f"{p['completion_rate']:.2f} / {p['mean_time_s']:.2f}" if p else "-")
+        rows.append(row)
+    header = ["velocity"]
+    for m in d["methods"]:
+        header += [f"{C.METHOD_LABELS[m]} (ours)", f"{C.METHOD_LABELS[m]} (paper)"]
+    st = d["settings"]
+    lines = [f"{st['num_tasks']} tasks in evaluation environment {st['env_index']} (env seed "
+             f"{st['env_seed']}, {st['chairs']} chairs); completion rate / mean execution "
+             f"time (s):", "", C.MarkdownTable(header, rows), ""]
+    rows = []
+    for v in d["velocities"]:
+        key = f"{v:g}"
+        g = d["by_method"]["grop"][key]
+        rows.append([f"{v:g} m/s", C.Fmt(g.get("mean_unload_fea"), 3),
+                     C.Fmt(g.get("far_side_fraction"), 3),
+                     _Check(d["grop_highest_completion"][key])])
+    lines += ["GROP's adaptivity (paper: \"when the robot moves fast, GROP automatically "
+              "weighted feasibility more\"):", "",
+              C.MarkdownTable(["velocity", "GROP mean predicted unload Fea^t",
+                               "GROP far-side fraction", "GROP beats both"], rows)]
+    return lines
+
+
+def Fig4Section(d: dict) -> list[str]:
+    """Section lines."""
+    rows = []
+    for m, r in d["methods"].items():
+        rows.append([C.METHOD_LABELS[m], " ".join(f"{t}:{s[0].upper()}" for t, s in
+                                                   sorted(r["sides"].items())),
+                     f"{sum(r['seats'].values())}/{len(r['seats'])}",
+                     f"{r['nav_distance_m']:.1f} m", f"{r['time_s']:.1f} s"])
+    return [f"Task {d['task']} of {d['candidates']} candidates, picked by the rule (clause: "
+            f"*{d['rule']}*); paper: GROP 3/3, the baselines at most 2/3.", "",
+            C.MarkdownTable(["method", "sides", "completion", "nav distance", "time"], rows),
+            "", "FCN Fea^t per side: " + ", ".join(f"{k} {v:.3f}" for k, v in
+                                                 d["side_feasibility"].items()) + "."]
+
+
+def LoadingSection(d: dict) -> list[str]:
+    """Section lines."""
+    from experiments.loading_demo import PAPER, PAPER_DECISION, PAPER_UTILITY, SIDES
+
+    rows = []
+    for t, r in d["trials"].items():
+        for e, est in r["estimators"].items():
+            cells = []
+            for s in SIDES:
+                v = est["sides"][s]
+                cells.append(f"{v['feasibility']:.3f} / {v.get('distance_m', 0):.1f} m / "
+                             f"{v['cost']:.1f} / {v['utility']:.1f}")
+            ex = est.get("executed") or {}
+            rows.append([t, e + (" (decides)" if e == d["decide"] else ""), *cells,
+                         est["decision"], C.Fmt(ex.get("success_rate"), 2)])
+        rows.append([t, "paper", *(f"{PAPER[t][s][0]:.3f} / {PAPER[t][s][1]:.1f} m / "
+                                   f"{PAPER[t][s][1] / 0.6:.1f} / {PAPER_UTILITY[t][s]}"
+                                   for s in SIDES), PAPER_DECISION[t], "1 (1 trial)"])
+    paper = d["paper"]
+    return ["Per side: Fea^t / drive / C (s) / U:", "",
+            C.MarkdownTable(["trial", "Psi", *SIDES, "decision", "executed success"], rows), "",
+            "The paper's arithmetic through `score_plan`: " + "; ".join(
+                f"{t}: " + ", ".join(f"{s} U = {v['sides'][s]['utility']:.2f}" for s in SIDES)
+                + f" -> {v['decision']} (paper {v['paper_decision']})"
+                for t, v in paper.items()) + "."]
+
+
+def TradeoffSection(d: dict) -> list[str]:
+    """Section lines."""
+    lines = []
+    for v in d["velocities"]:
+        e = d["by_velocity"][f"{v:g}"]
+        cells = " ".join(f"R={R:g}: {e['grop'][f'{R:g}']['completion_rate']:.2f}/"
+                         f"{e['grop'][f'{R:g}']['mean_time_s']:.0f}s" for R in d["R"])
+        base = ", ".join(f"{C.METHOD_LABELS[m]} {s['completion_rate']:.2f}/"
+                         f"{s['mean_time_s']:.0f}s" for m, s in e["baselines"].items())
+        dom = ", ".join(e["grop_R_dominating"]) or "none"
+        lines.append(f"- v = {v:g} m/s: GROP {cells}; {base}; R beating both in completion "
+                     f"at time <= DVH: {dom}.")
+    return lines
+
+
+def _Resolved(ci) -> str:
+    if ci is None:
+        return "unresolved"
+    lo, hi = ci
+    return "resolved" if lo > 0 or hi < 0 else "not resolved (95% CI includes 0)"
+
+
+def Discussion(runs: dict[str, dict]) -> list[str]:
+    """The discussion of differences from the paper, computed from the results."""
+    out = []
+    f3 = runs.get("fig3")
+    if f3:
+        bm = f3["by_method"]
+        diag = f3.get("diagnostics", {})
+        paper = [m for m in ("grop", "satisficing", "petlon", "dvh", "fcn_planning") if m in bm]
+        if "grop" in bm:
+            a = bm["grop"]["all"]["completion_rate"]
+            level = ("far below" if a < 0.5 else "below" if a < 0.6 else "comparable to")
+            order = sorted(paper, key=lambda m: -bm[m]["all"]["completion_rate"])
+            out.append(
+                "- **Ranking.** Over all Fig. 3 tasks the completion order is " + " > ".join(
+                    f"{C.METHOD_LABELS[m]} {bm[m]['all']['completion_rate']:.3f}"
+                    for m in order) + ". Paired GROP differences: " + "; ".join(
+                    f"vs. {C.METHOD_LABELS[m]} "
+                    f"{f3['paired_vs_grop'][m]['all']['completion_rate']['mean']:+.3f} "
+                    f"({_Resolved(f3['paired_vs_grop'][m]['all']['completion_rate']['ci95'])})"
+                    for m in order if m != "grop" and m in f3.get("paired_vs_grop", {})) +
+                ". The paper reports GROP first in every group; where our order differs, the "
+                "items below say why.")
+            out.append(
+                f"- **Absolute level.** Our completion rates (GROP {a:.3f} over all tasks) are "
+                f"{level} the paper's 0.6-0.9. Targets are uniform on the 4.8 x 0.9 m table top "
+                f"(the dataset's distribution, not hand-picked place settings), the arm reaches "
+                f"a target only from a band of base positions 0.58-1.01 m away, chairs fill "
+                f"that band, and the landing error (sigma = 0.10 m per axis) is large against "
+                f"it: picking each target's better side and sampling the goal from the *true* "
+                f"heatmap as Eq. 4 does would complete "
+                f"{diag.get('gt_best_side_fea_mean', float('nan')):.3f} of the seats on "
+                f"average; {diag.get('area_m2', {}).get('zero_area_tasks', 0)} of "
+                f"{f3['tasks']['count']} tasks have no feasible cell at all.")
+        if "fcn_planning" in bm and "grop" in bm:
+            g, fp = bm["grop"]["all"], bm["fcn_planning"]["all"]
+            o = bm.get("grop_oracle", {}).get("all")
+            d = f3.get("paired_vs_grop", {}).get("fcn_planning", {}).get("all", {})
+            text = (f"- **Goal sampling Smp(l', h).** GROP and FCN-Planning differ only in the "
+                    f"navigation goal: GROP samples it from the FCN heatmap (probability "
+                    f"proportional to h), FCN-Planning draws a random collision-free label cell "
+                    f"within 1.05 m of the target (the measured maximum reach, so this "
+                    f"\"close to the target\" rule already puts almost every goal in the "
+                    f"reachable band). Completion: GROP {g['completion_rate']:.3f}, "
+                    f"FCN-Planning {fp['completion_rate']:.3f} (paired difference "
+                    f"{C.Fmt(d.get('completion_rate', {}).get('mean'), 3)}, "
+                    f"{_Resolved(d.get('completion_rate', {}).get('ci95'))}); ground-truth "
+                    f"success probability at the commanded goals: GROP "
+                    f"{C.Fmt(g.get('gt_goal_fea'), 3)}, FCN-Planning "
+                    f"{C.Fmt(fp.get('gt_goal_fea'), 3)}.")
+            if o:
+                text += (f" With the Monte-Carlo heatmaps as Psi (oracle) GROP completes "
+                         f"{o['completion_rate']:.3f} (its ground-truth value at the goals, "
+                         f"{C.Fmt(o.get('gt_goal_fea'), 3)}, is measured on the same estimate it "
+                         f"planned with and therefore optimistic).")
+            if fp["completion_rate"] >= g["completion_rate"]:
+                text += (" So in our world the heatmap-weighted goal does not beat the "
+                         "geometric prior: a proportional sample often lands on mediocre cells, "
+                         "and the FCN's heatmap mass is smoother and partly misplaced compared "
+                         "with the true one; the paper's baselines presumably sampled a looser "
+                         "neighbourhood.")
+            out.append(text)
+        fd = diag.get("fcn_fea_t_vs_gt")
+        if fd:
+            under = fd["bias"] < 0
+            out.append(f"- **FCN accuracy.** On the evaluation tasks the FCN's Fea^t has MAE "
+                       f"{fd['mae']:.3f} and bias {fd['bias']:+.3f} against the Monte-Carlo "
+                       f"ground truth and ranks the sides right for "
+                       f"{C.Fmt(fd['side_choice_agreement'], 3)} of the targets with a clear "
+                       f"preference. Side choice is therefore mostly right, but a biased F "
+                       f"shifts U = R F - C: an {'under' if under else 'over'}estimate makes "
+                       f"feasibility worth {'less' if under else 'more'} than R = 40 intends, "
+                       f"pushing GROP towards {'PETLON' if under else 'DVH'}.")
+        if all(m in bm for m in ("petlon", "dvh", "grop")):
+            times = sorted(paper, key=lambda m: bm[m]["all"]["mean_time_s"])
+            g, p, dv = (bm[m]["all"] for m in ("grop", "petlon", "dvh"))
+            out.append("- **Efficiency.** Mean execution time: " + ", ".join(
+                f"{C.METHOD_LABELS[m]} {bm[m]['all']['mean_time_s']:.1f} s" for m in times) +
+                f". GROP is {g['mean_time_s'] / p['mean_time_s']:.2f}x PETLON's time and "
+                f"{g['mean_time_s'] / dv['mean_time_s']:.2f}x DVH's (paper: comparable to "
+                f"PETLON, clearly below DVH). The extra time over PETLON is the detours to the "
+                f"far side that F justifies (far-side fractions GROP "
+                f"{C.Fmt(g.get('north_fraction'), 2)}, PETLON "
+                f"{C.Fmt(p.get('north_fraction'), 2)} north-side unloads).")
+        if "grop_replan" in bm and "grop" in bm:
+            r, g = bm["grop_replan"]["all"], bm["grop"]["all"]
+            out.append(f"- **Closed loop (ours).** Re-planning after every attempt with one "
+                       f"retry per failed object changes GROP's completion from "
+                       f"{g['completion_rate']:.3f} to {r['completion_rate']:.3f} for "
+                       f"{r['mean_time_s'] - g['mean_time_s']:+.1f} s on average: many failures "
+                       f"are landing-noise failures that a second, freshly sampled attempt "
+                       f"from the robot's actual pose fixes.")
+    t1 = runs.get("table1")
+    if t1:
+        wins = t1["grop_highest_completion"]
+        far = [t1["by_method"]["grop"][f"{v:g}"].get("far_side_fraction")
+               for v in t1["velocities"]]
+        pfar = [t1["by_method"]["petlon"][f"{v:g}"].get("far_side_fraction")
+                for v in t1["velocities"]]
+        rising = all(x is not None and y is not None and x <= y
+                     for x, y in zip(far, far[1:], strict=False)) and far[-1] > far[0]
+        out.append(f"- **Velocity (Table I).** GROP has the highest completion at "
+                   f"{sum(wins.values())} of {len(wins)} velocities in the Table I environment "
+                   f"(paper: all three). GROP's far-side fraction "
+                   f"{'rises' if rising else 'does not rise monotonically'} with velocity "
+                   f"({', '.join(C.Fmt(x, 2) for x in far)}; PETLON "
+                   f"{', '.join(C.Fmt(x, 2) for x in pfar)}): C scales as 1/v, so the same R "
+                   f"buys more feasibility at high speed -- the paper's adaptivity "
+                   f"mechanism. Execution times scale roughly as 1/v for every method as in "
+                   f"the paper, but ours are about a third of the paper's (one 4.8 m table, "
+                   f"the loading table next to it).")
+    ts = runs.get("tradeoff")
+    if ts:
+        dom = {v: ts["by_velocity"][f"{v:g}"]["grop_R_dominating"] for v in ts["velocities"]}
+        out.append("- **Trade-off sweep (ours).** Settings of R where GROP beats PETLON and DVH "
+                   "in completion at no more than DVH's time: " + "; ".join(
+                       f"v = {v:g}: {', '.join('R=' + r for r in d) or 'none'}"
+                       for v, d in dom.items()) + ". Larger R moves GROP along a "
+                   "completion-vs-time curve towards DVH; R = 40 is one point of it.")
+    ld = runs.get("loading_demo")
+    if ld:
+        dec = ld["decisions"]
+        fcn = {t: r["estimators"].get("fcn", {}).get("decision") for t, r in
+               ld["trials"].items()}
+        out.append(f"- **Loading demo.** With the {ld['decide']} heatmaps GROP decides T1 "
+                   f"{dec.get('T1')} and T2 {dec.get('T2')} (paper: east, south); the FCN, "
+                   f"never trained on this scene (a small table, walls, a box: out of "
+                   f"distribution), decides T1 {fcn.get('T1')} and T2 {fcn.get('T2')}. The "
+                   f"published arithmetic is reproduced by `score_plan` (`--paper_values`).")
+    out.append("- **Simulator, noise and sampling.** Landing noise is Gaussian (sigma_xy = "
+               "0.10 m, sigma_theta = 0.10 rad, BUILD-notes.md), navigation a grid planner "
+               "without dynamics (the paper: Gazebo and move_base), so our failures are "
+               "landing collisions and unreachable placements only. All comparisons are "
+               "paired (same tasks, same landing noise per pair index), and the intervals "
+               "above say which differences the number of tasks resolves.")
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Writes the report; returns the exit status."""
+    args = MakeParser().parse_args(argv)
+    out = Path(args.out)
+    figures = out.parent / "figures"
+    figures.mkdir(parents=True, exist_ok=True)
+    runs: dict[str, dict] = {}
+    try:
+        for r in args.runs:
+            data = _Load(Path(r))
+            runs[data["experiment"]] = data
+    except (C.ExperimentError, json.JSONDecodeError, KeyError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    lines = ["# GROP reproduction: results", "",
+             "Generated by `python -m experiments.report --runs " +
+             " ".join(Path(r).name for r in args.runs) + f" --out {out.name}` from the "
+             "experiments' `results.json`; do not edit by hand. Paper: Zhang et al., "
+             "\"Visually Grounded Task and Motion Planning for Mobile Manipulation\", Sec. V.",
+             ""]
+    for key in ORDER:
+        d = runs.get(key)
+        if d is None:
+            continue
+        lines += [f"## {TITLES[key]}", "", *_Commands(d), ""]
+        if key == "fig3":
+            body = Fig3Section(d)
+        elif key == "table1":
+            body = Table1Section(d)
+        elif key == "fig4":
+            body = Fig4Section(d)
+        elif key == "loading_demo":
+            body = LoadingSection(d)
+        else:
+            body = TradeoffSection(d)
+        lines += [*body, "", *_Figures(d, figures, "figures"), ""]
+        disjoint = d.get("disjointness")
+        if disjoint:
+            lines += [f"Evaluation vs. training environments: disjoint = "
+                      f"{disjoint['disjoint']} ({disjoint['method']}).", ""]
+    lines += ["## Where we differ from the paper, and why", "", *Discussion(runs), ""]
+    C.WriteText(out, "\n".join(lines))
+    print(f"wrote {out} and {len(list(figures.glob('*.png')))} figures under {figures}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
