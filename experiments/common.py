@@ -510,11 +510,17 @@ def TaskDifficulty(task: TaskSpec, context: Context, trials: int,
 
     Returns:
         ``area_m2`` (total), ``target_area_m2`` (per target), ``side_area_m2`` (target ->
-        side -> area), ``gt_fea`` and ``fcn_fea`` (target -> side -> Fea^t), ``trials``.
+        side -> area), ``gt_fea`` and ``fcn_fea`` (target -> side -> Fea^t), ``trials`` and
+        ``goal_quality`` (target -> side -> expected ground-truth success of one goal drawn
+        by Smp from the FCN heatmap, ``fcn_smp_gt``, and uniformly from the cells within the
+        baselines' reach radius, ``close_uniform_gt``, and from those whose exact base
+        footprint is collision-free, ``close_free_uniform_gt`` (the baselines' goal rule);
+        the FCN's probability mass on cells
+        where no ground-truth trial succeeded, ``fcn_infeasible_mass``).
     """
     from grop_drake.feasibility import fea_t_expected
     from grop_drake.image_geometry import geometry_from_scenario
-    from grop_drake.planning.locations import LocationGeometry
+    from grop_drake.planning.locations import DEFAULT_REACH_RADIUS, LocationGeometry
     from grop_drake.task_planning.planner import Location
 
     _, grid = geometry_from_scenario(context.scenario)
@@ -540,9 +546,24 @@ def TaskDifficulty(task: TaskSpec, context: Context, trials: int,
             region = geometry.region(Location.near(name, side))
             g = fea_t_expected(gt[name], region.xy) if len(region) else 0.0
             out["gt_fea"].setdefault(name, {})[side] = _r(g)
+            gv = gt[name].fea_m(region.xy) if len(region) else np.zeros(0)
+            close = np.linalg.norm(region.xy - region.target[:2], axis=1) <= DEFAULT_REACH_RADIUS \
+                if len(region) else np.zeros(0, dtype=bool)
+            goals = out.setdefault("goal_quality", {}).setdefault(name, {})
+            free = close.copy()
+            for i in np.flatnonzero(close):
+                free[i] = geometry.pose_free(region.poses[i])
+            goals[side] = {"any_feasible": bool(gv.sum() > 0),
+                           "close_uniform_gt": _r(gv[close].mean()) if close.any() else None,
+                           "close_free_uniform_gt": _r(gv[free].mean()) if free.any() else None}
             if fcn is not None:
                 f = fea_t_expected(fcn, region.xy) if len(region) else 0.0
                 out["fcn_fea"].setdefault(name, {})[side] = _r(f)
+                fv = fcn.fea_m(region.xy) if len(region) else np.zeros(0)
+                mass = float(fv.sum())
+                goals[side]["fcn_smp_gt"] = _r((fv * gv).sum() / mass) if mass > 0 else None
+                goals[side]["fcn_infeasible_mass"] = (_r(fv[gv == 0].sum() / mass)
+                                                      if mass > 0 else None)
     out["area_m2"] = _r(total)
     return out
 

@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -134,6 +135,22 @@ def Aggregate(store: C.ResultStore, tasks: list, methods: list[str], chunk: int)
             "corr": round(float(np.corrcoef(f, g)[0, 1]), 4) if g.std() > 0 and f.std() > 0
             else None,
             "side_choice_agreement": _SideAgreement(difficulty, ids)}
+    quality = [q for d in difficulty.values() for sides in d.get("goal_quality", {}).values()
+               for q in sides.values() if q["any_feasible"]]
+    if quality:
+        def _mean(key):
+            v = [q[key] for q in quality if q.get(key) is not None]
+            return round(float(np.mean(v)), 4) if v else None
+
+        g_smp = [d["gt_fea"][t][s] for d in difficulty.values()
+                 for t, sides in d.get("goal_quality", {}).items()
+                 for s, q in sides.items() if q["any_feasible"]]
+        out["diagnostics"]["goal_quality"] = {
+            "sides": len(quality), "fcn_smp_gt": _mean("fcn_smp_gt"),
+            "gt_smp_gt": round(float(np.mean(g_smp)), 4),
+            "close_uniform_gt": _mean("close_uniform_gt"),
+            "close_free_uniform_gt": _mean("close_free_uniform_gt"),
+            "fcn_infeasible_mass": _mean("fcn_infeasible_mass")}
     best = [max(d["gt_fea"][t].values()) for d in difficulty.values() for t in d["gt_fea"]]
     out["diagnostics"]["gt_best_side_fea_mean"] = round(float(np.mean(best)), 4)
     out["diagnostics"]["area_m2"] = {"min": min(d["area_m2"] for d in difficulty.values()),
@@ -244,8 +261,21 @@ def Markdown(results: dict, settings: dict, command: str, wall: dict,
                   f"{C.Fmt(d['corr'], 3)}; the FCN prefers the ground truth's better side for "
                   f"{C.Fmt(d['side_choice_agreement'], 3)} of the targets with a clear "
                   f"preference. Mean ground-truth Fea^t of each target's better side: "
-                  f"{diag['gt_best_side_fea_mean']:.3f} (an upper bound on expected "
-                  f"completion for single attempts with Eq. 4 goals).", ""]
+                  f"{diag['gt_best_side_fea_mean']:.3f} (the expected completion of one "
+                  f"attempt per target on its better side with goals drawn by Smp from the true "
+                  f"heatmap).", ""]
+    if "goal_quality" in diag:
+        q = diag["goal_quality"]
+        lines += [f"Goal quality over the {q['sides']} (target, side) pairs with any feasible "
+                  f"cell: expected ground-truth success of one goal drawn by Smp from the FCN "
+                  f"heatmap {C.Fmt(q['fcn_smp_gt'], 3)}, by Smp from the ground-truth heatmap "
+                  f"{C.Fmt(q['gt_smp_gt'], 3)} (measured on the same estimate: optimistic), "
+                  f"uniformly from the cells within the baselines' "
+                  f"1.05 m reach {C.Fmt(q['close_uniform_gt'], 3)}, and from those whose exact "
+                  f"footprint is collision-free (the baselines' rule) "
+                  f"{C.Fmt(q['close_free_uniform_gt'], 3)}; the FCN puts "
+                  f"{C.Fmt(q['fcn_infeasible_mass'], 3)} of its mass on cells where no "
+                  f"ground-truth trial succeeded.", ""]
     lines += [f"Evaluation vs. training environments: disjoint = {disjoint['disjoint']}; "
               f"{disjoint['namespace']}; checked {disjoint['eval_seeds']} evaluation seeds: "
               f"{disjoint['method']}.", ""]
@@ -286,8 +316,6 @@ def main(argv: list[str] | None = None) -> int:
                            "R": args.R, "chunk": args.chunk,
                            "checkpoint_sha256": setup.checkpoint_sha256}
     results["disjointness"] = disjoint
-    from pathlib import Path
-
     out = Path(args.out)
     C.WriteJson(out / "results.json", results)
     Plot(results, out / "fig3_methods.png")

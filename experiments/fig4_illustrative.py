@@ -13,7 +13,7 @@ gives.
 
 Each panel: the scene from above (occupancy, banquet table, chairs), the FCN heatmaps of the
 three targets overlaid, GROP's task-level feasibility Fea^t of each side printed beside each
-target (south below, north above), the targets (blue stars), the commanded goals (black
+target (N: north side, S: south side), the targets (blue stars), the commanded goals (black
 crosses), the landings (green dots: unload succeeded, purple circles: failed), the driven
 paths; under it the total navigation distance and completion.
 
@@ -95,19 +95,20 @@ def DrawPanel(ax, environment, occupancy, execution, grop_result, grid, targets,
         ax.imshow(np.ma.masked_less(values.T, 0.02), origin="lower", cmap="RdYlGn", vmin=0.0,
                   vmax=1.0, alpha=0.75, extent=(t[0] - hx, t[0] + hx, t[1] - hy, t[1] + hy),
                   interpolation="nearest", zorder=2)
-        for side, dy in (("south", -hy - 0.22), ("north", hy + 0.08)):
-            f = grop_result.side_feasibility.get((name, side))
-            if f is not None:
-                ax.text(t[0], t[1] + dy, f"{side[0].upper()} {f:.3f}", ha="center",
-                        fontsize=8, zorder=5,
-                        bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.7))
+        fs = [grop_result.side_feasibility.get((name, side)) for side in ("north", "south")]
+        text = "\n".join(f"{side[0].upper()} {f:.3f}" for side, f in zip(("north", "south"), fs,
+                                                                          strict=True)
+                         if f is not None)
+        # Beside the target: north value above south value, on a white box.
+        ax.text(t[0] + 0.18, t[1] - 0.02, text, ha="left", va="center", fontsize=8, zorder=8,
+                bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="0.6", alpha=0.85))
     for a in execution.actions:
         if a.base_path is not None:
             p = np.asarray(a.base_path)
             ax.plot(p[:, 0], p[:, 1], "-", color="0.3", lw=1.0, zorder=3)
     for name, t in targets.items():
         ax.plot(t[0], t[1], "*", color="blue", ms=15, zorder=6)
-        ax.annotate(name, (t[0], t[1]), textcoords="offset points", xytext=(6, 6),
+        ax.annotate(name, (t[0], t[1]), textcoords="offset points", xytext=(-16, 6),
                     color="blue", fontsize=9, zorder=6)
     for a in execution.unloads:
         if a.goal is not None:
@@ -176,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         runs_out[m] = (result, execution)
     _, grid = geometry_from_scenario(setup.scenario)
-    fig = Figure(figsize=(18, 6.2), dpi=110)
+    fig = Figure(figsize=(18, 5.0), dpi=110)
     axes = fig.subplots(1, len(METHODS))
     grop_result = runs_out["grop"][0]
     for ax, m in zip(axes, METHODS, strict=True):

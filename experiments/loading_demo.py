@@ -40,6 +40,7 @@ Writes ``DIR/results.json``, ``DIR/results.md`` and ``DIR/loading_demo.png``
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 import time
@@ -345,11 +346,9 @@ def main(argv: list[str] | None = None) -> int:
         scenarios = _Scenarios(args)
         from grop_drake.scenario import DumpScenario
 
-        setup = C.Setup.from_args(argparse.Namespace(**{**vars(args),
-                                                        "scenario_name": "loading_demo_t1"}))
+        setup = C.Setup.from_args(argparse.Namespace(
+            **{**vars(args), "scenario_name": args.scenario_name or "loading_demo_t1"}))
         yamls = {t: DumpScenario(s) for t, s in scenarios.items()}
-        import hashlib
-
         identity = setup.identity(_STUDY, trials=args.trials, executions=args.executions,
                                   R=args.R, scenarios={t: hashlib.sha256(y.encode()).hexdigest()
                                                        for t, y in yamls.items()})

@@ -231,6 +231,15 @@ def TradeoffSection(d: dict) -> list[str]:
     return lines
 
 
+def _MaxR(ts: dict) -> str:
+    """GROP at the largest R vs. DVH at the fastest velocity of the sweep."""
+    v = f"{ts['velocities'][-1]:g}"
+    entry = ts["by_velocity"][v]
+    g = entry["grop"][f"{max(ts['R']):g}"]["completion_rate"]
+    d = entry["baselines"]["dvh"]["completion_rate"]
+    return f" At v = {v} m/s the largest R gives {g:.3f} vs. DVH's {d:.3f}."
+
+
 def _Resolved(ci) -> str:
     if ci is None:
         return "unresolved"
@@ -276,28 +285,45 @@ def Discussion(runs: dict[str, dict]) -> list[str]:
             o = bm.get("grop_oracle", {}).get("all")
             d = f3.get("paired_vs_grop", {}).get("fcn_planning", {}).get("all", {})
             text = (f"- **Goal sampling Smp(l', h).** GROP and FCN-Planning differ only in the "
-                    f"navigation goal: GROP samples it from the FCN heatmap (probability "
-                    f"proportional to h), FCN-Planning draws a random collision-free label cell "
-                    f"within 1.05 m of the target (the measured maximum reach, so this "
-                    f"\"close to the target\" rule already puts almost every goal in the "
-                    f"reachable band). Completion: GROP {g['completion_rate']:.3f}, "
-                    f"FCN-Planning {fp['completion_rate']:.3f} (paired difference "
+                    f"navigation goal: GROP samples it from the FCN heatmap over the side's "
+                    f"free label cells (probability proportional to h, Algorithm 1 line 11), "
+                    f"FCN-Planning (like every baseline) draws a random cell within 1.05 m of "
+                    f"the target (the measured maximum reach) whose exact base footprint is "
+                    f"collision-free. Completion: GROP {g['completion_rate']:.3f}, FCN-Planning "
+                    f"{fp['completion_rate']:.3f} (paired difference "
                     f"{C.Fmt(d.get('completion_rate', {}).get('mean'), 3)}, "
                     f"{_Resolved(d.get('completion_rate', {}).get('ci95'))}); ground-truth "
                     f"success probability at the commanded goals: GROP "
                     f"{C.Fmt(g.get('gt_goal_fea'), 3)}, FCN-Planning "
                     f"{C.Fmt(fp.get('gt_goal_fea'), 3)}.")
+            q = diag.get("goal_quality")
+            if q:
+                text += (f" Per side (the {q['sides']} sides with any feasible cell), one goal "
+                         f"drawn by Smp from the FCN heatmap succeeds with probability "
+                         f"{C.Fmt(q['fcn_smp_gt'], 3)}, one drawn uniformly from the cells "
+                         f"within 1.05 m with {C.Fmt(q['close_uniform_gt'], 3)}, and one drawn "
+                         f"by the baselines' rule (those cells with a collision-free footprint) "
+                         f"with {C.Fmt(q['close_free_uniform_gt'], 3)}: the exact-footprint "
+                         f"filter is a strong prior that Smp lacks, and the FCN leaves "
+                         f"{C.Fmt(q['fcn_infeasible_mass'], 3)} of its probability mass on cells "
+                         f"where no ground-truth trial succeeded (small but non-zero values over "
+                         f"many cells add up under proportional sampling).")
             if o:
-                text += (f" With the Monte-Carlo heatmaps as Psi (oracle) GROP completes "
-                         f"{o['completion_rate']:.3f} (its ground-truth value at the goals, "
-                         f"{C.Fmt(o.get('gt_goal_fea'), 3)}, is measured on the same estimate it "
-                         f"planned with and therefore optimistic).")
+                trials = f3["settings"]["trials"]
+                text += (f" With the Monte-Carlo heatmaps as Psi (oracle, {trials}"
+                         f" trials per cell) GROP completes {o['completion_rate']:.3f} (its "
+                         f"ground-truth value at the goals, {C.Fmt(o.get('gt_goal_fea'), 3)}, is "
+                         f"measured on the same estimate it planned with and therefore "
+                         f"optimistic).")
+            if g.get("gt_side_fea") is not None and fp.get("gt_side_fea") is not None:
+                text += (f" Both pick sides of the same ground-truth quality (mean GT Fea^t "
+                         f"of the chosen sides {g['gt_side_fea']:.3f} vs. "
+                         f"{fp['gt_side_fea']:.3f}), so the difference is the goal within a "
+                         f"side.")
             if fp["completion_rate"] >= g["completion_rate"]:
-                text += (" So in our world the heatmap-weighted goal does not beat the "
-                         "geometric prior: a proportional sample often lands on mediocre cells, "
-                         "and the FCN's heatmap mass is smoother and partly misplaced compared "
-                         "with the true one; the paper's baselines presumably sampled a looser "
-                         "neighbourhood.")
+                text += (" So in our reproduction the heatmap-weighted goal does not beat the "
+                         "baselines' geometric goal rule; GROP's advantage has to come from its "
+                         "side choice, which it shares with FCN-Planning.")
             out.append(text)
         fd = diag.get("fcn_fea_t_vs_gt")
         if fd:
@@ -336,6 +362,11 @@ def Discussion(runs: dict[str, dict]) -> list[str]:
                for v in t1["velocities"]]
         pfar = [t1["by_method"]["petlon"][f"{v:g}"].get("far_side_fraction")
                 for v in t1["velocities"]]
+        ratios = [t1["by_method"][m][f"{v:g}"]["mean_time_s"] /
+                  t1["paper"][m][f"{v:g}"]["mean_time_s"]
+                  for m in t1["methods"] for v in t1["velocities"]
+                  if t1["paper"][m].get(f"{v:g}")]
+        ratio = sum(ratios) / len(ratios) if ratios else float("nan")
         rising = all(x is not None and y is not None and x <= y
                      for x, y in zip(far, far[1:], strict=False)) and far[-1] > far[0]
         out.append(f"- **Velocity (Table I).** GROP has the highest completion at "
@@ -345,9 +376,9 @@ def Discussion(runs: dict[str, dict]) -> list[str]:
                    f"({', '.join(C.Fmt(x, 2) for x in far)}; PETLON "
                    f"{', '.join(C.Fmt(x, 2) for x in pfar)}): C scales as 1/v, so the same R "
                    f"buys more feasibility at high speed -- the paper's adaptivity "
-                   f"mechanism. Execution times scale roughly as 1/v for every method as in "
-                   f"the paper, but ours are about a third of the paper's (one 4.8 m table, "
-                   f"the loading table next to it).")
+                   f"mechanism. Our execution times are {ratio:.2f}x the paper's on average "
+                   f"(one 4.8 m table with the loading table next to it; the paper's "
+                   f"distances are unknown), and scale with 1/v like the paper's.")
     ts = runs.get("tradeoff")
     if ts:
         dom = {v: ts["by_velocity"][f"{v:g}"]["grop_R_dominating"] for v in ts["velocities"]}
@@ -355,7 +386,10 @@ def Discussion(runs: dict[str, dict]) -> list[str]:
                    "in completion at no more than DVH's time: " + "; ".join(
                        f"v = {v:g}: {', '.join('R=' + r for r in d) or 'none'}"
                        for v, d in dom.items()) + ". Larger R moves GROP along a "
-                   "completion-vs-time curve towards DVH; R = 40 is one point of it.")
+                   "completion-vs-time curve towards DVH; R = 40 is one point of it." +
+                   _MaxR(ts) +
+                   " Where GROP stays below DVH even when F dominates U, the gap is the goal "
+                   "sampler, not the trade-off.")
     ld = runs.get("loading_demo")
     if ld:
         dec = ld["decisions"]
@@ -391,7 +425,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     lines = ["# GROP reproduction: results", "",
              "Generated by `python -m experiments.report --runs " +
-             " ".join(Path(r).name for r in args.runs) + f" --out {out.name}` from the "
+             " ".join(str(r) for r in args.runs) + f" --out {args.out}` from the "
              "experiments' `results.json`; do not edit by hand. Paper: Zhang et al., "
              "\"Visually Grounded Task and Motion Planning for Mobile Manipulation\", Sec. V.",
              ""]

@@ -16,25 +16,10 @@ from experiments import (
 )
 
 
-def _tiny_checkpoint(folder, dataset_sha256=None):
-    """A real (tiny, 1-epoch) FCN trained on the synthetic dataset."""
-    from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
-    from grop_drake.learning.checkpoint import save_checkpoint
-    from grop_drake.learning.config import ModelConfig, TrainConfig
-    from grop_drake.learning.synthetic import SyntheticConfig, make_synthetic_dataset
-    from grop_drake.learning.train import train
-
-    data = make_synthetic_dataset(folder / "data", SyntheticConfig(num_envs=3, tasks_per_env=2))
-    run = train(data, None, ModelConfig(width=4), TrainConfig(epochs=1, batch_size=4),
-                progress=False)
-    return save_checkpoint(folder / "fcn.pt", run.model, run.model_config, None, dataset_sha256,
-                           {}, split=run.split, image_geometry=TopDownImageGeometry(),
-                           label_grid=LabelGrid())
-
-
 @pytest.fixture(scope="module")
-def checkpoint(tmp_path_factory):
-    return str(_tiny_checkpoint(tmp_path_factory.mktemp("fcn")))
+def checkpoint(tiny_checkpoint):
+    """The shared tiny real checkpoint (tests/conftest.py), as a path string."""
+    return str(tiny_checkpoint)
 
 
 @pytest.fixture(scope="module")
@@ -56,19 +41,20 @@ def test_eval_environments_are_not_training_environments():
     assert len(evals) == 2000
 
 
-def test_disjointness_check_reads_the_training_dataset(tmp_path):
+def test_disjointness_check_reads_the_training_dataset(tmp_path, make_tiny_checkpoint):
     from grop_drake.dataset.collect import CollectDataset, CollectParams, EnvironmentSeed
     from grop_drake.learning.data import manifest_sha256
     from grop_drake.scenario import LoadScenario
 
     data = tmp_path / "ds"
     CollectDataset(data, LoadScenario(), CollectParams(2, 1, (2, 2), 1, 7))
-    ckpt = _tiny_checkpoint(tmp_path, manifest_sha256(data))
+    ckpt = make_tiny_checkpoint(tmp_path, manifest_sha256(data))
     ok = C.CheckEvalTrainDisjoint(ckpt, [C.EvalEnvironmentSeed(7, e) for e in range(5)], data)
     assert ok["disjoint"] and "training dataset" in ok["method"] and "(root seed 7)" in ok["method"]
     with pytest.raises(C.ExperimentError, match="are training environments"):
         C.CheckEvalTrainDisjoint(ckpt, [EnvironmentSeed(7, 1)], data)
-    other = _tiny_checkpoint(tmp_path / "other", "0" * 64)
+    (tmp_path / "other").mkdir()
+    other = make_tiny_checkpoint(tmp_path / "other", "0" * 64)
     with pytest.raises(C.ExperimentError, match="not the checkpoint's training data"):
         C.CheckEvalTrainDisjoint(other, [1], data)
 

@@ -82,7 +82,7 @@ def test_geometry_functions_are_the_binding_methods(geometry, world, scenario):
 
 
 @pytest.mark.parametrize("side", ["south", "north"])
-def test_near_region_is_free_label_cells_on_that_side_facing_the_target(geometry, world,
+def test_near_region_is_the_obstacle_free_cells_on_that_side_facing_the_target(geometry, world,
                                                                         scenario, side):
     _, grid = geometry_from_scenario(scenario)
     for name in TARGETS:
@@ -93,13 +93,14 @@ def test_near_region_is_free_label_cells_on_that_side_facing_the_target(geometry
         assert np.allclose(region.xy, cells[region.cells[:, 0], region.cells[:, 1]])
         ys = region.xy[:, 1]
         assert np.all(ys < 0) if side == "south" else np.all(ys >= 0)
-        assert all(world.occupancy.is_free(p) for p in region.xy)
+        # Obstacle-free poses: the exact footprint (arm in carry) facing the target.
+        assert all(world.base_free(p) for p in region.poses)
         assert np.allclose(region.poses[:, 2], [FacingHeading(p, t) for p in region.xy])
-        # Every free cell of that side is a candidate (none dropped).
+        # Every obstacle-free cell of that side is a candidate (none dropped).
         side_cells = cells.reshape(-1, 2)
         side_cells = side_cells[(side_cells[:, 1] < 0) == (side == "south")]
-        n_free = sum(world.occupancy.is_free(p) for p in side_cells
-                     if world.occupancy.grid.inside(p))
+        n_free = sum(world.base_free(np.array([p[0], p[1], FacingHeading(p, t)]))
+                     for p in side_cells if world.occupancy.grid.inside(p))
         assert len(region) == n_free
 
 

@@ -9,10 +9,10 @@ candidate base poses:
   of that side (``Scenario.loading_poses``);
 * ``near(t, side)`` -> :meth:`LocationGeometry.banquet_side_region`: the label-grid cells around
   target ``t`` on that side of the banquet table (south: world y below the table's centre
-  line) whose centre is free in the *inflated* occupancy map, each with the heading that faces
-  ``t`` (:func:`~grop_drake.trial.FacingHeading`). The exact base footprint is checked at
-  execution time by :func:`~grop_drake.trial.RunTrial` (and, for the baselines' random goals,
-  when they are drawn: :mod:`grop_drake.planning.grop`).
+  line) whose pose, facing ``t`` (:func:`~grop_drake.trial.FacingHeading`), is obstacle-free
+  for the exact base footprint with the arm in its carry pose — the paper's "a location is a
+  set of obstacle-free 2D poses". The baselines' random goals pass the same check, so every
+  method samples from the same set.
 
 Regions are cached per location, so every plan that visits a location shares one region.
 """
@@ -162,11 +162,13 @@ class LocationGeometry:
         occ = self.world.occupancy
         inside = occ.grid.inside(xy)
         ij = np.clip(occ.grid.to_index(xy), 0, [occ.grid.nx - 1, occ.grid.ny - 1])
-        free = inside & ~occ.inflated[ij[:, 0], ij[:, 1]]
-        keep &= free
+        # The inflated map is a cheap pre-screen; the exact footprint decides.
+        keep &= inside & ~occ.occupied[ij[:, 0], ij[:, 1]]
         xy, rc = xy[keep], rc[keep]
         theta = np.array([FacingHeading(p, target) for p in xy]).reshape(-1, 1)
-        return Region(location, np.hstack([xy, theta]), target=target, cells=rc)
+        poses = np.hstack([xy, theta])
+        free = np.array([self.pose_free(p) for p in poses], dtype=bool)
+        return Region(location, poses[free].reshape(-1, 3), target=target, cells=rc[free])
 
     # ----------------------------------------------------------------------------- helpers
     def target_position(self, name: str) -> np.ndarray:
