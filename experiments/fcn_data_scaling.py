@@ -21,8 +21,10 @@ from pathlib import Path
 
 
 def main(argv: list[str] | None = None) -> int:
+    import numpy as np
+
     from grop_drake.learning.config import TrainConfig, default_model_config
-    from grop_drake.learning.data import read_manifest
+    from grop_drake.learning.data import read_shards
     from grop_drake.learning.evaluate import evaluate
     from grop_drake.learning.train import train
 
@@ -42,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     for data in args.train:
         name = Path(data).name
-        params = read_manifest(data)["params"]
+        arrays = read_shards(data)
         run = out / name
         start = time.perf_counter()
         result = train(data, run, default_model_config(args.model),
@@ -51,8 +53,9 @@ def main(argv: list[str] | None = None) -> int:
         metrics = evaluate(result.checkpoint, args.eval, run / "eval", mc_data=args.mc,
                            environments="all", progress=False)
         rows.append({"dataset": name,
-                     "tasks": params["num_envs"] * params["tasks_per_env"],
-                     "trials_per_cell": params["trials"], "train_s": round(seconds, 1),
+                     "tasks": len(arrays["label"]),
+                     "trials_per_cell": int(np.median(arrays["trials"])),
+                     "train_s": round(seconds, 1),
                      "best_epoch": result.best_epoch, "checkpoint": str(result.checkpoint),
                      **{k: metrics.get(k) for k in ("mae_labels", "mae_mc", "brier_mc",
                                                     "ece_mc", "fea_t_mae", "fea_t_mae_mc")}})
