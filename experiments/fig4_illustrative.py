@@ -71,23 +71,11 @@ def ChooseTask(records: dict[str, list[dict]], ids: list[int]) -> tuple[int, str
 def DrawPanel(ax, environment, occupancy, execution, grop_result, grid, targets, title: str,
               footer: str) -> None:
     """One panel of Fig. 4 (see the module docstring)."""
-    from matplotlib.patches import Rectangle
-    from matplotlib.transforms import Affine2D
 
-    g = occupancy.grid
-    ax.imshow(occupancy.occupied.T, origin="lower", cmap="Greys", alpha=0.35,
-              extent=(g.x0, g.x0 + g.nx * g.resolution, g.y0, g.y0 + g.ny * g.resolution),
-              interpolation="nearest")
-    table = environment.table
-    (cx, cy), (lx, ly) = table.center, table.size
-    ax.add_patch(Rectangle((cx - lx / 2, cy - ly / 2), lx, ly, fill=False, ec="saddlebrown",
-                           lw=1.5))
-    for chair in environment.chairs:
-        patch = Rectangle((chair.x - 0.225, chair.y - 0.225), 0.45, 0.45, fc="indianred",
-                          ec="darkred", alpha=0.7)
-        patch.set_transform(Affine2D().rotate_around(chair.x, chair.y, chair.yaw)
-                            + ax.transData)
-        ax.add_patch(patch)
+    from grop_drake.planning.episode import DrawScene
+
+    DrawScene(ax, environment, occupancy)
+    (cx, cy), (lx, ly) = environment.table.center, environment.table.size
     hx, hy = grid.rows * grid.pitch_along / 2, grid.cols * grid.pitch_across / 2
     for name, h in grop_result.heatmaps.items():
         t = h.target

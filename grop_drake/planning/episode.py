@@ -135,6 +135,29 @@ def ReplayEpisode(scenario, environment, execution: ExecutionResult,
     return SaveStaticHtml(meshcat, html_path) if html_path is not None else None
 
 
+def DrawScene(ax, environment, occupancy=None) -> None:
+    """Draws the occupancy map (if given), the banquet table and the chairs on a matplotlib
+    axis in world coordinates (shared by the episode figure and Fig. 4)."""
+    from matplotlib.patches import Rectangle
+    from matplotlib.transforms import Affine2D
+
+    if occupancy is not None:
+        g = occupancy.grid
+        ax.imshow(occupancy.occupied.T, origin="lower", cmap="Greys", alpha=0.35,
+                  extent=(g.x0, g.x0 + g.nx * g.resolution, g.y0, g.y0 + g.ny * g.resolution),
+                  interpolation="nearest")
+    table = environment.table
+    (cx, cy), (lx, ly) = table.center, table.size
+    ax.add_patch(Rectangle((cx - lx / 2, cy - ly / 2), lx, ly, fill=False, ec="saddlebrown",
+                           lw=1.5))
+    for chair in environment.chairs:
+        patch = Rectangle((chair.x - 0.225, chair.y - 0.225), 0.45, 0.45, fc="indianred",
+                          ec="darkred", alpha=0.7)
+        patch.set_transform(Affine2D().rotate_around(chair.x, chair.y, chair.yaw)
+                            + ax.transData)
+        ax.add_patch(patch)
+
+
 def SaveTopDownPng(path: str | Path, environment, execution: ExecutionResult,
                    result: GropResult | None, grid: LabelGrid, occupancy=None,
                    title: str | None = None,
@@ -153,25 +176,11 @@ def SaveTopDownPng(path: str | Path, environment, execution: ExecutionResult,
     """
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
-    from matplotlib.transforms import Affine2D
 
     fig = Figure(figsize=(10, 6.5), dpi=110)
     ax = fig.add_subplot()
-    if occupancy is not None:
-        g = occupancy.grid
-        ax.imshow(occupancy.occupied.T, origin="lower", cmap="Greys", alpha=0.35,
-                  extent=(g.x0, g.x0 + g.nx * g.resolution, g.y0, g.y0 + g.ny * g.resolution),
-                  interpolation="nearest")
+    DrawScene(ax, environment, occupancy)
     table = environment.table
-    (cx, cy), (lx, ly) = table.center, table.size
-    ax.add_patch(Rectangle((cx - lx / 2, cy - ly / 2), lx, ly, fill=False, ec="saddlebrown",
-                           lw=1.5))
-    for chair in environment.chairs:
-        patch = Rectangle((chair.x - 0.225, chair.y - 0.225), 0.45, 0.45, fc="indianred",
-                          ec="darkred", alpha=0.7)
-        patch.set_transform(Affine2D().rotate_around(chair.x, chair.y, chair.yaw)
-                            + ax.transData)
-        ax.add_patch(patch)
     if result is not None:
         for name, h in result.heatmaps.items():
             values = _cell_values(h, grid)
