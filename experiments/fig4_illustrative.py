@@ -72,7 +72,7 @@ def DrawPanel(ax, environment, occupancy, execution, grop_result, grid, targets,
               footer: str) -> None:
     """One panel of Fig. 4 (see the module docstring)."""
 
-    from grop_drake.planning.episode import DrawScene
+    from grop_drake.planning.episode import DrawScene, DrawUnloads
 
     DrawScene(ax, environment, occupancy)
     (cx, cy), (lx, ly) = environment.table.center, environment.table.size
@@ -98,15 +98,7 @@ def DrawPanel(ax, environment, occupancy, execution, grop_result, grid, targets,
         ax.plot(t[0], t[1], "*", color="blue", ms=15, zorder=6)
         ax.annotate(name, (t[0], t[1]), textcoords="offset points", xytext=(-16, 6),
                     color="blue", fontsize=9, zorder=6)
-    for a in execution.unloads:
-        if a.goal is not None:
-            ax.plot(a.goal[0], a.goal[1], "x", color="black", ms=7, zorder=6)
-        if a.success:
-            ax.plot(a.landed[0], a.landed[1], "o", color="limegreen", ms=9, mec="darkgreen",
-                    zorder=7)
-        else:
-            ax.plot(a.landed[0], a.landed[1], "o", mfc="none", mec="purple", mew=2.0, ms=11,
-                    zorder=7)
+    DrawUnloads(ax, execution)
     s = execution.actions[0].start if execution.actions else None
     if s is not None:
         ax.plot(s[0], s[1], "o", color="royalblue", ms=7, zorder=6)

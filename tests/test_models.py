@@ -4,7 +4,7 @@
 # Drake 1.51 (pip wheel): with "package_map" NOT allowed, every default PackageMap (so every
 # Parser) throws at construction, because the built-in ``drake_models`` remote has no local
 # fallback. Allowing "package_map" only permits *lazy* downloads; none happen because no model
-# uses ``package://drake_models`` (checked below).
+# uses Drake's downloadable drake_models package (checked below).
 
 from pathlib import Path
 

@@ -6,12 +6,14 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+# Spelled in two parts so that this guard does not match itself.
+FORBIDDEN = "package://" + "drake_models"
 
 
 def test_no_file_refers_to_drake_models():
     for path in list(ROOT.glob("models/**/*")) + list(ROOT.glob("grop_drake/**/*.py")):
         if path.is_file():
-            assert "package://drake_models" not in path.read_text(errors="ignore"), path
+            assert FORBIDDEN not in path.read_text(errors="ignore"), path
 
 
 def test_scene_trial_and_render_leave_an_empty_cache_empty(tmp_path):

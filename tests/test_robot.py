@@ -2,7 +2,7 @@
 
 
 # See tests/test_models.py: "package_map" must be allowed for Drake 1.51 to construct a Parser
-# at all; no model downloads anything (no package://drake_models URIs).
+# at all; no model downloads anything (no drake_models package URIs).
 
 import itertools
 

@@ -158,6 +158,20 @@ def DrawScene(ax, environment, occupancy=None) -> None:
         ax.add_patch(patch)
 
 
+def DrawUnloads(ax, execution: ExecutionResult) -> None:
+    """Marks each unload's goal (black x) and landing: a green dot for a successful unload,
+    a purple circle for a failed one (the paper's Fig. 4 convention)."""
+    for a in execution.unloads:
+        if a.goal is not None:
+            ax.plot(a.goal[0], a.goal[1], "x", color="black", ms=7, zorder=6)
+        if a.success:
+            ax.plot(a.landed[0], a.landed[1], "o", color="limegreen", ms=9, mec="darkgreen",
+                    zorder=7)
+        else:
+            ax.plot(a.landed[0], a.landed[1], "o", mfc="none", mec="purple", mew=2.0, ms=11,
+                    zorder=7)
+
+
 def SaveTopDownPng(path: str | Path, environment, execution: ExecutionResult,
                    result: GropResult | None, grid: LabelGrid, occupancy=None,
                    title: str | None = None,
@@ -207,15 +221,7 @@ def SaveTopDownPng(path: str | Path, environment, execution: ExecutionResult,
         ax.plot(t[0], t[1], "*", color="blue", ms=14, zorder=6)
         ax.annotate(name, (t[0], t[1]), textcoords="offset points", xytext=(6, 6),
                     color="blue", fontsize=9, zorder=6)
-    for a in execution.unloads:
-        if a.goal is not None:
-            ax.plot(a.goal[0], a.goal[1], "x", color="black", ms=7, zorder=6)
-        if a.success:
-            ax.plot(a.landed[0], a.landed[1], "o", color="limegreen", ms=9, mec="darkgreen",
-                    zorder=7)
-        else:
-            ax.plot(a.landed[0], a.landed[1], "o", mfc="none", mec="purple", mew=2.0, ms=11,
-                    zorder=7)
+    DrawUnloads(ax, execution)
     if execution.actions:
         s = execution.actions[0].start
         ax.plot(s[0], s[1], "o", color="royalblue", ms=7, zorder=6)
