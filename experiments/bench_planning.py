@@ -25,19 +25,19 @@ import pstats
 import statistics
 import time
 
-from grop_drake.planning.baselines import METHODS, MakePlanner
+from grop_drake.planning.baselines import METHODS, make_planner
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator
 from grop_drake.planning.locations import LocationGeometry
-from grop_drake.scenario import AddScenarioArguments, ScenarioFromArgs
+from grop_drake.scenario import add_scenario_arguments, scenario_from_args
 
 
-def _Parser() -> argparse.ArgumentParser:
+def _parser() -> argparse.ArgumentParser:
     from grop_drake.demo import DEFAULT_CHECKPOINT, DEFAULT_ENV_SEED, DEFAULT_TARGETS
 
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    AddScenarioArguments(parser)
+    add_scenario_arguments(parser)
     parser.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT),
                         help="FCN checkpoint (default: the shipped fcn_small.pt)")
     parser.add_argument("--seed", type=int, default=0, help="planner seed")
@@ -52,16 +52,16 @@ def main(argv=None) -> int:
     from grop_drake.demo import _parse_targets
     from grop_drake.learning.checkpoint import CheckpointError
     from grop_drake.navigation import Navigator
-    from grop_drake.scene import MakeEnvironment, ValidateTarget
-    from grop_drake.systems.diagrams import DefaultTask
+    from grop_drake.scene import make_environment, validate_target
+    from grop_drake.systems.diagrams import default_task
     from grop_drake.trial import TrialWorld
 
-    args = _Parser().parse_args(argv)
+    args = _parser().parse_args(argv)
     if args.repeats < 1:
         raise SystemExit("--repeats must be >= 1")
-    scenario = ScenarioFromArgs(args)
-    env = MakeEnvironment(scenario, args.env_seed)
-    targets = {k: ValidateTarget(env, v) for k, v in _parse_targets(args.targets).items()}
+    scenario = scenario_from_args(args)
+    env = make_environment(scenario, args.env_seed)
+    targets = {k: validate_target(env, v) for k, v in _parse_targets(args.targets).items()}
     world = TrialWorld(scenario, env)
     start = time.perf_counter()
     try:
@@ -69,7 +69,7 @@ def main(argv=None) -> int:
     except (CheckpointError, ValueError) as e:
         raise SystemExit(f"error: {e}") from None
     renderer_build = time.perf_counter() - start
-    task = DefaultTask(tuple(targets))
+    task = default_task(tuple(targets))
     cost_model = CostModel.from_scenario(scenario)
     for t in targets.values():  # warm-up: VTK's first render, torch's first forward
         evaluator.heatmap(t)
@@ -78,7 +78,7 @@ def main(argv=None) -> int:
         if fresh_heatmaps:
             evaluator.clear()
         geometry = LocationGeometry(world, targets, navigator=Navigator(world.occupancy))
-        planner = MakePlanner(method, evaluator, cost_model, args.seed)
+        planner = make_planner(method, evaluator, cost_model, args.seed)
         t0 = time.perf_counter()
         result = planner.plan(task, geometry)
         return time.perf_counter() - t0, result

@@ -22,73 +22,72 @@ import time
 
 import numpy as np
 
-from experiments.collect_dataset import ParseGrid
+from experiments.collect_dataset import parse_grid
 from grop_drake.dataset.collect import (
-    DatasetEnvironment,
-    DatasetTarget,
-    RunUnit,
-    ScenarioLabelGrid,
-    TaskSeedKey,
     WorkUnit,
+    dataset_environment,
+    dataset_target,
+    run_unit,
+    scenario_label_grid,
+    task_seed_key,
 )
 from grop_drake.image_geometry import LabelGrid
 from grop_drake.parallel import (
-    CachedTrialWorld,
-    EnvironmentJson,
-    MakeExecutor,
-    WarmWorlds,
+    cached_trial_world,
+    make_executor,
+    warm_worlds,
 )
-from grop_drake.scenario import AddScenarioArguments, DumpScenario, ScenarioFromArgs
-from grop_drake.trial import FacingHeading, FailureReason, RunTrial
+from grop_drake.scenario import add_scenario_arguments, dump_scenario, scenario_from_args
+from grop_drake.trial import FailureReason, facing_heading, run_trial
 
 #: Outcomes of trials that reached the arm (where the IK modes can differ).
 _ARM_STAGE = (FailureReason.NONE, FailureReason.UNREACHABLE, FailureReason.NO_MOTION)
 
 
-def _WarmAndWait(barrier, scenario_yaml: str, environment_jsons: list[str]) -> None:
+def _warm_and_wait(barrier, scenario_yaml: str, environment_jsons: list[str]) -> None:
     """Worker initializer: build every world, then wait until all workers have."""
-    WarmWorlds(scenario_yaml, environment_jsons)
+    warm_worlds(scenario_yaml, environment_jsons)
     barrier.wait(timeout=600)
 
 
-def _Ready() -> bool:
+def _ready() -> bool:
     return True
 
 
-def _ReferenceTrials(scenario_yaml: str, environment_json: str, target: tuple, grid: tuple,
+def _reference_trials(scenario_yaml: str, environment_json: str, target: tuple, grid: tuple,
                      seed_key: tuple, cells: list[tuple[int, int, int]]) -> list[tuple]:
     """(success, reason) of trials (r, c, k) of one task with the reference IK."""
-    world = CachedTrialWorld(scenario_yaml, environment_json)
+    world = cached_trial_world(scenario_yaml, environment_json)
     target = np.asarray(target)
     positions = LabelGrid(*grid).cell_positions(target)
     out = []
     for r, c, k in cells:
         xy = positions[r, c]
-        goal = np.array([xy[0], xy[1], FacingHeading(xy, target)])
-        o = RunTrial(world, target, goal, (*seed_key, r, c, k), ik_mode="reference")
+        goal = np.array([xy[0], xy[1], facing_heading(xy, target)])
+        o = run_trial(world, target, goal, (*seed_key, r, c, k), ik_mode="reference")
         out.append((bool(o.success), int(o.reason)))
     return out
 
 
-def BenchUnits(scenario, envs: int, targets: int, grid: tuple[int, int] | None,
+def bench_units(scenario, envs: int, targets: int, grid: tuple[int, int] | None,
                trials: int) -> tuple[list[WorkUnit], list[str]]:
     """One unit per (env, target, grid row); also the environments' JSON."""
-    scenario_yaml = DumpScenario(scenario)
-    g = ScenarioLabelGrid(scenario, grid)
+    scenario_yaml = dump_scenario(scenario)
+    g = scenario_label_grid(scenario, grid)
     grid_tuple = (g.rows, g.cols, g.pitch_along, g.pitch_across)
     units, env_jsons = [], []
     for e in range(envs):
-        env = DatasetEnvironment(scenario, 0, e)
-        env_jsons.append(EnvironmentJson(env))
+        env = dataset_environment(scenario, 0, e)
+        env_jsons.append(env.to_json())
         for t in range(targets):
-            target = tuple(map(float, DatasetTarget(env, 0, e, t)))
+            target = tuple(map(float, dataset_target(env, 0, e, t)))
             units += [WorkUnit(scenario_yaml, env_jsons[-1], target, grid_tuple, trials,
-                               TaskSeedKey(0, e, t), rows=(r,), env_index=e, task_index=t)
+                               task_seed_key(0, e, t), rows=(r,), env_index=e, task_index=t)
                       for r in range(g.rows)]
     return units, env_jsons
 
 
-def TimeWorkers(units: list[WorkUnit], env_jsons: list[str], workers: int,
+def time_workers(units: list[WorkUnit], env_jsons: list[str], workers: int,
                 agreement: tuple | None = None) -> dict:
     """Runs the units on a fresh spawn pool; only the trials are timed.
 
@@ -99,17 +98,17 @@ def TimeWorkers(units: list[WorkUnit], env_jsons: list[str], workers: int,
     start = time.perf_counter()
     barrier = multiprocessing.get_context("spawn").Barrier(workers)
     scenario_yaml = units[0].scenario_yaml
-    with MakeExecutor("process", workers, initializer=_WarmAndWait,
+    with make_executor("process", workers, initializer=_warm_and_wait,
                       initargs=(barrier, scenario_yaml, env_jsons)) as executor:
         # One call per worker spawns them all; any answer means every world is built.
-        for f in [executor.submit(_Ready) for _ in range(workers)]:
+        for f in [executor.submit(_ready) for _ in range(workers)]:
             f.result()
         warm = time.perf_counter()
-        results = list(executor.map(RunUnit, units))
+        results = list(executor.map(run_unit, units))
         done = time.perf_counter()
         out = {"startup_s": warm - start, "trial_s": done - warm, "results": results}
         if agreement is not None:
-            out.update(_Agreement(executor, units, results, *agreement))
+            out.update(_agreement(executor, units, results, *agreement))
     trials = sum(r.heatmap.trial_success.size for r in results)
     out["trials"] = trials
     out["trials_per_s"] = trials / out["trial_s"]
@@ -118,7 +117,7 @@ def TimeWorkers(units: list[WorkUnit], env_jsons: list[str], workers: int,
     return out
 
 
-def _Agreement(executor, units, results, samples: int, seed: int) -> dict:
+def _agreement(executor, units, results, samples: int, seed: int) -> dict:
     candidates = []
     for i, (unit, result) in enumerate(zip(units, results, strict=True)):
         reasons = result.heatmap.trial_reason
@@ -142,7 +141,7 @@ def _Agreement(executor, units, results, samples: int, seed: int) -> dict:
         for b in range(0, len(cells), 4):
             batches.append((i, cells[b:b + 4]))
     start = time.perf_counter()
-    calls = [executor.submit(_ReferenceTrials, units[i].scenario_yaml,
+    calls = [executor.submit(_reference_trials, units[i].scenario_yaml,
                              units[i].environment_json, units[i].target, units[i].grid,
                              units[i].seed_key, [(r, c, k) for _, r, c, k, _, _ in cells])
              for i, cells in batches]
@@ -166,19 +165,19 @@ def main(argv: list[str] | None = None) -> int:
                         help="reference trials (about 1-2 CPU-s each at the arm stage)")
     parser.add_argument("--envs", type=int, default=2, help="environments (<= 4)")
     parser.add_argument("--targets", type=int, default=2, help="targets per environment")
-    parser.add_argument("--grid", type=ParseGrid, default=None, help="COLSxROWS")
+    parser.add_argument("--grid", type=parse_grid, default=None, help="COLSxROWS")
     parser.add_argument("--json", action="store_true")
-    AddScenarioArguments(parser)
+    add_scenario_arguments(parser)
     args = parser.parse_args(argv)
     if args.trials < 1 or args.envs < 1 or args.targets < 1 or args.agreement_samples < 0:
         parser.error("--trials, --envs, --targets must be >= 1, --agreement_samples >= 0")
-    scenario = ScenarioFromArgs(args)
-    units, env_jsons = BenchUnits(scenario, args.envs, args.targets, args.grid, args.trials)
+    scenario = scenario_from_args(args)
+    units, env_jsons = bench_units(scenario, args.envs, args.targets, args.grid, args.trials)
     report = sys.stderr if args.json else sys.stdout
     runs = {}
     for workers in (1, 2):
         agreement = (args.agreement_samples, 0) if workers == 2 else None
-        runs[workers] = TimeWorkers(units, env_jsons, workers, agreement)
+        runs[workers] = time_workers(units, env_jsons, workers, agreement)
         r = runs[workers]
         print(f"{workers} worker(s): {r['trials']} trials in {r['trial_s']:.2f} s = "
               f"{r['trials_per_s']:.0f} trials/s (start-up + world builds {r['startup_s']:.1f} "

@@ -19,15 +19,15 @@ import sys
 from grop_drake.dataset.collect import (
     CollectionError,
     CollectParams,
-    PrepareCollection,
-    RunCollection,
+    prepare_collection,
+    run_collection,
 )
 from grop_drake.dataset.store import DatasetError
-from grop_drake.parallel import EXECUTOR_KINDS, MakeExecutor
-from grop_drake.scenario import AddScenarioArguments, ScenarioError, ScenarioFromArgs
+from grop_drake.parallel import EXECUTOR_KINDS, make_executor
+from grop_drake.scenario import ScenarioError, add_scenario_arguments, scenario_from_args
 
 
-def _Positive(text: str) -> int:
+def _positive(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
@@ -37,7 +37,7 @@ def _Positive(text: str) -> int:
     return value
 
 
-def _NonNegative(text: str) -> int:
+def _non_negative(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
@@ -47,7 +47,7 @@ def _NonNegative(text: str) -> int:
     return value
 
 
-def ParseGrid(text: str) -> tuple[int, int]:
+def parse_grid(text: str) -> tuple[int, int]:
     """``"24x8"`` -> (cols, rows)."""
     parts = text.lower().split("x")
     try:
@@ -60,17 +60,17 @@ def ParseGrid(text: str) -> tuple[int, int]:
     return cols, rows
 
 
-def MakeParser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", required=True, help="dataset directory (created or resumed)")
-    parser.add_argument("--num_envs", type=_Positive, default=10)
-    parser.add_argument("--tasks_per_env", type=_Positive, default=10)
-    parser.add_argument("--grid", type=ParseGrid, default=None,
+    parser.add_argument("--num_envs", type=_positive, default=10)
+    parser.add_argument("--tasks_per_env", type=_positive, default=10)
+    parser.add_argument("--grid", type=parse_grid, default=None,
                         help="label grid COLSxROWS (default: the scenario's, 24x8)")
-    parser.add_argument("--trials", type=_Positive, default=5, help="trials per cell (N)")
-    parser.add_argument("--seed", type=_NonNegative, default=0)
-    parser.add_argument("--workers", type=_Positive, default=2,
+    parser.add_argument("--trials", type=_positive, default=5, help="trials per cell (N)")
+    parser.add_argument("--seed", type=_non_negative, default=0)
+    parser.add_argument("--workers", type=_positive, default=2,
                         help="worker processes (with --scheduler: tasks kept in flight)")
     parser.add_argument("--executor", choices=EXECUTOR_KINDS, default="process")
     parser.add_argument("--scheduler", default=None,
@@ -78,33 +78,33 @@ def MakeParser() -> argparse.ArgumentParser:
     parser.add_argument("--json", action="store_true",
                         help="print one JSON summary object on stdout at the end")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    AddScenarioArguments(parser)
+    add_scenario_arguments(parser)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = MakeParser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     report = sys.stderr if args.json else sys.stdout
 
     def log(message: str) -> None:
         print(message, file=sys.stderr)
 
     try:
-        scenario = ScenarioFromArgs(args)
+        scenario = scenario_from_args(args)
         grid = args.grid or (scenario.label_grid.cols, scenario.label_grid.rows)
         params = CollectParams(args.num_envs, args.tasks_per_env, grid, args.trials, args.seed)
-        plan = PrepareCollection(args.out, scenario, params)
+        plan = prepare_collection(args.out, scenario, params)
     except (ScenarioError, DatasetError, ValueError) as e:
         log(f"error: {e}")
         return 2
     try:
         if plan.pending:
             kind = args.executor
-            with MakeExecutor(kind, args.workers, args.scheduler) as executor:
-                summary = RunCollection(plan, scenario, executor, lanes=args.workers,
+            with make_executor(kind, args.workers, args.scheduler) as executor:
+                summary = run_collection(plan, scenario, executor, lanes=args.workers,
                                         progress=not args.quiet, log=log)
         else:
-            summary = RunCollection(plan, scenario, None, log=log)
+            summary = run_collection(plan, scenario, None, log=log)
     except CollectionError as e:
         log(f"error: {e}")
         return 1

@@ -3,30 +3,30 @@
 A *task* (:class:`TaskSpec`) is one evaluation environment (a chair layout), three unloading
 targets on the banquet table and the robot at the loading table holding nothing, with the
 three objects on the loading table (``grop_drake.demo`` is the single-task model of this).
-:func:`RunTask` plans one task with one method at one velocity and executes the plan in the
+:func:`run_task` plans one task with one method at one velocity and executes the plan in the
 true world; it returns a flat, JSON-ready record (completion, execution time, navigation
 distance, the chosen sides, predicted F / C / U, per-seat outcomes).
 
 Seeds (all from ``--seed`` and indices; a method never changes another method's numbers):
 
-* evaluation environment ``e``: ``MakeEnvironment(scenario, EvalEnvironmentSeed(seed, e))``,
+* evaluation environment ``e``: ``make_environment(scenario, eval_environment_seed(seed, e))``,
   a SeedSequence over ``(EVAL_ENV_TAG, seed, e)``. The dataset collector
   (:mod:`grop_drake.dataset.collect`) derives its environments from ``(0xE7A1, seed, e)``; the
   different leading tag makes the two streams disjoint namespaces, and
-  :func:`CheckEvalTrainDisjoint` verifies it against the checkpoint's training data;
+  :func:`check_eval_train_disjoint` verifies it against the checkpoint's training data;
 * task ``k`` of a study: environment ``k mod num_envs``; targets from
-  ``SampleTargets(env, 16, seed')`` with ``seed'`` over ``(EVAL_TARGET_TAG, study, seed, k)``
+  ``sample_targets(env, 16, seed')`` with ``seed'`` over ``(EVAL_TARGET_TAG, study, seed, k)``
   (the first three that are >= ``MIN_TARGET_SEPARATION`` apart, sorted by x, named t1..t3);
 * planning seed of task ``k``: over ``(PLAN_TAG, study, seed, k)``, the same for every method;
 * execution seed of task ``k``: over ``(EXEC_TAG, study, seed, k)``, the same for every
   method, so the i-th action pair of every method's plan sees the same landing noise
-  (``ExecutePlan`` seeds pair ``i`` with ``(exec_seed, i)``): comparisons are paired;
+  (``execute_plan`` seeds pair ``i`` with ``(exec_seed, i)``): comparisons are paired;
 * ground-truth difficulty trials: ``(DIFFICULTY_TAG, study, seed, k, j, r, c, trial)`` for
   target ``j``, disjoint from both the training labels and the execution noise.
 
 Work is cut into one unit per task (all requested methods of that task plus, if asked, its
 ground-truth difficulty); units travel as plain data to the executor's workers
-(:func:`grop_drake.parallel.MakeExecutor`), which build the TrialWorld, the renderer and the
+(:func:`grop_drake.parallel.make_executor`), which build the TrialWorld, the renderer and the
 FCN once per process and environment (:func:`Context`). The parent alone appends each
 finished record to ``--out/records.jsonl`` (:class:`ResultStore`), so a rerun skips what is
 done and gives the same results.
@@ -63,16 +63,16 @@ __all__ = [
     "RunSpec",
     "TaskSpec",
     "TaskUnit",
-    "AddCommonArguments",
-    "CheckEvalTrainDisjoint",
-    "CovarianceEllipse",
-    "EvalEnvironmentSeed",
-    "MakeTasks",
-    "RunTask",
-    "RunTaskUnit",
-    "RunUnits",
+    "add_common_arguments",
+    "check_eval_train_disjoint",
+    "covariance_ellipse",
+    "eval_environment_seed",
+    "make_tasks",
+    "run_task",
+    "run_task_unit",
+    "run_units",
     "Setup",
-    "TaskDifficulty",
+    "task_difficulty",
 ]
 
 #: The FCN checkpoint shipped with the package (resolved next to the package, not the cwd).
@@ -116,19 +116,19 @@ class ExperimentError(RuntimeError):
     """An experiment cannot run or resume; the message says why and what to do."""
 
 
-def _Seed(*words: int) -> int:
+def _seed(*words: int) -> int:
     """One 32-bit seed from a SeedSequence over ``words``."""
     return int(np.random.SeedSequence([int(w) for w in words]).generate_state(1)[0])
 
 
-def StudyTag(study: str) -> int:
+def study_tag(study: str) -> int:
     """The integer tag of a study name (part of every task seed of that study)."""
     return zlib.crc32(study.encode())
 
 
-def EvalEnvironmentSeed(seed: int, env_index: int) -> int:
-    """The ``MakeEnvironment`` seed of evaluation environment ``env_index``."""
-    return _Seed(EVAL_ENV_TAG, seed, env_index)
+def eval_environment_seed(seed: int, env_index: int) -> int:
+    """The ``make_environment`` seed of evaluation environment ``env_index``."""
+    return _seed(EVAL_ENV_TAG, seed, env_index)
 
 
 # ------------------------------------------------------------------------------------ tasks
@@ -139,7 +139,7 @@ class TaskSpec:
     Attributes:
         index: Task index ``k`` within its study.
         env_index: Evaluation environment index.
-        environment_json: ``EnvironmentJson(environment)``.
+        environment_json: ``environment.to_json()``.
         targets: Three [x, y, z] targets, sorted by x (named t1, t2, t3).
         seed_key: ``(study tag, seed, k)``; every seed of the task derives from it.
     """
@@ -161,12 +161,12 @@ class TaskSpec:
     @property
     def plan_seed(self) -> int:
         """The planners' seed (the same for every method)."""
-        return _Seed(PLAN_TAG, *self.seed_key)
+        return _seed(PLAN_TAG, *self.seed_key)
 
     @property
     def exec_seed(self) -> int:
         """The execution seed (the same for every method: paired landing noise)."""
-        return _Seed(EXEC_TAG, *self.seed_key)
+        return _seed(EXEC_TAG, *self.seed_key)
 
     def target_map(self) -> dict[str, np.ndarray]:
         """Target name -> [x, y, z]."""
@@ -180,12 +180,12 @@ class TaskSpec:
         return Environment.from_dict(json.loads(self.environment_json))
 
 
-def _TaskTargets(environment, seed_key: tuple[int, ...], count: int = 3,
+def _task_targets(environment, seed_key: tuple[int, ...], count: int = 3,
                  separation: float = MIN_TARGET_SEPARATION) -> np.ndarray:
-    from grop_drake.scene import SampleTargets
+    from grop_drake.scene import sample_targets
 
     for attempt in range(64):
-        pool = SampleTargets(environment, 16, _Seed(EVAL_TARGET_TAG, *seed_key, attempt))
+        pool = sample_targets(environment, 16, _seed(EVAL_TARGET_TAG, *seed_key, attempt))
         chosen: list[np.ndarray] = []
         for p in pool:
             if all(np.linalg.norm(p[:2] - q[:2]) >= separation for q in chosen):
@@ -196,7 +196,7 @@ def _TaskTargets(environment, seed_key: tuple[int, ...], count: int = 3,
     raise ExperimentError(f"cannot place {count} targets {separation} m apart on the table")
 
 
-def MakeTasks(scenario, num_tasks: int, num_envs: int, seed: int, study: str,
+def make_tasks(scenario, num_tasks: int, num_envs: int, seed: int, study: str,
               env_indices: Sequence[int] | None = None) -> list[TaskSpec]:
     """The tasks of a study: task ``k`` lives in environment ``env_indices[k mod n]``.
 
@@ -211,23 +211,22 @@ def MakeTasks(scenario, num_tasks: int, num_envs: int, seed: int, study: str,
     Returns:
         The tasks, in index order.
     """
-    from grop_drake.parallel import EnvironmentJson
-    from grop_drake.scene import MakeEnvironment
+    from grop_drake.scene import make_environment
 
     if num_tasks < 1 or num_envs < 1:
         raise ValueError(f"num_tasks and num_envs must be >= 1, got {num_tasks}, {num_envs}")
     envs = list(range(num_envs)) if env_indices is None else [int(e) for e in env_indices]
     cache: dict[int, tuple[object, str]] = {}
     tasks = []
-    tag = StudyTag(study)
+    tag = study_tag(study)
     for k in range(num_tasks):
         e = envs[k % len(envs)]
         if e not in cache:
-            env = MakeEnvironment(scenario, EvalEnvironmentSeed(seed, e))
-            cache[e] = (env, EnvironmentJson(env))
+            env = make_environment(scenario, eval_environment_seed(seed, e))
+            cache[e] = (env, env.to_json())
         env, env_json = cache[e]
         key = (tag, int(seed), k)
-        targets = _TaskTargets(env, key)
+        targets = _task_targets(env, key)
         tasks.append(TaskSpec(k, e, env_json, tuple(tuple(map(float, t)) for t in targets),
                               key))
     return tasks
@@ -235,17 +234,17 @@ def MakeTasks(scenario, num_tasks: int, num_envs: int, seed: int, study: str,
 
 # ---------------------------------------------------------------------------- worker context
 @functools.lru_cache(maxsize=2)
-def _LoadModel(path: str, sha256: str):
+def _load_model(path: str, sha256: str):
     """The checkpoint's model (cached per process by path and content digest)."""
     from grop_drake.learning.checkpoint import load_checkpoint
 
     model, meta = load_checkpoint(path)
-    if FileSha256(path) != sha256:
+    if file_sha256(path) != sha256:
         raise ExperimentError(f"checkpoint {path} changed while the experiment ran")
     return model, meta
 
 
-def FileSha256(path: str | Path) -> str:
+def file_sha256(path: str | Path) -> str:
     """sha256 of a file's bytes."""
     h = hashlib.sha256()
     with open(path, "rb") as f:
@@ -278,29 +277,29 @@ class Context:
     def get(cls, scenario_yaml: str, environment_json: str, checkpoint: str | None,
             checkpoint_sha256: str | None) -> Context:
         """This process's context (world and renderer come from grop_drake.parallel's cache)."""
-        from grop_drake.parallel import CachedTrialWorld, ScenarioFromYaml
+        from grop_drake.parallel import cached_trial_world, scenario_from_yaml
 
-        world = CachedTrialWorld(scenario_yaml, environment_json)
-        return cls(ScenarioFromYaml(scenario_yaml), world.environment, world, checkpoint,
+        world = cached_trial_world(scenario_yaml, environment_json)
+        return cls(scenario_from_yaml(scenario_yaml), world.environment, world, checkpoint,
                    checkpoint_sha256, scenario_yaml, environment_json)
 
     def fcn_evaluator(self):
         """A fresh :class:`~grop_drake.planning.evaluators.FcnEvaluator` (empty heatmap cache)
         sharing this process's model and the environment's renderer."""
         from grop_drake.image_geometry import geometry_from_scenario
-        from grop_drake.parallel import CachedRenderer
+        from grop_drake.parallel import cached_renderer
         from grop_drake.planning.evaluators import FcnEvaluator
 
         if self.checkpoint is None:
             raise ExperimentError("this method needs an FCN checkpoint")
-        model, meta = _LoadModel(self.checkpoint, self.checkpoint_sha256 or
-                                 FileSha256(self.checkpoint))
+        model, meta = _load_model(self.checkpoint, self.checkpoint_sha256 or
+                                 file_sha256(self.checkpoint))
         geometry = geometry_from_scenario(self.scenario)[0]
         trained = meta.get("image_geometry")
         if trained is not None and trained != geometry:
             raise ExperimentError(f"checkpoint {self.checkpoint} was trained on images "
                                   f"{trained}, the scenario renders {geometry}")
-        renderer = CachedRenderer(self.scenario_yaml, self.environment_json)
+        renderer = cached_renderer(self.scenario_yaml, self.environment_json)
         return FcnEvaluator(model, renderer, geometry, num_threads=1)
 
 
@@ -332,14 +331,14 @@ def _r(x: float, nd: int = 6):
     return round(x, nd) if math.isfinite(x) else None
 
 
-def _Planner(method: str, evaluator, velocity: float, seed: int, R: float):
-    from grop_drake.planning.baselines import MakePlanner
+def _planner(method: str, evaluator, velocity: float, seed: int, R: float):
+    from grop_drake.planning.baselines import make_planner
     from grop_drake.planning.costs import CostModel
 
-    return MakePlanner(method, evaluator, CostModel(velocity=float(velocity)), seed, R=R)
+    return make_planner(method, evaluator, CostModel(velocity=float(velocity)), seed, R=R)
 
 
-def PlanAndExecute(method: str, task: TaskSpec, velocity: float, context: Context, *,
+def plan_and_execute(method: str, task: TaskSpec, velocity: float, context: Context, *,
                    R: float = PAPER_R, evaluator=None, record_paths: bool = False):
     """Plans ``task`` with ``method`` and executes p* in the true world.
 
@@ -348,32 +347,32 @@ def PlanAndExecute(method: str, task: TaskSpec, velocity: float, context: Contex
         :class:`~grop_drake.planning.replanning.ClosedLoopResult` and ``execution`` its
         ExecutionResult view.
     """
-    from grop_drake.planning.execution import ExecutePlan
+    from grop_drake.planning.execution import execute_plan
     from grop_drake.planning.locations import LocationGeometry
-    from grop_drake.systems.diagrams import DefaultTask
+    from grop_drake.systems.diagrams import default_task
 
     evaluator = evaluator if evaluator is not None else context.fcn_evaluator()
     geometry = LocationGeometry(context.world, task.target_map())
-    description = DefaultTask(task.names)
+    description = default_task(task.names)
     start = time.perf_counter()
     if method == "grop_replan":
         from grop_drake.planning.replanning import ClosedLoopGrop
 
         loop = ClosedLoopGrop(
-            lambda seed, ev: _Planner("grop", ev, velocity, seed, R), task.plan_seed)
+            lambda seed, ev: _planner("grop", ev, velocity, seed, R), task.plan_seed)
         closed = loop.run(context.world, evaluator, description, geometry.targets,
                           task.exec_seed, velocity=velocity, record_paths=record_paths)
         return closed, closed.execution(), time.perf_counter() - start
-    planner = _Planner("grop" if method == "grop_oracle" else method, evaluator, velocity,
+    planner = _planner("grop" if method == "grop_oracle" else method, evaluator, velocity,
                        task.plan_seed, R)
     planner.name = method
     result = planner.plan(description, geometry)
     seconds = time.perf_counter() - start
-    execution = ExecutePlan(context.world, result, task.exec_seed, record_paths=record_paths)
+    execution = execute_plan(context.world, result, task.exec_seed, record_paths=record_paths)
     return result, dataclasses.replace(execution, velocity=float(velocity)), seconds
 
 
-def RunTask(method: str, task: TaskSpec, velocity: float, context: Context, *,
+def run_task(method: str, task: TaskSpec, velocity: float, context: Context, *,
             R: float = PAPER_R, evaluator=None, gt: Mapping | None = None) -> dict:
     """Plans and executes one task; returns its JSON-ready record.
 
@@ -387,7 +386,7 @@ def RunTask(method: str, task: TaskSpec, velocity: float, context: Context, *,
         evaluator: Psi to plan with (default: a fresh FCN evaluator of the context; for
             ``grop_oracle``, GROP with ground-truth heatmaps, pass a FixedEvaluator of them).
         gt: Target -> ground-truth :class:`~grop_drake.feasibility.Heatmap`; adds
-            ``gt_goal_fea`` / ``gt_side_fea`` (:func:`GroundTruthScores`).
+            ``gt_goal_fea`` / ``gt_side_fea`` (:func:`ground_truth_scores`).
 
     Returns:
         ``completion_rate``, ``seats_set``, ``time_s``, ``nav_distance_m``, ``arm_time_s``,
@@ -398,7 +397,7 @@ def RunTask(method: str, task: TaskSpec, velocity: float, context: Context, *,
         ``reasons`` (target -> outcome of the last attempt), ``attempts``, ``planning_s``
         (wall time, not part of results.json) and identifiers.
     """
-    result, execution, seconds = PlanAndExecute(method, task, velocity, context, R=R,
+    result, execution, seconds = plan_and_execute(method, task, velocity, context, R=R,
                                                 evaluator=evaluator)
     if method == "grop_replan":
         first = result.rounds[0].result
@@ -456,30 +455,30 @@ def RunTask(method: str, task: TaskSpec, velocity: float, context: Context, *,
         **extra, "planning_s": round(seconds, 4),
     }
     if gt is not None:
-        record.update(GroundTruthScores(record, execution, gt, context, task))
+        record.update(ground_truth_scores(record, execution, gt, context, task))
     return record
 
 
-def GroundTruthHeatmaps(task: TaskSpec, context: Context, trials: int) -> dict:
+def ground_truth_heatmaps(task: TaskSpec, context: Context, trials: int) -> dict:
     """Monte-Carlo ground truth around each target of a task (label grids, plain arrays).
 
     Every label-grid cell gets ``trials`` trials (:func:`grop_drake.dataset.collect.
-    ComputeHeatmap`, navigating from the loading pose), seeded
+    compute_heatmap`, navigating from the loading pose), seeded
     ``(DIFFICULTY_TAG, *task.seed_key, j, r, c, trial)`` for target ``j``.
 
     Returns:
         Target name -> :class:`grop_drake.dataset.collect.TrialHeatmap`.
     """
-    from grop_drake.dataset.collect import ComputeHeatmap
+    from grop_drake.dataset.collect import compute_heatmap
     from grop_drake.image_geometry import geometry_from_scenario
 
     _, grid = geometry_from_scenario(context.scenario)
-    return {name: ComputeHeatmap(context.world, target, grid, trials,
+    return {name: compute_heatmap(context.world, target, grid, trials,
                                  (DIFFICULTY_TAG, *task.seed_key, j))
             for j, (name, target) in enumerate(task.target_map().items())}
 
 
-def GroundTruthFeasibility(task: TaskSpec, context: Context, labels: Mapping) -> dict:
+def ground_truth_feasibility(task: TaskSpec, context: Context, labels: Mapping) -> dict:
     """Target name -> :class:`grop_drake.feasibility.Heatmap` of ground-truth labels."""
     from grop_drake.feasibility import Heatmap
     from grop_drake.image_geometry import geometry_from_scenario
@@ -490,12 +489,12 @@ def GroundTruthFeasibility(task: TaskSpec, context: Context, labels: Mapping) ->
             for n, h in labels.items()}
 
 
-def TaskDifficulty(task: TaskSpec, context: Context, trials: int,
+def task_difficulty(task: TaskSpec, context: Context, trials: int,
                    labels: Mapping | None = None, evaluator=None) -> dict:
     """Ground-truth difficulty of a task: the area (m^2) from which unloading can succeed.
 
     A label-grid cell around a target counts when at least one of its ``trials`` Monte-Carlo
-    trials succeeds (:func:`GroundTruthHeatmaps`), with area ``pitch_along * pitch_across``;
+    trials succeeds (:func:`ground_truth_heatmaps`), with area ``pitch_along * pitch_across``;
     the difficulty is the sum over the three targets (smaller = harder). Also returns, per
     target and side, the ground-truth Fea^t (the exact expectation of Eq. 4 on the
     ground-truth heatmap over the side's free cells) and the FCN's, when an evaluator is
@@ -505,7 +504,7 @@ def TaskDifficulty(task: TaskSpec, context: Context, trials: int,
         task: The task.
         context: Its environment's context.
         trials: Trials per cell.
-        labels: Precomputed :func:`GroundTruthHeatmaps` (computed when None).
+        labels: Precomputed :func:`ground_truth_heatmaps` (computed when None).
         evaluator: The FCN evaluator (None: no ``fcn_fea``).
 
     Returns:
@@ -524,8 +523,8 @@ def TaskDifficulty(task: TaskSpec, context: Context, trials: int,
     from grop_drake.task_planning.planner import Location
 
     _, grid = geometry_from_scenario(context.scenario)
-    labels = labels if labels is not None else GroundTruthHeatmaps(task, context, trials)
-    gt = GroundTruthFeasibility(task, context, labels)
+    labels = labels if labels is not None else ground_truth_heatmaps(task, context, trials)
+    gt = ground_truth_feasibility(task, context, labels)
     cell = grid.pitch_along * grid.pitch_across
     geometry = LocationGeometry(context.world, task.target_map())
     split = context.environment.table.center[1]
@@ -568,7 +567,7 @@ def TaskDifficulty(task: TaskSpec, context: Context, trials: int,
     return out
 
 
-def GroundTruthScores(record: dict, execution, gt: Mapping, context: Context,
+def ground_truth_scores(record: dict, execution, gt: Mapping, context: Context,
                       task: TaskSpec) -> dict:
     """Ground-truth view of a run: GT Fea^m at every executed goal, GT Fea^t of the sides.
 
@@ -597,7 +596,7 @@ class TaskUnit:
     """Plain-data work unit: some runs and optionally the difficulty of one task.
 
     Attributes:
-        scenario_yaml: ``DumpScenario(scenario)``.
+        scenario_yaml: ``dump_scenario(scenario)``.
         checkpoint: FCN checkpoint path (None: no FCN).
         checkpoint_sha256: Its digest.
         task: The task.
@@ -616,7 +615,7 @@ class TaskUnit:
     need_difficulty: bool = False
 
 
-def RunTaskUnit(unit: TaskUnit) -> list[tuple[str, dict]]:
+def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
     """Worker entry point: ``[(record key, record), ...]`` for one unit.
 
     The FCN heatmaps (and ground-truth heatmaps) of the task's targets are computed once and
@@ -631,29 +630,29 @@ def RunTaskUnit(unit: TaskUnit) -> list[tuple[str, dict]]:
         UniformEvaluator.from_scenario(1.0, context.scenario)
     gt = oracle = None
     if unit.gt_trials > 0:
-        labels = GroundTruthHeatmaps(unit.task, context, unit.gt_trials)
-        gt = GroundTruthFeasibility(unit.task, context, labels)
+        labels = ground_truth_heatmaps(unit.task, context, unit.gt_trials)
+        gt = ground_truth_feasibility(unit.task, context, labels)
         oracle = FixedEvaluator(gt.values())
         if unit.need_difficulty:
             fcn = evaluator if unit.checkpoint is not None else None
-            out.append((DifficultyKey(unit.task.index),
-                        TaskDifficulty(unit.task, context, unit.gt_trials, labels, fcn)))
+            out.append((difficulty_key(unit.task.index),
+                        task_difficulty(unit.task, context, unit.gt_trials, labels, fcn)))
     for run in unit.runs:
         if run.method == "grop_oracle" and oracle is None:
             raise ExperimentError("grop_oracle needs ground-truth heatmaps (gt_trials > 0)")
         ev = oracle if run.method == "grop_oracle" else evaluator
-        record = RunTask(run.method, unit.task, run.velocity, context, R=run.R, evaluator=ev,
+        record = run_task(run.method, unit.task, run.velocity, context, R=run.R, evaluator=ev,
                          gt=gt)
-        out.append((RunKey(unit.task.index, run.key), record))
+        out.append((run_key(unit.task.index, run.key), record))
     return out
 
 
-def RunKey(task_index: int, label: str) -> str:
+def run_key(task_index: int, label: str) -> str:
     """Record key of one method run on one task."""
     return f"run/{int(task_index)}/{label}"
 
 
-def DifficultyKey(task_index: int) -> str:
+def difficulty_key(task_index: int) -> str:
     """Record key of a task's difficulty."""
     return f"difficulty/{int(task_index)}"
 
@@ -694,7 +693,7 @@ class ResultStore:
                     f"{self.out_dir} holds a run with another configuration (differs in "
                     f"{diff}); refusing to mix them: choose another --out (nothing was changed)")
         else:
-            _AtomicWrite(config, json.dumps(identity, indent=1, sort_keys=True))
+            _atomic_write(config, json.dumps(identity, indent=1, sort_keys=True))
         self.identity = identity
         self.records: dict[str, dict] = {}
         path = self.out_dir / self.RECORDS
@@ -735,33 +734,33 @@ class ResultStore:
         self.records[key] = json.loads(line)["data"]
 
 
-def _AtomicWrite(path: Path, text: str) -> None:
+def _atomic_write(path: Path, text: str) -> None:
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     tmp.write_text(text)
     os.replace(tmp, path)
 
 
-def WriteText(path: str | Path, text: str) -> Path:
+def write_text(path: str | Path, text: str) -> Path:
     """Writes a text file atomically; returns its path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    _AtomicWrite(path, text)
+    _atomic_write(path, text)
     return path
 
 
-def WriteJson(path: str | Path, data) -> Path:
+def write_json(path: str | Path, data) -> Path:
     """Writes strict, sorted JSON atomically."""
-    return WriteText(path, json.dumps(data, indent=1, sort_keys=True, allow_nan=False) + "\n")
+    return write_text(path, json.dumps(data, indent=1, sort_keys=True, allow_nan=False) + "\n")
 
 
-def PendingUnits(store: ResultStore, tasks: Sequence[TaskSpec], runs: Sequence[RunSpec],
+def pending_units(store: ResultStore, tasks: Sequence[TaskSpec], runs: Sequence[RunSpec],
                  scenario_yaml: str, checkpoint: str | None, checkpoint_sha: str | None,
                  gt_trials: int = 0, difficulty: bool = False) -> list[TaskUnit]:
     """One unit per task with something missing in ``store``, sorted by environment."""
     units = []
     for task in tasks:
-        todo = tuple(r for r in runs if RunKey(task.index, r.key) not in store)
-        need_diff = difficulty and gt_trials > 0 and DifficultyKey(task.index) not in store
+        todo = tuple(r for r in runs if run_key(task.index, r.key) not in store)
+        need_diff = difficulty and gt_trials > 0 and difficulty_key(task.index) not in store
         if todo or need_diff:
             units.append(TaskUnit(scenario_yaml, checkpoint, checkpoint_sha, task, todo,
                                   gt_trials, need_diff))
@@ -769,9 +768,9 @@ def PendingUnits(store: ResultStore, tasks: Sequence[TaskSpec], runs: Sequence[R
     return units
 
 
-def RunUnits(store: ResultStore, units: Sequence[TaskUnit], *, executor: str = "process",
+def run_units(store: ResultStore, units: Sequence[TaskUnit], *, executor: str = "process",
              workers: int = 2, scheduler: str | None = None, progress: bool = True,
-             desc: str = "tasks", fn: Callable = RunTaskUnit) -> float:
+             desc: str = "tasks", fn: Callable = run_task_unit) -> float:
     """Runs the units through the project's executor and appends their records.
 
     Returns:
@@ -779,7 +778,7 @@ def RunUnits(store: ResultStore, units: Sequence[TaskUnit], *, executor: str = "
     """
     from tqdm import tqdm
 
-    from grop_drake.parallel import MakeExecutor, MapGrouped
+    from grop_drake.parallel import make_executor, map_grouped
 
     start = time.perf_counter()
     if not units:
@@ -789,8 +788,8 @@ def RunUnits(store: ResultStore, units: Sequence[TaskUnit], *, executor: str = "
     kind = "serial" if executor == "serial" else executor
     with contextlib.ExitStack() as stack:
         stack.callback(bar.close)
-        ex = stack.enter_context(MakeExecutor(kind, max(1, workers), scheduler))
-        for _, records in MapGrouped(ex, fn, list(units), lanes=max(1, workers)):
+        ex = stack.enter_context(make_executor(kind, max(1, workers), scheduler))
+        for _, records in map_grouped(ex, fn, list(units), lanes=max(1, workers)):
             for key, data in records:
                 store.append(key, data)
             bar.update(1)
@@ -798,10 +797,10 @@ def RunUnits(store: ResultStore, units: Sequence[TaskUnit], *, executor: str = "
 
 
 # ------------------------------------------------------------------------ disjointness
-def _TrainingEnvironmentSeeds(meta: Mapping, train_data: str | Path | None,
+def _training_environment_seeds(meta: Mapping, train_data: str | Path | None,
                               ) -> tuple[set[int] | None, str]:
     """Environment seeds of the checkpoint's training data, and how they were found."""
-    from grop_drake.dataset.collect import EnvironmentSeed
+    from grop_drake.dataset.collect import environment_seed
 
     recorded = meta.get("dataset_manifest_sha256")
     split = meta.get("split") or {}
@@ -815,16 +814,16 @@ def _TrainingEnvironmentSeeds(meta: Mapping, train_data: str | Path | None,
             raise ExperimentError(f"--train_data {train_data} is not the checkpoint's training "
                                   f"data (manifest sha256 {digest[:12]}..., the checkpoint "
                                   f"records {str(recorded)[:12]}...)")
-        manifest = store.ReadManifest(train_data)
+        manifest = store.read_manifest(train_data)
         seeds = set()
         for entry in manifest["shards"]:
-            arrays = store.ReadShard(Path(train_data) / entry["file"])
+            arrays = store.read_shard(Path(train_data) / entry["file"])
             if "environment_json" in arrays:
                 seeds.add(int(json.loads(str(arrays["environment_json"]))["seed"]))
         params = manifest.get("params", {})
         root = params.get("seed")
         if root is not None and params.get("num_envs") is not None:
-            seeds |= {EnvironmentSeed(int(root), e) for e in range(int(params["num_envs"]))}
+            seeds |= {environment_seed(int(root), e) for e in range(int(params["num_envs"]))}
         if not seeds:
             raise ExperimentError(f"--train_data {train_data}: no environment seeds found "
                                   f"(not a collect_dataset dataset?)")
@@ -833,24 +832,24 @@ def _TrainingEnvironmentSeeds(meta: Mapping, train_data: str | Path | None,
                        f"environment seeds (root seed {root})")
     if not env_ids:
         return None, ("the checkpoint records no environment split; checked against "
-                      f"collect.EnvironmentSeed(root, e) for every root < "
+                      f"collect.environment_seed(root, e) for every root < "
                       f"{FALLBACK_TRAIN_ROOTS} and e < 100")
     hi = max(max(env_ids) + 1, 100)
-    seeds = {EnvironmentSeed(r, e) for r in range(FALLBACK_TRAIN_ROOTS) for e in range(hi)}
+    seeds = {environment_seed(r, e) for r in range(FALLBACK_TRAIN_ROOTS) for e in range(hi)}
     return seeds, (f"the checkpoint records training environment indices {env_ids[:3]}..."
                    f"{env_ids[-1]} (dataset manifest sha256 {str(recorded)[:12]}...) but not "
-                   f"the dataset's root seed: checked against collect.EnvironmentSeed(root, e) "
+                   f"the dataset's root seed: checked against collect.environment_seed(root, e) "
                    f"for every root < {FALLBACK_TRAIN_ROOTS} and e < {hi} "
                    f"({len(seeds)} seeds)")
 
 
-def CheckEvalTrainDisjoint(checkpoint: str | Path | None, eval_env_seeds: Iterable[int],
+def check_eval_train_disjoint(checkpoint: str | Path | None, eval_env_seeds: Iterable[int],
                            train_data: str | Path | None = None) -> dict:
     """Verifies that no evaluation environment is a training environment.
 
     Args:
         checkpoint: The FCN checkpoint (its meta: dataset digest and environment split).
-        eval_env_seeds: ``MakeEnvironment`` seeds of the evaluation environments.
+        eval_env_seeds: ``make_environment`` seeds of the evaluation environments.
         train_data: The checkpoint's training dataset folder, when available (its shards'
             environment seeds are compared directly).
 
@@ -860,16 +859,16 @@ def CheckEvalTrainDisjoint(checkpoint: str | Path | None, eval_env_seeds: Iterab
     Raises:
         ExperimentError: an evaluation environment is a training environment.
     """
-    from grop_drake.dataset.collect import EnvironmentSeed
+    from grop_drake.dataset.collect import environment_seed
 
     eval_seeds = sorted({int(s) for s in eval_env_seeds})
     if checkpoint is None:
         meta: dict = {}
     else:
-        meta = _LoadModel(str(checkpoint), FileSha256(checkpoint))[1]
-    seeds, how = _TrainingEnvironmentSeeds(meta, train_data)
+        meta = _load_model(str(checkpoint), file_sha256(checkpoint))[1]
+    seeds, how = _training_environment_seeds(meta, train_data)
     if seeds is None:
-        seeds = {EnvironmentSeed(r, e) for r in range(FALLBACK_TRAIN_ROOTS) for e in range(100)}
+        seeds = {environment_seed(r, e) for r in range(FALLBACK_TRAIN_ROOTS) for e in range(100)}
     overlap = sorted(set(eval_seeds) & seeds)
     out = {"disjoint": not overlap, "method": how, "overlap": overlap,
            "eval_seeds": len(eval_seeds),
@@ -882,7 +881,7 @@ def CheckEvalTrainDisjoint(checkpoint: str | Path | None, eval_env_seeds: Iterab
 
 
 # ------------------------------------------------------------------------------- statistics
-def MeanStd(values: Sequence[float]) -> tuple[float, float]:
+def mean_std(values: Sequence[float]) -> tuple[float, float]:
     """Mean and (population) standard deviation; (nan, nan) when empty."""
     v = np.asarray([x for x in values if x is not None], dtype=float)
     if v.size == 0:
@@ -890,21 +889,21 @@ def MeanStd(values: Sequence[float]) -> tuple[float, float]:
     return float(v.mean()), float(v.std())
 
 
-def Summarize(records: Sequence[dict]) -> dict:
+def summarize(records: Sequence[dict]) -> dict:
     """Aggregate of run records: counts, completion and time means/stds, seats."""
     cr = [r["completion_rate"] for r in records]
     ts = [r["time_s"] for r in records]
     nd = [r["nav_distance_m"] for r in records]
-    m_cr, s_cr = MeanStd(cr)
-    m_t, s_t = MeanStd(ts)
-    m_d, _ = MeanStd(nd)
+    m_cr, s_cr = mean_std(cr)
+    m_t, s_t = mean_std(ts)
+    m_d, _ = mean_std(nd)
     return {"tasks": len(records), "completion_rate": _r(m_cr, 4), "completion_std": _r(s_cr, 4),
             "mean_time_s": _r(m_t, 3), "time_std_s": _r(s_t, 3), "mean_nav_distance_m": _r(m_d, 3),
             "seats_set": int(sum(r["seats_set"] for r in records)),
             "seats": int(sum(len(r["seats"]) for r in records))}
 
 
-def ChunkMeans(records: Sequence[dict], size: int = 10) -> np.ndarray:
+def chunk_means(records: Sequence[dict], size: int = 10) -> np.ndarray:
     """(n, 2) [mean time, mean completion] of consecutive chunks of ``size`` records (a last
     partial chunk is kept when it holds at least half of ``size``)."""
     pts = []
@@ -917,7 +916,7 @@ def ChunkMeans(records: Sequence[dict], size: int = 10) -> np.ndarray:
     return np.array(pts, dtype=float).reshape(-1, 2)
 
 
-def CovarianceEllipse(points: np.ndarray, n_std: float = 1.0):
+def covariance_ellipse(points: np.ndarray, n_std: float = 1.0):
     """``(center, width, height, angle_deg)`` of the ``n_std`` covariance ellipse of points.
 
     With fewer than two points, or a singular covariance, the axes degenerate gracefully.
@@ -937,12 +936,12 @@ def CovarianceEllipse(points: np.ndarray, n_std: float = 1.0):
 
 
 # --------------------------------------------------------------------------------- CLI setup
-def AddCommonArguments(parser: argparse.ArgumentParser, *, seed: int = 0,
+def add_common_arguments(parser: argparse.ArgumentParser, *, seed: int = 0,
                        workers: int = 2, checkpoint: bool = True) -> None:
     """``--out --seed --workers --executor --scheduler --checkpoint --train_data --quiet`` and
     the scenario flags."""
     from grop_drake.parallel import EXECUTOR_KINDS
-    from grop_drake.scenario import AddScenarioArguments
+    from grop_drake.scenario import add_scenario_arguments
 
     parser.add_argument("--out", required=True,
                         help="output folder (created; a rerun resumes and skips finished "
@@ -963,7 +962,7 @@ def AddCommonArguments(parser: argparse.ArgumentParser, *, seed: int = 0,
                                  "evaluation/training environment disjointness is then "
                                  "checked against its shards")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    AddScenarioArguments(parser)
+    add_scenario_arguments(parser)
 
 
 @dataclass
@@ -994,10 +993,10 @@ class Setup:
             ExperimentError: missing or unusable checkpoint, bad scenario.
         """
         from grop_drake.learning.checkpoint import CheckpointError
-        from grop_drake.scenario import DumpScenario, ScenarioError, ScenarioFromArgs
+        from grop_drake.scenario import ScenarioError, dump_scenario, scenario_from_args
 
         try:
-            scenario = ScenarioFromArgs(args)
+            scenario = scenario_from_args(args)
         except ScenarioError as e:
             raise ExperimentError(f"scenario: {e}") from e
         ckpt = getattr(args, "checkpoint", None)
@@ -1007,9 +1006,9 @@ class Setup:
             if not path.is_file():
                 raise ExperimentError(f"checkpoint not found: {path} (train one with "
                                       f"experiments.train_fcn, or pass --checkpoint)")
-            sha = FileSha256(path)
+            sha = file_sha256(path)
             try:
-                _, meta = _LoadModel(str(path), sha)
+                _, meta = _load_model(str(path), sha)
             except CheckpointError as e:
                 raise ExperimentError(str(e)) from e
             stat = path.stat()
@@ -1019,7 +1018,7 @@ class Setup:
                     "metrics": meta.get("metrics") or {},
                     "dataset_manifest_sha256": meta.get("dataset_manifest_sha256")}
             ckpt = str(path.resolve())
-        return cls(args, scenario, DumpScenario(scenario), ckpt, sha, info)
+        return cls(args, scenario, dump_scenario(scenario), ckpt, sha, info)
 
     @property
     def scenario_sha256(self) -> str:
@@ -1032,7 +1031,7 @@ class Setup:
                 **extra}
 
     def run_info(self, **extra) -> dict:
-        """Per-invocation facts for :func:`RecordRunInfo` (executor, checkpoint file)."""
+        """Per-invocation facts for :func:`record_run_info` (executor, checkpoint file)."""
         a = self.args
         return {"workers": a.workers, "executor": a.executor,
                 "checkpoint": {k: self.checkpoint_info.get(k) for k in
@@ -1040,14 +1039,14 @@ class Setup:
                 else None, **extra}
 
     def run(self, store: ResultStore, units: Sequence[TaskUnit], desc: str,
-            fn: Callable = RunTaskUnit) -> float:
+            fn: Callable = run_task_unit) -> float:
         """Runs units with the parsed executor settings."""
         a = self.args
-        return RunUnits(store, units, executor=a.executor, workers=a.workers,
+        return run_units(store, units, executor=a.executor, workers=a.workers,
                         scheduler=a.scheduler, progress=not a.quiet, desc=desc, fn=fn)
 
 
-def CommandLine(module: str, argv: Sequence[str] | None) -> str:
+def command_line(module: str, argv: Sequence[str] | None) -> str:
     """The command that reproduces this run (for reports)."""
     import shlex
     import sys
@@ -1056,7 +1055,7 @@ def CommandLine(module: str, argv: Sequence[str] | None) -> str:
     return "python -m " + module + (" " + " ".join(shlex.quote(a) for a in args) if args else "")
 
 
-def RecordRunInfo(out_dir: str | Path, command: str, wall_s: float, computed: int,
+def record_run_info(out_dir: str | Path, command: str, wall_s: float, computed: int,
                   extra: Mapping | None = None) -> dict:
     """Appends this invocation's wall time to ``DIR/run_info.json`` (not part of results)."""
     path = Path(out_dir) / "run_info.json"
@@ -1067,12 +1066,12 @@ def RecordRunInfo(out_dir: str | Path, command: str, wall_s: float, computed: in
     info = {"command": command, "wall_s": round(wall_s, 2), "units_computed": int(computed),
             "cpu_count": os.cpu_count(), **(dict(extra) if extra else {})}
     runs.append(info)
-    WriteJson(path, {"invocations": runs})
+    write_json(path, {"invocations": runs})
     return info
 
 
-def ReadRunInfo(out_dir: str | Path) -> list[dict]:
-    """The invocations recorded by :func:`RecordRunInfo` (empty when none)."""
+def read_run_info(out_dir: str | Path) -> list[dict]:
+    """The invocations recorded by :func:`record_run_info` (empty when none)."""
     path = Path(out_dir) / "run_info.json"
     try:
         return list(json.loads(path.read_text()).get("invocations", []))
@@ -1080,7 +1079,7 @@ def ReadRunInfo(out_dir: str | Path) -> list[dict]:
         return []
 
 
-def MarkdownTable(header: Sequence[str], rows: Iterable[Sequence]) -> str:
+def markdown_table(header: Sequence[str], rows: Iterable[Sequence]) -> str:
     """A GitHub markdown table."""
     lines = ["| " + " | ".join(str(h) for h in header) + " |",
              "|" + "|".join("---" for _ in header) + "|"]
@@ -1089,7 +1088,7 @@ def MarkdownTable(header: Sequence[str], rows: Iterable[Sequence]) -> str:
     return "\n".join(lines)
 
 
-def Fmt(x, nd: int = 2) -> str:
+def fmt(x, nd: int = 2) -> str:
     """A number for tables (``-`` for None/nan)."""
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "-"

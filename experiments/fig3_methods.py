@@ -40,12 +40,12 @@ KNOWN_METHODS = (*C.FIG3_METHODS, "grop_oracle")
 STUDY = "fig3"
 
 
-def MakeParser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
     """The command line."""
     parser = argparse.ArgumentParser(prog="python -m experiments.fig3_methods",
                                      description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    C.AddCommonArguments(parser)
+    C.add_common_arguments(parser)
     parser.add_argument("--num_tasks", type=int, default=420, help="tasks (default 420)")
     parser.add_argument("--num_envs", type=int, default=30,
                         help="evaluation environments (default 30)")
@@ -59,14 +59,14 @@ def MakeParser() -> argparse.ArgumentParser:
     return parser
 
 
-def Groups(difficulty: dict[int, dict], task_ids: list[int]) -> dict[str, list[int]]:
+def difficulty_groups(difficulty: dict[int, dict], task_ids: list[int]) -> dict[str, list[int]]:
     """Sorts tasks by feasible area (descending, ties by index) and splits them evenly."""
     order = sorted(task_ids, key=lambda k: (-difficulty[k]["area_m2"], k))
     parts = np.array_split(np.array(order, dtype=int), len(C.GROUPS))
     return {g: sorted(int(k) for k in part) for g, part in zip(C.GROUPS, parts, strict=True)}
 
 
-def Paired(records_a: list[dict], records_b: list[dict], key: str) -> dict:
+def paired(records_a: list[dict], records_b: list[dict], key: str) -> dict:
     """Mean paired difference a - b of ``key`` with its 95% normal interval."""
     d = np.array([a[key] - b[key] for a, b in zip(records_a, records_b, strict=True)])
     if d.size == 0:
@@ -76,12 +76,12 @@ def Paired(records_a: list[dict], records_b: list[dict], key: str) -> dict:
     return {"mean": round(m, 4), "ci95": [round(m - 1.96 * se, 4), round(m + 1.96 * se, 4)]}
 
 
-def Aggregate(store: C.ResultStore, tasks: list, methods: list[str], chunk: int) -> dict:
+def aggregate(store: C.ResultStore, tasks: list, methods: list[str], chunk: int) -> dict:
     """results.json's content (deterministic: a function of the stored records only)."""
     ids = [t.index for t in tasks]
-    difficulty = {k: store.get(C.DifficultyKey(k)) for k in ids}
-    groups = Groups(difficulty, ids)
-    rec = {m: {k: store.get(C.RunKey(k, m)) for k in ids} for m in methods}
+    difficulty = {k: store.get(C.difficulty_key(k)) for k in ids}
+    groups = difficulty_groups(difficulty, ids)
+    rec = {m: {k: store.get(C.run_key(k, m)) for k in ids} for m in methods}
     out: dict = {"experiment": STUDY, "methods": methods, "groups": {}, "by_method": {},
                  "paired_vs_grop": {}, "diagnostics": {}}
     for g, members in groups.items():
@@ -93,10 +93,10 @@ def Aggregate(store: C.ResultStore, tasks: list, methods: list[str], chunk: int)
         out["by_method"][m] = {}
         for g, members in [*groups.items(), ("all", ids)]:
             rs = [rec[m][k] for k in members]
-            summary = C.Summarize(rs)
+            summary = C.summarize(rs)
             if g != "all":
-                pts = C.ChunkMeans(rs, chunk)
-                center, w, h, angle = C.CovarianceEllipse(pts)
+                pts = C.chunk_means(rs, chunk)
+                center, w, h, angle = C.covariance_ellipse(pts)
                 summary["points"] = [[round(float(x), 4), round(float(y), 4)] for x, y in pts]
                 summary["ellipse"] = {"center": [round(float(v), 4) for v in center],
                                       "width": round(w, 4), "height": round(h, 4),
@@ -117,8 +117,8 @@ def Aggregate(store: C.ResultStore, tasks: list, methods: list[str], chunk: int)
                 a = [rec["grop"][k] for k in members]
                 b = [rec[m][k] for k in members]
                 out["paired_vs_grop"][m][g] = {
-                    "completion_rate": Paired(a, b, "completion_rate"),
-                    "time_s": Paired(a, b, "time_s")}
+                    "completion_rate": paired(a, b, "completion_rate"),
+                    "time_s": paired(a, b, "time_s")}
     # Psi on the evaluation tasks: FCN Fea^t vs ground truth, per (target, side).
     g_all, f_all = [], []
     for k in ids:
@@ -134,7 +134,7 @@ def Aggregate(store: C.ResultStore, tasks: list, methods: list[str], chunk: int)
             "bias": round(float((f - g).mean()), 4),
             "corr": round(float(np.corrcoef(f, g)[0, 1]), 4) if g.std() > 0 and f.std() > 0
             else None,
-            "side_choice_agreement": _SideAgreement(difficulty, ids)}
+            "side_choice_agreement": _side_agreement(difficulty, ids)}
     quality = [q for d in difficulty.values() for sides in d.get("goal_quality", {}).values()
                for q in sides.values() if q["any_feasible"]]
     if quality:
@@ -161,7 +161,7 @@ def Aggregate(store: C.ResultStore, tasks: list, methods: list[str], chunk: int)
     return out
 
 
-def _SideAgreement(difficulty: dict, ids: list[int]) -> float | None:
+def _side_agreement(difficulty: dict, ids: list[int]) -> float | None:
     """Fraction of targets where the FCN's better side is the ground truth's better side
     (targets where the ground truth prefers one side by > 0.05)."""
     hits, n = 0, 0
@@ -176,7 +176,7 @@ def _SideAgreement(difficulty: dict, ids: list[int]) -> float | None:
     return round(hits / n, 4) if n else None
 
 
-def Plot(results: dict, path) -> None:
+def plot(results: dict, path) -> None:
     """The three-panel figure of Fig. 3."""
     from matplotlib.figure import Figure
     from matplotlib.patches import Ellipse
@@ -211,7 +211,7 @@ def Plot(results: dict, path) -> None:
     fig.savefig(path)
 
 
-def Markdown(results: dict, settings: dict, command: str, wall: dict,
+def markdown(results: dict, settings: dict, command: str, wall: dict,
              disjoint: dict) -> str:
     """results.md."""
     lines = ["# Fig. 3: GROP vs. baselines by task difficulty", "",
@@ -235,15 +235,15 @@ def Markdown(results: dict, settings: dict, command: str, wall: dict,
         rows.append([C.METHOD_LABELS.get(m, m)] +
                     [f"{bm[g]['completion_rate']:.3f} / {bm[g]['mean_time_s']:.1f}"
                      for g in (*C.GROUPS, "all")] +
-                    [C.Fmt(bm["all"]["gt_goal_fea"], 3), C.Fmt(bm["all"]["north_fraction"], 2)])
-    lines += [C.MarkdownTable(header, rows), ""]
+                    [C.fmt(bm["all"]["gt_goal_fea"], 3), C.fmt(bm["all"]["north_fraction"], 2)])
+    lines += [C.markdown_table(header, rows), ""]
     groups = results["groups"]
-    lines.append("Groups (feasible area, m^2): " + ", ".join(
+    lines.append("groups (feasible area, m^2): " + ", ".join(
         f"{g} {groups[g]['area_m2_min']:.3f}-{groups[g]['area_m2_max']:.3f} "
         f"({groups[g]['tasks']} tasks)" for g in C.GROUPS) + ".")
     lines.append("")
     if results["paired_vs_grop"]:
-        lines += ["Paired differences GROP - method (mean [95% CI]) over the same tasks:", ""]
+        lines += ["paired differences GROP - method (mean [95% CI]) over the same tasks:", ""]
         rows = []
         for m, d in results["paired_vs_grop"].items():
             rows.append([C.METHOD_LABELS.get(m, m)] + [
@@ -251,15 +251,15 @@ def Markdown(results: dict, settings: dict, command: str, wall: dict,
                 f"[{d[g]['completion_rate']['ci95'][0]:+.3f}, "
                 f"{d[g]['completion_rate']['ci95'][1]:+.3f}]" for g in (*C.GROUPS, "all")] +
                 [f"{d['all']['time_s']['mean']:+.1f} s"])
-        lines += [C.MarkdownTable(["vs", *(f"{g} dCR" for g in (*C.GROUPS, "all")),
+        lines += [C.markdown_table(["vs", *(f"{g} dCR" for g in (*C.GROUPS, "all")),
                                    "all d time"], rows), ""]
     diag = results["diagnostics"]
     if "fcn_fea_t_vs_gt" in diag:
         d = diag["fcn_fea_t_vs_gt"]
         lines += [f"Psi on these tasks: FCN Fea^t vs ground truth over {d['pairs']} (target, "
                   f"side) pairs: MAE {d['mae']:.3f}, bias {d['bias']:+.3f}, correlation "
-                  f"{C.Fmt(d['corr'], 3)}; the FCN prefers the ground truth's better side for "
-                  f"{C.Fmt(d['side_choice_agreement'], 3)} of the targets with a clear "
+                  f"{C.fmt(d['corr'], 3)}; the FCN prefers the ground truth's better side for "
+                  f"{C.fmt(d['side_choice_agreement'], 3)} of the targets with a clear "
                   f"preference. Mean ground-truth Fea^t of each target's better side: "
                   f"{diag['gt_best_side_fea_mean']:.3f} (the expected completion of one "
                   f"attempt per target on its better side with goals drawn by Smp from the true "
@@ -268,13 +268,13 @@ def Markdown(results: dict, settings: dict, command: str, wall: dict,
         q = diag["goal_quality"]
         lines += [f"Goal quality over the {q['sides']} (target, side) pairs with any feasible "
                   f"cell: expected ground-truth success of one goal drawn by Smp from the FCN "
-                  f"heatmap {C.Fmt(q['fcn_smp_gt'], 3)}, by Smp from the ground-truth heatmap "
-                  f"{C.Fmt(q['gt_smp_gt'], 3)} (measured on the same estimate: optimistic), "
+                  f"heatmap {C.fmt(q['fcn_smp_gt'], 3)}, by Smp from the ground-truth heatmap "
+                  f"{C.fmt(q['gt_smp_gt'], 3)} (measured on the same estimate: optimistic), "
                   f"uniformly from the cells within the baselines' "
-                  f"1.05 m reach {C.Fmt(q['close_uniform_gt'], 3)}, and from those whose exact "
+                  f"1.05 m reach {C.fmt(q['close_uniform_gt'], 3)}, and from those whose exact "
                   f"footprint is collision-free (the baselines' rule) "
-                  f"{C.Fmt(q['close_free_uniform_gt'], 3)}; the FCN puts "
-                  f"{C.Fmt(q['fcn_infeasible_mass'], 3)} of its mass on cells where no "
+                  f"{C.fmt(q['close_free_uniform_gt'], 3)}; the FCN puts "
+                  f"{C.fmt(q['fcn_infeasible_mass'], 3)} of its mass on cells where no "
                   f"ground-truth trial succeeded.", ""]
     lines += [f"Evaluation vs. training environments: disjoint = {disjoint['disjoint']}; "
               f"{disjoint['namespace']}; checked {disjoint['eval_seeds']} evaluation seeds: "
@@ -284,7 +284,7 @@ def Markdown(results: dict, settings: dict, command: str, wall: dict,
 
 def main(argv: list[str] | None = None) -> int:
     """Runs (or resumes) the experiment; returns the exit status."""
-    args = MakeParser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
     unknown = sorted(set(methods) - set(KNOWN_METHODS))
     if unknown or not methods:
@@ -298,34 +298,34 @@ def main(argv: list[str] | None = None) -> int:
     try:
         setup = C.Setup.from_args(args)
         velocity = float(setup.scenario.navigation.velocity)
-        tasks = C.MakeTasks(setup.scenario, args.num_tasks, args.num_envs, args.seed, STUDY)
-        disjoint = C.CheckEvalTrainDisjoint(setup.checkpoint, {t.env_seed for t in tasks},
+        tasks = C.make_tasks(setup.scenario, args.num_tasks, args.num_envs, args.seed, STUDY)
+        disjoint = C.check_eval_train_disjoint(setup.checkpoint, {t.env_seed for t in tasks},
                                             args.train_data)
         store = C.ResultStore(args.out, setup.identity(
             STUDY, num_envs=args.num_envs, trials=args.trials, velocity=velocity, R=args.R))
         runs = [C.RunSpec(m, velocity, args.R) for m in methods]
-        units = C.PendingUnits(store, tasks, runs, setup.scenario_yaml, setup.checkpoint,
+        units = C.pending_units(store, tasks, runs, setup.scenario_yaml, setup.checkpoint,
                                setup.checkpoint_sha256, gt_trials=args.trials, difficulty=True)
         wall = setup.run(store, units, STUDY)
     except C.ExperimentError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    results = Aggregate(store, tasks, methods, args.chunk)
+    results = aggregate(store, tasks, methods, args.chunk)
     results["settings"] = {"num_tasks": args.num_tasks, "num_envs": args.num_envs,
                            "seed": args.seed, "trials": args.trials, "velocity": velocity,
                            "R": args.R, "chunk": args.chunk,
                            "checkpoint_sha256": setup.checkpoint_sha256}
     results["disjointness"] = disjoint
     out = Path(args.out)
-    C.WriteJson(out / "results.json", results)
-    Plot(results, out / "fig3_methods.png")
-    command = C.CommandLine("experiments.fig3_methods", argv)
-    info = C.RecordRunInfo(out, command, time.perf_counter() - start, len(units),
+    C.write_json(out / "results.json", results)
+    plot(results, out / "fig3_methods.png")
+    command = C.command_line("experiments.fig3_methods", argv)
+    info = C.record_run_info(out, command, time.perf_counter() - start, len(units),
                            setup.run_info(task_wall_s=round(wall, 2)))
-    total = sum(r["wall_s"] for r in C.ReadRunInfo(out))
+    total = sum(r["wall_s"] for r in C.read_run_info(out))
     settings = {**results["settings"], "checkpoint": setup.checkpoint_info.get("path"),
                 "checkpoint_mtime": setup.checkpoint_info.get("mtime")}
-    C.WriteText(out / "results.md", Markdown(
+    C.write_text(out / "results.md", markdown(
         results, settings, command,
         {"this_run_s": info["wall_s"], "units": len(units), "total_s": total,
          "workers": args.workers, "cpus": info["cpu_count"]}, disjoint))

@@ -36,12 +36,12 @@ METHODS = ("grop", "petlon", "dvh")
 STUDY = "fig4"
 
 
-def MakeParser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
     """The command line."""
     parser = argparse.ArgumentParser(prog="python -m experiments.fig4_illustrative",
                                      description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    C.AddCommonArguments(parser)
+    C.add_common_arguments(parser)
     parser.add_argument("--num_candidates", type=int, default=40,
                         help="candidate tasks searched by the rule (default 40)")
     parser.add_argument("--num_envs", type=int, default=30,
@@ -49,7 +49,7 @@ def MakeParser() -> argparse.ArgumentParser:
     return parser
 
 
-def ChooseTask(records: dict[str, list[dict]], ids: list[int]) -> tuple[int, str]:
+def choose_task(records: dict[str, list[dict]], ids: list[int]) -> tuple[int, str]:
     """The rule of the module docstring: ``(task index, which clause picked it)``."""
     def sides(m, i):
         return records[m][i]["sides"]
@@ -68,13 +68,13 @@ def ChooseTask(records: dict[str, list[dict]], ids: list[int]) -> tuple[int, str
     return ids[0], "fallback: first candidate"
 
 
-def DrawPanel(ax, environment, occupancy, execution, grop_result, grid, targets, title: str,
+def draw_panel(ax, environment, occupancy, execution, grop_result, grid, targets, title: str,
               footer: str) -> None:
     """One panel of Fig. 4 (see the module docstring)."""
 
-    from grop_drake.planning.episode import DrawScene, DrawUnloads
+    from grop_drake.planning.episode import draw_scene, draw_unloads
 
-    DrawScene(ax, environment, occupancy)
+    draw_scene(ax, environment, occupancy)
     (cx, cy), (lx, ly) = environment.table.center, environment.table.size
     hx, hy = grid.rows * grid.pitch_along / 2, grid.cols * grid.pitch_across / 2
     for name, h in grop_result.heatmaps.items():
@@ -98,7 +98,7 @@ def DrawPanel(ax, environment, occupancy, execution, grop_result, grid, targets,
         ax.plot(t[0], t[1], "*", color="blue", ms=15, zorder=6)
         ax.annotate(name, (t[0], t[1]), textcoords="offset points", xytext=(-16, 6),
                     color="blue", fontsize=9, zorder=6)
-    DrawUnloads(ax, execution)
+    draw_unloads(ax, execution)
     s = execution.actions[0].start if execution.actions else None
     if s is not None:
         ax.plot(s[0], s[1], "o", color="royalblue", ms=7, zorder=6)
@@ -112,7 +112,7 @@ def DrawPanel(ax, environment, occupancy, execution, grop_result, grid, targets,
 
 def main(argv: list[str] | None = None) -> int:
     """Runs (or resumes) the experiment; returns the exit status."""
-    args = MakeParser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     if args.num_candidates < 1:
         print("error: --num_candidates >= 1", file=sys.stderr)
         return 2
@@ -120,22 +120,22 @@ def main(argv: list[str] | None = None) -> int:
     try:
         setup = C.Setup.from_args(args)
         velocity = float(setup.scenario.navigation.velocity)
-        tasks = C.MakeTasks(setup.scenario, args.num_candidates, args.num_envs, args.seed,
+        tasks = C.make_tasks(setup.scenario, args.num_candidates, args.num_envs, args.seed,
                             STUDY)
-        disjoint = C.CheckEvalTrainDisjoint(setup.checkpoint, {t.env_seed for t in tasks},
+        disjoint = C.check_eval_train_disjoint(setup.checkpoint, {t.env_seed for t in tasks},
                                             args.train_data)
         store = C.ResultStore(args.out, setup.identity(STUDY, num_envs=args.num_envs,
                                                        velocity=velocity))
         runs = [C.RunSpec(m, velocity) for m in METHODS]
-        units = C.PendingUnits(store, tasks, runs, setup.scenario_yaml, setup.checkpoint,
+        units = C.pending_units(store, tasks, runs, setup.scenario_yaml, setup.checkpoint,
                                setup.checkpoint_sha256)
         setup.run(store, units, STUDY)
     except C.ExperimentError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     ids = [t.index for t in tasks]
-    records = {m: [store.get(C.RunKey(k, m)) for k in ids] for m in METHODS}
-    chosen, clause = ChooseTask(records, ids)
+    records = {m: [store.get(C.run_key(k, m)) for k in ids] for m in METHODS}
+    chosen, clause = choose_task(records, ids)
     task = tasks[chosen]
 
     # Replay the chosen task in this process with paths recorded (same seeds, same results).
@@ -148,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     evaluator = context.fcn_evaluator()
     runs_out = {}
     for m in METHODS:
-        result, execution, _ = C.PlanAndExecute(m, task, velocity, context,
+        result, execution, _ = C.plan_and_execute(m, task, velocity, context,
                                                 evaluator=evaluator, record_paths=True)
         stored = records[m][chosen]
         if abs(execution.completion_rate - stored["completion_rate"]) > 1e-6:
@@ -165,7 +165,7 @@ def main(argv: list[str] | None = None) -> int:
         done = sum(ex.seats.values())
         footer = (f"navigation distance {ex.nav_distance:.1f} m, completion {done}/"
                   f"{len(ex.seats)} ({ex.total_time:.1f} s)")
-        DrawPanel(ax, context.environment, context.world.occupancy, ex, grop_result, grid,
+        draw_panel(ax, context.environment, context.world.occupancy, ex, grop_result, grid,
                   task.target_map(), C.METHOD_LABELS[m], footer)
     fig.suptitle(f"Fig. 4 (reproduction): task {chosen} of the fig4 study (evaluation "
                  f"environment {task.env_index}), picked by the rule: {clause}; heatmaps and "
@@ -183,9 +183,9 @@ def main(argv: list[str] | None = None) -> int:
                                 "time_s", "reasons")} for m in METHODS},
                "candidates": len(ids), "disjointness": disjoint,
                "checkpoint_sha256": setup.checkpoint_sha256}
-    C.WriteJson(out / "results.json", results)
-    command = C.CommandLine("experiments.fig4_illustrative", argv)
-    info = C.RecordRunInfo(out, command, time.perf_counter() - start, len(units),
+    C.write_json(out / "results.json", results)
+    command = C.command_line("experiments.fig4_illustrative", argv)
+    info = C.record_run_info(out, command, time.perf_counter() - start, len(units),
                            setup.run_info())
     rows = [[C.METHOD_LABELS[m], " ".join(f"{t}:{s[0].upper()}" for t, s in
                                           sorted(results["methods"][m]["sides"].items())),
@@ -197,11 +197,11 @@ def main(argv: list[str] | None = None) -> int:
           f"assignments are pairwise different, falling back as documented; matched clause: "
           f"*{clause}*); evaluation environment {task.env_index}; wall time "
           f"{info['wall_s']:.1f} s.", "", "![Fig. 4](fig4_illustrative.png)", "",
-          C.MarkdownTable(["method", "sides", "completion", "nav distance (m)", "time (s)"],
+          C.markdown_table(["method", "sides", "completion", "nav distance (m)", "time (s)"],
                           rows), "",
           "FCN task-level feasibility per side: " + ", ".join(
               f"{k} {v:.3f}" for k, v in results["side_feasibility"].items()) + ".", ""]
-    C.WriteText(out / "results.md", "\n".join(md))
+    C.write_text(out / "results.md", "\n".join(md))
     for r in rows:
         print("  ".join(r))
     print(f"wrote {out / 'fig4_illustrative.png'} (task {chosen}, {clause})")

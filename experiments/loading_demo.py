@@ -12,7 +12,7 @@ in the south-west, and *east*, behind two walls (a long detour). In T1 a box
 the same scene without it. Deviation from the paper: there the arm robot on the table
 placed the object onto the mobile base; here the mobile manipulator itself reaches the object
 from its base pose, so "loading from a side" is the same navigate-and-manipulate trial as an
-unload (:func:`grop_drake.trial.RunTrial` at the object).
+unload (:func:`grop_drake.trial.run_trial` at the object).
 
 For each trial and side: the side's candidate base poses are the label-grid cells around the
 object on that side (south: below the table's south edge; east: beyond its east edge), free
@@ -68,7 +68,7 @@ _LOAD_TAG = 0x10AD
 _STUDY = "loading_demo"
 
 
-def LoadingTask():
+def loading_task():
     """The task description: one object on the table, loading sides south and east, goal in
     the robot's hand (2 satisficing plans)."""
     from grop_drake.task_planning.planner import IN_HAND, TaskDescription
@@ -77,7 +77,7 @@ def LoadingTask():
                            loading_sides=SIDES)
 
 
-def ScorePlans(side_values: dict[str, tuple[float, float]], R: float = C.PAPER_R) -> dict:
+def score_plans(side_values: dict[str, tuple[float, float]], R: float = C.PAPER_R) -> dict:
     """Scores the task planner's plans with ``score_plan`` and ranks them.
 
     Args:
@@ -91,7 +91,7 @@ def ScorePlans(side_values: dict[str, tuple[float, float]], R: float = C.PAPER_R
     from grop_drake.planning.grop import rank_plans, score_plan
     from grop_drake.task_planning.planner import TaskPlanner
 
-    plans = TaskPlanner().plan(LoadingTask())
+    plans = TaskPlanner().plan(loading_task())
     sides, scores = [], []
     for plan in plans:
         (pair,) = plan.pairs
@@ -106,12 +106,12 @@ def ScorePlans(side_values: dict[str, tuple[float, float]], R: float = C.PAPER_R
             "decision": sides[order[0]], "plans": [sides[i] for i in order]}
 
 
-def PaperValues(R: float = C.PAPER_R, velocity: float = VELOCITY) -> dict:
+def paper_values(R: float = C.PAPER_R, velocity: float = VELOCITY) -> dict:
     """The published arithmetic of Fig. 5 through the planner's ``score_plan``."""
     out = {}
     for trial, sides in PAPER.items():
         values = {s: (f, d / velocity) for s, (f, d) in sides.items()}
-        scored = ScorePlans(values, R)
+        scored = score_plans(values, R)
         for s, (_, d) in sides.items():
             scored["sides"][s]["distance_m"] = d
         scored["paper_utility"] = PAPER_UTILITY[trial]
@@ -120,7 +120,7 @@ def PaperValues(R: float = C.PAPER_R, velocity: float = VELOCITY) -> dict:
     return out
 
 
-def Environment():
+def demo_environment():
     """The loading demo's environment: no chairs, the object table as the table."""
     from grop_drake.scene import Environment as Env
     from grop_drake.scene import TableGeometry
@@ -128,10 +128,10 @@ def Environment():
     return Env(0, (), TableGeometry(TABLE["center"], TABLE["size"], TABLE["top_z"]))
 
 
-def LoadingRegions(world, target: np.ndarray) -> dict[str, np.ndarray]:
+def loading_regions(world, target: np.ndarray) -> dict[str, np.ndarray]:
     """Side -> (M, 3) candidate base poses: free label cells on that side, facing the object."""
     from grop_drake.image_geometry import geometry_from_scenario
-    from grop_drake.trial import FacingHeading
+    from grop_drake.trial import facing_heading
 
     _, grid = geometry_from_scenario(world.scenario)
     xy = grid.cell_positions(target).reshape(-1, 2)
@@ -144,7 +144,7 @@ def LoadingRegions(world, target: np.ndarray) -> dict[str, np.ndarray]:
     free = inside & ~occ.inflated[ij[:, 0], ij[:, 1]]
     masks = {"south": (xy[:, 1] < ymin) & free, "east": (xy[:, 0] > xmax) & (xy[:, 1] >= ymin)
              & free}
-    return {s: np.array([[p[0], p[1], FacingHeading(p, target)] for p in xy[m]]).reshape(-1, 3)
+    return {s: np.array([[p[0], p[1], facing_heading(p, target)] for p in xy[m]]).reshape(-1, 3)
             for s, m in masks.items()}
 
 
@@ -163,23 +163,22 @@ class TrialUnit:
     R: float
 
 
-def RunTrialUnit(unit: TrialUnit) -> list[tuple[str, dict]]:
+def run_trial_unit(unit: TrialUnit) -> list[tuple[str, dict]]:
     """Worker entry point: evaluates, decides and executes one demo trial."""
-    from grop_drake.dataset.collect import ComputeHeatmap
+    from grop_drake.dataset.collect import compute_heatmap
     from grop_drake.feasibility import Heatmap, fea_t, fea_t_expected, smp
     from grop_drake.image_geometry import geometry_from_scenario
-    from grop_drake.parallel import EnvironmentJson
     from grop_drake.planning.costs import CostModel
-    from grop_drake.trial import FacingHeading, RunTrial
+    from grop_drake.trial import facing_heading, run_trial
 
-    env_json = EnvironmentJson(Environment())
+    env_json = demo_environment().to_json()
     context = C.Context.get(unit.scenario_yaml, env_json, unit.checkpoint,
                             unit.checkpoint_sha256)
     world = context.world
     target = np.asarray(OBJECT, dtype=float)
     image_geometry, grid = geometry_from_scenario(context.scenario)
-    regions = LoadingRegions(world, target)
-    labels = ComputeHeatmap(world, target, grid, unit.trials, (_LOAD_TAG, unit.seed,
+    regions = loading_regions(world, target)
+    labels = compute_heatmap(world, target, grid, unit.trials, (_LOAD_TAG, unit.seed,
                                                                 unit.index))
     heatmaps = {"mc": Heatmap.from_label_grid(labels.label, grid, image_geometry, target)}
     if unit.checkpoint is not None:
@@ -203,21 +202,21 @@ def RunTrialUnit(unit: TrialUnit) -> list[tuple[str, dict]]:
             f = fea_t(h, region[:, :2], 100, rng)
             xy = smp(h, region[:, :2], 1, np.random.default_rng(np.random.SeedSequence(
                 (_LOAD_TAG, unit.seed, unit.index, k, 2))))[0]
-            goal = np.array([xy[0], xy[1], FacingHeading(xy, target)])
+            goal = np.array([xy[0], xy[1], facing_heading(xy, target)])
             d = float(world.navigator.distance(world.start, goal))
             values[side] = (f, cost_model.navigation_cost(d))
             goals[side] = goal
             info[side] = {"fea_t_expected": round(fea_t_expected(h, region[:, :2]), 4),
                           "distance_m": round(d, 3), "goal": [round(float(v), 4) for v in goal],
                           "max_fea_m": round(float(h.fea_m(region[:, :2]).max()), 4)}
-        scored = ScorePlans(values, unit.R)
+        scored = score_plans(values, unit.R)
         for side in SIDES:
             scored["sides"][side].update(info.get(side, {}))
         decision = scored["decision"]
         if decision in goals:
             runs = []
             for j in range(unit.executions):
-                o = RunTrial(world, target, goals[decision],
+                o = run_trial(world, target, goals[decision],
                              (_LOAD_TAG, unit.seed, unit.index, 7, j))
                 runs.append(bool(o.success))
             scored["executed"] = {"first_success": runs[0] if runs else None,
@@ -227,12 +226,12 @@ def RunTrialUnit(unit: TrialUnit) -> list[tuple[str, dict]]:
     return [(f"trial/{unit.name}", out)]
 
 
-def MakeParser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
     """The command line."""
     parser = argparse.ArgumentParser(prog="python -m experiments.loading_demo",
                                      description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    C.AddCommonArguments(parser)
+    C.add_common_arguments(parser)
     parser.add_argument("--t2_scenario_name", default="loading_demo_t2",
                         help="scenario of trial T2 (default loading_demo_t2); "
                              "--scenario_name is T1's (default loading_demo_t1)")
@@ -251,7 +250,7 @@ def MakeParser() -> argparse.ArgumentParser:
     return parser
 
 
-def _Scenarios(args) -> dict[str, object]:
+def _scenarios(args) -> dict[str, object]:
     from grop_drake.scenario import LoadScenario, ScenarioError
 
     names = {"T1": args.scenario_name or "loading_demo_t1", "T2": args.t2_scenario_name}
@@ -262,20 +261,20 @@ def _Scenarios(args) -> dict[str, object]:
         raise C.ExperimentError(f"scenario: {e}") from e
 
 
-def Plot(results: dict, scenarios: dict, path) -> None:
+def plot(results: dict, scenarios: dict, path) -> None:
     """Two panels (T1, T2): scene, ground-truth heatmap, flags, start, decision."""
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
 
     from grop_drake.image_geometry import geometry_from_scenario
-    from grop_drake.parallel import CachedTrialWorld, EnvironmentJson
-    from grop_drake.scenario import DumpScenario
+    from grop_drake.parallel import cached_trial_world
+    from grop_drake.scenario import dump_scenario
 
     fig = Figure(figsize=(13, 5.5), dpi=110)
     axes = fig.subplots(1, 2)
     target = np.asarray(OBJECT)
     for ax, (trial, scenario) in zip(axes, scenarios.items(), strict=True):
-        world = CachedTrialWorld(DumpScenario(scenario), EnvironmentJson(Environment()))
+        world = cached_trial_world(dump_scenario(scenario), demo_environment().to_json())
         g = world.occupancy.grid
         ax.imshow(world.occupancy.occupied.T, origin="lower", cmap="Greys", alpha=0.4,
                   extent=(g.x0, g.x0 + g.nx * g.resolution, g.y0, g.y0 + g.ny * g.resolution),
@@ -322,12 +321,12 @@ def Plot(results: dict, scenarios: dict, path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Runs the demo (or prints the paper's arithmetic); returns the exit status."""
-    args = MakeParser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     out = Path(args.out)
     if args.paper_values:
-        values = PaperValues(args.R)
+        values = paper_values(args.R)
         out.mkdir(parents=True, exist_ok=True)
-        C.WriteJson(out / "paper_values.json", values)
+        C.write_json(out / "paper_values.json", values)
         if args.json:
             print(json.dumps(values, sort_keys=True))
         else:
@@ -343,12 +342,12 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     start = time.perf_counter()
     try:
-        scenarios = _Scenarios(args)
-        from grop_drake.scenario import DumpScenario
+        scenarios = _scenarios(args)
+        from grop_drake.scenario import dump_scenario
 
         setup = C.Setup.from_args(argparse.Namespace(
             **{**vars(args), "scenario_name": args.scenario_name or "loading_demo_t1"}))
-        yamls = {t: DumpScenario(s) for t, s in scenarios.items()}
+        yamls = {t: dump_scenario(s) for t, s in scenarios.items()}
         identity = setup.identity(_STUDY, trials=args.trials, executions=args.executions,
                                   R=args.R, scenarios={t: hashlib.sha256(y.encode()).hexdigest()
                                                        for t, y in yamls.items()})
@@ -356,22 +355,22 @@ def main(argv: list[str] | None = None) -> int:
         units = [TrialUnit(t, i, yamls[t], setup.checkpoint, setup.checkpoint_sha256,
                            args.trials, args.executions, args.seed, args.R)
                  for i, t in enumerate(scenarios) if f"trial/{t}" not in store]
-        setup.run(store, units, _STUDY, fn=RunTrialUnit)
+        setup.run(store, units, _STUDY, fn=run_trial_unit)
     except C.ExperimentError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     trials = {t: store.get(f"trial/{t}") for t in scenarios}
     results = {"experiment": _STUDY, "decide": args.decide, "object": list(OBJECT),
-               "velocity": VELOCITY, "R": args.R, "paper": PaperValues(args.R),
+               "velocity": VELOCITY, "R": args.R, "paper": paper_values(args.R),
                "trials": {t: {k: v for k, v in r.items() if k != "mc_label"}
                           for t, r in trials.items()},
                "decisions": {t: r["estimators"][args.decide]["decision"]
                              for t, r in trials.items() if args.decide in r["estimators"]},
                "checkpoint_sha256": setup.checkpoint_sha256}
-    C.WriteJson(out / "results.json", results)
-    Plot({"trials": trials, "decide": args.decide}, scenarios, out / "loading_demo.png")
-    command = C.CommandLine("experiments.loading_demo", argv)
-    info = C.RecordRunInfo(out, command, time.perf_counter() - start, len(units),
+    C.write_json(out / "results.json", results)
+    plot({"trials": trials, "decide": args.decide}, scenarios, out / "loading_demo.png")
+    command = C.command_line("experiments.loading_demo", argv)
+    info = C.record_run_info(out, command, time.perf_counter() - start, len(units),
                            setup.run_info())
     md = ["# Loading demo (paper Fig. 5) in simulation", "", f"Command: `{command}`", "",
           f"Object at {OBJECT[:2]}, R = {args.R:g}, cost = drive / {VELOCITY} m/s, "
@@ -390,12 +389,12 @@ def main(argv: list[str] | None = None) -> int:
             rows.append([t, e, "**decision**", f"**{est['decision']}**", "", "",
                          f"exec {ex.get('success_rate', '-')}",
                          f"paper: {PAPER_DECISION[t]}"])
-    md += [C.MarkdownTable(["trial", "Psi", "side", "Fea^t", "drive (m)", "C (s)", "U",
+    md += [C.markdown_table(["trial", "Psi", "side", "Fea^t", "drive (m)", "C (s)", "U",
                             "paper F / d / U"], rows), ""]
     md += ["Paper arithmetic through `score_plan`: " + "; ".join(
         f"{t}: " + ", ".join(f"{s} U={v['sides'][s]['utility']:.2f}" for s in SIDES) +
         f" -> {v['decision']}" for t, v in results["paper"].items()) + ".", ""]
-    C.WriteText(out / "results.md", "\n".join(md))
+    C.write_text(out / "results.md", "\n".join(md))
     if args.json:
         print(json.dumps({t: {e: {"sides": est["sides"], "decision": est["decision"]}
                               for e, est in r["estimators"].items()}

@@ -29,7 +29,7 @@ TITLES = {"fig3": "Fig. 3: GROP vs. baselines by difficulty",
           "tradeoff": "Beyond the paper: R x velocity sweep and closed-loop replanning"}
 
 
-def MakeParser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
     """The command line."""
     parser = argparse.ArgumentParser(prog="python -m experiments.report", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -39,17 +39,17 @@ def MakeParser() -> argparse.ArgumentParser:
     return parser
 
 
-def _Load(run: Path) -> dict:
+def _load(run: Path) -> dict:
     path = run / "results.json"
     if not path.is_file():
         raise C.ExperimentError(f"{run}: no results.json (run the experiment first)")
     data = json.loads(path.read_text())
     data["_dir"] = run
-    data["_runs"] = C.ReadRunInfo(run)
+    data["_runs"] = C.read_run_info(run)
     return data
 
 
-def _Figures(data: dict, figures: Path, rel: str) -> list[str]:
+def _figures(data: dict, figures: Path, rel: str) -> list[str]:
     out = []
     for png in sorted(Path(data["_dir"]).glob("*.png")):
         name = f"{data['experiment']}_{png.name}"
@@ -58,7 +58,7 @@ def _Figures(data: dict, figures: Path, rel: str) -> list[str]:
     return out
 
 
-def _Commands(data: dict) -> list[str]:
+def _commands(data: dict) -> list[str]:
     runs = data["_runs"]
     if not runs:
         return ["(no run_info.json)"]
@@ -77,11 +77,11 @@ def _Commands(data: dict) -> list[str]:
     return lines
 
 
-def _Check(ok: bool) -> str:
+def _check(ok: bool) -> str:
     return "yes" if ok else "**no**"
 
 
-def Fig3Section(d: dict) -> list[str]:
+def fig3_section(d: dict) -> list[str]:
     """Section lines."""
     bm, groups = d["by_method"], d["groups"]
     methods = d["methods"]
@@ -92,11 +92,11 @@ def Fig3Section(d: dict) -> list[str]:
     for m in methods:
         rows.append([C.METHOD_LABELS.get(m, m)] + [
             f"{bm[m][g]['completion_rate']:.3f} / {bm[m][g]['mean_time_s']:.1f} s"
-            for g in (*C.GROUPS, "all")] + [C.Fmt(bm[m]["all"].get("gt_goal_fea"), 3),
-                                            C.Fmt(bm[m]["all"].get("gt_side_fea"), 3)])
+            for g in (*C.GROUPS, "all")] + [C.fmt(bm[m]["all"].get("gt_goal_fea"), 3),
+                                            C.fmt(bm[m]["all"].get("gt_side_fea"), 3)])
     lines += ["Completion rate / mean execution time per difficulty group (ours; the paper "
               "gives Fig. 3 as a plot only, no numbers):", "",
-              C.MarkdownTable(header, rows), "",
+              C.markdown_table(header, rows), "",
               "Groups by ground-truth feasible area (m^2): " + ", ".join(
                   f"{g} {groups[g]['area_m2_min']:.3f}-{groups[g]['area_m2_max']:.3f}"
                   for g in C.GROUPS) + "."]
@@ -109,14 +109,14 @@ def Fig3Section(d: dict) -> list[str]:
             t = {m: bm[m][g]["mean_time_s"] for m in ("grop", *paper_methods)}
             best = max(cr[m] for m in paper_methods)
             top = max(cr, key=lambda m: (cr[m], m == "grop"))
-            row = [g, _Check(cr["grop"] > best) + f" (best: {C.METHOD_LABELS[top]})"]
-            row.append(_Check(t["grop"] <= t["dvh"]) if "dvh" in t else "-")
-            row.append(_Check(t["grop"] <= 1.1 * t["petlon"]) + f" ({t['grop'] / t['petlon']:.2f}x)"
+            row = [g, _check(cr["grop"] > best) + f" (best: {C.METHOD_LABELS[top]})"]
+            row.append(_check(t["grop"] <= t["dvh"]) if "dvh" in t else "-")
+            row.append(_check(t["grop"] <= 1.1 * t["petlon"]) + f" ({t['grop'] / t['petlon']:.2f}x)"
                        if "petlon" in t else "-")
             rows.append(row)
         lines += ["", "The paper's claims, checked on our numbers (GROP vs. the paper's four "
                   "baselines):", "",
-                  C.MarkdownTable(["group", "GROP highest completion", "GROP time <= DVH",
+                  C.markdown_table(["group", "GROP highest completion", "GROP time <= DVH",
                                    "GROP time within 10% of PETLON"], rows)]
         paired = d.get("paired_vs_grop", {})
         if paired:
@@ -128,21 +128,21 @@ def Fig3Section(d: dict) -> list[str]:
                              f"{v['all']['time_s']['mean']:+.1f} s"])
             lines += ["", "Paired differences over the same tasks and landing noise, GROP "
                       "minus method (all tasks):", "",
-                      C.MarkdownTable(["method", "d completion", "95% CI", "d time"], rows)]
+                      C.markdown_table(["method", "d completion", "95% CI", "d time"], rows)]
     diag = d.get("diagnostics", {})
     if "fcn_fea_t_vs_gt" in diag:
         f = diag["fcn_fea_t_vs_gt"]
         lines += ["", f"Psi on the evaluation tasks: FCN Fea^t vs. ground truth over "
                   f"{f['pairs']} (target, side) pairs: MAE {f['mae']:.3f}, bias "
-                  f"{f['bias']:+.3f}, correlation {C.Fmt(f['corr'], 3)}; the FCN picks the "
-                  f"ground truth's better side for {C.Fmt(f['side_choice_agreement'], 3)} of "
+                  f"{f['bias']:+.3f}, correlation {C.fmt(f['corr'], 3)}; the FCN picks the "
+                  f"ground truth's better side for {C.fmt(f['side_choice_agreement'], 3)} of "
                   f"the targets with a clear preference. Mean ground-truth Fea^t of each "
                   f"target's better side: {diag['gt_best_side_fea_mean']:.3f}; tasks with zero "
                   f"feasible area: {diag['area_m2']['zero_area_tasks']} of {d['tasks']['count']}."]
     return lines
 
 
-def Table1Section(d: dict) -> list[str]:
+def table1_section(d: dict) -> list[str]:
     """Section lines."""
     rows = []
     for v in d["velocities"]:
@@ -159,22 +159,22 @@ def Table1Section(d: dict) -> list[str]:
     st = d["settings"]
     lines = [f"{st['num_tasks']} tasks in evaluation environment {st['env_index']} (env seed "
              f"{st['env_seed']}, {st['chairs']} chairs); completion rate / mean execution "
-             f"time (s):", "", C.MarkdownTable(header, rows), ""]
+             f"time (s):", "", C.markdown_table(header, rows), ""]
     rows = []
     for v in d["velocities"]:
         key = f"{v:g}"
         g = d["by_method"]["grop"][key]
-        rows.append([f"{v:g} m/s", C.Fmt(g.get("mean_unload_fea"), 3),
-                     C.Fmt(g.get("far_side_fraction"), 3),
-                     _Check(d["grop_highest_completion"][key])])
+        rows.append([f"{v:g} m/s", C.fmt(g.get("mean_unload_fea"), 3),
+                     C.fmt(g.get("far_side_fraction"), 3),
+                     _check(d["grop_highest_completion"][key])])
     lines += ["GROP's adaptivity (paper: \"when the robot moves fast, GROP automatically "
               "weighted feasibility more\"):", "",
-              C.MarkdownTable(["velocity", "GROP mean predicted unload Fea^t",
+              C.markdown_table(["velocity", "GROP mean predicted unload Fea^t",
                                "GROP far-side fraction", "GROP beats both"], rows)]
     return lines
 
 
-def Fig4Section(d: dict) -> list[str]:
+def fig4_section(d: dict) -> list[str]:
     """Section lines."""
     rows = []
     for m, r in d["methods"].items():
@@ -184,12 +184,12 @@ def Fig4Section(d: dict) -> list[str]:
                      f"{r['nav_distance_m']:.1f} m", f"{r['time_s']:.1f} s"])
     return [f"Task {d['task']} of {d['candidates']} candidates, picked by the rule (clause: "
             f"*{d['rule']}*); paper: GROP 3/3, the baselines at most 2/3.", "",
-            C.MarkdownTable(["method", "sides", "completion", "nav distance", "time"], rows),
+            C.markdown_table(["method", "sides", "completion", "nav distance", "time"], rows),
             "", "FCN Fea^t per side: " + ", ".join(f"{k} {v:.3f}" for k, v in
                                                  d["side_feasibility"].items()) + "."]
 
 
-def LoadingSection(d: dict) -> list[str]:
+def loading_section(d: dict) -> list[str]:
     """Section lines."""
     from experiments.loading_demo import PAPER, PAPER_DECISION, PAPER_UTILITY, SIDES
 
@@ -203,20 +203,20 @@ def LoadingSection(d: dict) -> list[str]:
                              f"{v['cost']:.1f} / {v['utility']:.1f}")
             ex = est.get("executed") or {}
             rows.append([t, e + (" (decides)" if e == d["decide"] else ""), *cells,
-                         est["decision"], C.Fmt(ex.get("success_rate"), 2)])
+                         est["decision"], C.fmt(ex.get("success_rate"), 2)])
         rows.append([t, "paper", *(f"{PAPER[t][s][0]:.3f} / {PAPER[t][s][1]:.1f} m / "
                                    f"{PAPER[t][s][1] / 0.6:.1f} / {PAPER_UTILITY[t][s]}"
                                    for s in SIDES), PAPER_DECISION[t], "1 (1 trial)"])
     paper = d["paper"]
     return ["Per side: Fea^t / drive / C (s) / U:", "",
-            C.MarkdownTable(["trial", "Psi", *SIDES, "decision", "executed success"], rows), "",
+            C.markdown_table(["trial", "Psi", *SIDES, "decision", "executed success"], rows), "",
             "The paper's arithmetic through `score_plan`: " + "; ".join(
                 f"{t}: " + ", ".join(f"{s} U = {v['sides'][s]['utility']:.2f}" for s in SIDES)
                 + f" -> {v['decision']} (paper {v['paper_decision']})"
                 for t, v in paper.items()) + "."]
 
 
-def TradeoffSection(d: dict) -> list[str]:
+def tradeoff_section(d: dict) -> list[str]:
     """Section lines."""
     lines = []
     for v in d["velocities"]:
@@ -231,7 +231,7 @@ def TradeoffSection(d: dict) -> list[str]:
     return lines
 
 
-def _MaxR(ts: dict) -> str:
+def _max_r(ts: dict) -> str:
     """GROP at the largest R vs. DVH at the fastest velocity of the sweep."""
     v = f"{ts['velocities'][-1]:g}"
     entry = ts["by_velocity"][v]
@@ -240,14 +240,14 @@ def _MaxR(ts: dict) -> str:
     return f" At v = {v} m/s the largest R gives {g:.3f} vs. DVH's {d:.3f}."
 
 
-def _Resolved(ci) -> str:
+def _resolved(ci) -> str:
     if ci is None:
         return "unresolved"
     lo, hi = ci
     return "resolved" if lo > 0 or hi < 0 else "not resolved (95% CI includes 0)"
 
 
-def Discussion(runs: dict[str, dict]) -> list[str]:
+def discussion(runs: dict[str, dict]) -> list[str]:
     """The discussion of differences from the paper, computed from the results."""
     out = []
     f3 = runs.get("fig3")
@@ -265,7 +265,7 @@ def Discussion(runs: dict[str, dict]) -> list[str]:
                     for m in order) + ". Paired GROP differences: " + "; ".join(
                     f"vs. {C.METHOD_LABELS[m]} "
                     f"{f3['paired_vs_grop'][m]['all']['completion_rate']['mean']:+.3f} "
-                    f"({_Resolved(f3['paired_vs_grop'][m]['all']['completion_rate']['ci95'])})"
+                    f"({_resolved(f3['paired_vs_grop'][m]['all']['completion_rate']['ci95'])})"
                     for m in order if m != "grop" and m in f3.get("paired_vs_grop", {})) +
                 ". The paper reports GROP first in every group; where our order differs, the "
                 "items below say why.")
@@ -292,27 +292,27 @@ def Discussion(runs: dict[str, dict]) -> list[str]:
                     f"1.05 m of the target (the measured maximum reach). Completion: GROP "
                     f"{g['completion_rate']:.3f}, FCN-Planning "
                     f"{fp['completion_rate']:.3f} (paired difference "
-                    f"{C.Fmt(d.get('completion_rate', {}).get('mean'), 3)}, "
-                    f"{_Resolved(d.get('completion_rate', {}).get('ci95'))}); ground-truth "
+                    f"{C.fmt(d.get('completion_rate', {}).get('mean'), 3)}, "
+                    f"{_resolved(d.get('completion_rate', {}).get('ci95'))}); ground-truth "
                     f"success probability at the commanded goals: GROP "
-                    f"{C.Fmt(g.get('gt_goal_fea'), 3)}, FCN-Planning "
-                    f"{C.Fmt(fp.get('gt_goal_fea'), 3)}.")
+                    f"{C.fmt(g.get('gt_goal_fea'), 3)}, FCN-Planning "
+                    f"{C.fmt(fp.get('gt_goal_fea'), 3)}.")
             q = diag.get("goal_quality")
             if q:
                 text += (f" Per side (the {q['sides']} sides with any feasible cell), one goal "
                          f"drawn by Smp from the FCN heatmap succeeds with probability "
-                         f"{C.Fmt(q['fcn_smp_gt'], 3)}, one drawn uniformly from the cells "
-                         f"within 1.05 m with {C.Fmt(q['close_uniform_gt'], 3)}, and one drawn "
+                         f"{C.fmt(q['fcn_smp_gt'], 3)}, one drawn uniformly from the cells "
+                         f"within 1.05 m with {C.fmt(q['close_uniform_gt'], 3)}, and one drawn "
                          f"by the baselines' rule (those cells with a collision-free footprint) "
-                         f"with {C.Fmt(q['close_free_uniform_gt'], 3)}; the FCN leaves "
-                         f"{C.Fmt(q['fcn_infeasible_mass'], 3)} of its probability mass on cells "
+                         f"with {C.fmt(q['close_free_uniform_gt'], 3)}; the FCN leaves "
+                         f"{C.fmt(q['fcn_infeasible_mass'], 3)} of its probability mass on cells "
                          f"where no ground-truth trial succeeded (small but non-zero values over "
                          f"many cells add up under proportional sampling).")
             if o:
                 trials = f3["settings"]["trials"]
                 text += (f" With the Monte-Carlo heatmaps as Psi (oracle, {trials}"
                          f" trials per cell) GROP completes {o['completion_rate']:.3f} (its "
-                         f"ground-truth value at the goals, {C.Fmt(o.get('gt_goal_fea'), 3)}, is "
+                         f"ground-truth value at the goals, {C.fmt(o.get('gt_goal_fea'), 3)}, is "
                          f"measured on the same estimate it planned with and therefore "
                          f"optimistic).")
             if g.get("gt_side_fea") is not None and fp.get("gt_side_fea") is not None:
@@ -331,7 +331,7 @@ def Discussion(runs: dict[str, dict]) -> list[str]:
             out.append(f"- **FCN accuracy.** On the evaluation tasks the FCN's Fea^t has MAE "
                        f"{fd['mae']:.3f} and bias {fd['bias']:+.3f} against the Monte-Carlo "
                        f"ground truth and ranks the sides right for "
-                       f"{C.Fmt(fd['side_choice_agreement'], 3)} of the targets with a clear "
+                       f"{C.fmt(fd['side_choice_agreement'], 3)} of the targets with a clear "
                        f"preference. Side choice is therefore mostly right, but a biased F "
                        f"shifts U = R F - C: an {'under' if under else 'over'}estimate makes "
                        f"feasibility worth {'less' if under else 'more'} than R = 40 intends, "
@@ -345,8 +345,8 @@ def Discussion(runs: dict[str, dict]) -> list[str]:
                 f"{g['mean_time_s'] / dv['mean_time_s']:.2f}x DVH's (paper: comparable to "
                 f"PETLON, clearly below DVH). The extra time over PETLON is the detours to the "
                 f"far side that F justifies (far-side fractions GROP "
-                f"{C.Fmt(g.get('north_fraction'), 2)}, PETLON "
-                f"{C.Fmt(p.get('north_fraction'), 2)} north-side unloads).")
+                f"{C.fmt(g.get('north_fraction'), 2)}, PETLON "
+                f"{C.fmt(p.get('north_fraction'), 2)} north-side unloads).")
         if "grop_replan" in bm and "grop" in bm:
             r, g = bm["grop_replan"]["all"], bm["grop"]["all"]
             out.append(f"- **Closed loop (ours).** Re-planning after every attempt with one "
@@ -373,8 +373,8 @@ def Discussion(runs: dict[str, dict]) -> list[str]:
                    f"{sum(wins.values())} of {len(wins)} velocities in the Table I environment "
                    f"(paper: all three). GROP's far-side fraction "
                    f"{'rises' if rising else 'does not rise monotonically'} with velocity "
-                   f"({', '.join(C.Fmt(x, 2) for x in far)}; PETLON "
-                   f"{', '.join(C.Fmt(x, 2) for x in pfar)}): C scales as 1/v, so the same R "
+                   f"({', '.join(C.fmt(x, 2) for x in far)}; PETLON "
+                   f"{', '.join(C.fmt(x, 2) for x in pfar)}): C scales as 1/v, so the same R "
                    f"buys more feasibility at high speed -- the paper's adaptivity "
                    f"mechanism. Our execution times are {ratio:.2f}x the paper's on average "
                    f"(one 4.8 m table with the loading table next to it; the paper's "
@@ -387,7 +387,7 @@ def Discussion(runs: dict[str, dict]) -> list[str]:
                        f"v = {v:g}: {', '.join('R=' + r for r in d) or 'none'}"
                        for v, d in dom.items()) + ". Larger R moves GROP along a "
                    "completion-vs-time curve towards DVH; R = 40 is one point of it." +
-                   _MaxR(ts) +
+                   _max_r(ts) +
                    " Where GROP stays below DVH even when F dominates U, the gap is the goal "
                    "sampler, not the trade-off.")
     ld = runs.get("loading_demo")
@@ -411,14 +411,14 @@ def Discussion(runs: dict[str, dict]) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     """Writes the report; returns the exit status."""
-    args = MakeParser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     out = Path(args.out)
     figures = out.parent / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     runs: dict[str, dict] = {}
     try:
         for r in args.runs:
-            data = _Load(Path(r))
+            data = _load(Path(r))
             runs[data["experiment"]] = data
     except (C.ExperimentError, json.JSONDecodeError, KeyError) as e:
         print(f"error: {e}", file=sys.stderr)
@@ -433,24 +433,24 @@ def main(argv: list[str] | None = None) -> int:
         d = runs.get(key)
         if d is None:
             continue
-        lines += [f"## {TITLES[key]}", "", *_Commands(d), ""]
+        lines += [f"## {TITLES[key]}", "", *_commands(d), ""]
         if key == "fig3":
-            body = Fig3Section(d)
+            body = fig3_section(d)
         elif key == "table1":
-            body = Table1Section(d)
+            body = table1_section(d)
         elif key == "fig4":
-            body = Fig4Section(d)
+            body = fig4_section(d)
         elif key == "loading_demo":
-            body = LoadingSection(d)
+            body = loading_section(d)
         else:
-            body = TradeoffSection(d)
-        lines += [*body, "", *_Figures(d, figures, "figures"), ""]
+            body = tradeoff_section(d)
+        lines += [*body, "", *_figures(d, figures, "figures"), ""]
         disjoint = d.get("disjointness")
         if disjoint:
             lines += [f"Evaluation vs. training environments: disjoint = "
                       f"{disjoint['disjoint']} ({disjoint['method']}).", ""]
-    lines += ["## Where we differ from the paper, and why", "", *Discussion(runs), ""]
-    C.WriteText(out, "\n".join(lines))
+    lines += ["## Where we differ from the paper, and why", "", *discussion(runs), ""]
+    C.write_text(out, "\n".join(lines))
     print(f"wrote {out} and {len(list(figures.glob('*.png')))} figures under {figures}")
     return 0
 

@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from grop_drake.dataset.store import DatasetError, LoadDataset
+from grop_drake.dataset.store import DatasetError, load_dataset
 
 
-def _CellExtent(label_uv: np.ndarray) -> tuple[float, float, float, float]:
+def _cell_extent(label_uv: np.ndarray) -> tuple[float, float, float, float]:
     """(v_min, v_max, u_min, u_max) of the cells' squares in pixels (display axes: v, u)."""
     u = label_uv[..., 0]
     v = label_uv[..., 1]
@@ -29,7 +29,7 @@ def _CellExtent(label_uv: np.ndarray) -> tuple[float, float, float, float]:
     return (v.min() - dv / 2, v.max() + dv / 2, u.min() - du / 2, u.max() + du / 2)
 
 
-def DrawInstance(ax, task: dict, cmap) -> None:
+def draw_instance(ax, task: dict, cmap) -> None:
     """One transposed image with its heatmap, target and title."""
     image = task["image"]
     h, w = image.shape[:2]
@@ -40,7 +40,7 @@ def DrawInstance(ax, task: dict, cmap) -> None:
     rgba = cmap(label.T)
     # Failing cells only tint the image so the chairs stay visible under them.
     rgba[..., 3] = 0.25 + 0.6 * label.T
-    ax.imshow(rgba, origin="lower", extent=_CellExtent(task["label_uv"]),
+    ax.imshow(rgba, origin="lower", extent=_cell_extent(task["label_uv"]),
               interpolation="nearest")
     ax.plot([h / 2], [w / 2], marker="x", color="red", markersize=7, mew=2)
     ax.set_xlim(0, h)
@@ -66,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     from matplotlib import pyplot as plt
 
     try:
-        dataset = LoadDataset(args.dataset)
+        dataset = load_dataset(args.dataset)
         if len(dataset) == 0:
             raise DatasetError(f"{args.dataset}: no shards yet")
         tasks = list(dataset.tasks())
@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     spec = fig.add_gridspec(grid_rows + 1, columns, height_ratios=[1.0] * grid_rows + [0.8])
     cmap = plt.get_cmap("viridis")
     for i, index in enumerate(picks):
-        DrawInstance(fig.add_subplot(spec[i // columns, i % columns]), tasks[index], cmap)
+        draw_instance(fig.add_subplot(spec[i // columns, i % columns]), tasks[index], cmap)
     ax = fig.add_subplot(spec[grid_rows, :])
     labels = np.concatenate([t["label"].ravel() for t in tasks])
     n = int(dataset.params["trials"])

@@ -33,12 +33,12 @@ VELOCITY_NAMES = {0.2: "Slow", 0.4: "Medium", 0.8: "Fast"}
 STUDY = "table1"
 
 
-def MakeParser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
     """The command line."""
     parser = argparse.ArgumentParser(prog="python -m experiments.table1_velocity",
                                      description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    C.AddCommonArguments(parser)
+    C.add_common_arguments(parser)
     parser.add_argument("--num_tasks", type=int, default=60, help="tasks (default 60)")
     parser.add_argument("--env_index", type=int, default=0,
                         help="the evaluation environment (default 0)")
@@ -48,12 +48,12 @@ def MakeParser() -> argparse.ArgumentParser:
     return parser
 
 
-def Label(method: str, velocity: float) -> str:
+def label(method: str, velocity: float) -> str:
     """Record label of a (method, velocity) run."""
     return f"{method}@v{velocity:g}"
 
 
-def Aggregate(store: C.ResultStore, tasks: list, velocities: list[float]) -> dict:
+def aggregate(store: C.ResultStore, tasks: list, velocities: list[float]) -> dict:
     """results.json's content."""
     ids = [t.index for t in tasks]
     out: dict = {"experiment": STUDY, "methods": list(METHODS),
@@ -62,8 +62,8 @@ def Aggregate(store: C.ResultStore, tasks: list, velocities: list[float]) -> dic
         out["by_method"][m] = {}
         out["paper"][m] = {}
         for v in velocities:
-            rs = [store.get(C.RunKey(k, Label(m, v))) for k in ids]
-            s = C.Summarize(rs)
+            rs = [store.get(C.run_key(k, label(m, v))) for k in ids]
+            s = C.summarize(rs)
             fea = [f for r in rs for f in r["unload_fea"].values() if f is not None]
             s["mean_unload_fea"] = round(float(np.mean(fea)), 4) if fea else None
             n_sides = sum(len(r["sides"]) for r in rs)
@@ -86,7 +86,7 @@ def Aggregate(store: C.ResultStore, tasks: list, velocities: list[float]) -> dic
     return out
 
 
-def Markdown(results: dict, settings: dict, command: str, wall: dict, disjoint: dict) -> str:
+def markdown(results: dict, settings: dict, command: str, wall: dict, disjoint: dict) -> str:
     """results.md."""
     vs = results["velocities"]
     lines = ["# Table I: completion rate / average execution time (s) vs. robot velocity", "",
@@ -112,7 +112,7 @@ def Markdown(results: dict, settings: dict, command: str, wall: dict, disjoint: 
                 cell += f" ({p['completion_rate']:.2f} / {p['mean_time_s']:.2f})"
             row.append(cell)
         rows.append(row)
-    lines += [C.MarkdownTable(["velocity", *(C.METHOD_LABELS[m] for m in results["methods"])],
+    lines += [C.markdown_table(["velocity", *(C.METHOD_LABELS[m] for m in results["methods"])],
                               rows), ""]
     lines += ["Does GROP weight feasibility more when the robot is fast? GROP's chosen plans:",
               ""]
@@ -120,10 +120,10 @@ def Markdown(results: dict, settings: dict, command: str, wall: dict, disjoint: 
     for v in vs:
         s = results["by_method"]["grop"][f"{v:g}"]
         p = results["by_method"]["petlon"][f"{v:g}"]
-        rows.append([f"{v:g} m/s", C.Fmt(s["mean_unload_fea"], 3),
-                     C.Fmt(s["far_side_fraction"], 3), C.Fmt(p["far_side_fraction"], 3),
+        rows.append([f"{v:g} m/s", C.fmt(s["mean_unload_fea"], 3),
+                     C.fmt(s["far_side_fraction"], 3), C.fmt(p["far_side_fraction"], 3),
                      "yes" if results["grop_highest_completion"][f"{v:g}"] else "no"])
-    lines += [C.MarkdownTable(["velocity", "GROP mean predicted unload Fea^t",
+    lines += [C.markdown_table(["velocity", "GROP mean predicted unload Fea^t",
                                "GROP far-side fraction", "PETLON far-side fraction",
                                "GROP highest completion"], rows), "",
               "![Table I](table1_velocity.png)", "",
@@ -132,7 +132,7 @@ def Markdown(results: dict, settings: dict, command: str, wall: dict, disjoint: 
     return "\n".join(lines)
 
 
-def Plot(results: dict, path) -> None:
+def plot(results: dict, path) -> None:
     """Completion and time per velocity, ours (bars) and the paper's (markers)."""
     from matplotlib.figure import Figure
 
@@ -165,7 +165,7 @@ def Plot(results: dict, path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Runs (or resumes) the experiment; returns the exit status."""
-    args = MakeParser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     try:
         velocities = [float(v) for v in args.velocities.split(",") if v.strip()]
     except ValueError:
@@ -177,20 +177,20 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     try:
         setup = C.Setup.from_args(args)
-        tasks = C.MakeTasks(setup.scenario, args.num_tasks, 1, args.seed, STUDY,
+        tasks = C.make_tasks(setup.scenario, args.num_tasks, 1, args.seed, STUDY,
                             env_indices=[args.env_index])
-        disjoint = C.CheckEvalTrainDisjoint(setup.checkpoint, {t.env_seed for t in tasks},
+        disjoint = C.check_eval_train_disjoint(setup.checkpoint, {t.env_seed for t in tasks},
                                             args.train_data)
         store = C.ResultStore(args.out, setup.identity(STUDY, env_index=args.env_index,
                                                        R=args.R))
-        runs = [C.RunSpec(m, v, args.R, Label(m, v)) for v in velocities for m in METHODS]
-        units = C.PendingUnits(store, tasks, runs, setup.scenario_yaml, setup.checkpoint,
+        runs = [C.RunSpec(m, v, args.R, label(m, v)) for v in velocities for m in METHODS]
+        units = C.pending_units(store, tasks, runs, setup.scenario_yaml, setup.checkpoint,
                                setup.checkpoint_sha256)
         setup.run(store, units, STUDY)
     except C.ExperimentError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    results = Aggregate(store, tasks, velocities)
+    results = aggregate(store, tasks, velocities)
     env = tasks[0].environment()
     results["settings"] = {"num_tasks": args.num_tasks, "env_index": args.env_index,
                            "env_seed": tasks[0].env_seed, "chairs": len(env.chairs),
@@ -198,15 +198,15 @@ def main(argv: list[str] | None = None) -> int:
                            "checkpoint_sha256": setup.checkpoint_sha256}
     results["disjointness"] = disjoint
     out = Path(args.out)
-    C.WriteJson(out / "results.json", results)
-    Plot(results, out / "table1_velocity.png")
-    command = C.CommandLine("experiments.table1_velocity", argv)
-    info = C.RecordRunInfo(out, command, time.perf_counter() - start, len(units),
+    C.write_json(out / "results.json", results)
+    plot(results, out / "table1_velocity.png")
+    command = C.command_line("experiments.table1_velocity", argv)
+    info = C.record_run_info(out, command, time.perf_counter() - start, len(units),
                            setup.run_info())
-    total = sum(r["wall_s"] for r in C.ReadRunInfo(out))
+    total = sum(r["wall_s"] for r in C.read_run_info(out))
     settings = {**results["settings"], "checkpoint": setup.checkpoint_info.get("path"),
                 "checkpoint_mtime": setup.checkpoint_info.get("mtime")}
-    C.WriteText(out / "results.md", Markdown(
+    C.write_text(out / "results.md", markdown(
         results, settings, command, {"this_run_s": info["wall_s"], "units": len(units),
                                      "total_s": total, "workers": args.workers}, disjoint))
     for v in velocities:

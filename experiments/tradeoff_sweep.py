@@ -29,12 +29,12 @@ STUDY = "tradeoff"
 BASELINES = ("petlon", "dvh")
 
 
-def MakeParser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
     """The command line."""
     parser = argparse.ArgumentParser(prog="python -m experiments.tradeoff_sweep",
                                      description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    C.AddCommonArguments(parser)
+    C.add_common_arguments(parser)
     parser.add_argument("--num_tasks", type=int, default=60, help="tasks (default 60)")
     parser.add_argument("--num_envs", type=int, default=10,
                         help="evaluation environments (default 10)")
@@ -45,19 +45,19 @@ def MakeParser() -> argparse.ArgumentParser:
     return parser
 
 
-def Label(method: str, velocity: float, R: float | None = None) -> str:
+def label(method: str, velocity: float, R: float | None = None) -> str:
     """Record label."""
     return f"{method}@v{velocity:g}" + (f"@R{R:g}" if R is not None else "")
 
 
-def _Floats(text: str) -> list[float]:
+def _floats(text: str) -> list[float]:
     values = [float(v) for v in text.split(",") if v.strip()]
     if not values or any(v <= 0 for v in values):
         raise ValueError(text)
     return values
 
 
-def Aggregate(store: C.ResultStore, tasks: list, Rs: list[float],
+def aggregate(store: C.ResultStore, tasks: list, Rs: list[float],
               velocities: list[float]) -> dict:
     """results.json's content."""
     ids = [t.index for t in tasks]
@@ -65,16 +65,16 @@ def Aggregate(store: C.ResultStore, tasks: list, Rs: list[float],
     for v in velocities:
         entry: dict = {"grop": {}, "baselines": {}}
         for R in Rs:
-            rs = [store.get(C.RunKey(k, Label("grop", v, R))) for k in ids]
-            s = C.Summarize(rs)
+            rs = [store.get(C.run_key(k, label("grop", v, R))) for k in ids]
+            s = C.summarize(rs)
             fea = [f for r in rs for f in r["unload_fea"].values() if f is not None]
             s["mean_unload_fea"] = round(float(np.mean(fea)), 4) if fea else None
             n = sum(len(r["sides"]) for r in rs)
             s["far_side_fraction"] = round(sum(r["far_sides"] for r in rs) / n, 4) if n else None
             entry["grop"][f"{R:g}"] = s
         for m in BASELINES:
-            rs = [store.get(C.RunKey(k, Label(m, v))) for k in ids]
-            entry["baselines"][m] = C.Summarize(rs)
+            rs = [store.get(C.run_key(k, label(m, v))) for k in ids]
+            entry["baselines"][m] = C.summarize(rs)
         # GROP settings that beat both baselines in completion without exceeding DVH's time.
         dvh = entry["baselines"]["dvh"]
         best = max(b["completion_rate"] for b in entry["baselines"].values())
@@ -86,7 +86,7 @@ def Aggregate(store: C.ResultStore, tasks: list, Rs: list[float],
     return out
 
 
-def Plot(results: dict, path) -> None:
+def plot(results: dict, path) -> None:
     """One panel per velocity: GROP's R curve and the baselines' points."""
     from matplotlib.figure import Figure
 
@@ -116,37 +116,37 @@ def Plot(results: dict, path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Runs (or resumes) the sweep; returns the exit status."""
-    args = MakeParser().parse_args(argv)
+    args = build_parser().parse_args(argv)
     try:
-        Rs, velocities = _Floats(args.R), _Floats(args.velocities)
+        Rs, velocities = _floats(args.R), _floats(args.velocities)
     except ValueError as e:
         print(f"error: bad number list {e}", file=sys.stderr)
         return 2
     start = time.perf_counter()
     try:
         setup = C.Setup.from_args(args)
-        tasks = C.MakeTasks(setup.scenario, args.num_tasks, args.num_envs, args.seed, STUDY)
-        disjoint = C.CheckEvalTrainDisjoint(setup.checkpoint, {t.env_seed for t in tasks},
+        tasks = C.make_tasks(setup.scenario, args.num_tasks, args.num_envs, args.seed, STUDY)
+        disjoint = C.check_eval_train_disjoint(setup.checkpoint, {t.env_seed for t in tasks},
                                             args.train_data)
         store = C.ResultStore(args.out, setup.identity(STUDY, num_envs=args.num_envs))
-        runs = [C.RunSpec("grop", v, R, Label("grop", v, R)) for v in velocities for R in Rs]
-        runs += [C.RunSpec(m, v, C.PAPER_R, Label(m, v)) for v in velocities
+        runs = [C.RunSpec("grop", v, R, label("grop", v, R)) for v in velocities for R in Rs]
+        runs += [C.RunSpec(m, v, C.PAPER_R, label(m, v)) for v in velocities
                  for m in BASELINES]
-        units = C.PendingUnits(store, tasks, runs, setup.scenario_yaml, setup.checkpoint,
+        units = C.pending_units(store, tasks, runs, setup.scenario_yaml, setup.checkpoint,
                                setup.checkpoint_sha256)
         setup.run(store, units, STUDY)
     except C.ExperimentError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    results = Aggregate(store, tasks, Rs, velocities)
+    results = aggregate(store, tasks, Rs, velocities)
     results["settings"] = {"num_tasks": args.num_tasks, "num_envs": args.num_envs,
                            "seed": args.seed, "checkpoint_sha256": setup.checkpoint_sha256}
     results["disjointness"] = disjoint
     out = Path(args.out)
-    C.WriteJson(out / "results.json", results)
-    Plot(results, out / "tradeoff_sweep.png")
-    command = C.CommandLine("experiments.tradeoff_sweep", argv)
-    info = C.RecordRunInfo(out, command, time.perf_counter() - start, len(units),
+    C.write_json(out / "results.json", results)
+    plot(results, out / "tradeoff_sweep.png")
+    command = C.command_line("experiments.tradeoff_sweep", argv)
+    info = C.record_run_info(out, command, time.perf_counter() - start, len(units),
                            setup.run_info())
     lines = ["# Trade-off sweep: GROP's R x velocity vs. PETLON and DVH", "",
              f"Command: `{command}`", "",
@@ -157,19 +157,19 @@ def main(argv: list[str] | None = None) -> int:
         e = results["by_velocity"][f"{v:g}"]
         rows = [[f"GROP R={R:g}", f"{e['grop'][f'{R:g}']['completion_rate']:.3f}",
                  f"{e['grop'][f'{R:g}']['mean_time_s']:.1f}",
-                 C.Fmt(e["grop"][f"{R:g}"]["mean_unload_fea"], 3),
-                 C.Fmt(e["grop"][f"{R:g}"]["far_side_fraction"], 3)] for R in Rs]
+                 C.fmt(e["grop"][f"{R:g}"]["mean_unload_fea"], 3),
+                 C.fmt(e["grop"][f"{R:g}"]["far_side_fraction"], 3)] for R in Rs]
         rows += [[C.METHOD_LABELS[m], f"{s['completion_rate']:.3f}", f"{s['mean_time_s']:.1f}",
                   "-", "-"] for m, s in e["baselines"].items()]
         lines += [f"## v = {v:g} m/s", "",
-                  C.MarkdownTable(["method", "completion", "time (s)", "mean predicted Fea^t",
+                  C.markdown_table(["method", "completion", "time (s)", "mean predicted Fea^t",
                                    "far-side fraction"], rows), "",
                   "GROP settings with higher completion than both baselines and time <= "
                   f"DVH's: {', '.join('R=' + r for r in e['grop_R_dominating']) or 'none'}.",
                   ""]
     lines += [f"Evaluation vs. training environments: disjoint = {disjoint['disjoint']}; "
               f"{disjoint['method']}.", ""]
-    C.WriteText(out / "results.md", "\n".join(lines))
+    C.write_text(out / "results.md", "\n".join(lines))
     for v in velocities:
         e = results["by_velocity"][f"{v:g}"]
         print(f"v={v:g}: " + " ".join(

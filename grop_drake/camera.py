@@ -76,7 +76,7 @@ def AddTopDownCamera(builder, scene_graph, params: CameraParams, name: str = "to
     return sensor
 
 
-def ImageGeometry(params: CameraParams) -> TopDownImageGeometry:
+def camera_image_geometry(params: CameraParams) -> TopDownImageGeometry:
     return TopDownImageGeometry(params.width, params.height, params.meters_per_pixel)
 
 
@@ -103,9 +103,9 @@ class TopDownRenderer:
         self._diagram = builder.Build()
         self._context = self._diagram.CreateDefaultContext()
         self._sensor_context = self._sensor.GetMyContextFromRoot(self._context)
-        self.geometry = ImageGeometry(self._params)
+        self.geometry = camera_image_geometry(self._params)
 
-    def Render(self, target: np.ndarray) -> np.ndarray:
+    def render(self, target: np.ndarray) -> np.ndarray:
         """The (height, width, 3) uint8 RGB image centred above ``target``."""
         t = np.asarray(target, dtype=float)
         if not np.all(np.isfinite(t)):
@@ -114,7 +114,7 @@ class TopDownRenderer:
         image = self._sensor.color_image_output_port().Eval(self._sensor_context)
         return np.array(image.data[:, :, :3], dtype=np.uint8, copy=True)
 
-    def RenderDepth(self, target: np.ndarray) -> np.ndarray:
+    def render_depth(self, target: np.ndarray) -> np.ndarray:
         """Depth image (m from the camera), shape (height, width)."""
         self._sensor.SetX_PB(self._sensor_context, X_WCamera(target, self._params))
         image = self._sensor.depth_image_32F_output_port().Eval(self._sensor_context)

@@ -40,14 +40,14 @@ def _parse_targets(text: str) -> dict[str, np.ndarray]:
     return out
 
 
-def MakeParser() -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
     """The demo's command line."""
     from grop_drake.planning.baselines import METHODS
-    from grop_drake.scenario import AddScenarioArguments
+    from grop_drake.scenario import add_scenario_arguments
 
     parser = argparse.ArgumentParser(prog="python -m grop_drake.demo", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    AddScenarioArguments(parser)
+    add_scenario_arguments(parser)
     parser.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT),
                         help="FCN checkpoint (default: the shipped "
                              "grop_drake/checkpoints/fcn_small.pt)")
@@ -72,25 +72,25 @@ def MakeParser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """Runs the demo; returns the exit status (2 for a missing or corrupt checkpoint)."""
-    args = MakeParser().parse_args(argv)
+    args = build_parser().parse_args(argv)
 
     from grop_drake.image_geometry import geometry_from_scenario
     from grop_drake.learning.checkpoint import CheckpointError
-    from grop_drake.planning.baselines import MakePlanner
+    from grop_drake.planning.baselines import make_planner
     from grop_drake.planning.costs import CostModel
-    from grop_drake.planning.episode import ReplayEpisode, SaveTopDownPng
+    from grop_drake.planning.episode import replay_episode, save_top_down_png
     from grop_drake.planning.evaluators import FcnEvaluator, GroundTruthEvaluator
-    from grop_drake.planning.execution import ExecutePlan
+    from grop_drake.planning.execution import execute_plan
     from grop_drake.planning.locations import LocationGeometry
-    from grop_drake.scenario import ScenarioFromArgs
-    from grop_drake.scene import MakeEnvironment, ValidateTarget
-    from grop_drake.systems.diagrams import DefaultTask
+    from grop_drake.scenario import scenario_from_args
+    from grop_drake.scene import make_environment, validate_target
+    from grop_drake.systems.diagrams import default_task
     from grop_drake.trial import TrialWorld
 
-    scenario = ScenarioFromArgs(args)
-    env = MakeEnvironment(scenario, args.env_seed)
+    scenario = scenario_from_args(args)
+    env = make_environment(scenario, args.env_seed)
     try:
-        targets = {k: ValidateTarget(env, v) for k, v in _parse_targets(args.targets).items()}
+        targets = {k: validate_target(env, v) for k, v in _parse_targets(args.targets).items()}
     except ValueError as e:
         print(f"error: --targets: {e}", file=sys.stderr)
         return 2
@@ -107,8 +107,8 @@ def main(argv=None) -> int:
     if evaluator is None:
         evaluator = GroundTruthEvaluator(world, args.ground_truth_trials, seed=args.seed)
     geometry = LocationGeometry(world, targets)
-    task = DefaultTask(tuple(targets))
-    planner = MakePlanner(args.method, evaluator, CostModel.from_scenario(scenario), args.seed)
+    task = default_task(tuple(targets))
+    planner = make_planner(args.method, evaluator, CostModel.from_scenario(scenario), args.seed)
     print(env, "| targets:", {k: np.round(v[:2], 2).tolist() for k, v in targets.items()})
     print(planner)
 
@@ -121,20 +121,20 @@ def main(argv=None) -> int:
           f"{t['total_excl_feasibility']:.3f} s without)")
     print("p* =", result.best)
 
-    execution = ExecutePlan(world, result, args.seed)
+    execution = execute_plan(world, result, args.seed)
     print(execution.table())
     print(execution)
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     _, grid = geometry_from_scenario(scenario)
-    png = SaveTopDownPng(out / "episode.png", env, execution, result, grid, world.occupancy,
+    png = save_top_down_png(out / "episode.png", env, execution, result, grid, world.occupancy,
                          title=f"{args.method}: {execution!r}", targets=targets)
     print("wrote", png)
     if not args.no_html:
         from pydrake.geometry import StartMeshcat
 
-        html = ReplayEpisode(scenario, env, execution, result, StartMeshcat(),
+        html = replay_episode(scenario, env, execution, result, StartMeshcat(),
                              out / "episode.html", x_init=world.start)
         print("wrote", html)
     summary = {

@@ -24,7 +24,7 @@ def MakeParser(plant, scene_graph=None) -> Parser:
     return parser
 
 
-def ResolveModelUri(uri: str) -> Path:
+def resolve_model_uri(uri: str) -> Path:
     """Maps a ``package://grop_drake/...`` URI to its file path."""
     prefix = "package://grop_drake/"
     if not uri.startswith(prefix):

@@ -1,7 +1,7 @@
 """2D navigation: an occupancy map derived from scene geometry, shortest paths, travel time.
 
 The map is computed from the collision geometry of every non-robot body in a Drake plant
-(:func:`OccupancyMapFromPlant`): each shape whose vertical extent overlaps the band that the
+(:func:`occupancy_map_from_plant`): each shape whose vertical extent overlaps the band that the
 base occupies is projected onto the floor (convex hull of its points) and rasterised. Path
 planning treats the base as a disc: obstacles are inflated by
 ``NavigationParams.inflation_radius`` and geodesic distances come from scikit-image's
@@ -124,7 +124,7 @@ def _shape_points(shape) -> np.ndarray | None:
     return None
 
 
-def OccupancyMapFromPlant(plant, plant_context, scene_graph_inspector, query_object,
+def occupancy_map_from_plant(plant, plant_context, scene_graph_inspector, query_object,
                           robot_instances, scenario: Scenario) -> OccupancyMap:
     """Rasterises the floor footprint of every non-robot collision geometry.
 

@@ -1,7 +1,7 @@
 """Executors for trial batches, and the per-process cache of Drake worlds that workers use.
 
 Every parallel entry point takes a plain :class:`concurrent.futures.Executor`, made by
-:func:`MakeExecutor`:
+:func:`make_executor`:
 
 * ``serial``: runs each call in the calling process when it is submitted (debugging,
   profiling, tests);
@@ -24,14 +24,14 @@ Every parallel entry point takes a plain :class:`concurrent.futures.Executor`, m
       from dask_kubernetes.operator import KubeCluster
       cluster = KubeCluster(name="grop", image="<image with grop_drake>", n_workers=64)
 
-  (or, in one script, ``with Client(cluster) as c: CollectDataset(..., c.get_executor(),
+  (or, in one script, ``with Client(cluster) as c: collect_dataset(..., c.get_executor(),
   lanes=64)``). Every worker needs the same grop_drake and Drake installed.
   Use one thread per worker process: a Drake world is not thread-safe, so the cache below
   keeps one world per thread and a multi-threaded worker would hold several.
 
 Drake diagrams do not pickle, so work units carry plain data (the scenario as YAML text from
-:func:`grop_drake.scenario.DumpScenario`, the environment as ``Environment.to_dict()`` JSON)
-and workers rebuild the world through :func:`CachedTrialWorld` / :func:`CachedRenderer`,
+:func:`grop_drake.scenario.dump_scenario`, the environment as ``Environment.to_dict()`` JSON)
+and workers rebuild the world through :func:`cached_trial_world` / :func:`cached_renderer`,
 once per process (per thread) and environment.
 """
 
@@ -75,7 +75,7 @@ class SerialExecutor(futures.Executor):
 
 
 @contextlib.contextmanager
-def MakeExecutor(kind: str = "process", workers: int = 2, scheduler_address: str | None = None,
+def make_executor(kind: str = "process", workers: int = 2, scheduler_address: str | None = None,
                  *, initializer: Callable | None = None,
                  initargs: tuple = ()) -> Iterator[futures.Executor]:
     """A context manager that yields a :class:`concurrent.futures.Executor`.
@@ -118,12 +118,12 @@ def MakeExecutor(kind: str = "process", workers: int = 2, scheduler_address: str
             raise
         executor.shutdown(wait=True)
     else:
-        with _DaskExecutor(int(workers), scheduler_address, initializer, initargs) as executor:
+        with _dask_executor(int(workers), scheduler_address, initializer, initargs) as executor:
             yield executor
 
 
 @contextlib.contextmanager
-def _DaskExecutor(workers, address, initializer, initargs):
+def _dask_executor(workers, address, initializer, initargs):
     from distributed import Client, LocalCluster
 
     with contextlib.ExitStack() as stack:
@@ -146,7 +146,7 @@ def _DaskExecutor(workers, address, initializer, initargs):
         executor.shutdown(wait=True)
 
 
-def MapGrouped(executor: futures.Executor, fn: Callable, items: Sequence, *,
+def map_grouped(executor: futures.Executor, fn: Callable, items: Sequence, *,
                lanes: int) -> Iterator[tuple[int, object]]:
     """``fn(item)`` for every item, yielded as ``(index, result)`` in completion order.
 
@@ -201,8 +201,8 @@ class _WorldCache(threading.local):
 _CACHE = _WorldCache()
 
 
-def ScenarioFromYaml(scenario_yaml: str) -> Scenario:
-    """Parses YAML from :func:`~grop_drake.scenario.DumpScenario` (a complete scenario).
+def scenario_from_yaml(scenario_yaml: str) -> Scenario:
+    """Parses YAML from :func:`~grop_drake.scenario.dump_scenario` (a complete scenario).
 
     Unlike ``LoadScenario(scenario_text=...)`` nothing is layered on the default file, so the
     worker sees exactly the parent's scenario.
@@ -210,7 +210,7 @@ def ScenarioFromYaml(scenario_yaml: str) -> Scenario:
     Raises:
         ScenarioError: on YAML that does not parse as a Scenario or is inconsistent.
     """
-    key = _Sha256(scenario_yaml)
+    key = _sha256(scenario_yaml)
     scenario = _CACHE.scenarios.get(key)
     if scenario is None:
         try:
@@ -221,40 +221,35 @@ def ScenarioFromYaml(scenario_yaml: str) -> Scenario:
     return scenario
 
 
-def EnvironmentJson(environment: Environment) -> str:
-    """Canonical JSON of ``environment.to_dict()`` (sorted keys; a cache key and shard field)."""
-    return json.dumps(environment.to_dict(), sort_keys=True)
-
-
-def CachedTrialWorld(scenario_yaml: str, environment_json: str):
+def cached_trial_world(scenario_yaml: str, environment_json: str):
     """This process's :class:`~grop_drake.trial.TrialWorld` for the scenario and environment."""
     from grop_drake.trial import TrialWorld
 
-    return _Cached("trial", scenario_yaml, environment_json, TrialWorld)
+    return _cached("trial", scenario_yaml, environment_json, TrialWorld)
 
 
-def CachedRenderer(scenario_yaml: str, environment_json: str):
+def cached_renderer(scenario_yaml: str, environment_json: str):
     """This process's :class:`~grop_drake.camera.TopDownRenderer` for the environment."""
     from grop_drake.camera import TopDownRenderer
 
-    return _Cached("render", scenario_yaml, environment_json, TopDownRenderer)
+    return _cached("render", scenario_yaml, environment_json, TopDownRenderer)
 
 
-def WarmWorlds(scenario_yaml: str, environment_jsons: Iterable[str], render: bool = False):
+def warm_worlds(scenario_yaml: str, environment_jsons: Iterable[str], render: bool = False):
     """Builds (and caches) the worlds of the given environments; an executor initializer."""
     for env_json in environment_jsons:
-        CachedTrialWorld(scenario_yaml, env_json)
+        cached_trial_world(scenario_yaml, env_json)
         if render:
-            CachedRenderer(scenario_yaml, env_json)
+            cached_renderer(scenario_yaml, env_json)
 
 
-def _Cached(kind: str, scenario_yaml: str, environment_json: str, factory):
-    key = (kind, _Sha256(scenario_yaml), environment_json)
+def _cached(kind: str, scenario_yaml: str, environment_json: str, factory):
+    key = (kind, _sha256(scenario_yaml), environment_json)
     entries = _CACHE.entries
     if key in entries:
         entries.move_to_end(key)
         return entries[key]
-    scenario = ScenarioFromYaml(scenario_yaml)
+    scenario = scenario_from_yaml(scenario_yaml)
     environment = Environment.from_dict(json.loads(environment_json))
     value = factory(scenario, environment)
     entries[key] = value
@@ -265,5 +260,5 @@ def _Cached(kind: str, scenario_yaml: str, environment_json: str, factory):
     return value
 
 
-def _Sha256(text: str) -> str:
+def _sha256(text: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()

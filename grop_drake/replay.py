@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from grop_drake.robot import Q_CARRY, ArmJointIndices, BaseJointIndices
+from grop_drake.robot import Q_CARRY, arm_joint_indices, base_joint_indices
 
 
 @dataclass
@@ -77,7 +77,7 @@ class RobotTimeline:
                 self.arm[k] + s * (self.arm[k + 1] - self.arm[k]))
 
 
-def TrialTimeline(outcome, start: np.ndarray, velocity: float) -> RobotTimeline:
+def trial_timeline(outcome, start: np.ndarray, velocity: float) -> RobotTimeline:
     """The timeline of one trial: drive to the goal, land noisily, unload (if it succeeded)."""
     timeline = RobotTimeline()
     path = outcome.base_path
@@ -91,7 +91,7 @@ def TrialTimeline(outcome, start: np.ndarray, velocity: float) -> RobotTimeline:
     return timeline
 
 
-def PublishTimeline(diagram, plant, robot, timeline: RobotTimeline, meshcat,
+def publish_timeline(diagram, plant, robot, timeline: RobotTimeline, meshcat,
                     frame_rate: float = 30.0) -> None:
     """Records the timeline through the diagram's MeshcatVisualizer and publishes it."""
     from pydrake.geometry import MeshcatVisualizer
@@ -99,8 +99,8 @@ def PublishTimeline(diagram, plant, robot, timeline: RobotTimeline, meshcat,
     visualizer = next(s for s in diagram.GetSystems() if isinstance(s, MeshcatVisualizer))
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
-    base_idx = BaseJointIndices(plant, robot)
-    arm_idx = ArmJointIndices(plant, robot)
+    base_idx = base_joint_indices(plant, robot)
+    arm_idx = arm_joint_indices(plant, robot)
     q = plant.GetPositions(plant_context)
     visualizer.StartRecording(set_transforms_while_recording=False)
     for t in np.arange(0.0, timeline.end_time + 1e-9, 1.0 / frame_rate):
@@ -114,7 +114,7 @@ def PublishTimeline(diagram, plant, robot, timeline: RobotTimeline, meshcat,
     visualizer.PublishRecording()
 
 
-def MarkPoint(meshcat, path: str, p_W: np.ndarray, rgba=(0.1, 0.3, 1.0, 1.0),
+def mark_point(meshcat, path: str, p_W: np.ndarray, rgba=(0.1, 0.3, 1.0, 1.0),
               radius: float = 0.04) -> None:
     """A small sphere in Meshcat (targets, goals, landing points)."""
     from pydrake.geometry import Rgba, Sphere
@@ -127,7 +127,7 @@ def MarkPoint(meshcat, path: str, p_W: np.ndarray, rgba=(0.1, 0.3, 1.0, 1.0),
     meshcat.SetTransform(path, RigidTransform(p))
 
 
-def SaveStaticHtml(meshcat, path: str | Path) -> Path:
+def save_static_html(meshcat, path: str | Path) -> Path:
     """Writes ``meshcat.StaticHtml()`` atomically; returns the path."""
     import os
 

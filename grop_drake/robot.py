@@ -113,7 +113,7 @@ ROBOT_FILTERED_PAIRS = (
 )
 
 
-def _InstanceByName(plant: MultibodyPlant, instances, name: str) -> ModelInstanceIndex:
+def _instance_by_name(plant: MultibodyPlant, instances, name: str) -> ModelInstanceIndex:
     for instance in instances:
         if plant.GetModelInstanceName(instance).split("::")[-1] == name:
             return instance
@@ -148,9 +148,9 @@ def AddMobileManipulator(plant: MultibodyPlant, parser: Parser | None = None) ->
     else:
         AddGropPackage(parser.package_map())
     added = parser.AddModels(url=ROBOT_DIRECTIVES_URI)
-    base = _InstanceByName(plant, added, BASE_MODEL)
-    arm = _InstanceByName(plant, added, ARM_MODEL)
-    gripper = _InstanceByName(plant, added, GRIPPER_MODEL)
+    base = _instance_by_name(plant, added, BASE_MODEL)
+    arm = _instance_by_name(plant, added, ARM_MODEL)
+    gripper = _instance_by_name(plant, added, GRIPPER_MODEL)
 
     base_body = plant.GetBodyByName(BASE_BODY, base)
     joint = plant.AddJoint(
@@ -174,7 +174,7 @@ def AddMobileManipulator(plant: MultibodyPlant, parser: Parser | None = None) ->
     return RobotModels(base=base, arm=arm, gripper=gripper, planar_joint=joint)
 
 
-def ArmJointIndices(plant: MultibodyPlant, models: RobotModels) -> np.ndarray:
+def arm_joint_indices(plant: MultibodyPlant, models: RobotModels) -> np.ndarray:
     """Returns the indices of the 6 arm joint positions in the plant's q (finalized plant).
 
     Args:
@@ -190,7 +190,7 @@ def ArmJointIndices(plant: MultibodyPlant, models: RobotModels) -> np.ndarray:
     )
 
 
-def BaseJointIndices(plant: MultibodyPlant, models: RobotModels) -> np.ndarray:
+def base_joint_indices(plant: MultibodyPlant, models: RobotModels) -> np.ndarray:
     """Returns the indices of the planar base coordinates (x, y, theta) in the plant's q.
 
     Args:
@@ -205,7 +205,7 @@ def BaseJointIndices(plant: MultibodyPlant, models: RobotModels) -> np.ndarray:
     return np.arange(start, start + 3, dtype=int)
 
 
-def RobotPositions(
+def robot_positions(
     plant: MultibodyPlant,
     models: RobotModels,
     base_xytheta,
@@ -229,6 +229,6 @@ def RobotPositions(
         if q is not None
         else plant.GetPositions(plant.CreateDefaultContext())
     )
-    q_out[BaseJointIndices(plant, models)] = np.asarray(base_xytheta, dtype=float)
-    q_out[ArmJointIndices(plant, models)] = np.asarray(q_arm, dtype=float)
+    q_out[base_joint_indices(plant, models)] = np.asarray(base_xytheta, dtype=float)
+    q_out[arm_joint_indices(plant, models)] = np.asarray(q_arm, dtype=float)
     return q_out

@@ -221,12 +221,12 @@ def LoadScenario(
     return scenario.validate()
 
 
-def DumpScenario(scenario: Scenario) -> str:
+def dump_scenario(scenario: Scenario) -> str:
     """The scenario as YAML text (round-trips through LoadScenario)."""
     return yaml_dump_typed(scenario)
 
 
-def AddScenarioArguments(parser: argparse.ArgumentParser) -> None:
+def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     """Adds the layered ``--scenario_file/--scenario_name/--scenario_text`` flags."""
     parser.add_argument("--scenario_file", default=None,
                         help=f"a *.scenarios.yaml file (default: {DEFAULT_SCENARIO_FILE.name})")
@@ -236,17 +236,17 @@ def AddScenarioArguments(parser: argparse.ArgumentParser) -> None:
                         help="YAML overrides applied last, e.g. '{noise: {sigma_xy: 0.05}}'")
 
 
-def ScenarioFromArgs(args: argparse.Namespace) -> Scenario:
-    """Loads the scenario named by the flags of AddScenarioArguments."""
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    """Loads the scenario named by the flags of add_scenario_arguments."""
     return LoadScenario(filename=args.scenario_file, scenario_name=args.scenario_name,
                         scenario_text=args.scenario_text)
 
 
-def ScenarioFingerprint(scenario: Scenario) -> str:
+def scenario_fingerprint(scenario: Scenario) -> str:
     """A stable sha256 of the scenario's YAML (for dataset manifests)."""
     import hashlib
 
-    return hashlib.sha256(DumpScenario(scenario).encode()).hexdigest()
+    return hashlib.sha256(dump_scenario(scenario).encode()).hexdigest()
 
 
 def replace(scenario: Scenario, **changes) -> Scenario:

@@ -8,6 +8,7 @@ environment, always.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 
@@ -91,6 +92,10 @@ class Environment:
                     parent=f"chair_{i}::chair_link", child=f"person_{i}::person_link")))
         return out
 
+    def to_json(self) -> str:
+        """Canonical JSON of :meth:`to_dict` (sorted keys): a cache key and shard field."""
+        return json.dumps(self.to_dict(), sort_keys=True)
+
     def to_dict(self) -> dict:
         """Plain-JSON description (stored in dataset shards)."""
         return {"seed": self.seed,
@@ -120,7 +125,7 @@ def _seat_slots(table: TableGeometry, pitch: float, end_chairs: bool):
     return slots
 
 
-def MakeEnvironment(scenario: Scenario, seed: int,
+def make_environment(scenario: Scenario, seed: int,
                     table: TableGeometry = BANQUET_TABLE) -> Environment:
     """Draws a chair configuration around ``table`` from the scenario's parameters.
 
@@ -151,7 +156,7 @@ def MakeEnvironment(scenario: Scenario, seed: int,
     return Environment(seed=int(seed), chairs=tuple(chairs), table=table)
 
 
-def SampleTargets(env: Environment, count: int, seed: int, margin: float = 0.1) -> np.ndarray:
+def sample_targets(env: Environment, count: int, seed: int, margin: float = 0.1) -> np.ndarray:
     """Uniform random unloading positions on the table top, ``margin`` from the edges.
 
     Returns:
@@ -163,7 +168,7 @@ def SampleTargets(env: Environment, count: int, seed: int, margin: float = 0.1) 
     return np.column_stack([xy, np.full(count, env.table.top_z)])
 
 
-def ValidateTarget(env: Environment, target: np.ndarray, margin: float = 0.0) -> np.ndarray:
+def validate_target(env: Environment, target: np.ndarray, margin: float = 0.0) -> np.ndarray:
     """Checks a target is finite and on the table top; returns it as a (3,) array.
 
     Raises:

@@ -2,7 +2,7 @@
 
 :class:`TrialWorld` holds everything one environment needs (planning RobotDiagram, collision
 checker, occupancy map, navigator); build it once per worker and environment.
-:func:`RunTrial` is a pure function of ``(world, target, goal, seed)``.
+:func:`run_trial` is a pure function of ``(world, target, goal, seed)``.
 
 Success requires, in order (the first that fails is the failure reason):
 
@@ -24,16 +24,16 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
 from grop_drake.manipulation import ur5e_ik
-from grop_drake.manipulation.motion import ArmMotionPlanner, TimeArmPath
-from grop_drake.navigation import NavigationError, Navigator, OccupancyMapFromPlant
+from grop_drake.manipulation.motion import ArmMotionPlanner, MakeArmTrajectory
+from grop_drake.navigation import NavigationError, Navigator, occupancy_map_from_plant
 from grop_drake.robot import (
     Q_CARRY,
     TCP_FRAME,
-    ArmJointIndices,
-    BaseJointIndices,
+    arm_joint_indices,
+    base_joint_indices,
 )
 from grop_drake.scenario import Scenario
-from grop_drake.scene import Environment, ValidateTarget
+from grop_drake.scene import Environment, validate_target
 from grop_drake.station import MakeCollisionChecker, MakePlanningDiagram
 
 
@@ -100,7 +100,7 @@ def X_WBase(pose: np.ndarray) -> RigidTransform:
                           [float(pose[0]), float(pose[1]), 0.0])
 
 
-def FacingHeading(xy: np.ndarray, target: np.ndarray) -> float:
+def facing_heading(xy: np.ndarray, target: np.ndarray) -> float:
     """Heading that points the base at the target (how dataset goals are oriented)."""
     return math.atan2(float(target[1] - xy[1]), float(target[0] - xy[0]))
 
@@ -128,11 +128,11 @@ class TrialWorld:
         scene_graph = self.model.diagram.scene_graph()
         query = scene_graph.get_query_output_port().Eval(
             scene_graph.GetMyContextFromRoot(self._diagram_context))
-        self.occupancy = OccupancyMapFromPlant(plant, self.plant_context, query.inspector(),
+        self.occupancy = occupancy_map_from_plant(plant, self.plant_context, query.inspector(),
                                                query, self.model.robot_instances, scenario)
         self.navigator = Navigator(self.occupancy)
-        self.arm_indices = ArmJointIndices(plant, self.model.robot)
-        self.base_indices = BaseJointIndices(plant, self.model.robot)
+        self.arm_indices = arm_joint_indices(plant, self.model.robot)
+        self.base_indices = base_joint_indices(plant, self.model.robot)
         self.q_template = plant.GetPositions(self.plant_context).copy()
         self.motion = ArmMotionPlanner(self.checker, self.arm_indices, man.edge_step)
         self.tcp_frame = plant.GetFrameByName(TCP_FRAME, self.model.robot.gripper)
@@ -203,7 +203,7 @@ def _placement_candidates(world: TrialWorld, target: np.ndarray, X_W0: RigidTran
     return out
 
 
-def RunTrial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
+def run_trial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
              *, record_path: bool = False, ik_mode: str | None = None,
              start: np.ndarray | None = None, noise: bool = True) -> TrialOutcome:
     """Runs one navigate-and-unload trial.
@@ -224,7 +224,7 @@ def RunTrial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
         ValueError: target off the table or non-finite; NavigationError: goal outside the
         map or non-finite.
     """
-    target = ValidateTarget(world.environment, target)
+    target = validate_target(world.environment, target)
     goal = world.occupancy.check_pose(goal)
     if goal.shape != (3,):
         raise NavigationError(f"goal must be [x, y, theta], got {goal}")
@@ -249,13 +249,13 @@ def RunTrial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
 
     X_W0 = X_WBase(landed).multiply(world.X_BaseArm)
     world.motion.set_base(world.q_full(landed))
-    solve = _FastPlacement if mode == "fast" else _ReferencePlacement
+    solve = _fast_placement if mode == "fast" else _reference_placement
     result = solve(world, target, landed, X_W0, rng)
     if isinstance(result, FailureReason):
         return TrialOutcome(False, result, goal, landed, nav_distance=distance,
                             base_path=base_path)
     placed, waypoints = result
-    traj = TimeArmPath(waypoints, world.scenario.manipulation.velocity_scale)
+    traj = MakeArmTrajectory(waypoints, world.scenario.manipulation.velocity_scale)
     return TrialOutcome(True, FailureReason.NONE, goal, landed, placed=placed,
                         nav_distance=distance, arm_waypoints=np.asarray(waypoints),
                         arm_times=np.asarray(traj.get_segment_times()), base_path=base_path)
@@ -277,7 +277,7 @@ def _finish(world: TrialWorld, q_place, q_pre, rng, simple_only: bool = False):
     return None if to_pre is None else [*to_pre, q_place]
 
 
-def _FastPlacement(world: TrialWorld, target, landed, X_W0, rng):
+def _fast_placement(world: TrialWorld, target, landed, X_W0, rng):
     """Closed-form IK screen + collision checks (the default, fast path)."""
     man = world.scenario.manipulation
     any_ik = False
@@ -305,10 +305,10 @@ def _FastPlacement(world: TrialWorld, target, landed, X_W0, rng):
             break
     if not any_ik or not free_pairs:
         return FailureReason.UNREACHABLE
-    return _MotionStage(world, free_pairs, rng)
+    return _motion_stage(world, free_pairs, rng)
 
 
-def _MotionStage(world: TrialWorld, free_pairs, rng):
+def _motion_stage(world: TrialWorld, free_pairs, rng):
     """Shared by both IK modes: cheap paths on every IK branch first (ordered by distance to
     the carry pose), then RRT-Connect only on the preferred branch."""
     for p_W, q, q_pre in free_pairs:
@@ -322,22 +322,22 @@ def _MotionStage(world: TrialWorld, free_pairs, rng):
     return FailureReason.NO_MOTION
 
 
-def _ReferencePlacement(world: TrialWorld, target, landed, X_W0, rng):
+def _reference_placement(world: TrialWorld, target, landed, X_W0, rng):
     """Drake numerical IK only (with a collision constraint): the trusted reference.
 
     Each seed is solved separately, so several IK branches can be found (the fast path
     enumerates all 8 in closed form); the motion stage is the same as the fast path's.
     """
-    from grop_drake.manipulation.drake_ik import SolveTopDownIkDrake
+    from grop_drake.manipulation.drake_ik import solve_top_down_ik_drake
 
     man = world.scenario.manipulation
     q_base = world.q_full(landed)
-    seeds = [world.q_full(landed, q) for q in _ReferenceSeeds(X_W0, target)]
+    seeds = [world.q_full(landed, q) for q in _reference_seeds(X_W0, target)]
     arm = world.arm_indices
     for p_W, _ in _placement_candidates(world, target, X_W0):
         found = []
         for seed in seeds:
-            q_full = SolveTopDownIkDrake(world.plant, world.plant_context, world.tcp_frame,
+            q_full = solve_top_down_ik_drake(world.plant, world.plant_context, world.tcp_frame,
                                          p_W, [seed], min_distance=1e-4,
                                          fixed_positions=q_base, arm_q_indices=arm)
             if q_full is None:
@@ -348,7 +348,7 @@ def _ReferencePlacement(world: TrialWorld, target, landed, X_W0, rng):
             found.append(q[0])
         pairs = []
         for q in found:
-            pre_full = SolveTopDownIkDrake(
+            pre_full = solve_top_down_ik_drake(
                 world.plant, world.plant_context, world.tcp_frame,
                 p_W + (0.0, 0.0, man.approach_height), [world.q_full(landed, q)],
                 min_distance=1e-4, fixed_positions=q_base, arm_q_indices=arm)
@@ -359,11 +359,11 @@ def _ReferencePlacement(world: TrialWorld, target, landed, X_W0, rng):
                 pairs.append((p_W, q, q_pre))
         if pairs:
             pairs.sort(key=lambda pair: float(np.sum((pair[1] - Q_CARRY) ** 2)))
-            return _MotionStage(world, pairs, rng)
+            return _motion_stage(world, pairs, rng)
     return FailureReason.UNREACHABLE
 
 
-def _ReferenceSeeds(X_W0: RigidTransform, target: np.ndarray) -> list[np.ndarray]:
+def _reference_seeds(X_W0: RigidTransform, target: np.ndarray) -> list[np.ndarray]:
     """Generic arm seeds for Drake IK: pan toward the target, elbow up/down, wrist down."""
     p_0 = X_W0.inverse().multiply(np.array([target[0], target[1], X_W0.translation()[2]]))
     pan = math.atan2(p_0[1], p_0[0])

@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from grop_drake.planning.baselines import METHODS, MakePlanner
+from grop_drake.planning.baselines import METHODS, make_planner
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
 from grop_drake.planning.locations import DEFAULT_REACH_RADIUS, LocationGeometry
 from grop_drake.scenario import LoadScenario
-from grop_drake.scene import MakeEnvironment
-from grop_drake.systems.diagrams import DefaultTask
-from grop_drake.trial import FacingHeading, TrialWorld
+from grop_drake.scene import make_environment
+from grop_drake.systems.diagrams import default_task
+from grop_drake.trial import TrialWorld, facing_heading
 
 TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}
 
@@ -18,31 +18,31 @@ TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}
 @pytest.fixture(scope="module")
 def setup(tiny_checkpoint):
     scenario = LoadScenario()
-    env = MakeEnvironment(scenario, 5)
+    env = make_environment(scenario, 5)
     world = TrialWorld(scenario, env)
     geometry = LocationGeometry(world, TARGETS)
     fcn = FcnEvaluator.from_checkpoint(tiny_checkpoint,
                                        scenario, env)
-    return scenario, world, geometry, fcn, DefaultTask(tuple(TARGETS))
+    return scenario, world, geometry, fcn, default_task(tuple(TARGETS))
 
 
 @pytest.fixture(scope="module")
 def results(setup):
     scenario, _, geometry, fcn, task = setup
     cost = CostModel.from_scenario(scenario)
-    return {m: MakePlanner(m, fcn, cost, seed=0).plan(task, geometry) for m in METHODS}
+    return {m: make_planner(m, fcn, cost, seed=0).plan(task, geometry) for m in METHODS}
 
 
 def test_registry():
     assert set(METHODS) == {"grop", "satisficing", "petlon", "dvh", "fcn_planning"}
     with pytest.raises(KeyError, match="known"):
-        MakePlanner("astar")
+        make_planner("astar")
     for method in ("grop", "dvh", "fcn_planning"):
         with pytest.raises(ValueError, match="evaluator"):
-            MakePlanner(method)
+            make_planner(method)
     # Methods without a learned Psi do not need one.
-    assert isinstance(MakePlanner("petlon").evaluator, UniformEvaluator)
-    assert isinstance(MakePlanner("satisficing").evaluator, UniformEvaluator)
+    assert isinstance(make_planner("petlon").evaluator, UniformEvaluator)
+    assert isinstance(make_planner("satisficing").evaluator, UniformEvaluator)
 
 
 def test_each_method_optimises_its_objective(results):
@@ -68,14 +68,14 @@ def test_each_method_optimises_its_objective(results):
 def test_dvh_and_satisficing_choose_arbitrarily_among_ties(setup):
     scenario, _, geometry, fcn, task = setup
     cost = CostModel.from_scenario(scenario)
-    picks = {MakePlanner("satisficing", fcn, cost, seed=s).plan(task, geometry).ranked[0].index
+    picks = {make_planner("satisficing", fcn, cost, seed=s).plan(task, geometry).ranked[0].index
              for s in range(6)}
     assert len(picks) > 1
-    dvh = [MakePlanner("dvh", fcn, cost, seed=s).plan(task, geometry) for s in range(4)]
+    dvh = [make_planner("dvh", fcn, cost, seed=s).plan(task, geometry) for s in range(4)]
     assert all(max(x.F for x in r.ranked) == r.ranked[0].F for r in dvh)
     # Reproducible for a seed.
-    again = MakePlanner("satisficing", fcn, cost, seed=3).plan(task, geometry)
-    assert again.ranked[0].index == MakePlanner("satisficing", fcn, cost, seed=3).plan(
+    again = make_planner("satisficing", fcn, cost, seed=3).plan(task, geometry)
+    assert again.ranked[0].index == make_planner("satisficing", fcn, cost, seed=3).plan(
         task, geometry).ranked[0].index
 
 
@@ -89,7 +89,7 @@ def test_baseline_goals_are_free_and_close_to_the_target(results, setup, method)
         assert (goal[1] < 0) == (side == "south")
         assert world.occupancy.is_free(goal[:2])
         assert world.base_free(goal)  # exact footprint
-        assert goal[2] == pytest.approx(FacingHeading(goal[:2], t))
+        assert goal[2] == pytest.approx(facing_heading(goal[:2], t))
         d = np.linalg.norm(goal[:2] - t[:2])
         if d > DEFAULT_REACH_RADIUS:
             # Fallback: no obstacle-free candidate is close, so the nearest free one is used.

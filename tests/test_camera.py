@@ -64,14 +64,14 @@ def test_rendered_object_lands_at_its_mapped_pixel():
     s = LoadScenario()
     target = np.array([0.4, -0.3, 0.75])
     p = np.array([0.9, -1.2])
-    empty = TopDownRenderer(s, Environment(seed=0, chairs=())).Render(target)
+    empty = TopDownRenderer(s, Environment(seed=0, chairs=())).render(target)
     assert empty.shape == (32, 64, 3) and empty.dtype == np.uint8
     g = TopDownImageGeometry()
     expected = g.world_to_pixel(p, target)
     centroids = []
     for yaw in (0.0, np.pi / 2, np.pi, -np.pi / 2):
         env = Environment(seed=0, chairs=(ChairPose(p[0], p[1], yaw),))
-        c, n = _centroid_of_change(TopDownRenderer(s, env).Render(target), empty)
+        c, n = _centroid_of_change(TopDownRenderer(s, env).render(target), empty)
         # A 0.45 m chair covers about (0.45 / 0.0625)^2 = 52 pixels.
         assert 30 < n < 90
         centroids.append(c)
@@ -84,7 +84,7 @@ def test_table_renders_where_the_geometry_says():
 
     s = LoadScenario()
     target = np.array([0.0, 0.0, 0.75])
-    img = TopDownRenderer(s, Environment(seed=0, chairs=())).Render(target)
+    img = TopDownRenderer(s, Environment(seed=0, chairs=())).render(target)
     g = TopDownImageGeometry()
     # Column of pixel centres across the table at the image's middle row.
     u = np.arange(64) + 0.5

@@ -13,29 +13,30 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from experiments import collect_dataset, show_dataset
+from experiments import collect_dataset as collect_cli
+from experiments import show_dataset
 from grop_drake.dataset import (
     SHARD_KEYS,
-    CollectDataset,
     CollectionError,
     CollectParams,
-    DatasetEnvironment,
     DatasetError,
-    DatasetTarget,
-    EnvironmentSeed,
-    GroundTruthHeatmap,
-    LoadDataset,
-    PrepareCollection,
-    ReadShard,
-    ShardName,
-    TaskSeedKey,
+    collect_dataset,
+    dataset_environment,
+    dataset_target,
+    environment_seed,
+    ground_truth_heatmap,
+    load_dataset,
+    prepare_collection,
+    read_shard,
+    shard_name,
+    task_seed_key,
 )
-from grop_drake.dataset.store import EncodeShard
+from grop_drake.dataset.store import encode_shard
 from grop_drake.image_geometry import LabelGrid, geometry_from_scenario
-from grop_drake.parallel import MakeExecutor
+from grop_drake.parallel import make_executor
 from grop_drake.scenario import LoadScenario, ScenarioError
 from grop_drake.scene import Environment
-from grop_drake.trial import FacingHeading, FailureReason, RunTrial, TrialWorld
+from grop_drake.trial import FailureReason, TrialWorld, facing_heading, run_trial
 
 REPO = Path(__file__).resolve().parents[1]
 # Coarse cells so that a 6x2 grid reaches from the table to open floor (mixed outcomes).
@@ -54,43 +55,43 @@ def scenario():
 def reference(tmp_path_factory, scenario):
     """An uninterrupted serial collection, the bytes every other run must reproduce."""
     out = tmp_path_factory.mktemp("reference") / "ds"
-    summary = CollectDataset(out, scenario, PARAMS)
+    summary = collect_dataset(out, scenario, PARAMS)
     assert summary.tasks == 4 and summary.computed_tasks == 4
     return out
 
 
-def ShardBytes(directory) -> dict[str, bytes]:
+def shard_bytes(directory) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(Path(directory).glob("task_*.npz"))}
 
 
-def StableManifest(directory) -> dict:
+def stable_manifest(directory) -> dict:
     manifest = json.loads((Path(directory) / "manifest.json").read_text())
     manifest.pop("created")
     return manifest
 
 
-def AssertSameDataset(a, b):
-    assert ShardBytes(a) == ShardBytes(b)
-    assert StableManifest(a) == StableManifest(b)
+def assert_same_dataset(a, b):
+    assert shard_bytes(a) == shard_bytes(b)
+    assert stable_manifest(a) == stable_manifest(b)
     assert sorted(os.listdir(a)) == sorted(os.listdir(b))
 
 
 # --- seeds and the shard format ---------------------------------------------------------------
 
 def test_seeds_derive_from_indices_only(scenario):
-    assert EnvironmentSeed(0, 1) == EnvironmentSeed(0, 1)
-    seeds = {EnvironmentSeed(s, e) for s in range(3) for e in range(5)}
+    assert environment_seed(0, 1) == environment_seed(0, 1)
+    seeds = {environment_seed(s, e) for s in range(3) for e in range(5)}
     assert len(seeds) == 15
-    assert TaskSeedKey(3, 1, 0) == (3, 1, 0)
-    env = DatasetEnvironment(scenario, 3, 1)
-    assert env == DatasetEnvironment(scenario, 3, 1)
-    t0, t1 = DatasetTarget(env, 3, 1, 0), DatasetTarget(env, 3, 1, 1)
+    assert task_seed_key(3, 1, 0) == (3, 1, 0)
+    env = dataset_environment(scenario, 3, 1)
+    assert env == dataset_environment(scenario, 3, 1)
+    t0, t1 = dataset_target(env, 3, 1, 0), dataset_target(env, 3, 1, 1)
     assert not np.allclose(t0, t1)
     assert env.table.contains_xy(t0)
 
 
 def test_shard_keys_dtypes_and_contents(reference, scenario):
-    ds = LoadDataset(reference)
+    ds = load_dataset(reference)
     assert len(ds) == 4 and ds.complete
     assert ds.env_indices.tolist() == [0, 0, 1, 1]
     image_geometry, _ = geometry_from_scenario(scenario)
@@ -108,37 +109,37 @@ def test_shard_keys_dtypes_and_contents(reference, scenario):
         assert task["seed_key"].tolist() == [3, int(task["env_index"]), int(task["task_index"])]
         assert task["environment_json"].dtype.kind == "U" and task["environment_json"].ndim == 0
         env = Environment.from_dict(json.loads(str(task["environment_json"])))
-        assert env == DatasetEnvironment(scenario, 3, int(task["env_index"]))
+        assert env == dataset_environment(scenario, 3, int(task["env_index"]))
         reasons |= set(task["trial_reason"].ravel().tolist())
     assert len(reasons) >= 2  # The config is not trivially all-blocked.
 
 
 def test_stored_trials_replay_with_their_seeds(reference, scenario):
-    task = LoadDataset(reference).task(2)
+    task = load_dataset(reference).task(2)
     env = Environment.from_dict(json.loads(str(task["environment_json"])))
     world = TrialWorld(scenario, env)
     y = task["target"]
     for r, c, k in [(0, 0, 0), (1, 3, 1), (0, 5, 1)]:
         xy = LabelGrid(2, 6, 0.6, 0.5).cell_positions(y)[r, c]
         np.testing.assert_allclose(xy, task["cell_xy"][r, c], atol=1e-6)
-        goal = np.array([xy[0], xy[1], FacingHeading(xy, y)])
-        o = RunTrial(world, y, goal, (*task["seed_key"].tolist(), r, c, k))
+        goal = np.array([xy[0], xy[1], facing_heading(xy, y)])
+        o = run_trial(world, y, goal, (*task["seed_key"].tolist(), r, c, k))
         assert o.success == task["trial_success"][r, c, k]
         assert int(o.reason) == task["trial_reason"][r, c, k]
         np.testing.assert_allclose(o.landed, task["trial_landed"][r, c, k], atol=1e-6)
 
 
 def test_encoding_is_deterministic_and_strict(reference):
-    arrays = ReadShard(reference / ShardName(0, 0))
-    data = EncodeShard(arrays)
-    assert data == EncodeShard(dict(reversed(list(arrays.items()))))
-    assert data == (reference / ShardName(0, 0)).read_bytes()
+    arrays = read_shard(reference / shard_name(0, 0))
+    data = encode_shard(arrays)
+    assert data == encode_shard(dict(reversed(list(arrays.items()))))
+    assert data == (reference / shard_name(0, 0)).read_bytes()
     with pytest.raises(DatasetError, match="missing"):
-        EncodeShard({k: v for k, v in arrays.items() if k != "label"})
+        encode_shard({k: v for k, v in arrays.items() if k != "label"})
     with pytest.raises(DatasetError, match="unexpected"):
-        EncodeShard({**arrays, "extra": np.zeros(1)})
+        encode_shard({**arrays, "extra": np.zeros(1)})
     with pytest.raises(DatasetError, match="shape"):
-        EncodeShard({**arrays, "label_uv": np.zeros((3, 3, 2))})
+        encode_shard({**arrays, "label_uv": np.zeros((3, 3, 2))})
 
 
 # --- validation of damaged datasets -----------------------------------------------------------
@@ -146,26 +147,26 @@ def test_encoding_is_deterministic_and_strict(reference):
 def test_load_dataset_names_the_damaged_file(reference, tmp_path):
     bad = tmp_path / "ds"
     shutil.copytree(reference, bad)
-    shard = bad / ShardName(1, 0)
+    shard = bad / shard_name(1, 0)
     shard.write_bytes(shard.read_bytes()[:-100])
     with pytest.raises(DatasetError, match=r"task_001_000\.npz.*truncated"):
-        LoadDataset(bad)
+        load_dataset(bad)
     with pytest.raises(DatasetError, match=r"task_001_000\.npz"):
-        ReadShard(shard)
+        read_shard(shard)
     shutil.copy(reference / shard.name, shard)
     data = bytearray(shard.read_bytes())
     data[-200] ^= 1
     shard.write_bytes(bytes(data))
     with pytest.raises(DatasetError, match=r"task_001_000\.npz.*sha256"):
-        LoadDataset(bad)
+        load_dataset(bad)
     shard.unlink()
     with pytest.raises(DatasetError, match=r"task_001_000\.npz.*missing"):
-        LoadDataset(bad)
+        load_dataset(bad)
     (bad / "manifest.json").write_text('{"format": "grop_drake.dataset/1", "shards": [')
     with pytest.raises(DatasetError, match=r"manifest\.json.*corrupt"):
-        LoadDataset(bad)
+        load_dataset(bad)
     with pytest.raises(DatasetError, match=r"manifest\.json"):
-        LoadDataset(tmp_path / "nowhere")
+        load_dataset(tmp_path / "nowhere")
 
 
 # --- parallel runs give the same bytes ----------------------------------------------------
@@ -173,11 +174,11 @@ def test_load_dataset_names_the_damaged_file(reference, tmp_path):
 @pytest.mark.parametrize("kind, workers", [("process", 1), ("process", 2), ("dask", 2)])
 def test_executors_give_byte_identical_datasets(reference, scenario, tmp_path, kind, workers):
     out = tmp_path / "ds"
-    with MakeExecutor(kind, workers) as executor:
-        summary = CollectDataset(out, scenario, PARAMS, executor, lanes=workers)
+    with make_executor(kind, workers) as executor:
+        summary = collect_dataset(out, scenario, PARAMS, executor, lanes=workers)
     assert summary.computed_trials == 4 * 6 * 2 * 2
     assert len(summary.peak_worker_rss_mib) <= workers
-    AssertSameDataset(out, reference)
+    assert_same_dataset(out, reference)
 
 
 # --- resuming ---------------------------------------------------------------------------
@@ -185,21 +186,21 @@ def test_executors_give_byte_identical_datasets(reference, scenario, tmp_path, k
 def test_resume_redoes_damaged_and_unlisted_shards(reference, scenario, tmp_path):
     out = tmp_path / "ds"
     shutil.copytree(reference, out)
-    truncated = out / ShardName(0, 1)
+    truncated = out / shard_name(0, 1)
     truncated.write_bytes(truncated.read_bytes()[:500])
     manifest = json.loads((out / "manifest.json").read_text())
-    manifest["shards"] = [e for e in manifest["shards"] if e["file"] != ShardName(1, 1)]
+    manifest["shards"] = [e for e in manifest["shards"] if e["file"] != shard_name(1, 1)]
     (out / "manifest.json").write_text(json.dumps(manifest))
-    (out / ShardName(1, 0)).unlink()
+    (out / shard_name(1, 0)).unlink()
     (out / ".task_001_001.npz.abc.tmp").write_bytes(b"partial")
-    plan = PrepareCollection(out, scenario, PARAMS)
+    plan = prepare_collection(out, scenario, PARAMS)
     assert sorted((u.env_index, u.task_index) for u in plan.pending) == [(0, 1), (1, 0), (1, 1)]
-    summary = CollectDataset(out, scenario, PARAMS)
+    summary = collect_dataset(out, scenario, PARAMS)
     assert summary.computed_tasks == 3 and summary.tasks == 4
-    AssertSameDataset(out, reference)
-    again = CollectDataset(out, scenario, PARAMS)
+    assert_same_dataset(out, reference)
+    again = collect_dataset(out, scenario, PARAMS)
     assert again.computed_tasks == 0
-    AssertSameDataset(out, reference)
+    assert_same_dataset(out, reference)
 
 
 def test_killed_run_resumes_to_identical_bytes(reference, scenario, tmp_path):
@@ -219,10 +220,10 @@ def test_killed_run_resumes_to_identical_bytes(reference, scenario, tmp_path):
     finally:
         proc.kill()
         proc.wait()
-    partial = LoadDataset(out)  # A killed run leaves a consistent dataset.
+    partial = load_dataset(out)  # A killed run leaves a consistent dataset.
     assert 1 <= len(partial) < 4
-    assert collect_dataset.main(["--out", str(out), "--executor", "serial", *CLI]) == 0
-    AssertSameDataset(out, reference)
+    assert collect_cli.main(["--out", str(out), "--executor", "serial", *CLI]) == 0
+    assert_same_dataset(out, reference)
 
 
 class _KillSecondCall(futures.Executor):
@@ -242,11 +243,11 @@ class _KillSecondCall(futures.Executor):
 def test_killed_worker_keeps_finished_shards(reference, scenario, tmp_path):
     out = tmp_path / "ds"
     with pytest.raises(CollectionError, match="rerun the same command to resume"), \
-            MakeExecutor("process", 1) as pool:
-        CollectDataset(out, scenario, PARAMS, _KillSecondCall(pool), lanes=1)
-    assert len(LoadDataset(out)) == 1
-    CollectDataset(out, scenario, PARAMS)
-    AssertSameDataset(out, reference)
+            make_executor("process", 1) as pool:
+        collect_dataset(out, scenario, PARAMS, _KillSecondCall(pool), lanes=1)
+    assert len(load_dataset(out)) == 1
+    collect_dataset(out, scenario, PARAMS)
+    assert_same_dataset(out, reference)
 
 
 def test_disk_full_removes_temporary_and_keeps_earlier_shards(reference, scenario, tmp_path,
@@ -255,18 +256,18 @@ def test_disk_full_removes_temporary_and_keeps_earlier_shards(reference, scenari
     real_fsync = os.fsync
 
     def fsync(fd):
-        if ShardName(1, 0) in os.readlink(f"/proc/self/fd/{fd}"):
+        if shard_name(1, 0) in os.readlink(f"/proc/self/fd/{fd}"):
             raise OSError(errno.ENOSPC, "No space left on device")
         real_fsync(fd)
 
     monkeypatch.setattr(os, "fsync", fsync)
     with pytest.raises(CollectionError, match="No space left.*2 shards.*intact.*resume"):
-        CollectDataset(out, scenario, PARAMS)
-    assert sorted(os.listdir(out)) == ["manifest.json", ShardName(0, 0), ShardName(0, 1)]
-    assert len(LoadDataset(out)) == 2
+        collect_dataset(out, scenario, PARAMS)
+    assert sorted(os.listdir(out)) == ["manifest.json", shard_name(0, 0), shard_name(0, 1)]
+    assert len(load_dataset(out)) == 2
     monkeypatch.setattr(os, "fsync", real_fsync)
-    CollectDataset(out, scenario, PARAMS)
-    AssertSameDataset(out, reference)
+    collect_dataset(out, scenario, PARAMS)
+    assert_same_dataset(out, reference)
 
 
 # --- refusing bad input ---------------------------------------------------------------------
@@ -275,21 +276,21 @@ def test_other_dataset_in_out_dir_is_refused_and_untouched(reference, scenario, 
                                                           capsys):
     out = tmp_path / "ds"
     shutil.copytree(reference, out)
-    before = ShardBytes(out), (out / "manifest.json").read_bytes()
+    before = shard_bytes(out), (out / "manifest.json").read_bytes()
     other = CollectParams(num_envs=2, tasks_per_env=2, grid=(6, 2), trials=3, seed=3)
     with pytest.raises(DatasetError, match="other params.*trials"):
-        PrepareCollection(out, scenario, other)
+        prepare_collection(out, scenario, other)
     with pytest.raises(DatasetError, match="another scenario"):
-        PrepareCollection(out, LoadScenario(), PARAMS)
+        prepare_collection(out, LoadScenario(), PARAMS)
     default_scenario = [a for a in CLI if a not in ("--scenario_text", SCENARIO_TEXT)]
-    assert collect_dataset.main(["--out", str(out), *default_scenario]) == 2
+    assert collect_cli.main(["--out", str(out), *default_scenario]) == 2
     assert "another scenario" in capsys.readouterr().err
-    assert (ShardBytes(out), (out / "manifest.json").read_bytes()) == before
+    assert (shard_bytes(out), (out / "manifest.json").read_bytes()) == before
     stranger = tmp_path / "notes"
     stranger.mkdir()
     (stranger / "thesis.tex").write_text("x")
     with pytest.raises(DatasetError, match="not empty"):
-        PrepareCollection(stranger, scenario, PARAMS)
+        prepare_collection(stranger, scenario, PARAMS)
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -302,14 +303,14 @@ def test_other_dataset_in_out_dir_is_refused_and_untouched(reference, scenario, 
 ])
 def test_cli_rejects_bad_numbers(tmp_path, capsys, argv, message):
     with pytest.raises(SystemExit) as e:
-        collect_dataset.main(["--out", str(tmp_path / "ds"), *argv])
+        collect_cli.main(["--out", str(tmp_path / "ds"), *argv])
     assert e.value.code == 2
     assert message in capsys.readouterr().err
     assert not (tmp_path / "ds").exists()
 
 
 def test_cli_rejects_unknown_scenario(tmp_path, capsys):
-    assert collect_dataset.main(["--out", str(tmp_path / "ds"), "--scenario_name",
+    assert collect_cli.main(["--out", str(tmp_path / "ds"), "--scenario_name",
                                  "no_such_scenario"]) == 2
     assert "no_such_scenario" in capsys.readouterr().err
     with pytest.raises(ScenarioError):
@@ -321,7 +322,7 @@ def test_cli_rejects_unknown_scenario(tmp_path, capsys):
 def test_cli_json_summary(reference, tmp_path, capsys):
     out = tmp_path / "ds"
     shutil.copytree(reference, out)
-    assert collect_dataset.main(["--out", str(out), *CLI, "--json"]) == 0
+    assert collect_cli.main(["--out", str(out), *CLI, "--json"]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert {"tasks", "trials", "wall_s", "trials_per_s", "mean_label",
             "failure_reasons"} <= set(summary)
@@ -333,20 +334,20 @@ def test_cli_json_summary(reference, tmp_path, capsys):
 # --- ground truth ---------------------------------------------------------------------------
 
 def test_ground_truth_uses_the_dataset_machinery(reference, scenario):
-    task = LoadDataset(reference).task(1)
+    task = load_dataset(reference).task(1)
     env = Environment.from_dict(json.loads(str(task["environment_json"])))
     grid = LabelGrid(2, 6, 0.6, 0.5)
     key = tuple(task["seed_key"].tolist())
-    same = GroundTruthHeatmap(scenario, env, task["target"], 2, grid, seed=key)
+    same = ground_truth_heatmap(scenario, env, task["target"], 2, grid, seed=key)
     np.testing.assert_array_equal(same.trial_reason, task["trial_reason"])
     np.testing.assert_array_equal(same.label, task["label"])
-    more = GroundTruthHeatmap(scenario, env, task["target"], 5, grid, seed=key)
+    more = ground_truth_heatmap(scenario, env, task["target"], 5, grid, seed=key)
     np.testing.assert_array_equal(more.trial_reason[..., :2], task["trial_reason"])
-    with MakeExecutor("serial") as ex:
-        rows = GroundTruthHeatmap(scenario, env, task["target"], 5, grid, seed=key,
+    with make_executor("serial") as ex:
+        rows = ground_truth_heatmap(scenario, env, task["target"], 5, grid, seed=key,
                                   executor=ex, lanes=2)
     np.testing.assert_array_equal(rows.trial_landed, more.trial_landed)
-    fine = GroundTruthHeatmap(scenario, env, task["target"][:2], 1,
+    fine = ground_truth_heatmap(scenario, env, task["target"][:2], 1,
                               LabelGrid(3, 12, 0.3, 0.25), seed=(9,))
     assert fine.label.shape == (3, 12) and fine.trials == 1
 

@@ -9,12 +9,12 @@ from grop_drake.feasibility import Heatmap
 from grop_drake.image_geometry import geometry_from_scenario
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FixedEvaluator, GroundTruthEvaluator
-from grop_drake.planning.execution import ExecutePlan
+from grop_drake.planning.execution import execute_plan
 from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.scenario import LoadScenario
-from grop_drake.scene import MakeEnvironment
-from grop_drake.systems.diagrams import DefaultTask
+from grop_drake.scene import make_environment
+from grop_drake.systems.diagrams import default_task
 from grop_drake.task_planning.planner import Location
 from grop_drake.trial import TrialWorld
 
@@ -24,18 +24,18 @@ TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}
 @pytest.fixture(scope="module")
 def setup():
     scenario = LoadScenario()
-    env = MakeEnvironment(scenario, 5)
+    env = make_environment(scenario, 5)
     world = TrialWorld(scenario, env)
     geometry = LocationGeometry(world, TARGETS)
     evaluator = GroundTruthEvaluator(world, trials=2, seed=1)
     grop = Grop(evaluator=evaluator, cost_model=CostModel.from_scenario(scenario), seed=0)
-    result = grop.plan(DefaultTask(tuple(TARGETS)), geometry)
+    result = grop.plan(default_task(tuple(TARGETS)), geometry)
     return scenario, env, world, geometry, result
 
 
 def test_execution_follows_the_plan_and_accounts_for_every_action(setup):
     scenario, _, world, _, result = setup
-    ex = ExecutePlan(world, result, seed=0)
+    ex = execute_plan(world, result, seed=0)
     pairs = result.best.scored.pairs
     assert len(ex.actions) == len(pairs) == 6
     assert ex.method == "grop"
@@ -68,12 +68,12 @@ def test_execution_follows_the_plan_and_accounts_for_every_action(setup):
 
 def test_execution_is_deterministic_for_a_seed(setup):
     _, _, world, _, result = setup
-    a = ExecutePlan(world, result, seed=3)
-    b = ExecutePlan(world, result, seed=3)
+    a = execute_plan(world, result, seed=3)
+    b = execute_plan(world, result, seed=3)
     assert [x.reason for x in a.actions] == [x.reason for x in b.actions]
     assert all(np.array_equal(x.landed, y.landed) for x, y in zip(a.actions, b.actions,
                                                                    strict=True))
-    c = ExecutePlan(world, result, seed=4)
+    c = execute_plan(world, result, seed=4)
     assert any(not np.array_equal(x.landed, y.landed) for x, y in zip(a.unloads, c.unloads,
                                                                        strict=True))
 
@@ -92,7 +92,7 @@ def test_a_failed_unload_leaves_the_seat_unset_and_the_robot_continues(setup):
     # And leave the last unload without any goal.
     pairs[-1] = dataclasses.replace(pairs[-1], goal=None)
     broken = dataclasses.replace(scored, pairs=tuple(pairs))
-    ex = ExecutePlan(world, broken, seed=0)
+    ex = execute_plan(world, broken, seed=0)
     assert len(ex.actions) == 6
     assert not ex.actions[first].success and ex.actions[first].reason != "ok"
     assert ex.actions[-1].reason == "no_goal" and not ex.actions[-1].success
@@ -123,9 +123,9 @@ def test_without_noise_execution_matches_the_planned_unloads(setup):
                 label[r, c] = float(nominal(t, pose).success)
         maps.append(Heatmap.from_label_grid(label, grid, image_geometry, t))
     grop = Grop(evaluator=FixedEvaluator(maps), cost_model=CostModel.from_scenario(exact))
-    result = grop.plan(DefaultTask(tuple(TARGETS)), geometry)
+    result = grop.plan(default_task(tuple(TARGETS)), geometry)
     planned = [arm.success for arm in result.best.arm_motions if arm is not None]
-    ex = ExecutePlan(world, result, seed=0)
+    ex = execute_plan(world, result, seed=0)
     assert [a.success for a in ex.unloads] == planned
     assert ex.completion_rate == pytest.approx(np.mean(planned))
     assert ex.completion_rate > 0
@@ -137,11 +137,11 @@ def test_without_noise_execution_matches_the_planned_unloads(setup):
 
 
 def test_episode_timeline_replays_every_action(setup):
-    from grop_drake.planning.episode import EpisodeTimeline
+    from grop_drake.planning.episode import episode_timeline
 
     _, _, world, _, result = setup
-    ex = ExecutePlan(world, result, seed=0)
-    timeline = EpisodeTimeline(ex, world.start)
+    ex = execute_plan(world, result, seed=0)
+    timeline = episode_timeline(ex, world.start)
     times = np.asarray(timeline.times)
     assert np.all(np.diff(times) >= 0)
     assert np.allclose(timeline.base[0], world.start)

@@ -33,49 +33,49 @@ def fig3_run(checkpoint, tmp_path_factory):
 
 # ------------------------------------------------------------------------------- seeds
 def test_eval_environments_are_not_training_environments():
-    from grop_drake.dataset.collect import EnvironmentSeed
+    from grop_drake.dataset.collect import environment_seed
 
-    train = {EnvironmentSeed(r, e) for r in range(20) for e in range(100)}
-    evals = {C.EvalEnvironmentSeed(r, e) for r in range(20) for e in range(100)}
+    train = {environment_seed(r, e) for r in range(20) for e in range(100)}
+    evals = {C.eval_environment_seed(r, e) for r in range(20) for e in range(100)}
     assert not train & evals
     assert len(evals) == 2000
 
 
 def test_disjointness_check_reads_the_training_dataset(tmp_path, make_tiny_checkpoint):
-    from grop_drake.dataset.collect import CollectDataset, CollectParams, EnvironmentSeed
+    from grop_drake.dataset.collect import CollectParams, collect_dataset, environment_seed
     from grop_drake.learning.data import manifest_sha256
     from grop_drake.scenario import LoadScenario
 
     data = tmp_path / "ds"
-    CollectDataset(data, LoadScenario(), CollectParams(2, 1, (2, 2), 1, 7))
+    collect_dataset(data, LoadScenario(), CollectParams(2, 1, (2, 2), 1, 7))
     ckpt = make_tiny_checkpoint(tmp_path, manifest_sha256(data))
-    ok = C.CheckEvalTrainDisjoint(ckpt, [C.EvalEnvironmentSeed(7, e) for e in range(5)], data)
+    ok = C.check_eval_train_disjoint(ckpt, [C.eval_environment_seed(7, e) for e in range(5)], data)
     assert ok["disjoint"] and "training dataset" in ok["method"] and "(root seed 7)" in ok["method"]
     with pytest.raises(C.ExperimentError, match="are training environments"):
-        C.CheckEvalTrainDisjoint(ckpt, [EnvironmentSeed(7, 1)], data)
+        C.check_eval_train_disjoint(ckpt, [environment_seed(7, 1)], data)
     (tmp_path / "other").mkdir()
     other = make_tiny_checkpoint(tmp_path / "other", "0" * 64)
     with pytest.raises(C.ExperimentError, match="not the checkpoint's training data"):
-        C.CheckEvalTrainDisjoint(other, [1], data)
+        C.check_eval_train_disjoint(other, [1], data)
 
 
 def test_disjointness_without_dataset_checks_the_seed_roots(checkpoint):
-    from grop_drake.dataset.collect import EnvironmentSeed
+    from grop_drake.dataset.collect import environment_seed
 
-    ok = C.CheckEvalTrainDisjoint(checkpoint, [C.EvalEnvironmentSeed(0, 0)])
+    ok = C.check_eval_train_disjoint(checkpoint, [C.eval_environment_seed(0, 0)])
     assert ok["disjoint"] and "every root <" in ok["method"]
     with pytest.raises(C.ExperimentError):
-        C.CheckEvalTrainDisjoint(checkpoint, [EnvironmentSeed(3, 4)])
+        C.check_eval_train_disjoint(checkpoint, [environment_seed(3, 4)])
 
 
 def test_tasks_are_deterministic_and_paired(checkpoint):
     from grop_drake.scenario import LoadScenario
 
     sc = LoadScenario()
-    a = C.MakeTasks(sc, 4, 2, 0, "fig3")
-    assert a == C.MakeTasks(sc, 4, 2, 0, "fig3")
+    a = C.make_tasks(sc, 4, 2, 0, "fig3")
+    assert a == C.make_tasks(sc, 4, 2, 0, "fig3")
     assert [t.env_index for t in a] == [0, 1, 0, 1]
-    assert a[0].targets != C.MakeTasks(sc, 1, 2, 0, "table1")[0].targets
+    assert a[0].targets != C.make_tasks(sc, 1, 2, 0, "table1")[0].targets
     for t in a:
         xy = np.array(t.targets)[:, :2]
         assert np.all(np.diff(xy[:, 0]) > 0)
@@ -147,18 +147,18 @@ def test_fig3_refuses_another_configuration(fig3_run, capsys):
 
 
 def test_run_task_record_is_paired_across_methods(checkpoint):
-    from grop_drake.scenario import DumpScenario, LoadScenario
+    from grop_drake.scenario import LoadScenario, dump_scenario
 
     sc = LoadScenario()
-    task = C.MakeTasks(sc, 1, 1, 5, "unit")[0]
-    ctx = C.Context.get(DumpScenario(sc), task.environment_json, checkpoint,
-                        C.FileSha256(checkpoint))
+    task = C.make_tasks(sc, 1, 1, 5, "unit")[0]
+    ctx = C.Context.get(dump_scenario(sc), task.environment_json, checkpoint,
+                        C.file_sha256(checkpoint))
     ev = ctx.fcn_evaluator()
-    a = C.RunTask("grop", task, 0.6, ctx, evaluator=ev)
-    b = C.RunTask("grop", task, 0.6, ctx, evaluator=ctx.fcn_evaluator())
+    a = C.run_task("grop", task, 0.6, ctx, evaluator=ev)
+    b = C.run_task("grop", task, 0.6, ctx, evaluator=ctx.fcn_evaluator())
     assert {k: v for k, v in a.items() if k != "planning_s"} == \
         {k: v for k, v in b.items() if k != "planning_s"}
-    slow = C.RunTask("grop", task, 0.2, ctx, evaluator=ev)
+    slow = C.run_task("grop", task, 0.2, ctx, evaluator=ev)
     assert slow["time_s"] > a["time_s"]
     for r in (a, slow):
         assert set(r["seats"]) == {"t1", "t2", "t3"}
@@ -166,7 +166,7 @@ def test_run_task_record_is_paired_across_methods(checkpoint):
         assert set(r["sides"].values()) <= {"south", "north"}
     # Paired noise: every method's first unload (pair 3) draws the same landing error, and
     # closed-loop GROP's first round is open-loop GROP's plan, so its first unload is identical.
-    first = {m: C.PlanAndExecute(m, task, 0.6, ctx, evaluator=ev)[1].unloads[0]
+    first = {m: C.plan_and_execute(m, task, 0.6, ctx, evaluator=ev)[1].unloads[0]
              for m in ("grop", "petlon", "dvh", "grop_replan")}
     assert np.allclose(first["grop"].landed, first["grop_replan"].landed)
     assert first["grop"].success == first["grop_replan"].success
@@ -178,17 +178,17 @@ def test_run_task_record_is_paired_across_methods(checkpoint):
 
 # -------------------------------------------------------------------------- replanning
 def test_closed_loop_retries_once_and_follows_scene_changes():
-    from grop_drake.planning.baselines import MakePlanner
+    from grop_drake.planning.baselines import make_planner
     from grop_drake.planning.costs import CostModel
     from grop_drake.planning.evaluators import UniformEvaluator
     from grop_drake.planning.replanning import ClosedLoopGrop
     from grop_drake.scenario import LoadScenario
-    from grop_drake.scene import ChairPose, Environment, MakeEnvironment
-    from grop_drake.systems.diagrams import DefaultTask
+    from grop_drake.scene import ChairPose, Environment, make_environment
+    from grop_drake.systems.diagrams import default_task
     from grop_drake.trial import TrialWorld
 
     sc = LoadScenario()
-    env = MakeEnvironment(sc, 5)
+    env = make_environment(sc, 5)
     world = TrialWorld(sc, env)
     targets = {"t1": np.array([-1.2, -0.3, 0.75]), "t2": np.array([0.0, 0.3, 0.75]),
                "t3": np.array([1.2, -0.05, 0.75])}
@@ -197,13 +197,13 @@ def test_closed_loop_retries_once_and_follows_scene_changes():
 
     def make(seed, evaluator):
         made.append(evaluator)
-        return MakePlanner("grop", evaluator, CostModel(0.6), seed)
+        return make_planner("grop", evaluator, CostModel(0.6), seed)
 
     moved = Environment(env.seed, (*env.chairs, ChairPose(0.0, 1.0, -np.pi / 2)), env.table)
     world2 = TrialWorld(sc, moved)
     ev2 = UniformEvaluator.from_scenario(0.4, sc)
     loop = ClosedLoopGrop(make, seed=3, max_retries=1)
-    res = loop.run(world, ev, DefaultTask(tuple(targets)), targets, 11,
+    res = loop.run(world, ev, default_task(tuple(targets)), targets, 11,
                    changes={0: (world2, ev2)})
     attempts = res.unload_attempts
     assert 3 <= len(attempts) <= 6 and len(res.rounds) == len(attempts)
@@ -253,11 +253,11 @@ def test_fig4_rule():
     records = {"grop": [rec(same), rec(other), rec(third)],
                "petlon": [rec(same), rec(same), rec(same)],
                "dvh": [rec(same), rec(same), rec(other)]}
-    assert fig4_illustrative.ChooseTask(records, [0, 1, 2]) == (2, "pairwise different")
+    assert fig4_illustrative.choose_task(records, [0, 1, 2]) == (2, "pairwise different")
     records["dvh"][2] = rec(same)
-    assert fig4_illustrative.ChooseTask(records, [0, 1, 2]) == (1, "GROP differs from both")
+    assert fig4_illustrative.choose_task(records, [0, 1, 2]) == (1, "GROP differs from both")
     records = {m: [rec(same)] for m in ("grop", "petlon", "dvh")}
-    assert fig4_illustrative.ChooseTask(records, [0])[1].startswith("fallback")
+    assert fig4_illustrative.choose_task(records, [0])[1].startswith("fallback")
 
 
 def test_fig4_tiny(checkpoint, tmp_path):
@@ -273,7 +273,7 @@ def test_fig4_tiny(checkpoint, tmp_path):
 
 # ------------------------------------------------------------------------ loading demo
 def test_loading_demo_paper_arithmetic(tmp_path, capsys):
-    v = loading_demo.PaperValues()
+    v = loading_demo.paper_values()
     assert v["T1"]["sides"]["south"]["utility"] == pytest.approx(7.6, abs=0.05)
     assert v["T1"]["sides"]["east"]["utility"] == pytest.approx(9.5, abs=0.05)
     assert v["T1"]["sides"]["south"]["cost"] == pytest.approx(7.5, abs=0.05)

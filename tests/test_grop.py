@@ -17,13 +17,13 @@ from grop_drake.planning.evaluators import (
     GroundTruthEvaluator,
     UniformEvaluator,
 )
-from grop_drake.planning.grop import Grop, MotionPlan, rank_plans, score_plan
+from grop_drake.planning.grop import Grop, plan_motions, rank_plans, score_plan
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.scenario import LoadScenario
-from grop_drake.scene import MakeEnvironment
-from grop_drake.systems.diagrams import DefaultTask
+from grop_drake.scene import make_environment
+from grop_drake.systems.diagrams import default_task
 from grop_drake.task_planning.planner import GEOMETRY_FUNCTIONS, Location
-from grop_drake.trial import FacingHeading, TrialWorld
+from grop_drake.trial import TrialWorld, facing_heading
 
 TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}
 
@@ -35,7 +35,7 @@ def scenario():
 
 @pytest.fixture(scope="module")
 def env(scenario):
-    return MakeEnvironment(scenario, 5)
+    return make_environment(scenario, 5)
 
 
 @pytest.fixture(scope="module")
@@ -60,7 +60,7 @@ def fcn(checkpoint, scenario, env):
 
 @pytest.fixture(scope="module")
 def task():
-    return DefaultTask(tuple(TARGETS))
+    return default_task(tuple(TARGETS))
 
 
 def _grop(evaluator, scenario, **kw):
@@ -95,11 +95,11 @@ def test_near_region_is_the_obstacle_free_cells_on_that_side_facing_the_target(g
         assert np.all(ys < 0) if side == "south" else np.all(ys >= 0)
         # Obstacle-free poses: the exact footprint (arm in carry) facing the target.
         assert all(world.base_free(p) for p in region.poses)
-        assert np.allclose(region.poses[:, 2], [FacingHeading(p, t) for p in region.xy])
+        assert np.allclose(region.poses[:, 2], [facing_heading(p, t) for p in region.xy])
         # Every obstacle-free cell of that side is a candidate (none dropped).
         side_cells = cells.reshape(-1, 2)
         side_cells = side_cells[(side_cells[:, 1] < 0) == (side == "south")]
-        n_free = sum(world.base_free(np.array([p[0], p[1], FacingHeading(p, t)]))
+        n_free = sum(world.base_free(np.array([p[0], p[1], facing_heading(p, t)]))
                      for p in side_cells if world.occupancy.grid.inside(p))
         assert len(region) == n_free
 
@@ -110,7 +110,7 @@ def test_fcn_evaluator_renders_runs_the_network_and_caches(fcn, geometry):
     t = geometry.target_position("t2")
     fcn.clear()
     h = fcn.heatmap(t)
-    expected = fcn.model.predict(fcn.renderer.Render(t))[0, 0].numpy()
+    expected = fcn.model.predict(fcn.renderer.render(t))[0, 0].numpy()
     assert np.allclose(h.values, expected, atol=1e-6)
     assert h.values.shape == (32, 64) and np.allclose(h.target, t)
     assert fcn.heatmap(t.copy()) is h and fcn.computed == 1
@@ -131,14 +131,14 @@ def test_fcn_evaluator_rejects_bad_checkpoints(tmp_path, scenario, env, checkpoi
 
 
 def test_ground_truth_evaluator_is_compute_heatmap(world, geometry, scenario):
-    from grop_drake.dataset.collect import ComputeHeatmap
+    from grop_drake.dataset.collect import compute_heatmap
     from grop_drake.planning.evaluators import target_key
 
     gt = GroundTruthEvaluator(world, trials=1, seed=3)
     t = geometry.target_position("t1")
     h = gt.heatmap(t)
     _, grid = geometry_from_scenario(scenario)
-    ref = ComputeHeatmap(world, t, grid, 1, (3, *target_key(t)))
+    ref = compute_heatmap(world, t, grid, 1, (3, *target_key(t)))
     assert h.is_grid and np.array_equal(h.values, ref.label)
     assert h.values.max() > 0  # t1 is reachable from the south in environment 5
 
@@ -274,7 +274,7 @@ def test_motion_plan_connects_consecutive_goals(fcn, geometry, scenario, task, w
             expected = arm.arm_duration if arm.success else 1.7
             assert ps.manip_cost == pytest.approx(expected)
         x_prev = ps.goal
-    again = MotionPlan(geometry, best.scored, NominalUnloads(world))
+    again = plan_motions(geometry, best.scored, NominalUnloads(world))
     assert [p is None for p in again.base_paths] == [p is None for p in best.base_paths]
 
 

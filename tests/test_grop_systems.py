@@ -9,8 +9,8 @@ from grop_drake.planning.evaluators import FcnEvaluator, FixedEvaluator
 from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.scenario import LoadScenario
-from grop_drake.scene import MakeEnvironment
-from grop_drake.systems.diagrams import DefaultTask, MakeGropPlanningDiagram
+from grop_drake.scene import make_environment
+from grop_drake.systems.diagrams import MakeGropPlanningDiagram, default_task
 from grop_drake.systems.grop_planner import GropPlanner
 from grop_drake.trial import TrialWorld
 
@@ -20,7 +20,7 @@ TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}
 @pytest.fixture(scope="module")
 def setup(tiny_checkpoint):
     scenario = LoadScenario()
-    env = MakeEnvironment(scenario, 5)
+    env = make_environment(scenario, 5)
     world = TrialWorld(scenario, env)
     checkpoint = tiny_checkpoint
     fcn = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
@@ -31,7 +31,7 @@ def _planner(setup):
     scenario, _, world, _, fcn = setup
     geometry = LocationGeometry(world, TARGETS)
     grop = Grop(evaluator=fcn, cost_model=CostModel.from_scenario(scenario), seed=2)
-    task = DefaultTask(tuple(TARGETS))
+    task = default_task(tuple(TARGETS))
     return GropPlanner(grop, geometry, task), grop, geometry, task
 
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-import os
+import random
 import time
 
 import numpy as np
@@ -254,9 +254,11 @@ def test_checkpoint_errors(trained, tmp_path):
     (tmp_path / "trunc.pt").write_bytes(good[: len(good) // 2])
     with pytest.raises(CheckpointError, match="corrupt, truncated"):
         load_checkpoint(tmp_path / "trunc.pt")
-    (tmp_path / "junk.pt").write_bytes(os.urandom(256))
-    with pytest.raises(CheckpointError, match="junk.pt"):
-        load_checkpoint(tmp_path / "junk.pt")
+    rng = random.Random(0)
+    for _ in range(20):  # garbage of every kind the unpickler might trip over, seeded
+        (tmp_path / "junk.pt").write_bytes(rng.randbytes(rng.randint(1, 512)))
+        with pytest.raises(CheckpointError, match="junk.pt"):
+            load_checkpoint(tmp_path / "junk.pt")
     with pytest.raises(CheckpointError, match="not found"):
         load_checkpoint(tmp_path / "missing.pt")
     payload = torch.load(run / "model.pt", weights_only=True)

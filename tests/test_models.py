@@ -20,14 +20,14 @@ SDF_FILES = sorted(MODELS_DIR.glob("*.sdf"))
 DMD_FILES = sorted(MODELS_DIR.glob("*.dmd.yaml"))
 
 
-def _Fresh():
+def _fresh():
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     return plant, scene_graph, MakeParser(plant)
 
 
-def _Load(name):
-    plant, scene_graph, parser = _Fresh()
+def _load(name):
+    plant, scene_graph, parser = _fresh()
     (instance,) = parser.AddModels(str(MODELS_DIR / name))
     return plant, scene_graph, instance
 
@@ -52,7 +52,7 @@ def test_model_files_present():
 
 @pytest.mark.parametrize("path", SDF_FILES + DMD_FILES, ids=lambda p: p.name)
 def test_parses_strictly(path: Path):
-    plant, _, parser = _Fresh()
+    plant, _, parser = _fresh()
     instances = parser.AddModels(str(path))
     assert instances
     plant.Finalize()
@@ -71,7 +71,7 @@ def test_malformed_sdf_names_file(tmp_path):
     good = (MODELS_DIR / "cup.sdf").read_text()
     broken = tmp_path / "broken_cup.sdf"
     broken.write_text(good.replace("</link>", "", 1))
-    plant, _, parser = _Fresh()
+    plant, _, parser = _fresh()
     with pytest.raises(Exception, match="broken_cup.sdf"):
         parser.AddModels(str(broken))
 
@@ -80,7 +80,7 @@ def test_unknown_element_is_an_error_in_strict_mode(tmp_path):
     good = (MODELS_DIR / "plate.sdf").read_text()
     odd = tmp_path / "odd_plate.sdf"
     odd.write_text(good.replace("<mass>", "<bogus_tag>1</bogus_tag><mass>", 1))
-    plant, _, parser = _Fresh()
+    plant, _, parser = _fresh()
     with pytest.raises(Exception, match="odd_plate.sdf"):
         parser.AddModels(str(odd))
 
@@ -90,7 +90,7 @@ def test_unknown_element_is_an_error_in_strict_mode(tmp_path):
     [("banquet_table.sdf", "table_link", 2.4, 0.45), ("loading_table.sdf", "table_link", 0.6, 0.3)],
 )
 def test_tables(name, body, half_x, half_y):
-    plant, scene_graph, instance = _Load(name)
+    plant, scene_graph, instance = _load(name)
     plant.Finalize()
     context = plant.CreateDefaultContext()
     X_MT = plant.GetFrameByName("top_center", instance).CalcPoseInWorld(context)
@@ -106,7 +106,7 @@ def test_tables(name, body, half_x, half_y):
 
 
 def test_chair_and_person_extents():
-    plant, scene_graph, instance = _Load("chair.sdf")
+    plant, scene_graph, instance = _load("chair.sdf")
     inspector = scene_graph.model_inspector()
     body = plant.GetBodyByName("chair_link", instance)
     tops = []
@@ -117,7 +117,7 @@ def test_chair_and_person_extents():
         assert abs(p[1]) + box.depth() / 2 <= 0.225 + 1e-9
         assert abs(p[0]) + box.width() / 2 <= 0.225 + 1e-9
     assert sorted(tops) == pytest.approx([0.45, 0.95])
-    plant, scene_graph, instance = _Load("person.sdf")
+    plant, scene_graph, instance = _load("person.sdf")
     assert plant.GetCollisionGeometriesForBody(plant.GetBodyByName("person_link", instance))
 
 
@@ -130,7 +130,7 @@ def test_chair_and_person_extents():
     ],
 )
 def test_objects(name, body, radius, height):
-    plant, scene_graph, instance = _Load(name)
+    plant, scene_graph, instance = _load(name)
     plant.Finalize()
     b = plant.GetBodyByName(body, instance)
     assert b.is_floating_base_body()
@@ -145,7 +145,7 @@ def test_objects(name, body, radius, height):
 
 
 def test_gripper_collision_is_symmetric_about_z():
-    plant, scene_graph, instance = _Load("robotiq_2f140.sdf")
+    plant, scene_graph, instance = _load("robotiq_2f140.sdf")
     inspector = scene_graph.model_inspector()
     body = plant.GetBodyByName("gripper_body", instance)
     for g in plant.GetCollisionGeometriesForBody(body):

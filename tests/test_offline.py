@@ -22,13 +22,13 @@ def test_scene_trial_and_render_leave_an_empty_cache_empty(tmp_path):
     code = (
         "import numpy as np\n"
         "from grop_drake.scenario import LoadScenario\n"
-        "from grop_drake.scene import MakeEnvironment\n"
-        "from grop_drake.trial import TrialWorld, RunTrial\n"
+        "from grop_drake.scene import make_environment\n"
+        "from grop_drake.trial import TrialWorld, run_trial\n"
         "from grop_drake.camera import TopDownRenderer\n"
         "from grop_drake.station import MakeGropStation\n"
-        "s = LoadScenario(); e = MakeEnvironment(s, 0)\n"
-        "w = TrialWorld(s, e); RunTrial(w, [0.3, -0.2], [0.3, -0.95, 1.57], 0)\n"
-        "TopDownRenderer(s, e).Render([0.3, -0.2, 0.75]); MakeGropStation(s, e)\n"
+        "s = LoadScenario(); e = make_environment(s, 0)\n"
+        "w = TrialWorld(s, e); run_trial(w, [0.3, -0.2], [0.3, -0.95, 1.57], 0)\n"
+        "TopDownRenderer(s, e).render([0.3, -0.2, 0.75]); MakeGropStation(s, e)\n"
         "print('done')\n"
     )
     env = dict(os.environ, XDG_CACHE_HOME=str(cache), HOME=str(tmp_path),

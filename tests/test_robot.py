@@ -22,11 +22,11 @@ from grop_drake.robot import (
     ROBOT_FILTERED_PAIRS,
     TCP_FRAME,
     AddMobileManipulator,
-    ArmJointIndices,
-    BaseJointIndices,
-    RobotPositions,
     X_BaseArm,
     X_FlangeTcp,
+    arm_joint_indices,
+    base_joint_indices,
+    robot_positions,
 )
 
 # UR5e standard DH parameters as published by Universal Robots (independent of ur5e_dh).
@@ -35,7 +35,7 @@ UR5E_A = [0.0, -0.425, -0.3922, 0.0, 0.0, 0.0]
 UR5E_ALPHA = [np.pi / 2, 0.0, 0.0, np.pi / 2, -np.pi / 2, 0.0]
 
 
-def DhForwardKinematics(q):
+def dh_forward_kinematics(q):
     """Standard DH product T_06 = prod_i Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i) (4x4 numpy)."""
     T = np.eye(4)
     for qi, d, a, alpha in zip(q, UR5E_D, UR5E_A, UR5E_ALPHA, strict=True):
@@ -71,14 +71,14 @@ def checker(robot):
     )
 
 
-def _Contexts(diagram):
+def _contexts(diagram):
     context = diagram.CreateDefaultContext()
     plant_context = diagram.plant().GetMyMutableContextFromRoot(context)
     sg_context = diagram.scene_graph().GetMyContextFromRoot(context)
     return context, plant_context, sg_context
 
 
-def _RandomArm(rng, n):
+def _random_arm(rng, n):
     return rng.uniform(ur5e_dh.Q_LOWER, ur5e_dh.Q_UPPER, size=(n, 6))
 
 
@@ -110,18 +110,18 @@ def test_model_structure(robot):
 def test_fk_matches_independent_dh(robot):
     diagram, models = robot
     plant = diagram.plant()
-    _, plant_context, _ = _Contexts(diagram)
-    arm_idx = ArmJointIndices(plant, models)
+    _, plant_context, _ = _contexts(diagram)
+    arm_idx = arm_joint_indices(plant, models)
     frame_A = plant.GetBodyByName(ARM_BASE_BODY, models.arm).body_frame()
     frame_F = plant.GetBodyByName(FLANGE_BODY, models.arm).body_frame()
     rng = np.random.default_rng(1234)
     q = plant.GetPositions(plant_context)
-    q[BaseJointIndices(plant, models)] = [0.7, -1.3, 2.1]  # The base pose must not matter.
-    for q_arm in _RandomArm(rng, 200):
+    q[base_joint_indices(plant, models)] = [0.7, -1.3, 2.1]  # The base pose must not matter.
+    for q_arm in _random_arm(rng, 200):
         q[arm_idx] = q_arm
         plant.SetPositions(plant_context, q)
         X_AF = plant.CalcRelativeTransform(plant_context, frame_A, frame_F)
-        T = DhForwardKinematics(q_arm)
+        T = dh_forward_kinematics(q_arm)
         assert np.linalg.norm(X_AF.translation() - T[:3, 3]) <= 1e-6
         R_err = RotationMatrix(T[:3, :3]).InvertAndCompose(X_AF.rotation())
         assert abs(R_err.ToAngleAxis().angle()) <= 1e-6
@@ -130,14 +130,14 @@ def test_fk_matches_independent_dh(robot):
 def test_tcp_is_flange_plus_190mm(robot):
     diagram, models = robot
     plant = diagram.plant()
-    _, plant_context, _ = _Contexts(diagram)
+    _, plant_context, _ = _contexts(diagram)
     np.testing.assert_allclose(
         X_FlangeTcp.GetAsMatrix4(), RigidTransform([0, 0, 0.19]).GetAsMatrix4()
     )
     frame_F = plant.GetBodyByName(FLANGE_BODY, models.arm).body_frame()
     frame_T = plant.GetFrameByName(TCP_FRAME, models.gripper)
     rng = np.random.default_rng(5)
-    for q_arm in _RandomArm(rng, 10):
+    for q_arm in _random_arm(rng, 10):
         plant.SetPositions(plant_context, models.arm, q_arm)
         X_FT = plant.CalcRelativeTransform(plant_context, frame_F, frame_T)
         assert X_FT.IsNearlyEqualTo(X_FlangeTcp, 1e-12)
@@ -153,7 +153,7 @@ def test_tcp_is_flange_plus_190mm(robot):
 def test_arm_mount(robot):
     diagram, models = robot
     plant = diagram.plant()
-    _, plant_context, _ = _Contexts(diagram)
+    _, plant_context, _ = _contexts(diagram)
     plant.SetPositions(plant_context, models.base, [1.0, 2.0, 0.5])
     X_BA = plant.CalcRelativeTransform(
         plant_context,
@@ -168,12 +168,12 @@ def test_arm_mount(robot):
 def test_carry_configuration_is_collision_free_and_compact(robot, checker):
     diagram, models = robot
     plant = diagram.plant()
-    q = RobotPositions(plant, models, [0.0, 0.0, 0.0], Q_CARRY)
+    q = robot_positions(plant, models, [0.0, 0.0, 0.0], Q_CARRY)
     assert checker.CheckConfigCollisionFree(q)
     clearance = checker.CalcRobotClearance(q, 0.1)
     assert clearance.distances().min() >= 0.02
     # Everything but the arm base is inside the chassis footprint and below 1.35 m.
-    _, plant_context, sg_context = _Contexts(diagram)
+    _, plant_context, sg_context = _contexts(diagram)
     plant.SetPositions(plant_context, q)
     query = diagram.scene_graph().get_query_output_port().Eval(sg_context)
     inspector = query.inspector()
@@ -215,13 +215,13 @@ def test_declared_filters_present(robot):
 def test_no_pair_is_almost_always_in_collision(robot):
     diagram, models = robot
     plant = diagram.plant()
-    _, plant_context, sg_context = _Contexts(diagram)
+    _, plant_context, sg_context = _contexts(diagram)
     inspector = diagram.scene_graph().model_inspector()
     rng = np.random.default_rng(42)
     n = 300
     counts = {}
     free = 0
-    for q_arm in _RandomArm(rng, n):
+    for q_arm in _random_arm(rng, n):
         plant.SetPositions(plant_context, models.arm, q_arm)
         query = diagram.scene_graph().get_query_output_port().Eval(sg_context)
         pairs = {
@@ -246,7 +246,7 @@ def test_no_pair_is_almost_always_in_collision(robot):
 def test_planar_joint_moves_base(robot):
     diagram, models = robot
     plant = diagram.plant()
-    _, plant_context, _ = _Contexts(diagram)
+    _, plant_context, _ = _contexts(diagram)
     joint = models.planar_joint
     assert joint.name() == BASE_JOINT
     assert joint.parent_body().index() == plant.world_body().index()
@@ -254,11 +254,11 @@ def test_planar_joint_moves_base(robot):
     np.testing.assert_array_equal(joint.default_damping_vector(), np.zeros(3))
     assert np.all(np.isfinite(joint.position_lower_limits()))
     assert np.all(np.isfinite(joint.position_upper_limits()))
-    base_idx = BaseJointIndices(plant, models)
-    arm_idx = ArmJointIndices(plant, models)
+    base_idx = base_joint_indices(plant, models)
+    arm_idx = arm_joint_indices(plant, models)
     assert len(set(base_idx) | set(arm_idx)) == 9
     x, y, theta = 1.5, -2.25, 2.5
-    q = RobotPositions(plant, models, [x, y, theta], Q_CARRY)
+    q = robot_positions(plant, models, [x, y, theta], Q_CARRY)
     plant.SetPositions(plant_context, q)
     np.testing.assert_allclose(joint.get_translation(plant_context), [x, y])
     assert joint.get_rotation(plant_context) == pytest.approx(theta)

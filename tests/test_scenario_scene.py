@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from grop_drake.scenario import (
-    DumpScenario,
     LoadScenario,
     ScenarioError,
-    ScenarioFingerprint,
+    dump_scenario,
+    scenario_fingerprint,
 )
-from grop_drake.scene import MakeEnvironment, SampleTargets, ValidateTarget
+from grop_drake.scene import make_environment, sample_targets, validate_target
 
 
 def test_default_scenario_loads_with_directives():
@@ -29,9 +29,9 @@ def test_named_variant_and_text_override_layer():
 
 def test_dump_round_trips():
     s = LoadScenario(scenario_text="{noise: {sigma_theta: 0.2}}")
-    text = DumpScenario(s)
+    text = dump_scenario(s)
     s2 = LoadScenario(scenario_text=text)
-    assert ScenarioFingerprint(s) == ScenarioFingerprint(s2)
+    assert scenario_fingerprint(s) == scenario_fingerprint(s2)
 
 
 @pytest.mark.parametrize("text, match", [
@@ -56,7 +56,7 @@ def test_unknown_scenario_name_and_file():
 
 def test_environment_is_deterministic_and_seed_dependent():
     s = LoadScenario()
-    a, b, c = MakeEnvironment(s, 7), MakeEnvironment(s, 7), MakeEnvironment(s, 8)
+    a, b, c = make_environment(s, 7), make_environment(s, 7), make_environment(s, 8)
     assert a == b
     assert a != c
     p = s.environment
@@ -67,29 +67,29 @@ def test_environment_is_deterministic_and_seed_dependent():
             dx = max(abs(chair.x) - env.table.half[0], 0.0)
             dy = max(abs(chair.y) - env.table.half[1], 0.0)
             assert math.hypot(dx, dy) >= p.edge_gap_range[0] - p.along_jitter - 1e-9
-    assert np.array_equal(SampleTargets(a, 5, 1), SampleTargets(b, 5, 1))
+    assert np.array_equal(sample_targets(a, 5, 1), sample_targets(b, 5, 1))
 
 
 def test_people_only_when_asked():
     s = LoadScenario()
-    assert not any(c.occupied for c in MakeEnvironment(s, 3).chairs)
+    assert not any(c.occupied for c in make_environment(s, 3).chairs)
     sp = LoadScenario(scenario_name="banquet_people")
-    envs = [MakeEnvironment(sp, k) for k in range(5)]
+    envs = [make_environment(sp, k) for k in range(5)]
     assert any(c.occupied for e in envs for c in e.chairs)
 
 
 def test_environment_dict_round_trip():
-    env = MakeEnvironment(LoadScenario(scenario_name="banquet_people"), 4)
+    env = make_environment(LoadScenario(scenario_name="banquet_people"), 4)
     from grop_drake.scene import Environment
 
     assert Environment.from_dict(env.to_dict()) == env
 
 
 def test_targets_on_table_and_validation():
-    env = MakeEnvironment(LoadScenario(), 0)
-    for t in SampleTargets(env, 50, 0):
-        ValidateTarget(env, t, margin=0.099)
+    env = make_environment(LoadScenario(), 0)
+    for t in sample_targets(env, 50, 0):
+        validate_target(env, t, margin=0.099)
     with pytest.raises(ValueError, match="off the table"):
-        ValidateTarget(env, [0.0, 0.8])
+        validate_target(env, [0.0, 0.8])
     with pytest.raises(ValueError, match="NaN"):
-        ValidateTarget(env, [np.nan, 0.0])
+        validate_target(env, [np.nan, 0.0])

@@ -3,13 +3,13 @@
 import pytest
 
 from grop_drake.scenario import LoadScenario
-from grop_drake.scene import MakeEnvironment
+from grop_drake.scene import make_environment
 from grop_drake.station import MakeGropStation, MakePlanningDiagram, ModelError
 
 
 def test_station_exports_named_ports_and_renders():
     s = LoadScenario()
-    env = MakeEnvironment(s, 2)
+    env = make_environment(s, 2)
     diagram, plant, robot = MakeGropStation(s, env)
     for name in ("rgb_image", "depth_image", "query_object", "body_poses", "state"):
         assert diagram.HasOutputPort(name)

@@ -8,8 +8,8 @@ import pytest
 from grop_drake.image_geometry import geometry_from_scenario
 from grop_drake.navigation import NavigationError
 from grop_drake.scenario import LoadScenario
-from grop_drake.scene import MakeEnvironment, SampleTargets
-from grop_drake.trial import FacingHeading, FailureReason, RunTrial, TrialWorld
+from grop_drake.scene import make_environment, sample_targets
+from grop_drake.trial import FailureReason, TrialWorld, facing_heading, run_trial
 
 
 @pytest.fixture(scope="module")
@@ -19,31 +19,31 @@ def scenario():
 
 @pytest.fixture(scope="module")
 def world(scenario):
-    return TrialWorld(scenario, MakeEnvironment(scenario, 1))
+    return TrialWorld(scenario, make_environment(scenario, 1))
 
 
 def _goal(xy, target):
-    return np.array([xy[0], xy[1], FacingHeading(xy, target)])
+    return np.array([xy[0], xy[1], facing_heading(xy, target)])
 
 
 def test_trial_is_a_pure_function_of_its_inputs(scenario, world):
     target = np.array([0.3, -0.2, 0.75])
     goal = _goal([0.3, -0.95], target)
-    a = RunTrial(world, target, goal, (1, 2, 3))
-    other = TrialWorld(scenario, MakeEnvironment(scenario, 1))
-    RunTrial(other, target, _goal([0.5, -1.0], target), 99)  # unrelated history
-    b = RunTrial(other, target, goal, (1, 2, 3))
+    a = run_trial(world, target, goal, (1, 2, 3))
+    other = TrialWorld(scenario, make_environment(scenario, 1))
+    run_trial(other, target, _goal([0.5, -1.0], target), 99)  # unrelated history
+    b = run_trial(other, target, goal, (1, 2, 3))
     assert a.success == b.success and a.reason == b.reason
     assert np.array_equal(a.landed, b.landed)
     if a.success:
         assert np.array_equal(a.arm_waypoints, b.arm_waypoints)
-    c = RunTrial(world, target, goal, (1, 2, 4))
+    c = run_trial(world, target, goal, (1, 2, 4))
     assert not np.array_equal(a.landed, c.landed)
 
 
 def test_success_produces_a_timed_collision_free_motion(world):
     target = np.array([0.3, -0.25, 0.75])
-    outcomes = [RunTrial(world, target, _goal([0.3, -0.95], target), k) for k in range(10)]
+    outcomes = [run_trial(world, target, _goal([0.3, -0.95], target), k) for k in range(10)]
     ok = [o for o in outcomes if o.success]
     assert ok, [o.reason for o in outcomes]
     o = ok[0]
@@ -68,7 +68,7 @@ def test_success_produces_a_timed_collision_free_motion(world):
 
 def test_navigation_blocked_inside_the_table_and_behind_walls(world):
     target = np.array([0.0, 0.0, 0.75])
-    o = RunTrial(world, target, np.array([0.0, 0.0, 0.0]), 0)
+    o = run_trial(world, target, np.array([0.0, 0.0, 0.0]), 0)
     assert o.reason == FailureReason.NAVIGATION_BLOCKED and not o.success
 
 
@@ -78,15 +78,15 @@ def test_base_collision_after_noisy_landing(world):
     # often pushes it in.
     goal = np.array([0.0, -0.45 - 0.295 - 0.01, np.pi / 2])
     assert world.base_free(goal)
-    reasons = {RunTrial(world, target, goal, k).reason for k in range(20)}
+    reasons = {run_trial(world, target, goal, k).reason for k in range(20)}
     assert FailureReason.BASE_COLLISION in reasons
 
 
 def test_unreachable_when_standing_too_far(scenario):
     s = dataclasses.replace(scenario, noise=dataclasses.replace(scenario.noise, kind="none"))
-    world = TrialWorld(s, MakeEnvironment(s, 1))
+    world = TrialWorld(s, make_environment(s, 1))
     target = np.array([0.3, -0.3, 0.75])
-    o = RunTrial(world, target, _goal([0.3, -1.9], target), 0)
+    o = run_trial(world, target, _goal([0.3, -1.9], target), 0)
     assert o.reason == FailureReason.UNREACHABLE
 
 
@@ -114,20 +114,20 @@ def test_no_motion_when_the_carried_gripper_is_caged():
     world = TrialWorld(caged, env)
     assert world.base_free(goal)
     target = np.array([0.0, -0.3, 0.75])
-    assert RunTrial(TrialWorld(plain, env), target, goal, 0).success
-    assert RunTrial(world, target, goal, 0).reason == FailureReason.NO_MOTION
+    assert run_trial(TrialWorld(plain, env), target, goal, 0).success
+    assert run_trial(world, target, goal, 0).reason == FailureReason.NO_MOTION
 
 
 def test_fast_path_agrees_with_drake_ik_reference(scenario, world):
     _, grid = geometry_from_scenario(scenario)
-    target = SampleTargets(world.environment, 1, 3)[0]
+    target = sample_targets(world.environment, 1, 3)[0]
     cells = grid.cell_positions(target).reshape(-1, 2)
     rng = np.random.default_rng(0)
     # Sample mostly cells near the reachable band, where the two paths could disagree.
     d = np.linalg.norm(cells - target[:2], axis=1)
     idx = rng.choice(np.flatnonzero((d > 0.4) & (d < 1.1)), 10, replace=False)
-    agree = sum(RunTrial(world, target, _goal(cells[i], target), i).success
-                == RunTrial(world, target, _goal(cells[i], target), i,
+    agree = sum(run_trial(world, target, _goal(cells[i], target), i).success
+                == run_trial(world, target, _goal(cells[i], target), i,
                             ik_mode="reference").success for i in idx)
     assert agree >= 9
 
@@ -141,4 +141,4 @@ def test_fast_path_agrees_with_drake_ik_reference(scenario, world):
 ])
 def test_bad_trial_input(world, target, goal, error, match):
     with pytest.raises(error, match=match):
-        RunTrial(world, target, goal, 0)
+        run_trial(world, target, goal, 0)

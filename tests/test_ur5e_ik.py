@@ -14,7 +14,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, CoulombFriction
 from pydrake.multibody.tree import PlanarJoint, SpatialInertia, UnitInertia
 from pydrake.systems.framework import DiagramBuilder
 
-from grop_drake.manipulation.drake_ik import SolveTopDownIkDrake
+from grop_drake.manipulation.drake_ik import solve_top_down_ik_drake
 from grop_drake.manipulation.ur5e_dh import (
     ALPHA,
     JOINT_NAMES,
@@ -399,7 +399,7 @@ def test_drake_ik_agrees_with_closed_form():
                 s[0] = wrap_to_pi(psi + dq1)
                 s[2] *= elbow
                 seeds.append(s)
-            q = SolveTopDownIkDrake(
+            q = solve_top_down_ik_drake(
                 plant,
                 ctx,
                 tcp,
@@ -443,9 +443,10 @@ def test_drake_ik_min_distance():
     tcp = plant.GetFrameByName("tcp", model)
     home = np.array([0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0])
     # TCP on the table top: the ball touches the table, so a 1 cm clearance is infeasible.
-    assert SolveTopDownIkDrake(plant, ctx, tcp, [0.5, 0.0, 0.0], [home]) is not None
-    assert SolveTopDownIkDrake(plant, ctx, tcp, [0.5, 0.0, 0.0], [home], min_distance=0.01) is None
-    q = SolveTopDownIkDrake(plant, ctx, tcp, [0.5, 0.0, 0.05], [home], min_distance=0.01)
+    assert solve_top_down_ik_drake(plant, ctx, tcp, [0.5, 0.0, 0.0], [home]) is not None
+    assert solve_top_down_ik_drake(plant, ctx, tcp, [0.5, 0.0, 0.0], [home],
+                                   min_distance=0.01) is None
+    q = solve_top_down_ik_drake(plant, ctx, tcp, [0.5, 0.0, 0.05], [home], min_distance=0.01)
     assert q is not None
     plant.SetPositions(ctx, q)
     query = scene_graph.get_query_output_port().Eval(scene_graph.GetMyContextFromRoot(root))

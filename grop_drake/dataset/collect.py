@@ -4,10 +4,10 @@ A *task* is (environment, target y); a *trial* navigates to a label-grid cell x 
 and tries to unload at y. Every cell gets N trials; the success rate is the label heatmap.
 Randomness derives from ``seed`` and indices only:
 
-* environment ``e``: ``MakeEnvironment(scenario, EnvironmentSeed(seed, e))``;
-* target of task ``t``: ``SampleTargets(env, 1, TargetSeed(seed, e, t))[0]``;
-* trial ``k`` at cell ``(r, c)``: ``RunTrial(..., seed=(seed, e, t, r, c, k))``, i.e.
-  ``(*seed_key, r, c, k)`` with ``seed_key = TaskSeedKey(seed, e, t)``.
+* environment ``e``: ``make_environment(scenario, environment_seed(seed, e))``;
+* target of task ``t``: ``sample_targets(env, 1, target_seed(seed, e, t))[0]``;
+* trial ``k`` at cell ``(r, c)``: ``run_trial(..., seed=(seed, e, t, r, c, k))``, i.e.
+  ``(*seed_key, r, c, k)`` with ``seed_key = task_seed_key(seed, e, t)``.
 
 So results never depend on which worker ran what, and any subset (a resumed run) is
 reproducible. The work unit is one task (render IM^y + rows x cols x N trials), or a block of
@@ -38,14 +38,13 @@ from grop_drake.dataset import store
 from grop_drake.image_geometry import LabelGrid, geometry_from_scenario
 from grop_drake.navigation import NavigationError
 from grop_drake.parallel import (
-    CachedRenderer,
-    CachedTrialWorld,
-    EnvironmentJson,
-    MapGrouped,
+    cached_renderer,
+    cached_trial_world,
+    map_grouped,
 )
-from grop_drake.scenario import DumpScenario, LabelGridParams, Scenario
-from grop_drake.scene import Environment, MakeEnvironment, SampleTargets
-from grop_drake.trial import FacingHeading, FailureReason, RunTrial, TrialWorld
+from grop_drake.scenario import LabelGridParams, Scenario, dump_scenario
+from grop_drake.scene import Environment, make_environment, sample_targets
+from grop_drake.trial import FailureReason, TrialWorld, facing_heading, run_trial
 
 # Domain tags keep the environment and target seed streams apart (SeedSequence ignores
 # trailing zero words, so (seed, e) alone would equal (seed, e, 0)).
@@ -97,35 +96,35 @@ class CollectParams:
                 "seed": int(self.seed)}
 
 
-def EnvironmentSeed(seed: int, env_index: int) -> int:
-    """The ``MakeEnvironment`` seed of environment ``env_index``."""
+def environment_seed(seed: int, env_index: int) -> int:
+    """The ``make_environment`` seed of environment ``env_index``."""
     return int(np.random.SeedSequence((_ENV_TAG, int(seed), int(env_index)))
                .generate_state(1)[0])
 
 
-def TargetSeed(seed: int, env_index: int, task_index: int) -> int:
-    """The ``SampleTargets`` seed of task ``task_index`` of environment ``env_index``."""
+def target_seed(seed: int, env_index: int, task_index: int) -> int:
+    """The ``sample_targets`` seed of task ``task_index`` of environment ``env_index``."""
     return int(np.random.SeedSequence((_TARGET_TAG, int(seed), int(env_index), int(task_index)))
                .generate_state(1)[0])
 
 
-def TaskSeedKey(seed: int, env_index: int, task_index: int) -> tuple[int, int, int]:
+def task_seed_key(seed: int, env_index: int, task_index: int) -> tuple[int, int, int]:
     """The prefix of the trial seeds of a task: trial seeds are ``(*key, r, c, k)``."""
     return int(seed), int(env_index), int(task_index)
 
 
-def DatasetEnvironment(scenario: Scenario, seed: int, env_index: int) -> Environment:
+def dataset_environment(scenario: Scenario, seed: int, env_index: int) -> Environment:
     """Environment ``env_index`` of the dataset with root ``seed``."""
-    return MakeEnvironment(scenario, EnvironmentSeed(seed, env_index))
+    return make_environment(scenario, environment_seed(seed, env_index))
 
 
-def DatasetTarget(environment: Environment, seed: int, env_index: int,
+def dataset_target(environment: Environment, seed: int, env_index: int,
                   task_index: int) -> np.ndarray:
     """Target y (3,) of task ``task_index`` in ``environment`` (= environment ``env_index``)."""
-    return SampleTargets(environment, 1, TargetSeed(seed, env_index, task_index))[0]
+    return sample_targets(environment, 1, target_seed(seed, env_index, task_index))[0]
 
 
-def ScenarioLabelGrid(scenario: Scenario, grid: tuple[int, int] | None = None) -> LabelGrid:
+def scenario_label_grid(scenario: Scenario, grid: tuple[int, int] | None = None) -> LabelGrid:
     """The scenario's label grid, optionally with (cols, rows) replaced (same pitches)."""
     g = scenario.label_grid
     cols, rows = (g.cols, g.rows) if grid is None else grid
@@ -168,7 +167,7 @@ class TrialHeatmap:
                           for f in dataclasses.fields(TrialHeatmap)})
 
 
-def ComputeHeatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, trials: int,
+def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, trials: int,
                    seed_key: Sequence[int], rows: Iterable[int] | None = None) -> TrialHeatmap:
     """Runs ``trials`` trials at every cell (or at the given grid rows only).
 
@@ -181,7 +180,7 @@ def ComputeHeatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, trial
         target: Target y, (3,).
         grid: The label grid (any resolution or extent).
         trials: N >= 1.
-        seed_key: Prefix of every trial seed (e.g. ``TaskSeedKey(seed, env, task)``).
+        seed_key: Prefix of every trial seed (e.g. ``task_seed_key(seed, env, task)``).
         rows: Grid rows to compute (a block, for parallel ground truth); default all.
 
     Returns:
@@ -201,11 +200,11 @@ def ComputeHeatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, trial
     for i, r in enumerate(rows):
         for c in range(n_cols):
             xy = cells[i, c]
-            goal = np.array([xy[0], xy[1], FacingHeading(xy, target)])
+            goal = np.array([xy[0], xy[1], facing_heading(xy, target)])
             theta[i, c] = goal[2]
             for k in range(trials):
                 try:
-                    outcome = RunTrial(world, target, goal, (*key, r, c, k))
+                    outcome = run_trial(world, target, goal, (*key, r, c, k))
                 except NavigationError:  # Goal off the map: not navigable.
                     success[i, c, k] = False
                     reason[i, c, k] = FailureReason.NAVIGATION_BLOCKED
@@ -225,8 +224,8 @@ class WorkUnit:
     """Plain-data description of one unit of work (crosses process boundaries).
 
     Attributes:
-        scenario_yaml: ``DumpScenario(scenario)``.
-        environment_json: ``EnvironmentJson(environment)``.
+        scenario_yaml: ``dump_scenario(scenario)``.
+        environment_json: ``environment.to_json()``.
         target: Target y.
         grid: (rows, cols, pitch_along, pitch_across).
         trials: N.
@@ -260,39 +259,39 @@ class UnitResult:
     cpu_seconds: float
 
 
-def RunUnit(unit: WorkUnit) -> UnitResult:
+def run_unit(unit: WorkUnit) -> UnitResult:
     """Worker entry point: runs a WorkUnit on this process's cached world."""
     start, cpu = time.perf_counter(), time.process_time()
-    world = CachedTrialWorld(unit.scenario_yaml, unit.environment_json)
+    world = cached_trial_world(unit.scenario_yaml, unit.environment_json)
     image = None
     if unit.render:
-        image = CachedRenderer(unit.scenario_yaml, unit.environment_json).Render(
+        image = cached_renderer(unit.scenario_yaml, unit.environment_json).render(
             np.asarray(unit.target))
-    heatmap = ComputeHeatmap(world, np.asarray(unit.target), LabelGrid(*unit.grid),
+    heatmap = compute_heatmap(world, np.asarray(unit.target), LabelGrid(*unit.grid),
                              unit.trials, unit.seed_key, unit.rows)
-    return UnitResult(heatmap, image, os.getpid(), _PeakRssMib(), time.perf_counter() - start,
+    return UnitResult(heatmap, image, os.getpid(), _peak_rss_mib(), time.perf_counter() - start,
                       time.process_time() - cpu)
 
 
-def _PeakRssMib() -> float:
+def _peak_rss_mib() -> float:
     # ru_maxrss is in KiB on Linux.
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def _GridTuple(grid: LabelGrid) -> tuple[int, int, float, float]:
+def _grid_tuple(grid: LabelGrid) -> tuple[int, int, float, float]:
     return (grid.rows, grid.cols, grid.pitch_along, grid.pitch_across)
 
 
-def GroundTruthHeatmap(scenario: Scenario, environment: Environment, target: np.ndarray,
+def ground_truth_heatmap(scenario: Scenario, environment: Environment, target: np.ndarray,
                        trials: int, grid: LabelGrid | LabelGridParams | None = None,
                        seed: int | Sequence[int] = 0, *,
                        executor: futures.Executor | None = None, lanes: int = 1) -> TrialHeatmap:
     """Dense ground truth: ``trials`` trials at every cell of any grid around ``target``.
 
     Uses the same trial machinery as dataset collection. Passing a dataset task's
-    ``TaskSeedKey(seed, env, task)`` as ``seed`` reproduces (and with more trials extends)
+    ``task_seed_key(seed, env, task)`` as ``seed`` reproduces (and with more trials extends)
     that task's label; for ground truth independent of the training labels use another key,
-    e.g. ``(*TaskSeedKey(seed, env, task), 1)``.
+    e.g. ``(*task_seed_key(seed, env, task), 1)``.
 
     Args:
         scenario: The scenario.
@@ -309,7 +308,7 @@ def GroundTruthHeatmap(scenario: Scenario, environment: Environment, target: np.
         The TrialHeatmap.
     """
     if grid is None:
-        grid = ScenarioLabelGrid(scenario)
+        grid = scenario_label_grid(scenario)
     elif isinstance(grid, LabelGridParams):
         grid = LabelGrid(grid.rows, grid.cols, grid.pitch_along, grid.pitch_across)
     if grid.rows < 1 or grid.cols < 1:
@@ -318,14 +317,14 @@ def GroundTruthHeatmap(scenario: Scenario, environment: Environment, target: np.
     if target.shape == (2,):
         target = np.append(target, environment.table.top_z)
     key = (int(seed),) if isinstance(seed, int | np.integer) else tuple(int(v) for v in seed)
-    scenario_yaml, env_json = DumpScenario(scenario), EnvironmentJson(environment)
+    scenario_yaml, env_json = dump_scenario(scenario), environment.to_json()
     if executor is None:
-        return ComputeHeatmap(CachedTrialWorld(scenario_yaml, env_json), target, grid, trials,
+        return compute_heatmap(cached_trial_world(scenario_yaml, env_json), target, grid, trials,
                               key)
-    units = [WorkUnit(scenario_yaml, env_json, tuple(map(float, target)), _GridTuple(grid),
+    units = [WorkUnit(scenario_yaml, env_json, tuple(map(float, target)), _grid_tuple(grid),
                       int(trials), key, rows=(r,)) for r in range(grid.rows)]
     parts: list[TrialHeatmap | None] = [None] * len(units)
-    for index, result in MapGrouped(executor, RunUnit, units, lanes=lanes):
+    for index, result in map_grouped(executor, run_unit, units, lanes=lanes):
         parts[index] = result.heatmap
     return TrialHeatmap.concat(parts)
 
@@ -399,15 +398,15 @@ class CollectionPlan:
 
     @property
     def pending_trials(self) -> int:
-        return sum(_UnitTrials(u) for u in self.pending)
+        return sum(_unit_trials(u) for u in self.pending)
 
 
-def _UnitTrials(unit: WorkUnit) -> int:
+def _unit_trials(unit: WorkUnit) -> int:
     rows = unit.grid[0] if unit.rows is None else len(unit.rows)
     return rows * unit.grid[1] * unit.trials
 
 
-def CodeVersion() -> str:
+def code_version() -> str:
     """``grop_drake.__version__`` plus ``git describe`` when available (never fails)."""
     version = grop_drake.__version__
     try:
@@ -421,7 +420,7 @@ def CodeVersion() -> str:
     return version
 
 
-def DrakeVersion() -> str:
+def drake_version() -> str:
     import pydrake
 
     version = getattr(pydrake, "__version__", None)
@@ -433,26 +432,26 @@ def DrakeVersion() -> str:
         return "unknown"
 
 
-def _TaskUnits(scenario: Scenario, params: CollectParams) -> list[WorkUnit]:
-    scenario_yaml = DumpScenario(scenario)
-    grid = _GridTuple(ScenarioLabelGrid(scenario, params.grid))
+def _task_units(scenario: Scenario, params: CollectParams) -> list[WorkUnit]:
+    scenario_yaml = dump_scenario(scenario)
+    grid = _grid_tuple(scenario_label_grid(scenario, params.grid))
     units = []
     for e in range(params.num_envs):
-        env = DatasetEnvironment(scenario, params.seed, e)
-        env_json = EnvironmentJson(env)
+        env = dataset_environment(scenario, params.seed, e)
+        env_json = env.to_json()
         for t in range(params.tasks_per_env):
-            target = DatasetTarget(env, params.seed, e, t)
+            target = dataset_target(env, params.seed, e, t)
             units.append(WorkUnit(scenario_yaml, env_json, tuple(map(float, target)), grid,
-                                  params.trials, TaskSeedKey(params.seed, e, t), render=True,
+                                  params.trials, task_seed_key(params.seed, e, t), render=True,
                                   env_index=e, task_index=t))
     return units
 
 
-def _IsOurTemp(name: str) -> bool:
+def _is_our_temp(name: str) -> bool:
     return name.startswith(".") and name.endswith(".tmp")
 
 
-def PrepareCollection(out_dir: str | Path, scenario: Scenario,
+def prepare_collection(out_dir: str | Path, scenario: Scenario,
                       params: CollectParams) -> CollectionPlan:
     """Checks the output directory and lists the tasks still to compute.
 
@@ -468,47 +467,47 @@ def PrepareCollection(out_dir: str | Path, scenario: Scenario,
     """
     params.validate()
     out_dir = Path(out_dir)
-    scenario_yaml = DumpScenario(scenario)
+    scenario_yaml = dump_scenario(scenario)
     wanted = params.to_manifest()
     notes: list[str] = []
     if out_dir.exists() and not out_dir.is_dir():
         raise store.DatasetError(f"{out_dir} exists and is not a directory")
     manifest_path = out_dir / store.MANIFEST
     if manifest_path.exists():
-        manifest = store.ReadManifest(out_dir)
+        manifest = store.read_manifest(out_dir)
         if manifest["params"] != wanted:
             diff = {k: (manifest["params"].get(k), wanted[k]) for k in wanted
                     if manifest["params"].get(k) != wanted[k]}
             raise store.DatasetError(
                 f"{out_dir} holds a dataset with other params (existing vs this run: {diff}); "
                 f"refusing to mix them: choose another --out (nothing was changed)")
-        if manifest["scenario_sha256"] != store.Sha256(scenario_yaml.encode()):
+        if manifest["scenario_sha256"] != store.sha256_hex(scenario_yaml.encode()):
             raise store.DatasetError(
                 f"{out_dir} holds a dataset of another scenario (sha256 "
                 f"{manifest['scenario_sha256'][:12]}...); refusing to mix them: choose another "
                 f"--out (nothing was changed)")
-        if manifest.get("drake_version") != DrakeVersion():
+        if manifest.get("drake_version") != drake_version():
             notes.append(f"note: dataset started with Drake {manifest.get('drake_version')}, "
-                         f"this is {DrakeVersion()}")
+                         f"this is {drake_version()}")
         good = []
         for entry in manifest["shards"]:
-            problem = store.VerifyShard(out_dir, entry)
+            problem = store.verify_shard(out_dir, entry)
             if problem is None:
                 good.append(entry)
             else:
                 notes.append(f"redo: {problem}")
         for name in sorted(os.listdir(out_dir)):
-            if _IsOurTemp(name):
+            if _is_our_temp(name):
                 # Left by a killed run (single writer per directory is assumed).
                 with contextlib.suppress(OSError):
                     os.unlink(out_dir / name)
                 notes.append(f"removed stale temporary file {name}")
         if len(good) != len(manifest["shards"]):
             manifest["shards"] = good
-            store.WriteManifest(out_dir, manifest)
+            store.write_manifest(out_dir, manifest)
     else:
         if out_dir.is_dir():
-            others = [n for n in os.listdir(out_dir) if not _IsOurTemp(n)]
+            others = [n for n in os.listdir(out_dir) if not _is_our_temp(n)]
             if others:
                 raise store.DatasetError(
                     f"{out_dir} is not empty and has no {store.MANIFEST} (found "
@@ -516,16 +515,16 @@ def PrepareCollection(out_dir: str | Path, scenario: Scenario,
                     f"or new --out")
         out_dir.mkdir(parents=True, exist_ok=True)
         created = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
-        manifest = store.NewManifest(wanted, scenario_yaml, code_version=CodeVersion(),
-                                     drake_version=DrakeVersion(), created=created)
-        store.WriteManifest(out_dir, manifest)
+        manifest = store.new_manifest(wanted, scenario_yaml, code_version=code_version(),
+                                     drake_version=drake_version(), created=created)
+        store.write_manifest(out_dir, manifest)
     done = {(e["env_index"], e["task_index"]) for e in manifest["shards"]}
-    pending = [u for u in _TaskUnits(scenario, params)
+    pending = [u for u in _task_units(scenario, params)
                if (u.env_index, u.task_index) not in done]
     return CollectionPlan(out_dir, manifest, pending, notes)
 
 
-def _ShardArrays(unit: WorkUnit, result: UnitResult, image_geometry) -> dict:
+def _shard_arrays(unit: WorkUnit, result: UnitResult, image_geometry) -> dict:
     h = result.heatmap
     grid = LabelGrid(*unit.grid)
     return {
@@ -539,14 +538,14 @@ def _ShardArrays(unit: WorkUnit, result: UnitResult, image_geometry) -> dict:
     }
 
 
-def RunCollection(plan: CollectionPlan, scenario: Scenario,
+def run_collection(plan: CollectionPlan, scenario: Scenario,
                   executor: futures.Executor | None = None, *, lanes: int = 1,
                   progress: bool = False,
                   log: Callable[[str], None] | None = None) -> CollectSummary:
     """Computes the plan's pending tasks and writes their shards (parent process only).
 
     Args:
-        plan: From :func:`PrepareCollection`.
+        plan: From :func:`prepare_collection`.
         scenario: The scenario the plan was made for.
         executor: Runs the work units (None: in this process).
         lanes: Units in flight; use the executor's worker count.
@@ -577,7 +576,7 @@ def RunCollection(plan: CollectionPlan, scenario: Scenario,
             from grop_drake.parallel import SerialExecutor
 
             executor = SerialExecutor()
-        results = MapGrouped(executor, RunUnit, units, lanes=lanes)
+        results = map_grouped(executor, run_unit, units, lanes=lanes)
         while True:
             try:
                 item = next(results, None)
@@ -591,9 +590,9 @@ def RunCollection(plan: CollectionPlan, scenario: Scenario,
             index, result = item
             unit = units[index]
             try:
-                entry = store.WriteShard(plan.out_dir,
-                                         _ShardArrays(unit, result, image_geometry))
-                store.WriteManifest(plan.out_dir,
+                entry = store.write_shard(plan.out_dir,
+                                         _shard_arrays(unit, result, image_geometry))
+                store.write_manifest(plan.out_dir,
                                     {**manifest, "shards": [*manifest["shards"], entry]})
             except OSError as e:
                 # The shard may be on disk but not in the manifest: a rerun recomputes it.
@@ -602,7 +601,7 @@ def RunCollection(plan: CollectionPlan, scenario: Scenario,
                     f"shards listed in its manifest are intact: free space and rerun the same "
                     f"command to resume") from e
             manifest["shards"].append(entry)
-            n = _UnitTrials(unit)
+            n = _unit_trials(unit)
             computed_trials += n
             successes += int(result.heatmap.successes.sum())
             rss[result.pid] = max(rss.get(result.pid, 0.0), result.peak_rss_mib)
@@ -616,7 +615,7 @@ def _Summarize(plan: CollectionPlan, computed_tasks: int, computed_trials: int, 
                rss: dict[int, float]) -> CollectSummary:
     labels, counts, trials = [], Counter(), 0
     for entry in plan.manifest["shards"]:
-        arrays = store.ReadShard(plan.out_dir / entry["file"])
+        arrays = store.read_shard(plan.out_dir / entry["file"])
         labels.append(arrays["label"].ravel())
         counts.update(arrays["trial_reason"].ravel().tolist())
         trials += arrays["trial_reason"].size
@@ -629,10 +628,10 @@ def _Summarize(plan: CollectionPlan, computed_tasks: int, computed_trials: int, 
         failure_reasons=reasons, peak_worker_rss_mib=rss, out_dir=str(plan.out_dir))
 
 
-def CollectDataset(out_dir: str | Path, scenario: Scenario, params: CollectParams,
+def collect_dataset(out_dir: str | Path, scenario: Scenario, params: CollectParams,
                    executor: futures.Executor | None = None, *, lanes: int = 1,
                    progress: bool = False,
                    log: Callable[[str], None] | None = None) -> CollectSummary:
-    """Collects (or resumes) a dataset: :func:`PrepareCollection` then :func:`RunCollection`."""
-    plan = PrepareCollection(out_dir, scenario, params)
-    return RunCollection(plan, scenario, executor, lanes=lanes, progress=progress, log=log)
+    """Collects (or resumes) a dataset: :func:`prepare_collection` then :func:`run_collection`."""
+    plan = prepare_collection(out_dir, scenario, params)
+    return run_collection(plan, scenario, executor, lanes=lanes, progress=progress, log=log)

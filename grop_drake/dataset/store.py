@@ -57,16 +57,16 @@ class DatasetError(ValueError):
     """A dataset that cannot be read, written or extended; the message names the file."""
 
 
-def ShardName(env_index: int, task_index: int) -> str:
+def shard_name(env_index: int, task_index: int) -> str:
     """The file name of a task's shard."""
     return f"task_{int(env_index):03d}_{int(task_index):03d}.npz"
 
 
-def Sha256(data: bytes) -> str:
+def sha256_hex(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 
 
-def _CheckShard(arrays: Mapping[str, np.ndarray], where: str) -> None:
+def _check_shard(arrays: Mapping[str, np.ndarray], where: str) -> None:
     """Raises DatasetError unless ``arrays`` has exactly the shard keys, dtypes and shapes."""
     keys = list(arrays)
     if set(keys) != set(SHARD_KEYS):
@@ -94,7 +94,7 @@ def _CheckShard(arrays: Mapping[str, np.ndarray], where: str) -> None:
         raise DatasetError(f"{where}: image must be (H, W, 3), got {arrays['image'].shape}")
 
 
-def EncodeShard(arrays: Mapping[str, np.ndarray]) -> bytes:
+def encode_shard(arrays: Mapping[str, np.ndarray]) -> bytes:
     """The ``.npz`` bytes of a shard (keys in :data:`SHARD_KEYS` order; deterministic).
 
     Values are converted to the shard dtypes first (e.g. a Python int to an int64 scalar).
@@ -112,13 +112,13 @@ def EncodeShard(arrays: Mapping[str, np.ndarray]) -> bytes:
     extra = set(arrays) - set(SHARD_KEYS)
     if extra:
         raise DatasetError(f"shard arrays: unexpected keys {sorted(extra)}")
-    _CheckShard(out, "shard arrays")
+    _check_shard(out, "shard arrays")
     buffer = io.BytesIO()
     np.savez(buffer, allow_pickle=False, **out)
     return buffer.getvalue()
 
 
-def WriteAtomic(path: str | Path, data: bytes) -> None:
+def write_atomic(path: str | Path, data: bytes) -> None:
     """Writes ``data`` to ``path`` through a temporary file in the same directory.
 
     Raises:
@@ -141,17 +141,17 @@ def WriteAtomic(path: str | Path, data: bytes) -> None:
         raise
 
 
-def WriteShard(directory: str | Path, arrays: Mapping[str, np.ndarray]) -> dict:
+def write_shard(directory: str | Path, arrays: Mapping[str, np.ndarray]) -> dict:
     """Writes a task's shard atomically; returns its manifest entry."""
-    data = EncodeShard(arrays)
+    data = encode_shard(arrays)
     env_index, task_index = int(arrays["env_index"]), int(arrays["task_index"])
-    name = ShardName(env_index, task_index)
-    WriteAtomic(Path(directory) / name, data)
-    return {"file": name, "sha256": Sha256(data), "env_index": env_index,
+    name = shard_name(env_index, task_index)
+    write_atomic(Path(directory) / name, data)
+    return {"file": name, "sha256": sha256_hex(data), "env_index": env_index,
             "task_index": task_index, "bytes": len(data)}
 
 
-def ReadShard(path: str | Path) -> dict[str, np.ndarray]:
+def read_shard(path: str | Path) -> dict[str, np.ndarray]:
     """The arrays of one shard (checked for keys, dtypes and shapes).
 
     Raises:
@@ -165,27 +165,27 @@ def ReadShard(path: str | Path) -> dict[str, np.ndarray]:
         raise DatasetError(f"cannot read shard {path}: {e}") from e
     except Exception as e:  # zipfile.BadZipFile and friends on a truncated file.
         raise DatasetError(f"cannot read shard {path}: {type(e).__name__}: {e}") from e
-    _CheckShard(arrays, str(path))
+    _check_shard(arrays, str(path))
     return arrays
 
 
-def NewManifest(params: Mapping, scenario_yaml: str, *, code_version: str,
+def new_manifest(params: Mapping, scenario_yaml: str, *, code_version: str,
                 drake_version: str, created: str) -> dict:
     """A manifest with no shards yet."""
     return {"format": FORMAT, "shards": [], "params": dict(params),
-            "scenario_yaml": scenario_yaml, "scenario_sha256": Sha256(scenario_yaml.encode()),
+            "scenario_yaml": scenario_yaml, "scenario_sha256": sha256_hex(scenario_yaml.encode()),
             "code_version": code_version, "drake_version": drake_version, "created": created}
 
 
-def WriteManifest(directory: str | Path, manifest: Mapping) -> None:
+def write_manifest(directory: str | Path, manifest: Mapping) -> None:
     """Writes ``manifest.json`` atomically, shards sorted by (env, task)."""
     manifest = dict(manifest)
     manifest["shards"] = sorted(manifest["shards"],
                                 key=lambda e: (e["env_index"], e["task_index"]))
-    WriteAtomic(Path(directory) / MANIFEST, (json.dumps(manifest, indent=1) + "\n").encode())
+    write_atomic(Path(directory) / MANIFEST, (json.dumps(manifest, indent=1) + "\n").encode())
 
 
-def ReadManifest(directory: str | Path) -> dict:
+def read_manifest(directory: str | Path) -> dict:
     """The parsed and structurally checked manifest of a dataset directory.
 
     Raises:
@@ -218,7 +218,7 @@ def ReadManifest(directory: str | Path) -> dict:
     need(isinstance(params["seed"], int) and params["seed"] >= 0, "params.seed must be >= 0")
     yaml_text = manifest.get("scenario_yaml")
     need(isinstance(yaml_text, str), "scenario_yaml missing")
-    need(manifest.get("scenario_sha256") == Sha256(yaml_text.encode()),
+    need(manifest.get("scenario_sha256") == sha256_hex(yaml_text.encode()),
          "scenario_sha256 does not match scenario_yaml")
     shards = manifest.get("shards")
     need(isinstance(shards, list), "shards must be a list")
@@ -229,13 +229,13 @@ def ReadManifest(directory: str | Path) -> dict:
         e, t = entry["env_index"], entry["task_index"]
         need(isinstance(e, int) and isinstance(t, int) and 0 <= e < params["num_envs"]
              and 0 <= t < params["tasks_per_env"], f"shard {entry['file']!r} index out of range")
-        need(entry["file"] == ShardName(e, t), f"shard {entry['file']!r} != {ShardName(e, t)}")
+        need(entry["file"] == shard_name(e, t), f"shard {entry['file']!r} != {shard_name(e, t)}")
         need((e, t) not in seen, f"shard {entry['file']!r} listed twice")
         seen.add((e, t))
     return manifest
 
 
-def VerifyShard(directory: str | Path, entry: Mapping) -> str | None:
+def verify_shard(directory: str | Path, entry: Mapping) -> str | None:
     """None if the shard file matches its manifest entry, else what is wrong."""
     path = Path(directory) / entry["file"]
     try:
@@ -246,7 +246,7 @@ def VerifyShard(directory: str | Path, entry: Mapping) -> str | None:
         return f"{path}: unreadable: {e}"
     if len(data) != entry["bytes"]:
         return f"{path}: {len(data)} bytes, manifest says {entry['bytes']} (truncated?)"
-    if Sha256(data) != entry["sha256"]:
+    if sha256_hex(data) != entry["sha256"]:
         return f"{path}: sha256 mismatch with the manifest (modified or corrupt)"
     return None
 
@@ -291,7 +291,7 @@ class Dataset:
         """The arrays of the i-th shard, checked against its manifest entry and the params."""
         entry = self.manifest["shards"][i]
         path = self.shard_paths[i]
-        arrays = ReadShard(path)
+        arrays = read_shard(path)
         p = self.params
         got = (int(arrays["env_index"]), int(arrays["task_index"]), int(arrays["trials"]),
                arrays["label"].shape)
@@ -308,7 +308,7 @@ class Dataset:
             yield self.task(i)
 
 
-def LoadDataset(directory: str | Path, *, verify: bool = True) -> Dataset:
+def load_dataset(directory: str | Path, *, verify: bool = True) -> Dataset:
     """Opens a dataset directory, checking the manifest and (by default) every shard's sha256.
 
     Raises:
@@ -316,10 +316,10 @@ def LoadDataset(directory: str | Path, *, verify: bool = True) -> Dataset:
         modified shard.
     """
     directory = Path(directory)
-    manifest = ReadManifest(directory)
+    manifest = read_manifest(directory)
     if verify:
         for entry in manifest["shards"]:
-            problem = VerifyShard(directory, entry)
+            problem = verify_shard(directory, entry)
             if problem is not None:
                 raise DatasetError(problem)
     manifest["shards"] = sorted(manifest["shards"],

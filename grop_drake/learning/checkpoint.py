@@ -13,8 +13,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import pickle
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -99,8 +97,9 @@ def load_checkpoint(path: str | Path) -> tuple[FeasibilityNet, dict[str, Any]]:
         raise CheckpointError(f"checkpoint not found: {path}")
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
-    except (RuntimeError, pickle.UnpicklingError, EOFError, zipfile.BadZipFile, OSError,
-            ValueError, KeyError, AttributeError) as e:
+    except Exception as e:  # noqa: BLE001 - any failure to unpickle a user file is "corrupt"
+        # The weights-only unpickler raises whatever the garbage provokes (IndexError,
+        # UnpicklingError, BadZipFile, ...); none of it is a bug here, all of it is a bad file.
         raise CheckpointError(f"cannot load checkpoint {path} (corrupt, truncated or not a "
                               f"weights-only file): {type(e).__name__}: {e}") from e
     if not isinstance(payload, dict):

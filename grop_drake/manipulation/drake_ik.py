@@ -1,6 +1,6 @@
 """Optimization-based top-down IK with Drake (the slow, trusted reference path).
 
-:func:`SolveTopDownIkDrake` works on any MultibodyPlant: the caller passes the TCP frame, which
+:func:`solve_top_down_ik_drake` works on any MultibodyPlant: the caller passes the TCP frame, which
 generalized positions belong to the arm (the rest, e.g. the mobile base's planar coordinates, are
 held at given values) and optional collision avoidance. The closed-form solver in
 :mod:`grop_drake.manipulation.ur5e_ik` is the fast path and is tested against this one.
@@ -32,7 +32,7 @@ def _free_mask(nq: int, arm_q_indices: Sequence[int] | np.ndarray | None) -> np.
     return mask
 
 
-def SolveTopDownIkDrake(
+def solve_top_down_ik_drake(
     plant: MultibodyPlant,
     plant_context: Context,
     tcp_frame: Frame,

@@ -141,7 +141,7 @@ class ArmMotionPlanner:
         return out
 
 
-def TimeArmPath(waypoints: list[np.ndarray], velocity_scale: float = 0.5,
+def MakeArmTrajectory(waypoints: list[np.ndarray], velocity_scale: float = 0.5,
                 start_time: float = 0.0) -> PiecewisePolynomial:
     """A piecewise-linear joint trajectory through the waypoints.
 

@@ -29,7 +29,7 @@ from grop_drake.planning.evaluators import FeasibilityEvaluator, UniformEvaluato
 from grop_drake.planning.grop import Grop
 from grop_drake.task_planning.planner import TaskPlanner
 
-__all__ = ["METHODS", "MakePlanner"]
+__all__ = ["METHODS", "make_planner"]
 
 PlannerFactory = Callable[..., Grop]
 
@@ -90,7 +90,7 @@ METHODS: dict[str, PlannerFactory] = {
 }
 
 
-def MakePlanner(method: str, evaluator: FeasibilityEvaluator | None = None,
+def make_planner(method: str, evaluator: FeasibilityEvaluator | None = None,
                 cost_model: CostModel | None = None, seed: int = 0,
                 task_planner: TaskPlanner | None = None,
                 image_geometry: TopDownImageGeometry | None = None, **overrides) -> Grop:

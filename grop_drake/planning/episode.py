@@ -1,12 +1,12 @@
 """Episode replays: Meshcat (static HTML) and a top-down matplotlib figure.
 
-* :func:`EpisodeTimeline`: the robot's motion over a whole executed plan (drive along each
+* :func:`episode_timeline`: the robot's motion over a whole executed plan (drive along each
   recorded base path, jump to the noisy landing, play the unload arm trajectory, hold during
   loads).
-* :func:`ReplayEpisode`: the station in Meshcat with the heatmaps drawn on the floor (one thin
+* :func:`replay_episode`: the station in Meshcat with the heatmaps drawn on the floor (one thin
   coloured box per label cell), targets (blue), goals (yellow), landings (green: unload
-  succeeded, purple: failed), the robot replayed; saved with ``SaveStaticHtml``.
-* :func:`SaveTopDownPng`: the occupancy map (tables, chairs), heatmaps overlaid, targets as
+  succeeded, purple: failed), the robot replayed; saved with ``save_static_html``.
+* :func:`save_top_down_png`: the occupancy map (tables, chairs), heatmaps overlaid, targets as
   blue stars, goals as crosses, green dots / purple circles for successful / failed unloads,
   the driven paths.
 """
@@ -22,10 +22,10 @@ from grop_drake.feasibility import Heatmap
 from grop_drake.image_geometry import LabelGrid
 from grop_drake.planning.execution import ExecutionResult
 from grop_drake.planning.grop import GropResult
-from grop_drake.replay import MarkPoint, PublishTimeline, RobotTimeline, SaveStaticHtml
+from grop_drake.replay import RobotTimeline, mark_point, publish_timeline, save_static_html
 from grop_drake.robot import Q_CARRY
 
-__all__ = ["DrawHeatmap", "EpisodeTimeline", "ReplayEpisode", "SaveTopDownPng",
+__all__ = ["draw_heatmap", "episode_timeline", "replay_episode", "save_top_down_png",
            "heatmap_rgba"]
 
 SUCCESS_RGBA = (0.1, 0.8, 0.1, 1.0)
@@ -42,7 +42,7 @@ def heatmap_rgba(value: float, alpha: float = 0.85) -> tuple[float, float, float
     return (red, 0.85 * green, 0.1, alpha)
 
 
-def EpisodeTimeline(execution: ExecutionResult, x_init: np.ndarray,
+def episode_timeline(execution: ExecutionResult, x_init: np.ndarray,
                     hold: float = 0.5) -> RobotTimeline:
     """The robot's motion during an executed plan (see the module docstring)."""
     timeline = RobotTimeline()
@@ -71,7 +71,7 @@ def _cell_values(heatmap: Heatmap, grid: LabelGrid) -> np.ndarray:
     return heatmap.fea_m(grid.cell_positions(heatmap.target))
 
 
-def DrawHeatmap(meshcat, path: str, heatmap: Heatmap, grid: LabelGrid, z: float = 0.004,
+def draw_heatmap(meshcat, path: str, heatmap: Heatmap, grid: LabelGrid, z: float = 0.004,
                 min_value: float = 0.0) -> int:
     """Draws h^y as thin coloured boxes, one per label cell, on the floor.
 
@@ -96,7 +96,7 @@ def DrawHeatmap(meshcat, path: str, heatmap: Heatmap, grid: LabelGrid, z: float 
     return count
 
 
-def ReplayEpisode(scenario, environment, execution: ExecutionResult,
+def replay_episode(scenario, environment, execution: ExecutionResult,
                   result: GropResult | None, meshcat, html_path: str | Path | None = None,
                   x_init: np.ndarray | None = None) -> Path | None:
     """Replays an executed plan in Meshcat (and saves it as static HTML when asked).
@@ -121,21 +121,21 @@ def ReplayEpisode(scenario, environment, execution: ExecutionResult,
     top = environment.table.top_z
     if result is not None:
         for name, h in result.heatmaps.items():
-            DrawHeatmap(meshcat, f"/grop/heatmaps/{name}", h, grid)
+            draw_heatmap(meshcat, f"/grop/heatmaps/{name}", h, grid)
     for a in execution.unloads:
-        MarkPoint(meshcat, f"/grop/targets/{a.target_name}",
+        mark_point(meshcat, f"/grop/targets/{a.target_name}",
                   [a.target[0], a.target[1], top + 0.02], rgba=TARGET_RGBA)
         if a.goal is not None:
-            MarkPoint(meshcat, f"/grop/goals/{a.target_name}", a.goal[:2], rgba=GOAL_RGBA,
+            mark_point(meshcat, f"/grop/goals/{a.target_name}", a.goal[:2], rgba=GOAL_RGBA,
                       radius=0.03)
-            MarkPoint(meshcat, f"/grop/landed/{a.target_name}", a.landed[:2],
+            mark_point(meshcat, f"/grop/landed/{a.target_name}", a.landed[:2],
                       rgba=SUCCESS_RGBA if a.success else FAILURE_RGBA, radius=0.05)
     start = np.asarray(scenario.robot_start if x_init is None else x_init, dtype=float)
-    PublishTimeline(diagram, plant, robot, EpisodeTimeline(execution, start), meshcat)
-    return SaveStaticHtml(meshcat, html_path) if html_path is not None else None
+    publish_timeline(diagram, plant, robot, episode_timeline(execution, start), meshcat)
+    return save_static_html(meshcat, html_path) if html_path is not None else None
 
 
-def DrawScene(ax, environment, occupancy=None) -> None:
+def draw_scene(ax, environment, occupancy=None) -> None:
     """Draws the occupancy map (if given), the banquet table and the chairs on a matplotlib
     axis in world coordinates (shared by the episode figure and Fig. 4)."""
     from matplotlib.patches import Rectangle
@@ -158,7 +158,7 @@ def DrawScene(ax, environment, occupancy=None) -> None:
         ax.add_patch(patch)
 
 
-def DrawUnloads(ax, execution: ExecutionResult) -> None:
+def draw_unloads(ax, execution: ExecutionResult) -> None:
     """Marks each unload's goal (black x) and landing: a green dot for a successful unload,
     a purple circle for a failed one (the paper's Fig. 4 convention)."""
     for a in execution.unloads:
@@ -172,7 +172,7 @@ def DrawUnloads(ax, execution: ExecutionResult) -> None:
                     zorder=7)
 
 
-def SaveTopDownPng(path: str | Path, environment, execution: ExecutionResult,
+def save_top_down_png(path: str | Path, environment, execution: ExecutionResult,
                    result: GropResult | None, grid: LabelGrid, occupancy=None,
                    title: str | None = None,
                    targets: Mapping[str, np.ndarray] | None = None) -> Path:
@@ -193,7 +193,7 @@ def SaveTopDownPng(path: str | Path, environment, execution: ExecutionResult,
 
     fig = Figure(figsize=(10, 6.5), dpi=110)
     ax = fig.add_subplot()
-    DrawScene(ax, environment, occupancy)
+    draw_scene(ax, environment, occupancy)
     table = environment.table
     if result is not None:
         for name, h in result.heatmaps.items():
@@ -221,7 +221,7 @@ def SaveTopDownPng(path: str | Path, environment, execution: ExecutionResult,
         ax.plot(t[0], t[1], "*", color="blue", ms=14, zorder=6)
         ax.annotate(name, (t[0], t[1]), textcoords="offset points", xytext=(6, 6),
                     color="blue", fontsize=9, zorder=6)
-    DrawUnloads(ax, execution)
+    draw_unloads(ax, execution)
     if execution.actions:
         s = execution.actions[0].start
         ax.plot(s[0], s[1], "o", color="royalblue", ms=7, zorder=6)

@@ -3,7 +3,7 @@
 * :class:`FcnEvaluator`: renders IM^y with :class:`~grop_drake.camera.TopDownRenderer` and
   runs the trained FCN (Eq. 3); the dense heatmap is cached per target.
 * :class:`GroundTruthEvaluator`: Monte-Carlo success rates of ``trials`` trials per label-grid
-  cell (:func:`grop_drake.dataset.collect.ComputeHeatmap`), for oracle experiments.
+  cell (:func:`grop_drake.dataset.collect.compute_heatmap`), for oracle experiments.
 * :class:`UniformEvaluator`: one value everywhere ("all actions share the same feasibility",
   the Satisficing / PETLON baselines).
 * :class:`FixedEvaluator`: heatmaps computed elsewhere (e.g. arriving on a Drake input port).
@@ -178,7 +178,7 @@ class FcnEvaluator(_Cached):
     def image(self, target: np.ndarray) -> np.ndarray:
         """IM^y, the rendered top-down image above ``target``."""
         start = time.perf_counter()
-        image = self.renderer.Render(np.asarray(target, dtype=float))
+        image = self.renderer.render(np.asarray(target, dtype=float))
         self.render_seconds += time.perf_counter() - start
         return image
 
@@ -215,10 +215,10 @@ class GroundTruthEvaluator(_Cached):
         return f"GroundTruthEvaluator(trials={self.trials}, seed={self.seed})"
 
     def _compute(self, target: np.ndarray) -> Heatmap:
-        from grop_drake.dataset.collect import ComputeHeatmap
+        from grop_drake.dataset.collect import compute_heatmap
 
         t = target if target.shape == (3,) else np.append(target[:2],
                                                            self.world.environment.table.top_z)
-        result = ComputeHeatmap(self.world, t, self.grid, self.trials,
+        result = compute_heatmap(self.world, t, self.grid, self.trials,
                                 (self.seed, *target_key(t)))
         return Heatmap.from_label_grid(result.label, self.grid, self.image_geometry, t)

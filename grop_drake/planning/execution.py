@@ -5,7 +5,7 @@ For each action pair, in order:
 * **Load** (at the loading table): the robot drives from its current pose to the loading
   pose and lands there exactly; the load itself is assumed to succeed (the paper evaluates
   unloading only; the loading table's arm is not simulated). It takes the plan's load cost.
-* **Unload**: :func:`~grop_drake.trial.RunTrial` from the current pose (``start`` = the
+* **Unload**: :func:`~grop_drake.trial.run_trial` from the current pose (``start`` = the
   previous landing) to the planned goal x' with the scenario's Gaussian landing noise, then
   IK + collision-free arm motion. The seat is set iff the trial succeeds (object released
   within ``unload_tolerance`` of the target). A failed unload leaves the object unplaced and
@@ -27,9 +27,9 @@ import numpy as np
 from grop_drake.navigation import NavigationError
 from grop_drake.planning.grop import GropResult, ScoredPlan, TaskMotionPlan
 from grop_drake.task_planning.planner import ActionPair, Load
-from grop_drake.trial import FailureReason, RunTrial, TrialWorld
+from grop_drake.trial import FailureReason, TrialWorld, run_trial
 
-__all__ = ["ExecutePlan", "ExecutedAction", "ExecutionResult"]
+__all__ = ["execute_plan", "ExecutedAction", "ExecutionResult"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,7 +164,7 @@ def _scored(plan: TaskMotionPlan | GropResult | ScoredPlan) -> tuple[ScoredPlan,
                     f"{type(plan).__name__}")
 
 
-def ExecutePlan(world: TrialWorld, plan: TaskMotionPlan | GropResult | ScoredPlan, seed: int,
+def execute_plan(world: TrialWorld, plan: TaskMotionPlan | GropResult | ScoredPlan, seed: int,
                 *, x_init: np.ndarray | None = None, record_paths: bool = True,
                 method: str | None = None) -> ExecutionResult:
     """Runs every action pair of ``plan`` (see the module docstring).
@@ -172,7 +172,7 @@ def ExecutePlan(world: TrialWorld, plan: TaskMotionPlan | GropResult | ScoredPla
     Args:
         world: The environment's trial world (the true world the plan is executed in).
         plan: A planning result (its p*), a task-motion plan or a scored plan.
-        seed: Execution seed; pair ``i`` runs ``RunTrial(..., seed=(seed, i))``.
+        seed: Execution seed; pair ``i`` runs ``run_trial(..., seed=(seed, i))``.
         x_init: The robot's initial pose (default ``world.start``).
         record_paths: Record the driven base paths (for replays).
         method: Name to report (default: the result's method).
@@ -212,7 +212,7 @@ def ExecutePlan(world: TrialWorld, plan: TaskMotionPlan | GropResult | ScoredPla
                                           nav_distance=0.0, arm_duration=0.0))
             continue
         try:
-            out = RunTrial(world, ps.target, ps.goal, (int(seed), i), start=start,
+            out = run_trial(world, ps.target, ps.goal, (int(seed), i), start=start,
                            record_path=record_paths)
         except NavigationError:
             actions.append(ExecutedAction(**common, target_name=name_t, target=ps.target,

@@ -11,7 +11,7 @@ Line by line (``Grop.plan``)::
     10      tmp_f += Fea^t (Eq. 4)              fea_t(h, region(l'), n_samples, rng)
     11      x' <- Smp(l', h); X^seq += x'       smp(h, region(l'), 1, rng)  (or random)
     12      tmp_c += Cst(a^n) + Cst(a^m)        CostModel: geodesic(x_prev, x')/v + arm time
-    14-17 p^m <- Plnr^m(x_i, x_{i+1})          MotionPlan(): for p* only (see below)
+    14-17 p^m <- Plnr^m(x_i, x_{i+1})          plan_motions(): for p* only (see below)
     19-20 F, C, U                               score_plan(...)
     22    p* <- argmax U                        rank_plans(...)
 
@@ -31,7 +31,7 @@ Design decisions (also in BUILD-notes.md):
   goal samples, six nominal unload motions and a few distance fields.
 * Lines 14-17 (motion plans) do not change U (the navigation cost is the geodesic length the
   path planner realises), so base paths and arm trajectories are planned for p* only;
-  :func:`MotionPlan` computes them for any other scored plan on demand.
+  :func:`plan_motions` computes them for any other scored plan on demand.
 * Everything random comes from ``seed`` and ids: Fea^t's samples and the goal of
   ``near(t, side)`` use ``SeedSequence((seed, tag, *target_key(t), crc32(side)))``.
 * Baselines (:mod:`grop_drake.planning.baselines`) are this class with other flags:
@@ -65,7 +65,7 @@ from grop_drake.task_planning.planner import (
     TaskPlanner,
     Unload,
 )
-from grop_drake.trial import FacingHeading, TrialOutcome
+from grop_drake.trial import TrialOutcome, facing_heading
 
 __all__ = [
     "FEASIBILITY_COMBINATIONS",
@@ -74,7 +74,7 @@ __all__ = [
     "TIE_BREAKS",
     "Grop",
     "GropResult",
-    "MotionPlan",
+    "plan_motions",
     "PairScore",
     "PlanScore",
     "ScoredPlan",
@@ -438,7 +438,7 @@ class Grop:
         order = rank_plans(totals, self.objective, self.tie_break, self.seed)  # line 22
         ranked = tuple(scored[i] for i in order)
         t_score = time.perf_counter()
-        best = MotionPlan(geometry, ranked[0], self.nominal_unloads(geometry))  # 14-17 for p*
+        best = plan_motions(geometry, ranked[0], self.nominal_unloads(geometry))  # 14-17 for p*
         t_end = time.perf_counter()
         feasibility = float(getattr(self.evaluator, "seconds", 0.0)) - feas0
         total = t_end - t0
@@ -452,7 +452,7 @@ class Grop:
                           MappingProxyType(dict(session.goals)), MappingProxyType(timings))
 
 
-def MotionPlan(geometry: LocationGeometry, scored: ScoredPlan,
+def plan_motions(geometry: LocationGeometry, scored: ScoredPlan,
                nominal: NominalUnloads | None = None) -> TaskMotionPlan:
     """Algorithm 1, lines 14-17: base paths between consecutive goals, arm motion per unload.
 
@@ -546,7 +546,7 @@ class _Session:
         rng = self._rng(_GOAL_TAG, target, side)
         if grop.goal_selection == "heatmap":  # line 11: x' = Smp(l', h)
             xy = smp(h, region.xy, 1, rng)[0]
-            goal = np.array([xy[0], xy[1], FacingHeading(xy, target)])
+            goal = np.array([xy[0], xy[1], facing_heading(xy, target)])
         else:
             goal = _random_close_goal(geometry, location, grop.reach_radius, rng)
         self.goals[key] = goal

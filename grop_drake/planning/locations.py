@@ -9,7 +9,7 @@ candidate base poses:
   of that side (``Scenario.loading_poses``);
 * ``near(t, side)`` -> :meth:`LocationGeometry.banquet_side_region`: the label-grid cells around
   target ``t`` on that side of the banquet table (south: world y below the table's centre
-  line) whose pose, facing ``t`` (:func:`~grop_drake.trial.FacingHeading`), is obstacle-free
+  line) whose pose, facing ``t`` (:func:`~grop_drake.trial.facing_heading`), is obstacle-free
   for the exact base footprint with the arm in its carry pose — the paper's "a location is a
   set of obstacle-free 2D poses". The baselines' random goals pass the same check, so every
   method samples from the same set.
@@ -28,7 +28,7 @@ import numpy as np
 from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry, geometry_from_scenario
 from grop_drake.navigation import Navigator
 from grop_drake.task_planning.planner import Location, geometry_function_name
-from grop_drake.trial import FacingHeading, TrialWorld
+from grop_drake.trial import TrialWorld, facing_heading
 
 __all__ = ["DEFAULT_REACH_RADIUS", "LocationGeometry", "Region"]
 
@@ -165,7 +165,7 @@ class LocationGeometry:
         # The inflated map is a cheap pre-screen; the exact footprint decides.
         keep &= inside & ~occ.occupied[ij[:, 0], ij[:, 1]]
         xy, rc = xy[keep], rc[keep]
-        theta = np.array([FacingHeading(p, target) for p in xy]).reshape(-1, 1)
+        theta = np.array([facing_heading(p, target) for p in xy]).reshape(-1, 1)
         poses = np.hstack([xy, theta])
         free = np.array([self.pose_free(p) for p in poses], dtype=bool)
         return Region(location, poses[free].reshape(-1, 3), target=target, cells=rc[free])

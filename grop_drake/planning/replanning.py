@@ -24,7 +24,7 @@ Re-capturing in an unchanged scene renders the same image (the renderer is deter
 the images show obstacles only, like the dataset's), so the evaluator's per-target heatmap
 cache is reused there; a change of scene comes with a new evaluator. Round ``r > 0`` plans
 with seed ``SeedSequence((REPLAN_TAG, seed, r))`` so that a retried side gets a new goal
-sample. Execution mirrors :func:`~grop_drake.planning.execution.ExecutePlan` (same landing
+sample. Execution mirrors :func:`~grop_drake.planning.execution.execute_plan` (same landing
 and failure rules); the ``i``-th executed action pair (loads included, over all rounds) is
 seeded ``(exec_seed, i)``, so up to the first failure the landing noise is the open-loop
 run's.
@@ -43,7 +43,7 @@ from grop_drake.planning.execution import ExecutedAction, ExecutionResult
 from grop_drake.planning.grop import Grop, GropResult, PairScore
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.task_planning.planner import IN_HAND, Load, TaskDescription
-from grop_drake.trial import FailureReason, RunTrial, TrialWorld
+from grop_drake.trial import FailureReason, TrialWorld, run_trial
 
 __all__ = ["REPLAN_TAG", "ClosedLoopGrop", "ClosedLoopResult", "ReplanRound"]
 
@@ -138,7 +138,7 @@ class ClosedLoopGrop:
 
     Args:
         make_planner: ``(seed, evaluator) -> Grop``, the planner of one round (e.g.
-            ``lambda s, ev: MakePlanner("grop", ev, cost_model, s)``).
+            ``lambda s, ev: make_planner("grop", ev, cost_model, s)``).
         seed: Round 0's planner seed (use the open-loop planner's seed to share its p*).
         max_retries: Extra attempts per failed object.
         name: Reported method name.
@@ -226,10 +226,10 @@ class ClosedLoopGrop:
             for ps in result.best_plan.pairs:
                 i = len(actions)
                 if isinstance(ps.pair.manipulate, Load):
-                    action, pose = _ExecuteLoad(world, ps, pose, i, record_paths)
+                    action, pose = _execute_load(world, ps, pose, i, record_paths)
                     in_hand.add(ps.pair.manipulate.obj)
                 else:
-                    action, pose = _ExecuteUnload(world, ps, pose, (int(exec_seed), i), i,
+                    action, pose = _execute_unload(world, ps, pose, (int(exec_seed), i), i,
                                                   record_paths)
                     attempted = True
                     obj = ps.pair.manipulate.obj
@@ -254,9 +254,9 @@ class ClosedLoopGrop:
                                 tuple(sorted(set(goals.values()))), velocity)
 
 
-def _ExecuteLoad(world: TrialWorld, ps: PairScore, pose: np.ndarray, index: int,
+def _execute_load(world: TrialWorld, ps: PairScore, pose: np.ndarray, index: int,
                  record_paths: bool) -> tuple[ExecutedAction, np.ndarray]:
-    """A load, as ExecutePlan does it: drive to the loading pose, land exactly, assume success."""
+    """A load, as execute_plan does it: drive to the loading pose, land exactly, assume success."""
     start = pose.copy()
     distance, path = 0.0, None
     if not ps.pair.navigate.is_stay:
@@ -275,9 +275,9 @@ def _ExecuteLoad(world: TrialWorld, ps: PairScore, pose: np.ndarray, index: int,
     return action, pose
 
 
-def _ExecuteUnload(world: TrialWorld, ps: PairScore, pose: np.ndarray, seed: tuple[int, int],
+def _execute_unload(world: TrialWorld, ps: PairScore, pose: np.ndarray, seed: tuple[int, int],
                    index: int, record_paths: bool) -> tuple[ExecutedAction, np.ndarray]:
-    """One unload attempt with ExecutePlan's rules (noisy landing, where the robot ends up)."""
+    """One unload attempt with execute_plan's rules (noisy landing, where the robot ends up)."""
     start = pose.copy()
     common = dict(index=index, pair=ps.pair, target_name=ps.pair.manipulate.target,
                   target=ps.target, predicted_feasibility=ps.feasibility,
@@ -288,7 +288,7 @@ def _ExecuteUnload(world: TrialWorld, ps: PairScore, pose: np.ndarray, seed: tup
                               success=False, reason="no_goal", nav_distance=0.0,
                               arm_duration=0.0), pose
     try:
-        out = RunTrial(world, ps.target, ps.goal, seed, start=start, record_path=record_paths)
+        out = run_trial(world, ps.target, ps.goal, seed, start=start, record_path=record_paths)
     except NavigationError:
         return ExecutedAction(**common, landed=start.copy(), end_pose=start.copy(),
                               success=False, reason="navigation_blocked", nav_distance=0.0,

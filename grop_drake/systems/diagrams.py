@@ -26,7 +26,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from grop_drake.camera import AddTopDownCamera, X_WCamera
 from grop_drake.image_geometry import TopDownImageGeometry
-from grop_drake.planning.baselines import MakePlanner
+from grop_drake.planning.baselines import make_planner
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import UniformEvaluator
 from grop_drake.planning.locations import LocationGeometry
@@ -36,14 +36,14 @@ from grop_drake.systems.grop_planner import GropPlanner
 from grop_drake.task_planning.planner import TaskDescription
 from grop_drake.trial import TrialWorld
 
-__all__ = ["DefaultTask", "GropPlanningDiagram", "MakeGropPlanningDiagram"]
+__all__ = ["default_task", "GropPlanningDiagram", "MakeGropPlanningDiagram"]
 
 #: ``(model, meta, image_geometry) -> LeafSystem`` with ports ``rgb_image``, ``target`` in and
 #: ``feasibility_map`` out.
 PredictorFactory = Callable[[object, dict, TopDownImageGeometry], object]
 
 
-def DefaultTask(target_names) -> TaskDescription:
+def default_task(target_names) -> TaskDescription:
     """Objects ``o1..on`` on the loading table, object ``oi`` to the i-th target."""
     names = tuple(target_names)
     objects = tuple(f"o{i + 1}" for i in range(len(names)))
@@ -51,7 +51,7 @@ def DefaultTask(target_names) -> TaskDescription:
                            targets=names)
 
 
-def _DefaultPredictor(model, meta: dict, image_geometry: TopDownImageGeometry):
+def _MakeDefaultPredictor(model, meta: dict, image_geometry: TopDownImageGeometry):
     from grop_drake.systems.feasibility_predictor import FeasibilityPredictor
 
     return FeasibilityPredictor(model, image_geometry)
@@ -93,7 +93,7 @@ def MakeGropPlanningDiagram(scenario: Scenario, environment: Environment,
         environment: The chair configuration.
         targets: Target name -> world position [x, y(, z)].
         checkpoint: The FCN checkpoint (``load_checkpoint``).
-        task: The task (default :func:`DefaultTask` over the targets).
+        task: The task (default :func:`default_task` over the targets).
         method: A key of :data:`~grop_drake.planning.baselines.METHODS`.
         seed: The planner's seed.
         world: The environment's TrialWorld (built when None).
@@ -112,12 +112,12 @@ def MakeGropPlanningDiagram(scenario: Scenario, environment: Environment,
     world = world if world is not None else TrialWorld(scenario, environment)
     geometry = LocationGeometry(world, targets)
     names = tuple(geometry.targets)
-    task = task if task is not None else DefaultTask(names)
+    task = task if task is not None else default_task(names)
     cost_model = cost_model if cost_model is not None else CostModel.from_scenario(scenario)
     # The planner's own evaluator is replaced by the input ports; any placeholder will do.
-    grop = MakePlanner(method, UniformEvaluator(1.0, geometry.image_geometry), cost_model,
+    grop = make_planner(method, UniformEvaluator(1.0, geometry.image_geometry), cost_model,
                        seed, **grop_options)
-    factory = predictor_factory if predictor_factory is not None else _DefaultPredictor
+    factory = predictor_factory if predictor_factory is not None else _MakeDefaultPredictor
 
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
