@@ -12,29 +12,29 @@ and prints the training time.
 
 from __future__ import annotations
 
-import argparse
 import json
 import tempfile
 
 import numpy as np
 import torch
 
+from grop_drake.cli import ArgumentParser, positive_int, run_main
 from grop_drake.learning.config import TrainConfig, default_model_config
 from grop_drake.learning.evaluate import benchmark_inference
 from grop_drake.learning.models import MODELS, build_model, count_parameters
 from grop_drake.learning.train import train
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> ArgumentParser:
     """The command-line parser."""
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p = ArgumentParser("python -m experiments.bench_fcn", __doc__)
     p.add_argument("--models", nargs="+", default=sorted(MODELS), choices=sorted(MODELS))
-    p.add_argument("--height", type=int, default=32)
-    p.add_argument("--width", type=int, default=64)
-    p.add_argument("--runs", type=int, default=100)
-    p.add_argument("--warmup", type=int, default=20)
+    p.add_argument("--height", type=positive_int, default=32)
+    p.add_argument("--width", type=positive_int, default=64)
+    p.add_argument("--runs", type=positive_int, default=100)
+    p.add_argument("--warmup", type=positive_int, default=20)
     p.add_argument("--data", default=None, help="dataset directory: also time a short training")
-    p.add_argument("--epochs", type=int, default=2, help="epochs of the short training")
+    p.add_argument("--epochs", type=positive_int, default=2, help="epochs of the short training")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
@@ -42,6 +42,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point."""
     args = build_parser().parse_args(argv)
+    return run_main(lambda: _run(args))
+
+
+def _run(args) -> int:
     image = np.random.default_rng(0).integers(0, 256, (args.height, args.width, 3),
                                               dtype=np.uint8)
     results: dict[str, dict] = {}

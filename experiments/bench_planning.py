@@ -12,12 +12,12 @@ nominal unloads), so it measures a whole planning call. Two medians per method:
 
 The text output also shows where GROP's time goes (per-phase timers and the top cProfile
 entries of one call). ``--json`` prints one JSON object whose ``median_s`` maps every method
-(``grop``, ``petlon``, ``dvh``, ``satisficing``, ``fcn_planning``) to seconds.
+(``grop``, ``grop_sharp``, ``petlon``, ``dvh``, ``satisficing``, ``fcn_planning``) to
+seconds.
 """
 
 from __future__ import annotations
 
-import argparse
 import cProfile
 import io
 import json
@@ -25,51 +25,60 @@ import pstats
 import statistics
 import time
 
-from grop_drake.planning.baselines import METHODS, make_planner
+from grop_drake.cli import ArgumentParser, non_negative_int, positive_int, run_main
+from grop_drake.evaluation.methods import METHODS, Psi
 from grop_drake.planning.costs import CostModel
-from grop_drake.planning.evaluators import FcnEvaluator
+from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
+from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.scenario import add_scenario_arguments, scenario_from_args
 
+#: The open-loop methods whose planning time is measured.
+BENCH_METHODS = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]
 
-def _parser() -> argparse.ArgumentParser:
-    from grop_drake.demo import DEFAULT_CHECKPOINT, DEFAULT_ENV_SEED, DEFAULT_TARGETS
 
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+def build_parser() -> ArgumentParser:
+    from grop_drake.demo import DEFAULT_ENV_SEED, DEFAULT_TARGETS
+
+    parser = ArgumentParser("python -m experiments.bench_planning", __doc__)
     add_scenario_arguments(parser)
-    parser.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT),
+    parser.add_argument("--checkpoint", default=None,
                         help="FCN checkpoint (default: the shipped fcn_small.pt)")
-    parser.add_argument("--seed", type=int, default=0, help="planner seed")
-    parser.add_argument("--env_seed", type=int, default=DEFAULT_ENV_SEED)
-    parser.add_argument("--targets", default=DEFAULT_TARGETS, help="'x,y;x,y;x,y'")
-    parser.add_argument("--repeats", type=int, default=10)
+    parser.add_argument("--seed", type=non_negative_int, default=0, help="planner seed")
+    parser.add_argument("--env_seed", type=non_negative_int, default=DEFAULT_ENV_SEED)
+    parser.add_argument("--targets", default=DEFAULT_TARGETS,
+                        help="'x,y;x,y;x,y' offsets from the table's centre")
+    parser.add_argument("--repeats", type=positive_int, default=10)
     parser.add_argument("--json", action="store_true", help="print only the JSON summary")
     return parser
 
 
 def main(argv=None) -> int:
-    from grop_drake.demo import _parse_targets
-    from grop_drake.learning.checkpoint import CheckpointError
+    args = build_parser().parse_args(argv)
+    return run_main(lambda: _run(args))
+
+
+def _run(args) -> int:
+    from grop_drake.cli import quiet_drake_logging
+    from grop_drake.demo import parse_targets
+    from grop_drake.learning.checkpoint import CheckpointRef
     from grop_drake.navigation import Navigator
-    from grop_drake.scene import make_environment, validate_target
-    from grop_drake.systems.diagrams import default_task
+    from grop_drake.scene import make_environment
+    from grop_drake.task_planning import TaskDescription
     from grop_drake.trial import TrialWorld
 
-    args = _parser().parse_args(argv)
-    if args.repeats < 1:
-        raise SystemExit("--repeats must be >= 1")
+    quiet_drake_logging()
     scenario = scenario_from_args(args)
     env = make_environment(scenario, args.env_seed)
-    targets = {k: validate_target(env, v) for k, v in _parse_targets(args.targets).items()}
+    targets = parse_targets(args.targets, env.table)
     world = TrialWorld(scenario, env)
     start = time.perf_counter()
-    try:
-        evaluator = FcnEvaluator.from_checkpoint(args.checkpoint, scenario, env)
-    except (CheckpointError, ValueError) as e:
-        raise SystemExit(f"error: {e}") from None
+    checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
+                  else CheckpointRef.shipped())
+    evaluator = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
+    uniform = UniformEvaluator(1.0, evaluator.image_geometry)
     renderer_build = time.perf_counter() - start
-    task = default_task(tuple(targets))
+    task = TaskDescription.for_targets(tuple(targets))
     cost_model = CostModel.from_scenario(scenario)
     for t in targets.values():  # warm-up: VTK's first render, torch's first forward
         evaluator.heatmap(t)
@@ -78,13 +87,16 @@ def main(argv=None) -> int:
         if fresh_heatmaps:
             evaluator.clear()
         geometry = LocationGeometry(world, targets, navigator=Navigator(world.occupancy))
-        planner = make_planner(method, evaluator, cost_model, args.seed)
+        world.region_cache.clear()  # a whole planning call, regions included
+        m = METHODS[method]
+        planner = Grop(evaluator if m.uses_fcn else uniform, cost_model, m.planner_config(),
+                       args.seed)
         t0 = time.perf_counter()
         result = planner.plan(task, geometry)
         return time.perf_counter() - t0, result
 
     excl, incl, phases, plans = {}, {}, {}, {}
-    for method in METHODS:
+    for method in BENCH_METHODS:
         run(method, False)
         times = [run(method, False) for _ in range(args.repeats)]
         excl[method] = statistics.median(t for t, _ in times)
@@ -103,7 +115,7 @@ def main(argv=None) -> int:
     print(f"{env}, {len(targets)} targets, {plans['grop']} task plans, "
           f"{args.repeats} repeats; renderer + checkpoint load {renderer_build:.3f} s (once)")
     print(f"{'method':<13} {'median excl. FCN':>17} {'incl. FCN':>10}   phases (median s)")
-    for method in METHODS:
+    for method in BENCH_METHODS:
         ph = phases[method]
         print(f"{method:<13} {excl[method]:17.4f} {incl[method]:10.4f}   "
               + " ".join(f"{k}={ph[k]:.4f}" for k in ("task_planning", "evaluation", "scoring",

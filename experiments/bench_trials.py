@@ -14,7 +14,6 @@ fraction whose success matches. ``--json`` prints exactly
 
 from __future__ import annotations
 
-import argparse
 import json
 import multiprocessing
 import sys
@@ -22,23 +21,20 @@ import time
 
 import numpy as np
 
-from experiments.collect_dataset import parse_grid
-from grop_drake.dataset.collect import (
-    WorkUnit,
-    dataset_environment,
-    dataset_target,
-    run_unit,
-    scenario_label_grid,
-    task_seed_key,
+from grop_drake.cli import (
+    ArgumentParser,
+    non_negative_int,
+    positive_int,
+    quiet_drake_logging,
+    run_main,
 )
+from grop_drake.dataset.collect import dataset_environment, dataset_target, task_seed_key
+from grop_drake.ground_truth import WorkUnit, run_unit, scenario_label_grid
 from grop_drake.image_geometry import LabelGrid
-from grop_drake.parallel import (
-    cached_trial_world,
-    make_executor,
-    warm_worlds,
-)
+from grop_drake.parallel import make_executor
 from grop_drake.scenario import add_scenario_arguments, dump_scenario, scenario_from_args
 from grop_drake.trial import FailureReason, facing_heading, run_trial
+from grop_drake.worlds import cached_trial_world, warm_worlds
 
 #: Outcomes of trials that reached the arm (where the IK modes can differ).
 _ARM_STAGE = (FailureReason.NONE, FailureReason.UNREACHABLE, FailureReason.NO_MOTION)
@@ -80,7 +76,7 @@ def bench_units(scenario, envs: int, targets: int, grid: tuple[int, int] | None,
         env = dataset_environment(scenario, 0, e)
         env_jsons.append(env.to_json())
         for t in range(targets):
-            target = tuple(map(float, dataset_target(env, 0, e, t)))
+            target = tuple(map(float, dataset_target(scenario, env, 0, e, t)))
             units += [WorkUnit(scenario_yaml, env_jsons[-1], target, grid_tuple, trials,
                                task_seed_key(0, e, t), rows=(r,), env_index=e, task_index=t)
                       for r in range(g.rows)]
@@ -158,19 +154,28 @@ def _agreement(executor, units, results, samples: int, seed: int) -> dict:
             "ref_s": time.perf_counter() - start}
 
 
+def _parse_grid(text: str) -> tuple[int, int]:
+    from .collect_dataset import parse_grid
+
+    return parse_grid(text)
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--trials", type=int, default=10, help="trials per cell (N)")
-    parser.add_argument("--agreement_samples", type=int, default=20,
+    parser = ArgumentParser("python -m experiments.bench_trials", __doc__)
+    parser.add_argument("--trials", type=positive_int, default=10, help="trials per cell (N)")
+    parser.add_argument("--agreement_samples", type=non_negative_int, default=20,
                         help="reference trials (about 1-2 CPU-s each at the arm stage)")
-    parser.add_argument("--envs", type=int, default=2, help="environments (<= 4)")
-    parser.add_argument("--targets", type=int, default=2, help="targets per environment")
-    parser.add_argument("--grid", type=parse_grid, default=None, help="COLSxROWS")
+    parser.add_argument("--envs", type=positive_int, default=2, help="environments (<= 4)")
+    parser.add_argument("--targets", type=positive_int, default=2, help="targets per environment")
+    parser.add_argument("--grid", type=_parse_grid, default=None, help="COLSxROWS")
     parser.add_argument("--json", action="store_true")
     add_scenario_arguments(parser)
     args = parser.parse_args(argv)
-    if args.trials < 1 or args.envs < 1 or args.targets < 1 or args.agreement_samples < 0:
-        parser.error("--trials, --envs, --targets must be >= 1, --agreement_samples >= 0")
+    return run_main(lambda: _run(args))
+
+
+def _run(args) -> int:
+    quiet_drake_logging()
     scenario = scenario_from_args(args)
     units, env_jsons = bench_units(scenario, args.envs, args.targets, args.grid, args.trials)
     report = sys.stderr if args.json else sys.stdout

@@ -2,12 +2,14 @@
 
     python -m experiments.collect_dataset --out DIR [--num_envs 10 --tasks_per_env 10
         --grid 24x8 --trials 5 --seed 0] [--workers 2 --executor process|dask|serial
-        --scheduler ADDRESS] [--scenario_file F --scenario_name N --scenario_text YAML] [--json]
+        --scheduler ADDRESS] [--resume | --overwrite]
+        [--scenario_file F --scenario_name N --scenario_text YAML] [--json]
 
-Rerunning the same command resumes: verified shards are kept, missing or damaged ones are
-computed again, and the result is byte-identical to an uninterrupted run. ``--trials 50``
+``--resume`` continues a dataset in DIR: verified shards are kept, missing or damaged ones
+are computed again, and the result is byte-identical to an uninterrupted run. ``--trials 50``
 gives dense ground-truth heatmaps of the same tasks. Exit status: 0 done, 1 stopped (the
-message says why; a rerun resumes), 2 bad arguments, scenario or output directory.
+message says why; ``--resume`` continues), 2 bad arguments, scenario or output directory,
+130 interrupted (SIGINT), 143 terminated (SIGTERM): finished shards are kept.
 """
 
 from __future__ import annotations
@@ -16,35 +18,27 @@ import argparse
 import json
 import sys
 
+from grop_drake.cli import (
+    ArgumentParser,
+    UserError,
+    add_executor_arguments,
+    add_output_arguments,
+    add_quiet_argument,
+    non_negative_int,
+    output_mode,
+    positive_int,
+    quiet_drake_logging,
+    run_main,
+)
 from grop_drake.dataset.collect import (
     CollectionError,
     CollectParams,
     prepare_collection,
     run_collection,
 )
-from grop_drake.dataset.store import DatasetError
-from grop_drake.parallel import EXECUTOR_KINDS, make_executor
-from grop_drake.scenario import ScenarioError, add_scenario_arguments, scenario_from_args
-
-
-def _positive(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
-def _non_negative(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
+from grop_drake.fileio import FolderLock
+from grop_drake.parallel import make_executor
+from grop_drake.scenario import add_scenario_arguments, scenario_from_args
 
 
 def parse_grid(text: str) -> tuple[int, int]:
@@ -60,58 +54,58 @@ def parse_grid(text: str) -> tuple[int, int]:
     return cols, rows
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", required=True, help="dataset directory (created or resumed)")
-    parser.add_argument("--num_envs", type=_positive, default=10)
-    parser.add_argument("--tasks_per_env", type=_positive, default=10)
+def build_parser() -> ArgumentParser:
+    parser = ArgumentParser("python -m experiments.collect_dataset", __doc__)
+    add_output_arguments(parser, help_out="dataset directory (a new or empty one; see --resume "
+                                          "and --overwrite)")
+    parser.add_argument("--num_envs", type=positive_int, default=10, help="environments")
+    parser.add_argument("--tasks_per_env", type=positive_int, default=10,
+                        help="targets per environment")
     parser.add_argument("--grid", type=parse_grid, default=None,
                         help="label grid COLSxROWS (default: the scenario's, 24x8)")
-    parser.add_argument("--trials", type=_positive, default=5, help="trials per cell (N)")
-    parser.add_argument("--seed", type=_non_negative, default=0)
-    parser.add_argument("--workers", type=_positive, default=2,
-                        help="worker processes (with --scheduler: tasks kept in flight)")
-    parser.add_argument("--executor", choices=EXECUTOR_KINDS, default="process")
-    parser.add_argument("--scheduler", default=None,
-                        help="dask scheduler address (default: start a LocalCluster)")
+    parser.add_argument("--trials", type=positive_int, default=5, help="trials per cell (N)")
+    parser.add_argument("--seed", type=non_negative_int, default=0, help="root seed")
+    add_executor_arguments(parser)
     parser.add_argument("--json", action="store_true",
                         help="print one JSON summary object on stdout at the end")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet_argument(parser)
     add_scenario_arguments(parser)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    return run_main(lambda: _run(args), interrupted=f"the shards listed in {args.out}/"
+                                                    f"manifest.json are valid: rerun with "
+                                                    f"--resume to continue")
+
+
+def _run(args) -> int:
+    quiet_drake_logging(args.verbose)
     report = sys.stderr if args.json else sys.stdout
 
     def log(message: str) -> None:
         print(message, file=sys.stderr)
 
+    scenario = scenario_from_args(args)
+    grid = args.grid or (scenario.label_grid.cols, scenario.label_grid.rows)
     try:
-        scenario = scenario_from_args(args)
-        grid = args.grid or (scenario.label_grid.cols, scenario.label_grid.rows)
-        params = CollectParams(args.num_envs, args.tasks_per_env, grid, args.trials, args.seed)
-        plan = prepare_collection(args.out, scenario, params)
-    except (ScenarioError, DatasetError, ValueError) as e:
-        log(f"error: {e}")
-        return 2
+        params = CollectParams(args.num_envs, args.tasks_per_env, grid, args.trials,
+                               args.seed).validate()
+    except ValueError as e:
+        raise UserError(str(e)) from e
     try:
-        if plan.pending:
-            kind = args.executor
-            with make_executor(kind, args.workers, args.scheduler) as executor:
-                summary = run_collection(plan, scenario, executor, lanes=args.workers,
-                                        progress=not args.quiet, log=log)
-        else:
-            summary = run_collection(plan, scenario, None, log=log)
+        with FolderLock(args.out):
+            plan = prepare_collection(args.out, scenario, params, output_mode(args))
+            if not plan.pending:  # nothing to compute: no workers to start
+                summary = run_collection(plan, scenario, None, log=log)
+            else:
+                with make_executor(args.executor, args.workers, args.scheduler) as executor:
+                    summary = run_collection(plan, scenario, executor, lanes=args.workers,
+                                             progress=not args.quiet, log=log)
     except CollectionError as e:
         log(f"error: {e}")
         return 1
-    except KeyboardInterrupt:
-        log(f"interrupted; the shards listed in {args.out}/manifest.json are valid: rerun the "
-            f"same command to resume")
-        return 130
     print(summary.format(), file=report)
     if args.json:
         print(json.dumps(summary.to_json()))

@@ -14,40 +14,59 @@ seconds, best epoch and the held-out metrics) and ``results.md``.
 
 from __future__ import annotations
 
-import argparse
 import json
 import time
 from pathlib import Path
 
+from grop_drake.cli import (
+    ArgumentParser,
+    add_output_arguments,
+    claim_output,
+    non_negative_int,
+    positive_int,
+    run_main,
+)
 
-def main(argv: list[str] | None = None) -> int:
-    import numpy as np
 
-    from grop_drake.learning.config import TrainConfig, default_model_config
-    from grop_drake.learning.data import read_shards
-    from grop_drake.learning.evaluate import evaluate
-    from grop_drake.learning.train import train
+def build_parser() -> ArgumentParser:
+    from grop_drake.learning.models import MODELS
 
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser("python -m experiments.fcn_data_scaling", __doc__)
     parser.add_argument("--train", nargs="+", required=True, help="training dataset dirs")
     parser.add_argument("--eval", required=True, help="held-out dataset (another --seed)")
     parser.add_argument("--mc", default=None, help="dense ground truth of the --eval tasks")
-    parser.add_argument("--out", required=True)
-    parser.add_argument("--model", default="fcn_small")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--epochs", type=int, default=40)
-    args = parser.parse_args(argv)
+    add_output_arguments(parser, help_out="output folder (a new or empty one)", resume=False)
+    parser.add_argument("--model", default="fcn_small", choices=sorted(MODELS))
+    parser.add_argument("--seed", type=non_negative_int, default=0)
+    parser.add_argument("--epochs", type=positive_int, default=40)
+    return parser
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return run_main(lambda: _run(args))
+
+
+def _run(args) -> int:
+    import numpy as np
+
+    from grop_drake.dataset.store import load_dataset
+    from grop_drake.learning.config import TrainConfig, default_model_config
+    from grop_drake.learning.evaluate import evaluate
+    from grop_drake.learning.train import train
+
+    datasets = {data: load_dataset(data) for data in args.train}  # verified up front
+    for data in (args.eval, args.mc):
+        if data is not None:
+            load_dataset(data)
+    out = claim_output(args.out, args)
     rows = []
-    for data in args.train:
+    for data, dataset in datasets.items():
         name = Path(data).name
-        arrays = read_shards(data)
+        arrays = dataset.stacked()
         run = out / name
         start = time.perf_counter()
-        result = train(data, run, default_model_config(args.model),
+        result = train(dataset, run, default_model_config(args.model),
                        TrainConfig(seed=args.seed, epochs=args.epochs), progress=False)
         seconds = time.perf_counter() - start
         metrics = evaluate(result.checkpoint, args.eval, run / "eval", mc_data=args.mc,

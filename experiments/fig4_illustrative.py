@@ -1,15 +1,15 @@
-"""Fig. 4: one task, three targets, GROP vs. PETLON vs. DVH side by side.
+"""Fig. 4: one task, three targets, GROP (both goal selectors) vs. PETLON vs. DVH side by side.
 
     python -m experiments.fig4_illustrative --out DIR [--num_candidates 40 --num_envs 30
-        --seed 0 --workers 2] [--checkpoint CKPT --train_data DATASET]
+        --seed 0 --workers 2] [--checkpoint CKPT --train_data DATASET] [--resume | --overwrite]
         [--scenario_file F --scenario_name N --scenario_text YAML]
 
 The task is picked by a fixed rule, not by hand: candidate tasks ``k = 0, 1, ...`` of the
 ``fig4`` study (evaluation environments, the harness's seeds) are planned and executed with
-the three methods; the figure shows the first candidate whose three side assignments
-(target -> side) are pairwise different; if there is none, the first where GROP's differs
-from both baselines', then from either; else candidate 0. The outcome is whatever that task
-gives.
+the methods; the figure shows the first candidate whose GROP, PETLON and DVH side
+assignments (target -> side) are pairwise different; if there is none, the first where GROP's
+differs from both baselines', then from either; else candidate 0. The outcome is whatever
+that task gives.
 
 Each panel: the scene from above (occupancy, banquet table, chairs), the FCN heatmaps of the
 three targets overlaid, GROP's task-level feasibility Fea^t of each side printed beside each
@@ -23,40 +23,33 @@ sides, completion, distance, time and the rule's trace) and ``DIR/results.md``.
 
 from __future__ import annotations
 
-import argparse
-import sys
-import time
-from pathlib import Path
-
 import numpy as np
 
-from experiments import common as C
+from grop_drake.cli import positive_int
+from grop_drake.evaluation import (
+    METHODS,
+    RunRecord,
+    RunSpec,
+    Study,
+    StudyError,
+    StudyPlan,
+    make_tasks,
+    study_main,
+)
+from grop_drake.evaluation.context import Context
+from grop_drake.evaluation.run import plan_and_execute, record_of
+from grop_drake.image_geometry import geometry_from_scenario
 
-METHODS = ("grop", "petlon", "dvh")
-STUDY = "fig4"
+from .markdown import markdown_table
+
+METHODS_SHOWN = ("grop", "grop_sharp", "petlon", "dvh")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The command line."""
-    parser = argparse.ArgumentParser(prog="python -m experiments.fig4_illustrative",
-                                     description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    C.add_common_arguments(parser)
-    parser.add_argument("--num_candidates", type=int, default=40,
-                        help="candidate tasks searched by the rule (default 40)")
-    parser.add_argument("--num_envs", type=int, default=30,
-                        help="evaluation environments of the candidates (default 30)")
-    return parser
-
-
-def choose_task(records: dict[str, list[dict]], ids: list[int]) -> tuple[int, str]:
+def choose_task(records: dict[str, list[RunRecord]], ids: list[int]) -> tuple[int, str]:
     """The rule of the module docstring: ``(task index, which clause picked it)``."""
-    def sides(m, i):
-        return records[m][i]["sides"]
-
     for clause in ("pairwise different", "GROP differs from both", "GROP differs from one"):
         for i, k in enumerate(ids):
-            g, p, d = sides("grop", i), sides("petlon", i), sides("dvh", i)
+            g, p, d = (records[m][i].sides for m in ("grop", "petlon", "dvh"))
             if clause == "pairwise different":
                 ok = g != p and g != d and p != d
             elif clause == "GROP differs from both":
@@ -69,9 +62,8 @@ def choose_task(records: dict[str, list[dict]], ids: list[int]) -> tuple[int, st
 
 
 def draw_panel(ax, environment, occupancy, execution, grop_result, grid, targets, title: str,
-              footer: str) -> None:
+               footer: str) -> None:
     """One panel of Fig. 4 (see the module docstring)."""
-
     from grop_drake.planning.episode import draw_scene, draw_unloads
 
     draw_scene(ax, environment, occupancy)
@@ -110,102 +102,103 @@ def draw_panel(ax, environment, occupancy, execution, grop_result, grid, targets
     ax.tick_params(labelsize=7)
 
 
+class Fig4(Study):
+    name = "fig4"
+    module = "experiments.fig4_illustrative"
+    figure = "fig4_illustrative.png"
+    description = __doc__
+
+    def add_arguments(self, parser) -> None:
+        parser.add_argument("--num_candidates", type=positive_int, default=40,
+                            help="candidate tasks searched by the rule")
+        parser.add_argument("--num_envs", type=positive_int, default=30,
+                            help="evaluation environments of the candidates")
+
+    def plan(self, setup, args) -> StudyPlan:
+        velocity = float(setup.scenario.navigation.velocity)
+        tasks = make_tasks(setup.scenario, args.num_candidates, args.num_envs, setup.seed,
+                           self.name)
+        runs = [RunSpec(m, velocity) for m in METHODS_SHOWN]
+        return StudyPlan(self.name, tasks, runs, {"num_envs": args.num_envs,
+                                                  "velocity": velocity})
+
+    def results(self, run, args) -> dict:
+        tasks = run.plan.tasks
+        ids = [t.index for t in tasks]
+        records = {m: [record_of(run.store, k, m) for k in ids] for m in METHODS_SHOWN}
+        chosen, clause = choose_task(records, ids)
+        task = tasks[chosen]
+        # Replay the chosen task here with paths recorded (same seeds, same results).
+        setup = run.setup
+        context = Context.get(setup.scenario_yaml, task.environment_json, setup.checkpoint)
+        evaluator = context.fcn_evaluator()
+        self._replays = {}
+        for m in METHODS_SHOWN:
+            method = METHODS[m]
+            result, execution, _ = plan_and_execute(
+                method, task, run.plan.runs[0].velocity, context,
+                evaluator=evaluator if method.uses_fcn else None, record_paths=True)
+            if abs(execution.completion_rate - records[m][chosen].completion_rate) > 1e-6:
+                raise StudyError(f"the replay of task {chosen} ({m}) differs from its record")
+            self._replays[m] = (result, execution)
+        self._context, self._task = context, task
+        grop_result = self._replays["grop"][0]
+        return {"experiment": self.name, "task": chosen, "rule": clause,
+                "env_index": task.env_index, "env_seed": task.env_seed,
+                "targets": {n: list(t) for n, t in zip(task.names, task.targets, strict=True)},
+                "side_feasibility": {f"{t}/{s}": round(float(f), 4) for (t, s), f in
+                                     sorted(grop_result.side_feasibility.items())},
+                "methods": {m: {k: getattr(records[m][chosen], k) for k in
+                                ("sides", "order", "completion_rate", "seats", "nav_distance_m",
+                                 "time_s", "reasons")} for m in METHODS_SHOWN},
+                "candidates": len(ids), "checkpoint_sha256": setup.checkpoint.sha256}
+
+    def plot(self, results, path) -> None:
+        from matplotlib.figure import Figure
+
+        _, grid = geometry_from_scenario(self._context.scenario)
+        fig = Figure(figsize=(6 * len(METHODS_SHOWN), 5.0), dpi=110)
+        axes = fig.subplots(1, len(METHODS_SHOWN))
+        grop_result = self._replays["grop"][0]
+        for ax, m in zip(axes, METHODS_SHOWN, strict=True):
+            _, ex = self._replays[m]
+            done = sum(ex.seats.values())
+            footer = (f"navigation distance {ex.nav_distance:.1f} m, completion {done}/"
+                      f"{len(ex.seats)} ({ex.total_time:.1f} s)")
+            draw_panel(ax, self._context.environment, self._context.world.occupancy, ex,
+                       grop_result, grid, self._task.target_map(), METHODS[m].label, footer)
+        fig.suptitle(f"Fig. 4 (reproduction): task {results['task']} of the fig4 study "
+                     f"(evaluation environment {results['env_index']}), picked by the rule: "
+                     f"{results['rule']}; heatmaps and side Fea^t from the FCN", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(path)
+
+    def rows(self, results) -> list[list[str]]:
+        return [[METHODS[m].label, " ".join(f"{t}:{s[0].upper()}" for t, s in
+                                            sorted(r["sides"].items())),
+                 f"{sum(r['seats'].values())}/{len(r['seats'])}", f"{r['nav_distance_m']:.1f}",
+                 f"{r['time_s']:.1f}"] for m, r in results["methods"].items()]
+
+    def markdown(self, results, run, info) -> str:
+        return "\n".join([
+            "# Fig. 4: illustrative trials", "", f"Command: `{run.setup.command}`", "",
+            f"Task {results['task']} of {results['candidates']} candidates (rule: first "
+            f"candidate whose side assignments are pairwise different, falling back as "
+            f"documented; matched clause: *{results['rule']}*); evaluation environment "
+            f"{results['env_index']}; wall time {info['wall_s']:.1f} s.", "",
+            "![Fig. 4](fig4_illustrative.png)", "",
+            markdown_table(["method", "sides", "completion", "nav distance (m)", "time (s)"],
+                           self.rows(results)), "",
+            "FCN task-level feasibility per side: " + ", ".join(
+                f"{k} {v:.3f}" for k, v in results["side_feasibility"].items()) + ".", ""])
+
+    def summary(self, results) -> list[str]:
+        return ["  ".join(r) for r in self.rows(results)]
+
+
 def main(argv: list[str] | None = None) -> int:
     """Runs (or resumes) the experiment; returns the exit status."""
-    args = build_parser().parse_args(argv)
-    if args.num_candidates < 1:
-        print("error: --num_candidates >= 1", file=sys.stderr)
-        return 2
-    start = time.perf_counter()
-    try:
-        setup = C.Setup.from_args(args)
-        velocity = float(setup.scenario.navigation.velocity)
-        tasks = C.make_tasks(setup.scenario, args.num_candidates, args.num_envs, args.seed,
-                            STUDY)
-        disjoint = C.check_eval_train_disjoint(setup.checkpoint, {t.env_seed for t in tasks},
-                                            args.train_data)
-        store = C.ResultStore(args.out, setup.identity(STUDY, num_envs=args.num_envs,
-                                                       velocity=velocity))
-        runs = [C.RunSpec(m, velocity) for m in METHODS]
-        units = C.pending_units(store, tasks, runs, setup.scenario_yaml, setup.checkpoint,
-                               setup.checkpoint_sha256)
-        setup.run(store, units, STUDY)
-    except C.ExperimentError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    ids = [t.index for t in tasks]
-    records = {m: [store.get(C.run_key(k, m)) for k in ids] for m in METHODS}
-    chosen, clause = choose_task(records, ids)
-    task = tasks[chosen]
-
-    # Replay the chosen task in this process with paths recorded (same seeds, same results).
-    from matplotlib.figure import Figure
-
-    from grop_drake.image_geometry import geometry_from_scenario
-
-    context = C.Context.get(setup.scenario_yaml, task.environment_json, setup.checkpoint,
-                            setup.checkpoint_sha256)
-    evaluator = context.fcn_evaluator()
-    runs_out = {}
-    for m in METHODS:
-        result, execution, _ = C.plan_and_execute(m, task, velocity, context,
-                                                evaluator=evaluator, record_paths=True)
-        stored = records[m][chosen]
-        if abs(execution.completion_rate - stored["completion_rate"]) > 1e-6:
-            print(f"error: replay of task {chosen} ({m}) differs from its record",
-                  file=sys.stderr)
-            return 1
-        runs_out[m] = (result, execution)
-    _, grid = geometry_from_scenario(setup.scenario)
-    fig = Figure(figsize=(18, 5.0), dpi=110)
-    axes = fig.subplots(1, len(METHODS))
-    grop_result = runs_out["grop"][0]
-    for ax, m in zip(axes, METHODS, strict=True):
-        _, ex = runs_out[m]
-        done = sum(ex.seats.values())
-        footer = (f"navigation distance {ex.nav_distance:.1f} m, completion {done}/"
-                  f"{len(ex.seats)} ({ex.total_time:.1f} s)")
-        draw_panel(ax, context.environment, context.world.occupancy, ex, grop_result, grid,
-                  task.target_map(), C.METHOD_LABELS[m], footer)
-    fig.suptitle(f"Fig. 4 (reproduction): task {chosen} of the fig4 study (evaluation "
-                 f"environment {task.env_index}), picked by the rule: {clause}; heatmaps and "
-                 f"side Fea^t from the FCN", fontsize=10)
-    fig.tight_layout()
-    out = Path(args.out)
-    fig.savefig(out / "fig4_illustrative.png")
-    results = {"experiment": STUDY, "task": chosen, "rule": clause,
-               "env_index": task.env_index, "env_seed": task.env_seed,
-               "targets": {n: list(t) for n, t in zip(task.names, task.targets, strict=True)},
-               "side_feasibility": {f"{t}/{s}": round(float(f), 4)
-                                    for (t, s), f in sorted(grop_result.side_feasibility.items())},
-               "methods": {m: {k: records[m][chosen][k] for k in
-                               ("sides", "order", "completion_rate", "seats", "nav_distance_m",
-                                "time_s", "reasons")} for m in METHODS},
-               "candidates": len(ids), "disjointness": disjoint,
-               "checkpoint_sha256": setup.checkpoint_sha256}
-    C.write_json(out / "results.json", results)
-    command = C.command_line("experiments.fig4_illustrative", argv)
-    info = C.record_run_info(out, command, time.perf_counter() - start, len(units),
-                           setup.run_info())
-    rows = [[C.METHOD_LABELS[m], " ".join(f"{t}:{s[0].upper()}" for t, s in
-                                          sorted(results["methods"][m]["sides"].items())),
-             f"{sum(results['methods'][m]['seats'].values())}/3",
-             f"{results['methods'][m]['nav_distance_m']:.1f}",
-             f"{results['methods'][m]['time_s']:.1f}"] for m in METHODS]
-    md = ["# Fig. 4: three illustrative trials", "", f"Command: `{command}`", "",
-          f"Task {chosen} of {len(ids)} candidates (rule: first candidate whose side "
-          f"assignments are pairwise different, falling back as documented; matched clause: "
-          f"*{clause}*); evaluation environment {task.env_index}; wall time "
-          f"{info['wall_s']:.1f} s.", "", "![Fig. 4](fig4_illustrative.png)", "",
-          C.markdown_table(["method", "sides", "completion", "nav distance (m)", "time (s)"],
-                          rows), "",
-          "FCN task-level feasibility per side: " + ", ".join(
-              f"{k} {v:.3f}" for k, v in results["side_feasibility"].items()) + ".", ""]
-    C.write_text(out / "results.md", "\n".join(md))
-    for r in rows:
-        print("  ".join(r))
-    print(f"wrote {out / 'fig4_illustrative.png'} (task {chosen}, {clause})")
-    return 0
+    return study_main(Fig4(), argv)
 
 
 if __name__ == "__main__":

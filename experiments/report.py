@@ -14,13 +14,17 @@ the oracle-Psi variant). Nothing is tuned here: the text is computed from the re
 
 from __future__ import annotations
 
-import argparse
 import json
 import shutil
-import sys
 from pathlib import Path
 
-from experiments import common as C
+from grop_drake.cli import ArgumentParser, run_main
+from grop_drake.evaluation.aggregate import GROUPS
+from grop_drake.evaluation.methods import METHODS
+from grop_drake.evaluation.paper import PAPER_FIG5, PAPER_FIG5_DECISION, PAPER_FIG5_UTILITY
+from grop_drake.evaluation.store import StudyError, read_run_info, write_text
+
+from .markdown import fmt, markdown_table
 
 ORDER = ("fig3", "table1", "fig4", "loading_demo", "tradeoff")
 TITLES = {"fig3": "Fig. 3: GROP vs. baselines by difficulty",
@@ -29,10 +33,9 @@ TITLES = {"fig3": "Fig. 3: GROP vs. baselines by difficulty",
           "tradeoff": "Beyond the paper: R x velocity sweep and closed-loop replanning"}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> ArgumentParser:
     """The command line."""
-    parser = argparse.ArgumentParser(prog="python -m experiments.report", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = ArgumentParser("python -m experiments.report", __doc__)
     parser.add_argument("--runs", nargs="+", required=True, help="experiment output folders")
     parser.add_argument("--out", required=True, help="the markdown file to write, e.g. "
                                                      "docs/results.md")
@@ -42,17 +45,17 @@ def build_parser() -> argparse.ArgumentParser:
 def _load(run: Path) -> dict:
     path = run / "results.json"
     if not path.is_file():
-        raise C.ExperimentError(f"{run}: no results.json (run the experiment first)")
+        raise StudyError(f"{run}: no results.json (run the experiment first)")
     data = json.loads(path.read_text())
     data["_dir"] = run
-    data["_runs"] = C.read_run_info(run)
+    data["_runs"] = read_run_info(run)
     return data
 
 
 def _figures(data: dict, figures: Path, rel: str) -> list[str]:
     out = []
     for png in sorted(Path(data["_dir"]).glob("*.png")):
-        name = f"{data['experiment']}_{png.name}"
+        name = png.name  # the studies' figure names are already distinct
         shutil.copyfile(png, figures / name)
         out.append(f"![{name}]({rel}/{name})")
     return out
@@ -86,56 +89,56 @@ def fig3_section(d: dict) -> list[str]:
     bm, groups = d["by_method"], d["groups"]
     methods = d["methods"]
     lines = []
-    header = ["method", *(f"{g} ({groups[g]['tasks']})" for g in C.GROUPS), "all",
+    header = ["method", *(f"{g} ({groups[g]['tasks']})" for g in GROUPS), "all",
               "GT Fea^m at goals", "GT Fea^t of sides"]
     rows = []
     for m in methods:
-        rows.append([C.METHOD_LABELS.get(m, m)] + [
+        rows.append([METHODS[m].label] + [
             f"{bm[m][g]['completion_rate']:.3f} / {bm[m][g]['mean_time_s']:.1f} s"
-            for g in (*C.GROUPS, "all")] + [C.fmt(bm[m]["all"].get("gt_goal_fea"), 3),
-                                            C.fmt(bm[m]["all"].get("gt_side_fea"), 3)])
+            for g in (*GROUPS, "all")] + [fmt(bm[m]["all"].get("gt_goal_fea"), 3),
+                                            fmt(bm[m]["all"].get("gt_side_fea"), 3)])
     lines += ["Completion rate / mean execution time per difficulty group (ours; the paper "
               "gives Fig. 3 as a plot only, no numbers):", "",
-              C.markdown_table(header, rows), "",
+              markdown_table(header, rows), "",
               "Groups by ground-truth feasible area (m^2): " + ", ".join(
                   f"{g} {groups[g]['area_m2_min']:.3f}-{groups[g]['area_m2_max']:.3f}"
-                  for g in C.GROUPS) + "."]
+                  for g in GROUPS) + "."]
     paper_methods = [m for m in ("satisficing", "petlon", "dvh", "fcn_planning")
                      if m in methods]
     if "grop" in methods and paper_methods:
         rows = []
-        for g in (*C.GROUPS, "all"):
+        for g in (*GROUPS, "all"):
             cr = {m: bm[m][g]["completion_rate"] for m in ("grop", *paper_methods)}
             t = {m: bm[m][g]["mean_time_s"] for m in ("grop", *paper_methods)}
             best = max(cr[m] for m in paper_methods)
             top = max(cr, key=lambda m: (cr[m], m == "grop"))
-            row = [g, _check(cr["grop"] > best) + f" (best: {C.METHOD_LABELS[top]})"]
+            row = [g, _check(cr["grop"] > best) + f" (best: {METHODS[top].label})"]
             row.append(_check(t["grop"] <= t["dvh"]) if "dvh" in t else "-")
             row.append(_check(t["grop"] <= 1.1 * t["petlon"]) + f" ({t['grop'] / t['petlon']:.2f}x)"
                        if "petlon" in t else "-")
             rows.append(row)
         lines += ["", "The paper's claims, checked on our numbers (GROP vs. the paper's four "
                   "baselines):", "",
-                  C.markdown_table(["group", "GROP highest completion", "GROP time <= DVH",
+                  markdown_table(["group", "GROP highest completion", "GROP time <= DVH",
                                    "GROP time within 10% of PETLON"], rows)]
         paired = d.get("paired_vs_grop", {})
         if paired:
             rows = []
             for m, v in paired.items():
                 c = v["all"]["completion_rate"]
-                rows.append([C.METHOD_LABELS.get(m, m), f"{c['mean']:+.3f}",
+                rows.append([METHODS[m].label, f"{c['mean']:+.3f}",
                              f"[{c['ci95'][0]:+.3f}, {c['ci95'][1]:+.3f}]",
                              f"{v['all']['time_s']['mean']:+.1f} s"])
             lines += ["", "Paired differences over the same tasks and landing noise, GROP "
                       "minus method (all tasks):", "",
-                      C.markdown_table(["method", "d completion", "95% CI", "d time"], rows)]
+                      markdown_table(["method", "d completion", "95% CI", "d time"], rows)]
     diag = d.get("diagnostics", {})
     if "fcn_fea_t_vs_gt" in diag:
         f = diag["fcn_fea_t_vs_gt"]
         lines += ["", f"Psi on the evaluation tasks: FCN Fea^t vs. ground truth over "
                   f"{f['pairs']} (target, side) pairs: MAE {f['mae']:.3f}, bias "
-                  f"{f['bias']:+.3f}, correlation {C.fmt(f['corr'], 3)}; the FCN picks the "
-                  f"ground truth's better side for {C.fmt(f['side_choice_agreement'], 3)} of "
+                  f"{f['bias']:+.3f}, correlation {fmt(f['corr'], 3)}; the FCN picks the "
+                  f"ground truth's better side for {fmt(f['side_choice_agreement'], 3)} of "
                   f"the targets with a clear preference. Mean ground-truth Fea^t of each "
                   f"target's better side: {diag['gt_best_side_fea_mean']:.3f}; tasks with zero "
                   f"feasible area: {diag['area_m2']['zero_area_tasks']} of {d['tasks']['count']}."]
@@ -155,21 +158,21 @@ def table1_section(d: dict) -> list[str]:
         rows.append(row)
     header = ["velocity"]
     for m in d["methods"]:
-        header += [f"{C.METHOD_LABELS[m]} (ours)", f"{C.METHOD_LABELS[m]} (paper)"]
+        header += [f"{METHODS[m].label} (ours)", f"{METHODS[m].label} (paper)"]
     st = d["settings"]
     lines = [f"{st['num_tasks']} tasks in evaluation environment {st['env_index']} (env seed "
              f"{st['env_seed']}, {st['chairs']} chairs); completion rate / mean execution "
-             f"time (s):", "", C.markdown_table(header, rows), ""]
+             f"time (s):", "", markdown_table(header, rows), ""]
     rows = []
     for v in d["velocities"]:
         key = f"{v:g}"
         g = d["by_method"]["grop"][key]
-        rows.append([f"{v:g} m/s", C.fmt(g.get("mean_unload_fea"), 3),
-                     C.fmt(g.get("far_side_fraction"), 3),
+        rows.append([f"{v:g} m/s", fmt(g.get("mean_unload_fea"), 3),
+                     fmt(g.get("far_side_fraction"), 3),
                      _check(d["grop_highest_completion"][key])])
     lines += ["GROP's adaptivity (paper: \"when the robot moves fast, GROP automatically "
               "weighted feasibility more\"):", "",
-              C.markdown_table(["velocity", "GROP mean predicted unload Fea^t",
+              markdown_table(["velocity", "GROP mean predicted unload Fea^t",
                                "GROP far-side fraction", "GROP beats both"], rows)]
     return lines
 
@@ -178,20 +181,20 @@ def fig4_section(d: dict) -> list[str]:
     """Section lines."""
     rows = []
     for m, r in d["methods"].items():
-        rows.append([C.METHOD_LABELS[m], " ".join(f"{t}:{s[0].upper()}" for t, s in
+        rows.append([METHODS[m].label, " ".join(f"{t}:{s[0].upper()}" for t, s in
                                                    sorted(r["sides"].items())),
                      f"{sum(r['seats'].values())}/{len(r['seats'])}",
                      f"{r['nav_distance_m']:.1f} m", f"{r['time_s']:.1f} s"])
     return [f"Task {d['task']} of {d['candidates']} candidates, picked by the rule (clause: "
             f"*{d['rule']}*); paper: GROP 3/3, the baselines at most 2/3.", "",
-            C.markdown_table(["method", "sides", "completion", "nav distance", "time"], rows),
+            markdown_table(["method", "sides", "completion", "nav distance", "time"], rows),
             "", "FCN Fea^t per side: " + ", ".join(f"{k} {v:.3f}" for k, v in
                                                  d["side_feasibility"].items()) + "."]
 
 
 def loading_section(d: dict) -> list[str]:
     """Section lines."""
-    from experiments.loading_demo import PAPER, PAPER_DECISION, PAPER_UTILITY, SIDES
+    from grop_drake.evaluation.loading import SIDES
 
     rows = []
     for t, r in d["trials"].items():
@@ -203,13 +206,13 @@ def loading_section(d: dict) -> list[str]:
                              f"{v['cost']:.1f} / {v['utility']:.1f}")
             ex = est.get("executed") or {}
             rows.append([t, e + (" (decides)" if e == d["decide"] else ""), *cells,
-                         est["decision"], C.fmt(ex.get("success_rate"), 2)])
-        rows.append([t, "paper", *(f"{PAPER[t][s][0]:.3f} / {PAPER[t][s][1]:.1f} m / "
-                                   f"{PAPER[t][s][1] / 0.6:.1f} / {PAPER_UTILITY[t][s]}"
-                                   for s in SIDES), PAPER_DECISION[t], "1 (1 trial)"])
+                         est["decision"], fmt(ex.get("success_rate"), 2)])
+        rows.append([t, "paper", *(f"{PAPER_FIG5[t][s][0]:.3f} / {PAPER_FIG5[t][s][1]:.1f} m / "
+                                   f"{PAPER_FIG5[t][s][1] / 0.6:.1f} / {PAPER_FIG5_UTILITY[t][s]}"
+                                   for s in SIDES), PAPER_FIG5_DECISION[t], "1 (1 trial)"])
     paper = d["paper"]
     return ["Per side: Fea^t / drive / C (s) / U:", "",
-            C.markdown_table(["trial", "Psi", *SIDES, "decision", "executed success"], rows), "",
+            markdown_table(["trial", "Psi", *SIDES, "decision", "executed success"], rows), "",
             "The paper's arithmetic through `score_plan`: " + "; ".join(
                 f"{t}: " + ", ".join(f"{s} U = {v['sides'][s]['utility']:.2f}" for s in SIDES)
                 + f" -> {v['decision']} (paper {v['paper_decision']})"
@@ -223,7 +226,7 @@ def tradeoff_section(d: dict) -> list[str]:
         e = d["by_velocity"][f"{v:g}"]
         cells = " ".join(f"R={R:g}: {e['grop'][f'{R:g}']['completion_rate']:.2f}/"
                          f"{e['grop'][f'{R:g}']['mean_time_s']:.0f}s" for R in d["R"])
-        base = ", ".join(f"{C.METHOD_LABELS[m]} {s['completion_rate']:.2f}/"
+        base = ", ".join(f"{METHODS[m].label} {s['completion_rate']:.2f}/"
                          f"{s['mean_time_s']:.0f}s" for m, s in e["baselines"].items())
         dom = ", ".join(e["grop_R_dominating"]) or "none"
         lines.append(f"- v = {v:g} m/s: GROP {cells}; {base}; R beating both in completion "
@@ -261,9 +264,9 @@ def discussion(runs: dict[str, dict]) -> list[str]:
             order = sorted(paper, key=lambda m: -bm[m]["all"]["completion_rate"])
             out.append(
                 "- **Ranking.** Over all Fig. 3 tasks the completion order is " + " > ".join(
-                    f"{C.METHOD_LABELS[m]} {bm[m]['all']['completion_rate']:.3f}"
+                    f"{METHODS[m].label} {bm[m]['all']['completion_rate']:.3f}"
                     for m in order) + ". Paired GROP differences: " + "; ".join(
-                    f"vs. {C.METHOD_LABELS[m]} "
+                    f"vs. {METHODS[m].label} "
                     f"{f3['paired_vs_grop'][m]['all']['completion_rate']['mean']:+.3f} "
                     f"({_resolved(f3['paired_vs_grop'][m]['all']['completion_rate']['ci95'])})"
                     for m in order if m != "grop" and m in f3.get("paired_vs_grop", {})) +
@@ -292,27 +295,27 @@ def discussion(runs: dict[str, dict]) -> list[str]:
                     f"1.05 m of the target (the measured maximum reach). Completion: GROP "
                     f"{g['completion_rate']:.3f}, FCN-Planning "
                     f"{fp['completion_rate']:.3f} (paired difference "
-                    f"{C.fmt(d.get('completion_rate', {}).get('mean'), 3)}, "
+                    f"{fmt(d.get('completion_rate', {}).get('mean'), 3)}, "
                     f"{_resolved(d.get('completion_rate', {}).get('ci95'))}); ground-truth "
                     f"success probability at the commanded goals: GROP "
-                    f"{C.fmt(g.get('gt_goal_fea'), 3)}, FCN-Planning "
-                    f"{C.fmt(fp.get('gt_goal_fea'), 3)}.")
+                    f"{fmt(g.get('gt_goal_fea'), 3)}, FCN-Planning "
+                    f"{fmt(fp.get('gt_goal_fea'), 3)}.")
             q = diag.get("goal_quality")
             if q:
                 text += (f" Per side (the {q['sides']} sides with any feasible cell), one goal "
                          f"drawn by Smp from the FCN heatmap succeeds with probability "
-                         f"{C.fmt(q['fcn_smp_gt'], 3)}, one drawn uniformly from the cells "
-                         f"within 1.05 m with {C.fmt(q['close_uniform_gt'], 3)}, and one drawn "
+                         f"{fmt(q['fcn_smp_gt'], 3)}, one drawn uniformly from the cells "
+                         f"within 1.05 m with {fmt(q['close_uniform_gt'], 3)}, and one drawn "
                          f"by the baselines' rule (those cells with a collision-free footprint) "
-                         f"with {C.fmt(q['close_free_uniform_gt'], 3)}; the FCN leaves "
-                         f"{C.fmt(q['fcn_infeasible_mass'], 3)} of its probability mass on cells "
+                         f"with {fmt(q['close_free_uniform_gt'], 3)}; the FCN leaves "
+                         f"{fmt(q['fcn_infeasible_mass'], 3)} of its probability mass on cells "
                          f"where no ground-truth trial succeeded (small but non-zero values over "
                          f"many cells add up under proportional sampling).")
             if o:
                 trials = f3["settings"]["trials"]
                 text += (f" With the Monte-Carlo heatmaps as Psi (oracle, {trials}"
                          f" trials per cell) GROP completes {o['completion_rate']:.3f} (its "
-                         f"ground-truth value at the goals, {C.fmt(o.get('gt_goal_fea'), 3)}, is "
+                         f"ground-truth value at the goals, {fmt(o.get('gt_goal_fea'), 3)}, is "
                          f"measured on the same estimate it planned with and therefore "
                          f"optimistic).")
             if g.get("gt_side_fea") is not None and fp.get("gt_side_fea") is not None:
@@ -331,7 +334,7 @@ def discussion(runs: dict[str, dict]) -> list[str]:
             out.append(f"- **FCN accuracy.** On the evaluation tasks the FCN's Fea^t has MAE "
                        f"{fd['mae']:.3f} and bias {fd['bias']:+.3f} against the Monte-Carlo "
                        f"ground truth and ranks the sides right for "
-                       f"{C.fmt(fd['side_choice_agreement'], 3)} of the targets with a clear "
+                       f"{fmt(fd['side_choice_agreement'], 3)} of the targets with a clear "
                        f"preference. Side choice is therefore mostly right, but a biased F "
                        f"shifts U = R F - C: an {'under' if under else 'over'}estimate makes "
                        f"feasibility worth {'less' if under else 'more'} than R = 40 intends, "
@@ -340,13 +343,13 @@ def discussion(runs: dict[str, dict]) -> list[str]:
             times = sorted(paper, key=lambda m: bm[m]["all"]["mean_time_s"])
             g, p, dv = (bm[m]["all"] for m in ("grop", "petlon", "dvh"))
             out.append("- **Efficiency.** Mean execution time: " + ", ".join(
-                f"{C.METHOD_LABELS[m]} {bm[m]['all']['mean_time_s']:.1f} s" for m in times) +
+                f"{METHODS[m].label} {bm[m]['all']['mean_time_s']:.1f} s" for m in times) +
                 f". GROP is {g['mean_time_s'] / p['mean_time_s']:.2f}x PETLON's time and "
                 f"{g['mean_time_s'] / dv['mean_time_s']:.2f}x DVH's (paper: comparable to "
                 f"PETLON, clearly below DVH). The extra time over PETLON is the detours to the "
                 f"far side that F justifies (far-side fractions GROP "
-                f"{C.fmt(g.get('north_fraction'), 2)}, PETLON "
-                f"{C.fmt(p.get('north_fraction'), 2)} north-side unloads).")
+                f"{fmt(g.get('north_fraction'), 2)}, PETLON "
+                f"{fmt(p.get('north_fraction'), 2)} north-side unloads).")
         if "grop_replan" in bm and "grop" in bm:
             r, g = bm["grop_replan"]["all"], bm["grop"]["all"]
             out.append(f"- **Closed loop (ours).** Re-planning after every attempt with one "
@@ -373,8 +376,8 @@ def discussion(runs: dict[str, dict]) -> list[str]:
                    f"{sum(wins.values())} of {len(wins)} velocities in the Table I environment "
                    f"(paper: all three). GROP's far-side fraction "
                    f"{'rises' if rising else 'does not rise monotonically'} with velocity "
-                   f"({', '.join(C.fmt(x, 2) for x in far)}; PETLON "
-                   f"{', '.join(C.fmt(x, 2) for x in pfar)}): C scales as 1/v, so the same R "
+                   f"({', '.join(fmt(x, 2) for x in far)}; PETLON "
+                   f"{', '.join(fmt(x, 2) for x in pfar)}): C scales as 1/v, so the same R "
                    f"buys more feasibility at high speed -- the paper's adaptivity "
                    f"mechanism. Our execution times are {ratio:.2f}x the paper's on average "
                    f"(one 4.8 m table with the loading table next to it; the paper's "
@@ -412,45 +415,40 @@ def discussion(runs: dict[str, dict]) -> list[str]:
 def main(argv: list[str] | None = None) -> int:
     """Writes the report; returns the exit status."""
     args = build_parser().parse_args(argv)
+    return run_main(lambda: _run(args))
+
+
+def _run(args) -> int:
     out = Path(args.out)
+    runs: dict[str, dict] = {}
+    for r in args.runs:
+        try:
+            data = _load(Path(r))
+        except (json.JSONDecodeError, KeyError) as e:
+            raise StudyError(f"{r}: unreadable results.json ({e})") from e
+        runs[data["experiment"]] = data
     figures = out.parent / "figures"
     figures.mkdir(parents=True, exist_ok=True)
-    runs: dict[str, dict] = {}
-    try:
-        for r in args.runs:
-            data = _load(Path(r))
-            runs[data["experiment"]] = data
-    except (C.ExperimentError, json.JSONDecodeError, KeyError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
     lines = ["# GROP reproduction: results", "",
              "Generated by `python -m experiments.report --runs " +
              " ".join(str(r) for r in args.runs) + f" --out {args.out}` from the "
              "experiments' `results.json`; do not edit by hand. Paper: Zhang et al., "
              "\"Visually Grounded Task and Motion Planning for Mobile Manipulation\", Sec. V.",
              ""]
+    sections = {"fig3": fig3_section, "table1": table1_section, "fig4": fig4_section,
+                "loading_demo": loading_section, "tradeoff": tradeoff_section}
     for key in ORDER:
         d = runs.get(key)
         if d is None:
             continue
         lines += [f"## {TITLES[key]}", "", *_commands(d), ""]
-        if key == "fig3":
-            body = fig3_section(d)
-        elif key == "table1":
-            body = table1_section(d)
-        elif key == "fig4":
-            body = fig4_section(d)
-        elif key == "loading_demo":
-            body = loading_section(d)
-        else:
-            body = tradeoff_section(d)
-        lines += [*body, "", *_figures(d, figures, "figures"), ""]
+        lines += [*sections[key](d), "", *_figures(d, figures, "figures"), ""]
         disjoint = d.get("disjointness")
         if disjoint:
             lines += [f"Evaluation vs. training environments: disjoint = "
                       f"{disjoint['disjoint']} ({disjoint['method']}).", ""]
     lines += ["## Where we differ from the paper, and why", "", *discussion(runs), ""]
-    C.write_text(out, "\n".join(lines))
+    write_text(out, "\n".join(lines))
     print(f"wrote {out} and {len(list(figures.glob('*.png')))} figures under {figures}")
     return 0
 

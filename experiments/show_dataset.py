@@ -10,12 +10,17 @@ the target y (the image centre).
 
 from __future__ import annotations
 
-import argparse
 import sys
-from pathlib import Path
 
 import numpy as np
 
+from grop_drake.cli import (
+    ArgumentParser,
+    add_output_arguments,
+    claim_output,
+    positive_int,
+    run_main,
+)
 from grop_drake.dataset.store import DatasetError, load_dataset
 
 
@@ -52,27 +57,31 @@ def draw_instance(ax, task: dict, cmap) -> None:
                  f"{label.mean():.2f}\ny=({y[0]:+.2f}, {y[1]:+.2f})", fontsize=7)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def build_parser() -> ArgumentParser:
+    parser = ArgumentParser("python -m experiments.show_dataset", __doc__)
     parser.add_argument("dataset", help="dataset directory")
-    parser.add_argument("--out", required=True, help="PNG to write")
-    parser.add_argument("--count", type=int, default=12, help="instances to draw")
-    parser.add_argument("--columns", type=int, default=6)
-    args = parser.parse_args(argv)
+    add_output_arguments(parser, help_out="PNG to write", resume=False)
+    parser.add_argument("--count", type=positive_int, default=12, help="instances to draw")
+    parser.add_argument("--columns", type=positive_int, default=6, help="panels per row")
+    return parser
 
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return run_main(lambda: _run(args))
+
+
+def _run(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
 
-    try:
-        dataset = load_dataset(args.dataset)
-        if len(dataset) == 0:
-            raise DatasetError(f"{args.dataset}: no shards yet")
-        tasks = list(dataset.tasks())
-    except DatasetError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
+    dataset = load_dataset(args.dataset)
+    if len(dataset) == 0:
+        raise DatasetError(f"{args.dataset}: no shards yet")
+    tasks = list(dataset.tasks())
+    out = claim_output(args.out, args, folder=False)
     # Spread the shown instances over the dataset (hence over environments).
     count = max(1, min(args.count, len(tasks)))
     picks = np.unique(np.linspace(0, len(tasks) - 1, count).round().astype(int))
@@ -97,8 +106,6 @@ def main(argv: list[str] | None = None) -> int:
                  f"{(labels > 0).mean():.1%} cells with any success", fontsize=9)
     fig.colorbar(plt.cm.ScalarMappable(cmap=cmap), ax=fig.axes[:len(picks)], shrink=0.6,
                  label="success rate")
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=130)
     plt.close(fig)
     print(f"wrote {out}")

@@ -1,134 +1,147 @@
-"""Table I: GROP, PETLON and DVH at three robot velocities in one environment.
+"""Table I: GROP (both goal selectors), PETLON and DVH at three robot velocities.
 
-    python -m experiments.table1_velocity --out DIR [--num_tasks 60 --env_index 0 --seed 0
-        --velocities 0.2,0.4,0.8 --workers 2] [--checkpoint CKPT --train_data DATASET]
-        [--executor process|dask|serial] [--scenario_file F --scenario_name N --scenario_text Y]
+    python -m experiments.table1_velocity --out DIR [--num_tasks 60 --env_index 0
+        --num_envs 1 --seed 0 --velocities 0.2,0.4,0.8 --workers 2] [--checkpoint CKPT
+        --train_data DATASET] [--executor process|dask|serial] [--resume | --overwrite]
+        [--scenario_file F --scenario_name N --scenario_text Y]
 
-The paper ran this "in one of the environments": here every task lives in evaluation
-environment ``--env_index`` (default 0, the first evaluation environment: a fixed rule, not a
-choice after seeing results). Each (method, velocity) plans with the cost model of that
-velocity (C = distance / v + arm time) and executes with the same landing noise, so only the
-velocity differs. The paper's numbers appear beside ours. To see whether GROP "weights
-feasibility more when fast", the table also reports GROP's mean predicted unload Fea^t and
-the fraction of its unloads on the far side (the side whose goal is the longer drive from the
-loading table) per velocity.
+The paper ran this "in one of the environments": with ``--num_envs 1`` (default) every task
+lives in evaluation environment ``--env_index`` (default 0, the first evaluation
+environment: a fixed rule, not a choice after seeing results). ``--num_envs K`` spreads the
+tasks over environments ``env_index .. env_index + K - 1`` and reports the mean over them
+beside the paper's single-environment table (and each environment's completion). Each
+(method, velocity) plans with the cost model of that velocity (C = distance / v + arm time)
+and executes with the same landing noise, so only the velocity differs. To see whether GROP
+"weights feasibility more when fast", the table also reports GROP's mean predicted unload
+Fea^t and the fraction of its unloads on the far side (the side whose goal is the longer
+drive from the loading table) per velocity.
 
-Writes ``DIR/results.json`` (per method and velocity: completion_rate, mean_time_s, ...),
-``DIR/results.md`` and ``DIR/table1_velocity.png``.
+Writes ``DIR/results.json`` (per method and velocity: completion_rate, mean_time_s, paired
+differences of the GROP variants against the baselines ...), ``DIR/results.md`` and
+``DIR/table1_velocity.png``.
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
-import time
-from pathlib import Path
-
 import numpy as np
 
-from experiments import common as C
+from grop_drake.cli import float_list, name_list, non_negative_float, non_negative_int, positive_int
+from grop_drake.evaluation import METHODS, RunSpec, Study, StudyPlan, make_tasks, study_main
+from grop_drake.evaluation.aggregate import table1_results, velocity_label
+from grop_drake.evaluation.paper import PAPER_VELOCITY_NAMES
+from grop_drake.planning.config import PAPER_R
 
-METHODS = ("grop", "petlon", "dvh")
-VELOCITY_NAMES = {0.2: "Slow", 0.4: "Medium", 0.8: "Fast"}
-STUDY = "table1"
+from .markdown import ci, fmt, markdown_table
 
-
-def build_parser() -> argparse.ArgumentParser:
-    """The command line."""
-    parser = argparse.ArgumentParser(prog="python -m experiments.table1_velocity",
-                                     description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    C.add_common_arguments(parser)
-    parser.add_argument("--num_tasks", type=int, default=60, help="tasks (default 60)")
-    parser.add_argument("--env_index", type=int, default=0,
-                        help="the evaluation environment (default 0)")
-    parser.add_argument("--velocities", default="0.2,0.4,0.8",
-                        help="comma-separated velocities in m/s (default 0.2,0.4,0.8)")
-    parser.add_argument("--R", type=float, default=C.PAPER_R, help="success bonus (default 40)")
-    return parser
+DEFAULT_METHODS = ("grop", "grop_sharp", "petlon", "dvh")
 
 
-def label(method: str, velocity: float) -> str:
-    """Record label of a (method, velocity) run."""
-    return f"{method}@v{velocity:g}"
+class Table1(Study):
+    name = "table1"
+    module = "experiments.table1_velocity"
+    figure = "table1_velocity.png"
+    description = __doc__
+
+    def add_arguments(self, parser) -> None:
+        parser.add_argument("--num_tasks", type=positive_int, default=60, help="tasks")
+        parser.add_argument("--env_index", type=non_negative_int, default=0,
+                            help="the (first) evaluation environment")
+        parser.add_argument("--num_envs", type=positive_int, default=1,
+                            help="evaluation environments (the paper: 1)")
+        parser.add_argument("--velocities", type=float_list, default=[0.2, 0.4, 0.8],
+                            help="comma-separated velocities in m/s")
+        parser.add_argument("--methods", type=name_list(list(METHODS)),
+                            default=list(DEFAULT_METHODS), help="comma-separated methods")
+        parser.add_argument("--R", type=non_negative_float, default=PAPER_R,
+                            help="success bonus")
+
+    def plan(self, setup, args) -> StudyPlan:
+        envs = list(range(args.env_index, args.env_index + args.num_envs))
+        tasks = make_tasks(setup.scenario, args.num_tasks, len(envs), setup.seed, self.name,
+                           env_indices=envs)
+        runs = [RunSpec(m, v, args.R, velocity_label(m, v)) for v in args.velocities
+                for m in args.methods]
+        return StudyPlan(self.name, tasks, runs, {"env_index": args.env_index,
+                                                  "num_envs": args.num_envs, "R": args.R})
+
+    def results(self, run, args) -> dict:
+        results = table1_results(run.store, run.plan.tasks, args.methods, args.velocities)
+        env = run.plan.tasks[0].environment()
+        results["settings"] = {"num_tasks": args.num_tasks, "env_index": args.env_index,
+                               "num_envs": args.num_envs, "env_seed": run.plan.tasks[0].env_seed,
+                               "chairs": len(env.chairs), "seed": run.setup.seed, "R": args.R,
+                               "checkpoint_sha256": run.setup.checkpoint.sha256}
+        return results
+
+    def plot(self, results, path) -> None:
+        plot(results, path)
+
+    def markdown(self, results, run, info) -> str:
+        return markdown(results, run, info)
+
+    def summary(self, results) -> list[str]:
+        return [f"v={v:g}: " + "  ".join(
+            f"{m} {results['by_method'][m][f'{v:g}']['completion_rate']:.2f}/"
+            f"{results['by_method'][m][f'{v:g}']['mean_time_s']:.1f}s"
+            for m in results["methods"]) for v in results["velocities"]]
 
 
-def aggregate(store: C.ResultStore, tasks: list, velocities: list[float]) -> dict:
-    """results.json's content."""
-    ids = [t.index for t in tasks]
-    out: dict = {"experiment": STUDY, "methods": list(METHODS),
-                 "velocities": velocities, "by_method": {}, "paper": {}}
-    for m in METHODS:
-        out["by_method"][m] = {}
-        out["paper"][m] = {}
-        for v in velocities:
-            rs = [store.get(C.run_key(k, label(m, v))) for k in ids]
-            s = C.summarize(rs)
-            fea = [f for r in rs for f in r["unload_fea"].values() if f is not None]
-            s["mean_unload_fea"] = round(float(np.mean(fea)), 4) if fea else None
-            n_sides = sum(len(r["sides"]) for r in rs)
-            s["far_side_fraction"] = round(sum(r["far_sides"] for r in rs) / n_sides, 4) \
-                if n_sides else None
-            north = [side == "north" for r in rs for side in r["sides"].values()]
-            s["north_fraction"] = round(float(np.mean(north)), 4) if north else None
-            out["by_method"][m][f"{v:g}"] = s
-            paper = C.PAPER_TABLE1.get(m, {}).get(round(v, 3))
-            out["paper"][m][f"{v:g}"] = (None if paper is None else
-                                         {"completion_rate": paper[0], "mean_time_s": paper[1]})
-    # Does GROP beat both baselines at every velocity (completion)?
-    wins = {}
-    for v in velocities:
-        key = f"{v:g}"
-        g = out["by_method"]["grop"][key]["completion_rate"]
-        wins[key] = bool(all(g > out["by_method"][m][key]["completion_rate"]
-                             for m in METHODS if m != "grop"))
-    out["grop_highest_completion"] = wins
-    return out
-
-
-def markdown(results: dict, settings: dict, command: str, wall: dict, disjoint: dict) -> str:
+def markdown(results: dict, run, info: dict) -> str:
     """results.md."""
-    vs = results["velocities"]
+    st = results["settings"]
+    ck = run.setup.checkpoint_info()
+    vs, methods = results["velocities"], results["methods"]
+    where = (f"all in evaluation environment {st['env_index']} (env seed {st['env_seed']}, "
+             f"{st['chairs']} chairs)" if st["num_envs"] == 1 else
+             f"in evaluation environments {st['env_index']}.."
+             f"{st['env_index'] + st['num_envs'] - 1} (mean over {st['num_envs']} environments; "
+             f"the paper used one)")
     lines = ["# Table I: completion rate / average execution time (s) vs. robot velocity", "",
-             f"Command: `{command}`", "",
-             f"Settings: {settings['num_tasks']} tasks, all in evaluation environment "
-             f"{settings['env_index']} (env seed {settings['env_seed']}, "
-             f"{settings['chairs']} chairs), seed {settings['seed']}, R = {settings['R']:g}; "
-             f"checkpoint `{settings['checkpoint']}` (sha256 "
-             f"{str(settings['checkpoint_sha256'])[:12]}..., modified "
-             f"{settings['checkpoint_mtime']}).", "",
-             f"Wall time: {wall['this_run_s']:.1f} s this invocation ({wall['units']} task "
-             f"units), {wall['total_s']:.1f} s over all invocations, {wall['workers']} "
+             f"Command: `{run.setup.command}`", "",
+             f"Settings: {st['num_tasks']} tasks, {where}, seed {st['seed']}, R = "
+             f"{st['R']:g}; checkpoint `{ck.get('path')}` (sha256 "
+             f"{str(ck.get('sha256'))[:12]}...).", "",
+             f"Wall time: {info['wall_s']:.1f} s this invocation ({run.units} task units), "
+             f"{info['total_s']:.1f} s over all invocations, {run.setup.executor.workers} "
              f"worker(s).", "", "Ours (paper in parentheses):", ""]
     rows = []
     for v in vs:
         key = f"{v:g}"
-        row = [f"{VELOCITY_NAMES.get(round(v, 3), '')} {v:g} m/s"]
-        for m in results["methods"]:
-            s = results["by_method"][m][key]
-            p = results["paper"][m][key]
+        row = [f"{PAPER_VELOCITY_NAMES.get(round(v, 3), '')} {v:g} m/s"]
+        for m in methods:
+            s, p = results["by_method"][m][key], results["paper"][m][key]
             cell = f"{s['completion_rate']:.2f} / {s['mean_time_s']:.2f}"
             if p is not None:
                 cell += f" ({p['completion_rate']:.2f} / {p['mean_time_s']:.2f})"
             row.append(cell)
         rows.append(row)
-    lines += [C.markdown_table(["velocity", *(C.METHOD_LABELS[m] for m in results["methods"])],
-                              rows), ""]
+    lines += [markdown_table(["velocity", *(METHODS[m].label for m in methods)], rows), ""]
+    paired = results["paired_vs_baselines"]
+    if paired:
+        rows = [[METHODS[g].label, f"{v} m/s", METHODS[b].label,
+                 ci(d["completion_rate"]), f"{d['time_s']['mean']:+.1f} s"]
+                for g, per_v in paired.items() for v, per_b in per_v.items()
+                for b, d in per_b.items()]
+        lines += ["Paired differences (same tasks and landing noise), GROP variant minus "
+                  "baseline:", "", markdown_table(["variant", "velocity", "vs", "d completion "
+                                                   "[95% CI]", "d time"], rows), ""]
     lines += ["Does GROP weight feasibility more when the robot is fast? GROP's chosen plans:",
               ""]
     rows = []
     for v in vs:
-        s = results["by_method"]["grop"][f"{v:g}"]
-        p = results["by_method"]["petlon"][f"{v:g}"]
-        rows.append([f"{v:g} m/s", C.fmt(s["mean_unload_fea"], 3),
-                     C.fmt(s["far_side_fraction"], 3), C.fmt(p["far_side_fraction"], 3),
-                     "yes" if results["grop_highest_completion"][f"{v:g}"] else "no"])
-    lines += [C.markdown_table(["velocity", "GROP mean predicted unload Fea^t",
-                               "GROP far-side fraction", "PETLON far-side fraction",
-                               "GROP highest completion"], rows), "",
+        key = f"{v:g}"
+        g = results["by_method"]["grop"][key] if "grop" in methods else {}
+        p = results["by_method"]["petlon"][key] if "petlon" in methods else {}
+        rows.append([f"{v:g} m/s", fmt(g.get("mean_unload_fea"), 3),
+                     fmt(g.get("far_side_fraction"), 3), fmt(p.get("far_side_fraction"), 3),
+                     "yes" if results["grop_highest_completion"].get(key) else "no"])
+    lines += [markdown_table(["velocity", "GROP mean predicted unload Fea^t",
+                              "GROP far-side fraction", "PETLON far-side fraction",
+                              "GROP highest completion"], rows), "",
               "![Table I](table1_velocity.png)", "",
-              f"Evaluation vs. training environments: disjoint = {disjoint['disjoint']}; "
-              f"{disjoint['namespace']}; {disjoint['method']}.", ""]
+              f"Evaluation vs. training environments: disjoint = "
+              f"{results['disjointness']['disjoint']}; {results['disjointness']['namespace']}; "
+              f"{results['disjointness']['method']}.", ""]
     return "\n".join(lines)
 
 
@@ -136,23 +149,19 @@ def plot(results: dict, path) -> None:
     """Completion and time per velocity, ours (bars) and the paper's (markers)."""
     from matplotlib.figure import Figure
 
-    vs = results["velocities"]
+    vs, methods = results["velocities"], results["methods"]
     fig = Figure(figsize=(11, 4), dpi=110)
     ax1, ax2 = fig.subplots(1, 2)
-    width = 0.8 / len(results["methods"])
+    width = 0.8 / len(methods)
     x = np.arange(len(vs))
-    for i, m in enumerate(results["methods"]):
+    for i, m in enumerate(methods):
         ours = [results["by_method"][m][f"{v:g}"] for v in vs]
         paper = [results["paper"][m][f"{v:g}"] for v in vs]
-        color = C.METHOD_COLORS[m]
-        xs = x + (i - (len(results["methods"]) - 1) / 2) * width
-        ax1.bar(xs, [s["completion_rate"] for s in ours], width, color=color, alpha=0.8,
-                label=C.METHOD_LABELS[m])
-        ax2.bar(xs, [s["mean_time_s"] for s in ours], width, color=color, alpha=0.8,
-                label=C.METHOD_LABELS[m])
+        xs = x + (i - (len(methods) - 1) / 2) * width
         for ax, k in ((ax1, "completion_rate"), (ax2, "mean_time_s")):
-            pv = [p[k] if p else np.nan for p in paper]
-            ax.plot(xs, pv, "k_", ms=14, mew=2)
+            ax.bar(xs, [s[k] for s in ours], width, color=METHODS[m].color, alpha=0.8,
+                   label=METHODS[m].label)
+            ax.plot(xs, [p[k] if p else np.nan for p in paper], "k_", ms=14, mew=2)
     for ax, title in ((ax1, "completion rate"), (ax2, "mean execution time (s)")):
         ax.set_xticks(x, [f"{v:g} m/s" for v in vs])
         ax.set_title(f"{title} (bars: ours, black ticks: paper)", fontsize=9)
@@ -165,56 +174,7 @@ def plot(results: dict, path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Runs (or resumes) the experiment; returns the exit status."""
-    args = build_parser().parse_args(argv)
-    try:
-        velocities = [float(v) for v in args.velocities.split(",") if v.strip()]
-    except ValueError:
-        print(f"error: --velocities {args.velocities!r}", file=sys.stderr)
-        return 2
-    if not velocities or any(v <= 0 for v in velocities) or args.num_tasks < 1:
-        print("error: need positive velocities and --num_tasks >= 1", file=sys.stderr)
-        return 2
-    start = time.perf_counter()
-    try:
-        setup = C.Setup.from_args(args)
-        tasks = C.make_tasks(setup.scenario, args.num_tasks, 1, args.seed, STUDY,
-                            env_indices=[args.env_index])
-        disjoint = C.check_eval_train_disjoint(setup.checkpoint, {t.env_seed for t in tasks},
-                                            args.train_data)
-        store = C.ResultStore(args.out, setup.identity(STUDY, env_index=args.env_index,
-                                                       R=args.R))
-        runs = [C.RunSpec(m, v, args.R, label(m, v)) for v in velocities for m in METHODS]
-        units = C.pending_units(store, tasks, runs, setup.scenario_yaml, setup.checkpoint,
-                               setup.checkpoint_sha256)
-        setup.run(store, units, STUDY)
-    except C.ExperimentError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    results = aggregate(store, tasks, velocities)
-    env = tasks[0].environment()
-    results["settings"] = {"num_tasks": args.num_tasks, "env_index": args.env_index,
-                           "env_seed": tasks[0].env_seed, "chairs": len(env.chairs),
-                           "seed": args.seed, "R": args.R,
-                           "checkpoint_sha256": setup.checkpoint_sha256}
-    results["disjointness"] = disjoint
-    out = Path(args.out)
-    C.write_json(out / "results.json", results)
-    plot(results, out / "table1_velocity.png")
-    command = C.command_line("experiments.table1_velocity", argv)
-    info = C.record_run_info(out, command, time.perf_counter() - start, len(units),
-                           setup.run_info())
-    total = sum(r["wall_s"] for r in C.read_run_info(out))
-    settings = {**results["settings"], "checkpoint": setup.checkpoint_info.get("path"),
-                "checkpoint_mtime": setup.checkpoint_info.get("mtime")}
-    C.write_text(out / "results.md", markdown(
-        results, settings, command, {"this_run_s": info["wall_s"], "units": len(units),
-                                     "total_s": total, "workers": args.workers}, disjoint))
-    for v in velocities:
-        print(f"v={v:g}: " + "  ".join(
-            f"{m} {results['by_method'][m][f'{v:g}']['completion_rate']:.2f}/"
-            f"{results['by_method'][m][f'{v:g}']['mean_time_s']:.1f}s" for m in METHODS))
-    print(f"wrote {out / 'results.json'} ({info['wall_s']:.1f} s)")
-    return 0
+    return study_main(Table1(), argv)
 
 
 if __name__ == "__main__":

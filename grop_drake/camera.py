@@ -5,6 +5,11 @@ target. Its frame C has x_C = +y_W (image columns run across the table), y_C = +
 along it) and z_C = -z_W (looking down), which is right-handed. Intrinsics are chosen so
 that one pixel covers ``meters_per_pixel`` on the floor plane; see
 :mod:`grop_drake.image_geometry` for the pixel <-> world maps that this realises.
+
+The intrinsics are a Drake :class:`~pydrake.systems.sensors.CameraConfig`
+(:func:`MakeTopDownCameraConfig`) turned into render cameras by ``CameraConfig.MakeCameras``.
+We do not call ``ApplyCameraConfig``: it also adds LCM image publishers (a ``DrakeLcm`` on
+the default bus), which a planner's camera does not need; the sensor is added directly.
 """
 
 from __future__ import annotations
@@ -13,16 +18,13 @@ import math
 
 import numpy as np
 from pydrake.geometry import (
-    ClippingRange,
     ColorRenderCamera,
-    DepthRange,
     DepthRenderCamera,
     MakeRenderEngineVtk,
-    RenderCameraCore,
     RenderEngineVtkParams,
 )
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.sensors import CameraInfo, RgbdSensor
+from pydrake.systems.sensors import CameraConfig, RgbdSensor
 
 from grop_drake.image_geometry import TopDownImageGeometry
 from grop_drake.scenario import CameraParams
@@ -41,20 +43,32 @@ def AddTopDownRenderer(scene_graph) -> None:
         scene_graph.AddRenderer(RENDERER_NAME, MakeRenderEngineVtk(params))
 
 
-def MakeTopDownCameras(params: CameraParams) -> tuple[ColorRenderCamera, DepthRenderCamera]:
-    """Colour and depth cameras with floor-plane resolution ``params.meters_per_pixel``."""
+def MakeTopDownCameraConfig(params: CameraParams, name: str = "top_down_camera"
+                            ) -> CameraConfig:
+    """The Drake CameraConfig of the top-down camera: floor-plane resolution
+    ``params.meters_per_pixel``, principal point at the image centre."""
     h = params.height_above_floor
     fov_y = 2.0 * math.atan(0.5 * params.height * params.meters_per_pixel / h)
     focal = 0.5 * params.height / math.tan(0.5 * fov_y)
+    config = CameraConfig()
+    config.name = name
+    config.width, config.height = int(params.width), int(params.height)
+    config.focal = CameraConfig.FocalLength(x=focal, y=focal)
     # Principal point at (W/2, H/2) in Drake's integer-pixel-centre coordinates: measured with
     # RenderEngineVtk, this puts the optical axis on the image centre in the continuous
     # convention of image_geometry (pixel i spans [i, i+1)); Drake's default (W/2 - 0.5)
     # renders half a pixel off (tests/test_camera.py).
-    info = CameraInfo(params.width, params.height, focal, focal,
-                      0.5 * params.width, 0.5 * params.height)
-    core = RenderCameraCore(RENDERER_NAME, info, ClippingRange(h - 3.0, h + 1.0),
-                            RigidTransform())
-    return ColorRenderCamera(core, False), DepthRenderCamera(core, DepthRange(h - 2.9, h + 0.9))
+    config.center_x, config.center_y = 0.5 * params.width, 0.5 * params.height
+    config.clipping_near, config.clipping_far = h - 3.0, h + 1.0
+    config.z_near, config.z_far = h - 2.9, h + 0.9
+    config.renderer_name = RENDERER_NAME
+    config.depth = True
+    return config
+
+
+def MakeTopDownCameras(params: CameraParams) -> tuple[ColorRenderCamera, DepthRenderCamera]:
+    """Colour and depth cameras with floor-plane resolution ``params.meters_per_pixel``."""
+    return MakeTopDownCameraConfig(params).MakeCameras()
 
 
 def X_WCamera(target: np.ndarray, params: CameraParams) -> RigidTransform:
@@ -76,10 +90,6 @@ def AddTopDownCamera(builder, scene_graph, params: CameraParams, name: str = "to
     return sensor
 
 
-def camera_image_geometry(params: CameraParams) -> TopDownImageGeometry:
-    return TopDownImageGeometry(params.width, params.height, params.meters_per_pixel)
-
-
 class TopDownRenderer:
     """Renders IM^y for any target of one environment (obstacles only, no robot).
 
@@ -92,7 +102,7 @@ class TopDownRenderer:
         from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
         from pydrake.systems.framework import DiagramBuilder
 
-        from grop_drake.station import AddWorld
+        from grop_drake.world import AddWorld
 
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
@@ -103,7 +113,8 @@ class TopDownRenderer:
         self._diagram = builder.Build()
         self._context = self._diagram.CreateDefaultContext()
         self._sensor_context = self._sensor.GetMyContextFromRoot(self._context)
-        self.geometry = camera_image_geometry(self._params)
+        self.geometry = TopDownImageGeometry(self._params.width, self._params.height,
+                                             self._params.meters_per_pixel)
 
     def render(self, target: np.ndarray) -> np.ndarray:
         """The (height, width, 3) uint8 RGB image centred above ``target``."""

@@ -1,114 +1,154 @@
 """GROP demo: plan and execute a three-object dinner-table task, save the episode.
 
     python -m grop_drake.demo --out demo_out
-    python -m grop_drake.demo --checkpoint run/model.pt --env_seed 7 --seed 3 --method petlon
+    python -m grop_drake.demo --out run --checkpoint run/model.pt --env_seed 7 --seed 3 \
+        --method petlon --targets "-1.2,-0.35;0,0.35;1.2,-0.3" --overwrite
 
-Plans with GROP (or a baseline, ``--method``) on a default scene (environment ``--env_seed``,
-three targets near seat positions, ``--targets`` to change them), prints the ranked task
-plans with F, C and U and the executed outcome, and writes ``episode.html`` (Meshcat replay),
-``episode.png`` (top-down figure) and ``summary.json`` into ``--out``.
+Plans with GROP (or another method, ``--method``) on a default scene (environment
+``--env_seed``; three place settings given relative to the banquet table's centre, so they
+follow the table wherever the scenario puts it), prints the ranked task plans with F, C and
+U and the executed outcome, and writes ``episode.html`` (Meshcat replay), ``episode.png``
+(top-down figure) and ``summary.json`` into ``--out`` (a new or empty folder, or
+``--overwrite``). A plan whose utility is not finite (some unload has no reachable goal) is
+never executed: the demo says so and exits with status 2.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
+import math
 from pathlib import Path
 
 import numpy as np
 
-#: The FCN checkpoint shipped with the package.
-DEFAULT_CHECKPOINT = Path(__file__).resolve().parent / "checkpoints" / "fcn_small.pt"
-#: Default targets: three place settings, alternating near the south and north edges.
+from grop_drake.cli import (
+    ArgumentParser,
+    UserError,
+    add_output_arguments,
+    add_quiet_argument,
+    claim_output,
+    non_negative_int,
+    positive_int,
+    quiet_drake_logging,
+    run_main,
+)
+from grop_drake.scenario import add_scenario_arguments
+
+__all__ = ["DEFAULT_ENV_SEED", "DEFAULT_TARGETS", "MAX_TARGETS", "build_parser", "main",
+           "parse_targets"]
+
+#: Default targets, as offsets (m) from the banquet table's centre: three place settings,
+#: alternating near the south and north edges.
 DEFAULT_TARGETS = "-1.2,-0.1;0.0,0.1;1.2,-0.05"
 DEFAULT_ENV_SEED = 5
+#: Most targets a demo task may have: n targets have n! 2^n task plans (5: 3,840).
+MAX_TARGETS = 5
 
 
-def _parse_targets(text: str) -> dict[str, np.ndarray]:
+def parse_targets(text: str, table) -> dict[str, np.ndarray]:
+    """``"x,y;x,y;..."`` offsets from the table's centre -> target name -> world [x, y, z].
+
+    Raises:
+        UserError: unparsable, too many, or off the table.
+    """
     out = {}
     for i, part in enumerate(p for p in text.split(";") if p.strip()):
         try:
             v = np.array([float(x) for x in part.split(",")])
         except ValueError:
-            raise SystemExit(f"--targets: cannot parse {part!r} (want x,y;x,y;...)") from None
-        if v.shape not in ((2,), (3,)):
-            raise SystemExit(f"--targets: {part!r} must be x,y or x,y,z")
-        out[f"t{i + 1}"] = v
+            raise UserError(f"--targets: cannot parse {part!r} (want x,y;x,y;...)") from None
+        if v.shape != (2,) or not np.all(np.isfinite(v)):
+            raise UserError(f"--targets: {part!r} must be two finite numbers x,y")
+        t = np.array([table.center[0] + v[0], table.center[1] + v[1], table.top_z])
+        if not table.contains_xy(t):
+            raise UserError(f"--targets: {part!r} is off the table ({table.size[0]:g} x "
+                            f"{table.size[1]:g} m; offsets are from its centre)")
+        out[f"t{i + 1}"] = t
     if not out:
-        raise SystemExit("--targets: no target given")
+        raise UserError("--targets: no target given")
+    if len(out) > MAX_TARGETS:
+        raise UserError(f"--targets: at most {MAX_TARGETS} targets ({len(out)} given: "
+                        f"{math.factorial(len(out)) * 2 ** len(out):,} task plans)")
     return out
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The demo's command line."""
-    from grop_drake.planning.baselines import METHODS
-    from grop_drake.scenario import add_scenario_arguments
+def _open_loop_methods() -> list[str]:
+    from grop_drake.evaluation.methods import METHODS, Psi
 
-    parser = argparse.ArgumentParser(prog="python -m grop_drake.demo", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    return [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]
+
+
+def build_parser() -> ArgumentParser:
+    """The demo's command line."""
+    parser = ArgumentParser("python -m grop_drake.demo", __doc__)
     add_scenario_arguments(parser)
-    parser.add_argument("--checkpoint", default=str(DEFAULT_CHECKPOINT),
-                        help="FCN checkpoint (default: the shipped "
-                             "grop_drake/checkpoints/fcn_small.pt)")
-    parser.add_argument("--seed", type=int, default=0,
-                        help="planning and execution seed (default 0)")
-    parser.add_argument("--env_seed", type=int, default=DEFAULT_ENV_SEED,
-                        help=f"environment (chair layout) seed (default {DEFAULT_ENV_SEED})")
+    parser.add_argument("--checkpoint", default=None,
+                        help="FCN checkpoint (default: the shipped fcn_small.pt)")
+    parser.add_argument("--seed", type=non_negative_int, default=0,
+                        help="planning and execution seed")
+    parser.add_argument("--env_seed", type=non_negative_int, default=DEFAULT_ENV_SEED,
+                        help="environment (chair layout) seed")
     parser.add_argument("--targets", default=DEFAULT_TARGETS,
-                        help=f"unloading targets 'x,y;x,y;...' (default '{DEFAULT_TARGETS}')")
-    parser.add_argument("--method", default="grop", choices=sorted(METHODS),
-                        help="planner (default grop)")
-    parser.add_argument("--out", default="demo_out",
-                        help="output folder, relative to the current directory (default: "
-                             "demo_out)")
-    parser.add_argument("--ground_truth_trials", type=int, default=0,
+                        help="unloading targets 'x,y;x,y;...', offsets (m) from the banquet "
+                             "table's centre")
+    parser.add_argument("--method", default="grop", choices=_open_loop_methods(),
+                        help="planner")
+    add_output_arguments(parser, help_out="output folder", default="demo_out", resume=False)
+    parser.add_argument("--ground_truth_trials", type=non_negative_int, default=0,
                         help="if > 0, use Monte-Carlo ground-truth heatmaps with this many "
                              "trials per cell instead of the FCN (an oracle Psi)")
-    parser.add_argument("--top", type=int, default=10, help="ranked plans to print")
+    parser.add_argument("--top", type=positive_int, default=10, help="ranked plans to print")
     parser.add_argument("--no_html", action="store_true", help="skip the Meshcat replay")
+    add_quiet_argument(parser)
     return parser
 
 
 def main(argv=None) -> int:
-    """Runs the demo; returns the exit status (2 for a missing or corrupt checkpoint)."""
+    """Runs the demo; returns the exit status (2 for a user mistake or no feasible plan)."""
     args = build_parser().parse_args(argv)
+    return run_main(lambda: _run(args))
 
+
+def _run(args) -> int:
+    quiet_drake_logging(args.verbose)
+    from grop_drake.evaluation.methods import Psi, get_method
     from grop_drake.image_geometry import geometry_from_scenario
-    from grop_drake.learning.checkpoint import CheckpointError
-    from grop_drake.planning.baselines import make_planner
+    from grop_drake.learning.checkpoint import CheckpointRef
     from grop_drake.planning.costs import CostModel
     from grop_drake.planning.episode import replay_episode, save_top_down_png
-    from grop_drake.planning.evaluators import FcnEvaluator, GroundTruthEvaluator
+    from grop_drake.planning.evaluators import (
+        FcnEvaluator,
+        GroundTruthEvaluator,
+        UniformEvaluator,
+    )
     from grop_drake.planning.execution import execute_plan
+    from grop_drake.planning.grop import Grop
     from grop_drake.planning.locations import LocationGeometry
     from grop_drake.scenario import scenario_from_args
-    from grop_drake.scene import make_environment, validate_target
-    from grop_drake.systems.diagrams import default_task
-    from grop_drake.trial import TrialWorld
+    from grop_drake.scene import make_environment
+    from grop_drake.task_planning import TaskDescription
+    from grop_drake.trial import TrialWorld, check_scenario_world
 
     scenario = scenario_from_args(args)
+    check_scenario_world(scenario)
     env = make_environment(scenario, args.env_seed)
-    try:
-        targets = {k: validate_target(env, v) for k, v in _parse_targets(args.targets).items()}
-    except ValueError as e:
-        print(f"error: --targets: {e}", file=sys.stderr)
-        return 2
-    evaluator = None
-    if args.ground_truth_trials <= 0:
-        try:
-            evaluator = FcnEvaluator.from_checkpoint(args.checkpoint, scenario, env)
-        except (CheckpointError, ValueError) as e:
-            print(f"error: cannot use the FCN checkpoint: {e}\n(train one with the learning "
-                  f"package, pass --checkpoint PATH, or use --ground_truth_trials N)",
-                  file=sys.stderr)
-            return 2
+    targets = parse_targets(args.targets, env.table)
+    method = get_method(args.method)
+    image_geometry, grid = geometry_from_scenario(scenario)
     world = TrialWorld(scenario, env)
-    if evaluator is None:
+    if method.psi is Psi.UNIFORM:
+        evaluator = UniformEvaluator(1.0, image_geometry)
+    elif args.ground_truth_trials > 0:
         evaluator = GroundTruthEvaluator(world, args.ground_truth_trials, seed=args.seed)
+    else:
+        checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
+                      else CheckpointRef.shipped())
+        evaluator = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
+    out = claim_output(args.out, args)
     geometry = LocationGeometry(world, targets)
-    task = default_task(tuple(targets))
-    planner = make_planner(args.method, evaluator, CostModel.from_scenario(scenario), args.seed)
+    task = TaskDescription.for_targets(tuple(targets))
+    planner = Grop(evaluator, CostModel.from_scenario(scenario), method.planner_config(),
+                   args.seed)
     print(env, "| targets:", {k: np.round(v[:2], 2).tolist() for k, v in targets.items()})
     print(planner)
 
@@ -119,23 +159,23 @@ def main(argv=None) -> int:
     t = result.timings
     print(f"planning: {t['total']:.3f} s ({t['feasibility']:.3f} s computing heatmaps, "
           f"{t['total_excl_feasibility']:.3f} s without)")
+    if not result.is_feasible:
+        raise UserError(f"no feasible plan: {', '.join(result.infeasible_pairs())} cannot be "
+                        f"reached from the start (move the targets or the robot's start)")
     print("p* =", result.best)
 
     execution = execute_plan(world, result, args.seed)
     print(execution.table())
     print(execution)
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    _, grid = geometry_from_scenario(scenario)
     png = save_top_down_png(out / "episode.png", env, execution, result, grid, world.occupancy,
-                         title=f"{args.method}: {execution!r}", targets=targets)
+                            title=f"{args.method}: {execution!r}", targets=targets)
     print("wrote", png)
     if not args.no_html:
         from pydrake.geometry import StartMeshcat
 
         html = replay_episode(scenario, env, execution, result, StartMeshcat(),
-                             out / "episode.html", x_init=world.start)
+                              out / "episode.html", x_init=world.start)
         print("wrote", html)
     summary = {
         "method": args.method, "seed": args.seed, "env_seed": args.env_seed,
@@ -149,7 +189,7 @@ def main(argv=None) -> int:
         "total_time_s": execution.total_time, "nav_distance_m": execution.nav_distance,
         "planning_s": dict(result.timings),
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    Path(out / "summary.json").write_text(json.dumps(summary, indent=1, allow_nan=False))
     return 0
 
 

@@ -29,6 +29,7 @@ __all__ = [
     "fea_t",
     "fea_t_expected",
     "noise_aware",
+    "selection_probabilities",
     "side_candidates",
     "smp",
 ]
@@ -196,13 +197,49 @@ def _candidate_points(heatmap: Heatmap, candidates: np.ndarray) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------ Eqs. 2-4
-def smp(heatmap: Heatmap, candidates: np.ndarray, n: int,
-        rng: np.random.Generator) -> np.ndarray:
+def selection_probabilities(heatmap: Heatmap, candidates: np.ndarray, power: float = 1.0,
+                            smooth_sigma: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The candidates of location ``l'`` and the probability Smp gives each one.
+
+    ``p_j`` is proportional to ``w_j ** power`` with ``w = h`` (or, with ``smooth_sigma > 0``,
+    ``h`` convolved with a Gaussian of that standard deviation, :func:`noise_aware`);
+    ``power = 1`` is the paper's Smp, ``power = inf`` puts all mass on the first maximum.
+    When every weight is 0 (no feasible candidate) the probabilities are uniform, so
+    :func:`fea_t` then returns 0 -- the correct value.
+
+    Returns:
+        ``(points (M, 2), probabilities (M,))``.
+
+    Raises:
+        ValueError: If there are no candidates.
+    """
+    pts = _candidate_points(heatmap, candidates)
+    if len(pts) == 0:
+        raise ValueError("location l' has no candidate base positions")
+    source = heatmap if smooth_sigma <= 0 else noise_aware(heatmap, smooth_sigma)
+    w = source.fea_m(pts)
+    if np.isinf(power):
+        p = np.zeros(len(pts))
+        if w.max() > 0:
+            p[int(np.argmax(w))] = 1.0
+        else:
+            p[:] = 1.0 / len(pts)
+        return pts, p
+    if power != 1.0:
+        w = w ** power
+    total = w.sum()
+    p = w / total if total > 0 else np.full(len(pts), 1.0 / len(pts))
+    return pts, p
+
+
+def smp(heatmap: Heatmap, candidates: np.ndarray, n: int, rng: np.random.Generator, *,
+        power: float = 1.0, smooth_sigma: float = 0.0) -> np.ndarray:
     """Smp_i(l', h): draws ``n`` base positions from location ``l'`` weighted by ``h``.
 
     Each draw picks candidate ``j`` with probability ``h(c_j) / sum_k h(c_k)`` (with
-    replacement). When every weight is 0 (no feasible candidate) the draws fall back to uniform
-    over the candidates, so :func:`fea_t` then returns 0 -- the correct value.
+    replacement), or the sharper distribution of :func:`selection_probabilities` when
+    ``power`` / ``smooth_sigma`` are given. When every weight is 0 (no feasible candidate) the
+    draws fall back to uniform over the candidates, so :func:`fea_t` then returns 0.
 
     Args:
         heatmap: The heatmap h^y.
@@ -210,6 +247,8 @@ def smp(heatmap: Heatmap, candidates: np.ndarray, n: int,
             of the table) or a boolean mask of ``heatmap.values``' shape selecting pixels/cells.
         n: Number of samples N.
         rng: The random generator (seed it for reproducibility).
+        power: Exponent of the weights (1: the paper's Smp; inf: argmax).
+        smooth_sigma: Gaussian smoothing of the weights (m); 0: none.
 
     Returns:
         (n, 2) world [x, y] base positions.
@@ -217,34 +256,33 @@ def smp(heatmap: Heatmap, candidates: np.ndarray, n: int,
     Raises:
         ValueError: If there are no candidates or ``n < 1``.
     """
-    pts = _candidate_points(heatmap, candidates)
-    if len(pts) == 0:
-        raise ValueError("location l' has no candidate base positions")
     if n < 1:
         raise ValueError(f"n must be >= 1, got {n}")
-    w = heatmap.fea_m(pts)
-    total = w.sum()
-    p = w / total if total > 0 else None
+    pts, p = selection_probabilities(heatmap, candidates, power, smooth_sigma)
+    if power == 1.0 and smooth_sigma <= 0:
+        # The paper's sampler, drawn exactly as before (p=None when all weights are 0).
+        w = heatmap.fea_m(pts)
+        total = w.sum()
+        return pts[rng.choice(len(pts), size=int(n), replace=True,
+                              p=w / total if total > 0 else None)]
     return pts[rng.choice(len(pts), size=int(n), replace=True, p=p)]
 
 
-def fea_t(heatmap: Heatmap, candidates: np.ndarray, n: int, rng: np.random.Generator) -> float:
-    """Eq. 4: task-level feasibility, the mean Fea^m of ``n`` samples of :func:`smp`."""
-    return float(heatmap.fea_m(smp(heatmap, candidates, n, rng)).mean())
+def fea_t(heatmap: Heatmap, candidates: np.ndarray, n: int, rng: np.random.Generator, *,
+          power: float = 1.0, smooth_sigma: float = 0.0) -> float:
+    """Eq. 4: task-level feasibility, the mean Fea^m of ``n`` samples of :func:`smp` (with the
+    same selector that chooses the goal, so F is the expected success of that goal)."""
+    return float(heatmap.fea_m(smp(heatmap, candidates, n, rng, power=power,
+                                   smooth_sigma=smooth_sigma)).mean())
 
 
-def fea_t_expected(heatmap: Heatmap, candidates: np.ndarray) -> float:
-    """The exact expectation of :func:`fea_t`: ``sum h^2 / sum h`` over the candidates.
-
-    Zero when every candidate has ``h = 0``. A deterministic, zero-variance replacement for the
-    sampled estimate.
-    """
-    pts = _candidate_points(heatmap, candidates)
-    if len(pts) == 0:
-        raise ValueError("location l' has no candidate base positions")
-    w = heatmap.fea_m(pts)
-    total = w.sum()
-    return float((w * w).sum() / total) if total > 0 else 0.0
+def fea_t_expected(heatmap: Heatmap, candidates: np.ndarray, power: float = 1.0,
+                   smooth_sigma: float = 0.0) -> float:
+    """The exact expectation of :func:`fea_t`: ``sum_j p_j h(c_j)`` (``sum h^2 / sum h`` for
+    the paper's Smp). Zero when every candidate has ``h = 0``."""
+    pts, p = selection_probabilities(heatmap, candidates, power, smooth_sigma)
+    h = heatmap.fea_m(pts)
+    return float((p * h).sum()) if h.sum() > 0 else 0.0
 
 
 def noise_aware(heatmap: Heatmap, sigma_xy: float) -> Heatmap:

@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import ndimage
 
 
 @dataclass(frozen=True)
@@ -100,22 +101,15 @@ class LabelGrid:
 def bilinear_sample(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
     """Samples a (H, W) map at continuous pixel coordinates (pixel centres at i + 0.5).
 
-    Coordinates outside the image are clamped to the border pixels' centres.
+    Coordinates outside the image are clamped to the border pixels' centres. This is
+    ``scipy.ndimage.map_coordinates`` (linear, ``mode="nearest"``) with the half-pixel shift
+    of our pixel convention.
     """
     image = np.asarray(image, dtype=float)
-    h, w = image.shape[:2]
     uv = np.asarray(uv, dtype=float)
-    x = np.clip(uv[..., 0] - 0.5, 0.0, w - 1.0)
-    y = np.clip(uv[..., 1] - 0.5, 0.0, h - 1.0)
-    x0 = np.minimum(np.floor(x).astype(int), w - 2 if w > 1 else 0)
-    y0 = np.minimum(np.floor(y).astype(int), h - 2 if h > 1 else 0)
-    x1 = np.minimum(x0 + 1, w - 1)
-    y1 = np.minimum(y0 + 1, h - 1)
-    fx = x - x0
-    fy = y - y0
-    top = image[y0, x0] * (1 - fx) + image[y0, x1] * fx
-    bottom = image[y1, x0] * (1 - fx) + image[y1, x1] * fx
-    return top * (1 - fy) + bottom * fy
+    coords = np.stack([uv[..., 1].reshape(-1) - 0.5, uv[..., 0].reshape(-1) - 0.5])
+    out = ndimage.map_coordinates(image, coords, order=1, mode="nearest")
+    return out.reshape(uv.shape[:-1])
 
 
 def geometry_from_scenario(scenario) -> tuple[TopDownImageGeometry, LabelGrid]:

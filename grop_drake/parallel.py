@@ -29,29 +29,34 @@ Every parallel entry point takes a plain :class:`concurrent.futures.Executor`, m
   Use one thread per worker process: a Drake world is not thread-safe, so the cache below
   keeps one world per thread and a multi-threaded worker would hold several.
 
+Worker processes die with the process that made the executor, however it ends (``kill -9``
+included; :func:`grop_drake.lifecycle.tie_to_parent`), and a :class:`KeyboardInterrupt` (Ctrl-C,
+or SIGTERM under :func:`grop_drake.cli.run_main`) inside the ``with`` block kills the pool's
+workers instead of waiting for their running calls.
+
 Drake diagrams do not pickle, so work units carry plain data (the scenario as YAML text from
-:func:`grop_drake.scenario.dump_scenario`, the environment as ``Environment.to_dict()`` JSON)
-and workers rebuild the world through :func:`cached_trial_world` / :func:`cached_renderer`,
-once per process (per thread) and environment.
+:func:`grop_drake.scenario.dump_scenario`, the environment as ``Environment.to_json()``) and
+workers rebuild the world through :mod:`grop_drake.worlds`' per-process cache, once per
+process (per thread) and environment.
 """
 
 from __future__ import annotations
 
 import contextlib
-import hashlib
-import json
 import multiprocessing
-import threading
-from collections import OrderedDict
-from collections.abc import Callable, Iterable, Iterator, Sequence
+import os
+from collections.abc import Callable, Iterator, Sequence
 from concurrent import futures
 
-from pydrake.common.yaml import yaml_load_typed
-
-from grop_drake.scenario import Scenario, ScenarioError
-from grop_drake.scene import Environment
+from grop_drake import lifecycle
 
 EXECUTOR_KINDS = ("process", "dask", "serial")
+#: Seconds to wait for a Dask scheduler to accept a connection before giving up.
+SCHEDULER_CONNECT_TIMEOUT = 5.0
+
+
+class ExecutorError(RuntimeError):
+    """An executor that cannot be made (a missing package, an unreachable scheduler)."""
 
 
 class SerialExecutor(futures.Executor):
@@ -92,10 +97,19 @@ def make_executor(kind: str = "process", workers: int = 2, scheduler_address: st
 
     Raises:
         ValueError: unknown kind or ``workers < 1``.
-        ImportError: ``dask`` without ``dask[distributed]`` installed.
+        ExecutorError: ``dask`` without ``dask[distributed]`` installed, or an unreachable
+            scheduler.
 
     On leaving the block the executor is shut down, waiting for running calls; if the block
-    raised, queued calls are cancelled first.
+    raised, queued calls are cancelled first, and if it raised :class:`KeyboardInterrupt`
+    (which includes :class:`grop_drake.lifecycle.Terminated`) the running calls are abandoned:
+    ``process`` kills its workers, ``dask`` closes its LocalCluster without waiting.
+
+    The workers of ``process`` and of a started LocalCluster are tied to this process
+    (:func:`grop_drake.lifecycle.tie_to_parent`, before ``initializer``): they exit when it
+    dies, even by SIGKILL. ``process`` starts all ``workers`` processes on entry, from the
+    calling thread (on Linux a worker is killed when the thread that started it exits, and
+    this thread outlives the block). Workers of a remote scheduler are left alone.
     """
     if kind not in EXECUTOR_KINDS:
         raise ValueError(f"executor kind must be one of {EXECUTOR_KINDS}, got {kind!r}")
@@ -110,10 +124,14 @@ def make_executor(kind: str = "process", workers: int = 2, scheduler_address: st
     elif kind == "process":
         executor = futures.ProcessPoolExecutor(
             max_workers=int(workers), mp_context=multiprocessing.get_context("spawn"),
-            initializer=initializer, initargs=initargs)
+            initializer=_init_worker,
+            initargs=(os.getpid(), _drake_log_level(), initializer, tuple(initargs)))
         try:
+            _start_all_workers(executor, int(workers))
             yield executor
-        except BaseException:
+        except BaseException as e:
+            if isinstance(e, KeyboardInterrupt):
+                _kill_workers(executor)
             executor.shutdown(wait=True, cancel_futures=True)
             raise
         executor.shutdown(wait=True)
@@ -122,19 +140,93 @@ def make_executor(kind: str = "process", workers: int = 2, scheduler_address: st
             yield executor
 
 
+def _drake_log_level() -> int:
+    """This process's level of Drake's logger (workers inherit it)."""
+    import logging
+
+    return logging.getLogger("drake").getEffectiveLevel()
+
+
+def set_drake_log_level(level: int) -> None:
+    """Sets Drake's logger level in this process (spdlog follows the Python logger)."""
+    import logging
+
+    import pydrake.common  # noqa: F401 - installs the "drake" logger that spdlog forwards to
+
+    logging.getLogger("drake").setLevel(level)
+
+
+def _init_worker(parent_pid: int, drake_log_level: int, initializer: Callable | None,
+                 initargs: tuple) -> None:
+    """Pool-worker initializer: tie to the parent, log like it, then the caller's
+    initializer."""
+    lifecycle.tie_to_parent(parent_pid)
+    set_drake_log_level(drake_log_level)
+    if initializer is not None:
+        initializer(*initargs)
+
+
+def _start_all_workers(executor: futures.ProcessPoolExecutor, workers: int) -> None:
+    """Starts the pool's processes now, from this thread (spawn pools start them lazily from
+    whichever thread submits; PR_SET_PDEATHSIG ties a worker to that thread)."""
+    launch = getattr(executor, "_launch_processes", None)  # CPython 3.9+
+    if launch is not None:
+        with executor._shutdown_lock:
+            launch()
+        executor.submit(os.getpid)  # Starts the manager thread, which also stops them.
+    else:  # Each submit starts one worker while none is idle.
+        for _ in range(workers):
+            executor.submit(os.getpid)
+
+
+def _kill_workers(executor: futures.ProcessPoolExecutor) -> None:
+    """SIGKILLs the pool's worker processes (their running calls are abandoned)."""
+    kill = getattr(executor, "kill_workers", None)  # CPython 3.14+
+    if kill is not None:
+        kill()
+        return
+    for process in list((getattr(executor, "_processes", None) or {}).values()):
+        with contextlib.suppress(Exception):
+            process.kill()
+
+
+def _check_scheduler(address: str) -> None:
+    """Fails fast (one line) when nothing listens at a ``tcp://host:port`` address."""
+    import socket
+    from urllib.parse import urlparse
+
+    url = urlparse(address if "://" in address else f"tcp://{address}")
+    if url.hostname is None or url.port is None:
+        raise ExecutorError(f"--scheduler {address!r}: expected tcp://HOST:PORT")
+    try:
+        with socket.create_connection((url.hostname, url.port),
+                                      timeout=SCHEDULER_CONNECT_TIMEOUT):
+            pass
+    except OSError as e:
+        raise ExecutorError(f"cannot reach the Dask scheduler at {address} ({e}); start one "
+                            f"(dask scheduler) or drop --scheduler for a local cluster") from e
+
+
 @contextlib.contextmanager
 def _dask_executor(workers, address, initializer, initargs):
-    from distributed import Client, LocalCluster
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError as e:
+        raise ExecutorError("--executor dask needs Dask: pip install 'grop_drake[dask]'") from e
+    if address is not None:
+        _check_scheduler(address)
 
     with contextlib.ExitStack() as stack:
         if address is None:
             # No dashboard: a fixed port would clash between concurrent runs.
+            # The preload ties every worker process (restarted ones too) to this process.
             cluster = stack.enter_context(LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True,
-                dashboard_address=None))
+                dashboard_address=None, preload=["grop_drake.lifecycle"]))
             client = stack.enter_context(Client(cluster))
         else:
             client = stack.enter_context(Client(address))
+        client.run(set_drake_log_level, _drake_log_level())
         if initializer is not None:
             client.run(initializer, *initargs)
         executor = client.get_executor()
@@ -184,81 +276,3 @@ def map_grouped(executor: futures.Executor, fn: Callable, items: Sequence, *,
             result = future.result()
             submit_next(lane)
             yield index, result
-
-
-# ---------------------------------------------------------------------------------------------
-# Per-process world cache (used inside workers).
-
-class _WorldCache(threading.local):
-    """Recently used worlds of this thread, keyed by (kind, scenario sha, environment json)."""
-
-    def __init__(self, maxsize: int = 4):
-        self.maxsize = maxsize
-        self.entries: OrderedDict = OrderedDict()
-        self.scenarios: dict[str, Scenario] = {}
-
-
-_CACHE = _WorldCache()
-
-
-def scenario_from_yaml(scenario_yaml: str) -> Scenario:
-    """Parses YAML from :func:`~grop_drake.scenario.dump_scenario` (a complete scenario).
-
-    Unlike ``LoadScenario(scenario_text=...)`` nothing is layered on the default file, so the
-    worker sees exactly the parent's scenario.
-
-    Raises:
-        ScenarioError: on YAML that does not parse as a Scenario or is inconsistent.
-    """
-    key = _sha256(scenario_yaml)
-    scenario = _CACHE.scenarios.get(key)
-    if scenario is None:
-        try:
-            scenario = yaml_load_typed(schema=Scenario, data=scenario_yaml).validate()
-        except RuntimeError as e:
-            raise ScenarioError(f"scenario YAML: {e}") from e
-        _CACHE.scenarios = {key: scenario}  # One study at a time; keep the last only.
-    return scenario
-
-
-def cached_trial_world(scenario_yaml: str, environment_json: str):
-    """This process's :class:`~grop_drake.trial.TrialWorld` for the scenario and environment."""
-    from grop_drake.trial import TrialWorld
-
-    return _cached("trial", scenario_yaml, environment_json, TrialWorld)
-
-
-def cached_renderer(scenario_yaml: str, environment_json: str):
-    """This process's :class:`~grop_drake.camera.TopDownRenderer` for the environment."""
-    from grop_drake.camera import TopDownRenderer
-
-    return _cached("render", scenario_yaml, environment_json, TopDownRenderer)
-
-
-def warm_worlds(scenario_yaml: str, environment_jsons: Iterable[str], render: bool = False):
-    """Builds (and caches) the worlds of the given environments; an executor initializer."""
-    for env_json in environment_jsons:
-        cached_trial_world(scenario_yaml, env_json)
-        if render:
-            cached_renderer(scenario_yaml, env_json)
-
-
-def _cached(kind: str, scenario_yaml: str, environment_json: str, factory):
-    key = (kind, _sha256(scenario_yaml), environment_json)
-    entries = _CACHE.entries
-    if key in entries:
-        entries.move_to_end(key)
-        return entries[key]
-    scenario = scenario_from_yaml(scenario_yaml)
-    environment = Environment.from_dict(json.loads(environment_json))
-    value = factory(scenario, environment)
-    entries[key] = value
-    # Keep `maxsize` environments' worth of each kind (a world and a renderer per env).
-    while sum(k[0] == kind for k in entries) > _CACHE.maxsize:
-        oldest = next(k for k in entries if k[0] == kind)
-        del entries[oldest]
-    return value
-
-
-def _sha256(text: str) -> str:
-    return hashlib.sha256(text.encode()).hexdigest()

@@ -128,12 +128,8 @@ def mark_point(meshcat, path: str, p_W: np.ndarray, rgba=(0.1, 0.3, 1.0, 1.0),
 
 
 def save_static_html(meshcat, path: str | Path) -> Path:
-    """Writes ``meshcat.StaticHtml()`` atomically; returns the path."""
-    import os
+    """Writes ``meshcat.StaticHtml()`` atomically (a uniquely named temporary file in the same
+    folder, removed if anything fails); returns the path."""
+    from grop_drake.fileio import write_text
 
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(meshcat.StaticHtml())
-    os.replace(tmp, path)
-    return path
+    return write_text(path, meshcat.StaticHtml())

@@ -28,7 +28,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex, PlanarJoint
 
 from grop_drake.manipulation.ur5e_dh import JOINT_NAMES
-from grop_drake.models import AddGropPackage, MakeParser
+from grop_drake.resources import AddGropPackage, MakeParser
 
 #: Model directives that add the whole robot (base not welded to the world).
 ROBOT_DIRECTIVES_URI = "package://grop_drake/robot.dmd.yaml"
@@ -55,6 +55,11 @@ BASE_JOINT = "base_planar_joint"
 X_BaseArm = RigidTransform([0.10, 0.0, 0.67])
 #: Pose of the TCP frame T in the flange frame F.
 X_FlangeTcp = RigidTransform([0.0, 0.0, 0.19])
+#: The arm's reach from the base: the largest base-centre-to-target distance (m) of any
+#: successful unload, rounded up. Measured in a noise-free sweep of the full label grid
+#: (6 environments x 6 targets, 229 successful unloads): every success was within
+#: [0.58, 1.01] m (median 0.89 m).
+MAX_REACH = 1.05
 #: Half extents (x, y) of the chassis footprint in the base frame (m).
 BASE_HALF_EXTENTS = (0.295, 0.21)
 
@@ -132,7 +137,7 @@ def AddMobileManipulator(plant: MultibodyPlant, parser: Parser | None = None) ->
 
     Args:
         plant: An unfinalized plant, registered with a SceneGraph for collision geometry.
-        parser: Parser to use; defaults to :func:`grop_drake.models.MakeParser` on
+        parser: Parser to use; defaults to :func:`grop_drake.resources.MakeParser` on
             ``plant``. It must know ``package://grop_drake`` (added if missing).
 
     Returns:

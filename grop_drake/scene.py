@@ -2,8 +2,10 @@
 
 An *environment* is the scenario's static world plus a random chair configuration. It is plain
 data (picklable, hashable), so it crosses process boundaries and keys caches; the Drake models
-are added from it by :mod:`grop_drake.station`. Same ``(scenario, seed)`` gives the same
-environment, always.
+are added from it by :func:`grop_drake.world.AddWorld`. Same ``(scenario, seed)`` gives the
+same environment, always. Chairs and targets are generated relative to the scenario's actual
+banquet table (:func:`grop_drake.world.table_geometry` reads it from the plant), so moving the
+table in the scenario moves everything with it.
 """
 
 from __future__ import annotations
@@ -17,36 +19,11 @@ from pydrake.common.schema import Transform
 from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
 
 from grop_drake.scenario import Scenario
+from grop_drake.world import TableGeometry, table_geometry
 
 CHAIR_URI = "package://grop_drake/chair.sdf"
 PERSON_URI = "package://grop_drake/person.sdf"
 CHAIR_HALF_DEPTH = 0.225
-
-
-@dataclass(frozen=True)
-class TableGeometry:
-    """An axis-aligned table: centre (x, y), size (length along x, width along y), top z."""
-
-    center: tuple[float, float]
-    size: tuple[float, float]
-    top_z: float
-
-    @property
-    def half(self) -> np.ndarray:
-        return 0.5 * np.asarray(self.size)
-
-    def contains_xy(self, p: np.ndarray, margin: float = 0.0) -> bool:
-        """True if the point is on the table top at least ``margin`` from every edge."""
-        d = np.abs(np.asarray(p, dtype=float)[:2] - np.asarray(self.center))
-        return bool(np.all(d <= self.half - margin))
-
-    def side_of(self, p: np.ndarray) -> str:
-        """The long side ('south' for y below the centre line, else 'north')."""
-        return "south" if float(p[1]) < self.center[1] else "north"
-
-
-#: The paper's banquet table: 4.8 m x 0.9 m, top at 0.75 m (matches banquet_table.sdf).
-BANQUET_TABLE = TableGeometry(center=(0.0, 0.0), size=(4.8, 0.9), top_z=0.75)
 
 
 @dataclass(frozen=True)
@@ -69,7 +46,7 @@ class Environment:
 
     seed: int
     chairs: tuple[ChairPose, ...]
-    table: TableGeometry = BANQUET_TABLE
+    table: TableGeometry
 
     def __repr__(self) -> str:
         people = sum(c.occupied for c in self.chairs)
@@ -98,42 +75,47 @@ class Environment:
 
     def to_dict(self) -> dict:
         """Plain-JSON description (stored in dataset shards)."""
-        return {"seed": self.seed,
-                "table": {"center": list(self.table.center), "size": list(self.table.size),
-                          "top_z": self.table.top_z},
+        return {"seed": self.seed, "table": self.table.to_dict(),
                 "chairs": [[c.x, c.y, c.yaw, bool(c.occupied)] for c in self.chairs]}
 
     @staticmethod
     def from_dict(d: dict) -> Environment:
-        t = d["table"]
         return Environment(
             seed=int(d["seed"]),
             chairs=tuple(ChairPose(float(x), float(y), float(w), bool(o))
                          for x, y, w, o in d["chairs"]),
-            table=TableGeometry(tuple(t["center"]), tuple(t["size"]), float(t["top_z"])))
+            table=TableGeometry.from_dict(d["table"]))
+
+
+def _side_slot_xs(table: TableGeometry, pitch: float) -> np.ndarray:
+    """World x of the seat slots along each long side (centred on the table)."""
+    n = max(1, int(math.floor(table.size[0] / pitch)))
+    return table.center[0] + (np.arange(n) - (n - 1) / 2) * pitch
 
 
 def _seat_slots(table: TableGeometry, pitch: float, end_chairs: bool):
     """Nominal (x, y, outward normal angle) of every seat slot around the table."""
     cx, cy = table.center
     hx, hy = table.half
-    n = max(1, int(math.floor(2 * hx / pitch)))
-    xs = cx + (np.arange(n) - (n - 1) / 2) * pitch
+    xs = _side_slot_xs(table, pitch)
     slots = [(x, cy - hy, -math.pi / 2) for x in xs] + [(x, cy + hy, math.pi / 2) for x in xs]
     if end_chairs:
         slots += [(cx - hx, cy, math.pi), (cx + hx, cy, 0.0)]
     return slots
 
 
-def make_environment(scenario: Scenario, seed: int,
-                    table: TableGeometry = BANQUET_TABLE) -> Environment:
-    """Draws a chair configuration around ``table`` from the scenario's parameters.
+def make_environment(scenario: Scenario, seed: int) -> Environment:
+    """Draws a chair configuration around the scenario's banquet table.
 
     Args:
-        scenario: Supplies ``scenario.environment`` (counts, gaps, jitter, people).
+        scenario: Supplies the table (read from its directives) and ``scenario.environment``
+            (counts, gaps, jitter, people).
         seed: Environment seed; the only source of randomness.
-        table: The table the chairs surround.
+
+    Raises:
+        ScenarioError: the scenario's banquet table cannot be found or is not a box table.
     """
+    table = table_geometry(scenario)
     params = scenario.environment
     rng = np.random.default_rng(np.random.SeedSequence([0x5CE7E, int(seed)]))
     slots = _seat_slots(table, params.seat_pitch, params.end_chairs)
@@ -156,16 +138,46 @@ def make_environment(scenario: Scenario, seed: int,
     return Environment(seed=int(seed), chairs=tuple(chairs), table=table)
 
 
-def sample_targets(env: Environment, count: int, seed: int, margin: float = 0.1) -> np.ndarray:
-    """Uniform random unloading positions on the table top, ``margin`` from the edges.
+def sample_targets(scenario: Scenario, env: Environment, count: int, seed: int) -> np.ndarray:
+    """Random unloading positions on the environment's table top.
+
+    ``params.placement == "uniform"``: uniform on the table top, ``edge_margin`` from every
+    edge. ``"seats"``: place settings, each in front of a different seat slot of a random long
+    side (as many as the table has, at most), ``edge_offset_range`` in from that side's edge,
+    jittered by ``along_jitter`` along it. Independent of the chairs: a chair may stand at the
+    seat, which is what makes some place settings hard to reach from their own side.
+
+    Args:
+        scenario: Its ``targets`` parameters (and ``environment.seat_pitch``: the slots).
+        env: The environment (its table).
+        count: Number of targets.
+        seed: Seed (with ``env.seed``) of the draw.
 
     Returns:
         (count, 3) world positions [x, y, z] on the table top.
     """
+    params = scenario.targets
     rng = np.random.default_rng(np.random.SeedSequence([0x7A6E7, int(env.seed), int(seed)]))
-    half = env.table.half - margin
-    xy = np.asarray(env.table.center) + rng.uniform(-half, half, size=(count, 2))
-    return np.column_stack([xy, np.full(count, env.table.top_z)])
+    table = env.table
+    if params.placement == "uniform":
+        half = table.half - params.edge_margin
+        xy = np.asarray(table.center) + rng.uniform(-half, half, size=(count, 2))
+        return np.column_stack([xy, np.full(count, table.top_z)])
+    if params.placement != "seats":
+        raise ValueError(f"unknown target placement {params.placement!r}")
+    xs = _side_slot_xs(table, scenario.environment.seat_pitch)
+    slots = [(x, side) for side in (-1.0, 1.0) for x in xs]
+    pick = rng.choice(len(slots), size=min(count, len(slots)), replace=False)
+    lo, hi = params.edge_offset_range
+    hx, hy = table.half
+    out = []
+    for k in pick:
+        x, side = slots[int(k)]
+        offset = min(rng.uniform(lo, hi), 2 * hy)
+        x = float(np.clip(x + rng.uniform(-params.along_jitter, params.along_jitter),
+                          table.center[0] - hx, table.center[0] + hx))
+        out.append([x, table.center[1] + side * (hy - offset), table.top_z])
+    return np.array(out, dtype=float).reshape(-1, 3)
 
 
 def validate_target(env: Environment, target: np.ndarray, margin: float = 0.0) -> np.ndarray:

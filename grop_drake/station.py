@@ -1,49 +1,40 @@
 """Drake diagrams of the GROP world.
 
-* :func:`AddWorld` adds the scenario's static world and an environment's chairs to a plant.
 * :func:`MakeGropStation` builds the simulation/visualisation diagram (plant, SceneGraph,
-  top-down camera, optional Meshcat).
+  top-down camera, optional Meshcat) and returns it with handles (:class:`GropStation`).
 * :func:`MakePlanningDiagram` builds the separate planning ``RobotDiagram`` from the same
   scenario; :func:`MakeCollisionChecker` wraps it in a ``SceneGraphCollisionChecker``.
+
+The world itself (directives, chairs) is added by :func:`grop_drake.world.AddWorld`.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from pathlib import Path
 
 from pydrake.common import Parallelism
-from pydrake.multibody.parsing import ProcessModelDirectives
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.planning import RobotDiagramBuilder, SceneGraphCollisionChecker
 from pydrake.systems.framework import DiagramBuilder
 
 from grop_drake.camera import AddTopDownCamera
-from grop_drake.models import MakeParser
-from grop_drake.robot import AddMobileManipulator
+from grop_drake.resources import MakeParser
+from grop_drake.robot import AddMobileManipulator, RobotModels
 from grop_drake.scenario import Scenario
 from grop_drake.scene import Environment
+from grop_drake.world import AddWorld, ModelError
 
+__all__ = ["STATION_OUTPUT_PORTS", "GropStation", "MakeCollisionChecker", "MakeGropStation",
+           "MakePlanningDiagram", "ModelError", "PlanningModel"]
 
-class ModelError(RuntimeError):
-    """A model file or directive that Drake cannot load (names the file)."""
+#: The exported output ports of :func:`MakeGropStation`'s diagram.
+STATION_OUTPUT_PORTS = ("rgb_image", "depth_image", "query_object", "body_poses", "state")
 
-
-def AddWorld(plant, scenario: Scenario, environment: Environment | None, parser=None):
-    """Adds the static world and the environment's chairs/people (all welded) to ``plant``.
-
-    Returns:
-        The list of added ModelInstanceInfo.
-    """
-    parser = parser or MakeParser(plant)
-    directives = list(scenario.directives)
-    if environment is not None:
-        directives += environment.directives()
-    from pydrake.multibody.parsing import ModelDirectives
-
-    try:
-        return ProcessModelDirectives(ModelDirectives(directives=directives), plant, parser)
-    except RuntimeError as e:
-        raise ModelError(f"could not load the scenario's world: {e}") from e
+#: ``callback(parser)``: called with the station's Parser before or after the world and the
+#: robot are added (manipulation's ``parser_preload_callback`` / ``parser_prefinalize``).
+ParserCallback = Callable[[object], None]
 
 
 @dataclass
@@ -51,7 +42,7 @@ class PlanningModel:
     """The planning RobotDiagram and the handles the planners need."""
 
     diagram: object
-    robot: object  # grop_drake.robot.RobotModels
+    robot: RobotModels
 
     @property
     def plant(self):
@@ -66,7 +57,7 @@ def MakePlanningDiagram(scenario: Scenario, environment: Environment | None) -> 
     """A RobotDiagram (plant + SceneGraph, no camera) of the world and the mobile manipulator."""
     builder = RobotDiagramBuilder(time_step=0.0)
     plant = builder.plant()
-    parser = MakeParser(plant)
+    parser = MakeParser(plant, package_xmls=scenario.package_xmls)
     AddWorld(plant, scenario, environment, parser)
     robot = AddMobileManipulator(plant, parser)
     plant.Finalize()
@@ -87,27 +78,66 @@ def MakeCollisionChecker(model: PlanningModel, edge_step_size: float = 0.05):
     )
 
 
-def MakeGropStation(scenario: Scenario, environment: Environment | None = None, meshcat=None):
-    """The simulation diagram: plant, SceneGraph, top-down camera and optional Meshcat.
+@dataclass
+class GropStation:
+    """What :func:`MakeGropStation` built.
 
-    Exported ports: ``rgb_image`` and ``depth_image`` (the top-down camera), ``query_object``,
-    ``body_poses`` and ``state`` (the plant's).
+    Attributes:
+        diagram: The Diagram. Output ports (:data:`STATION_OUTPUT_PORTS`): ``rgb_image``
+            (ImageRgba8U) and ``depth_image`` (ImageDepth32F) of the top-down camera,
+            ``query_object`` (SceneGraph's QueryObject), ``body_poses`` (the plant's body
+            poses) and ``state`` (the plant's state: the base's planar joint x, y, theta, the
+            six arm joints). No input ports: the robot's configuration lives in the plant's
+            context (set it with ``plant.SetPositions``).
+        plant: The MultibodyPlant (named ``plant``).
+        scene_graph: The SceneGraph (named ``scene_graph``).
+        robot: The robot's model instances and base joint.
+        camera: The top-down RgbdSensor (move it per context with ``camera.SetX_PB``, e.g.
+            to :func:`grop_drake.camera.X_WCamera` of a target).
+    """
+
+    diagram: object
+    plant: object
+    scene_graph: object
+    robot: RobotModels
+    camera: object
+
+    def __iter__(self):
+        """``diagram, plant, robot = MakeGropStation(...)`` keeps working."""
+        return iter((self.diagram, self.plant, self.robot))
+
+
+def MakeGropStation(scenario: Scenario, environment: Environment | None = None, meshcat=None,
+                    *, package_xmls: Iterable[str | Path] = (),
+                    parser_preload_callback: ParserCallback | None = None,
+                    parser_prefinalize_callback: ParserCallback | None = None) -> GropStation:
+    """The simulation diagram: plant, SceneGraph, top-down camera and optional Meshcat.
 
     Args:
         scenario: The world description.
         environment: Chairs/people; None for the static world only.
         meshcat: Optional ``pydrake.geometry.Meshcat``; when given, a MeshcatVisualizer
             (illustration role) is added.
+        package_xmls: Extra ``package.xml`` files for models the callbacks add (the
+            scenario's own ``package_xmls`` are always registered).
+        parser_preload_callback: Called with the Parser before the world is added.
+        parser_prefinalize_callback: Called with the Parser after the world and the robot
+            are added, before ``plant.Finalize()`` (add your own models or welds here).
 
     Returns:
-        (diagram, plant, robot) with ``robot`` a ``grop_drake.robot.RobotModels``.
+        The :class:`GropStation` (its diagram's ports are listed there).
     """
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     plant.set_name("plant")
-    parser = MakeParser(plant)
+    scene_graph.set_name("scene_graph")
+    parser = MakeParser(plant, package_xmls=[*scenario.package_xmls, *package_xmls])
+    if parser_preload_callback is not None:
+        parser_preload_callback(parser)
     AddWorld(plant, scenario, environment, parser)
     robot = AddMobileManipulator(plant, parser)
+    if parser_prefinalize_callback is not None:
+        parser_prefinalize_callback(parser)
     plant.Finalize()
     camera = AddTopDownCamera(builder, scene_graph, scenario.camera)
     builder.ExportOutput(camera.color_image_output_port(), "rgb_image")
@@ -122,4 +152,4 @@ def MakeGropStation(scenario: Scenario, environment: Environment | None = None, 
                                        MeshcatVisualizerParams(role=Role.kIllustration))
     diagram = builder.Build()
     diagram.set_name("grop_station")
-    return diagram, plant, robot
+    return GropStation(diagram, plant, scene_graph, robot, camera)

@@ -17,6 +17,7 @@ Success requires, in order (the first that fails is the failure reason):
 from __future__ import annotations
 
 import enum
+import functools
 import math
 from dataclasses import dataclass
 
@@ -27,6 +28,7 @@ from grop_drake.manipulation import ur5e_ik
 from grop_drake.manipulation.motion import ArmMotionPlanner, MakeArmTrajectory
 from grop_drake.navigation import NavigationError, Navigator, occupancy_map_from_plant
 from grop_drake.robot import (
+    MAX_REACH,
     Q_CARRY,
     TCP_FRAME,
     arm_joint_indices,
@@ -144,6 +146,9 @@ class TrialWorld:
         start = scenario.robot_start if start is None else start
         self.start = self.occupancy.check_pose(start)
         self._goal_cache: dict[tuple[bytes, bytes], tuple[bool, float]] = {}
+        #: Planner-side caches keyed by plain data (e.g. the ``near`` regions of targets);
+        #: everything in it is a function of this world only.
+        self.region_cache: dict = {}
 
     def __repr__(self) -> str:
         return f"TrialWorld({self.environment!r}, {self.occupancy!r})"
@@ -373,3 +378,48 @@ def _reference_seeds(X_W0: RigidTransform, target: np.ndarray) -> list[np.ndarra
             seeds.append(np.array([pan_i, lift, elbow, -math.pi / 2 - lift - elbow,
                                    -math.pi / 2, 0.0]))
     return [ur5e_ik.wrap_to_pi(s) for s in seeds]
+
+
+def check_scenario_world(scenario: Scenario) -> None:
+    """Checks what only a plant can tell about a scenario (cached per scenario).
+
+    The banquet and loading tables exist (and are boxes), the start pose and every loading
+    pose are collision-free in the static world, reachable from the start, and every loading
+    pose is within reach of the loading table's top.
+
+    Raises:
+        ScenarioError: naming the pose or table.
+    """
+    from grop_drake.scenario import dump_scenario
+
+    _check_scenario_world(dump_scenario(scenario))
+
+
+@functools.lru_cache(maxsize=8)
+def _check_scenario_world(scenario_yaml: str) -> None:
+    from grop_drake.scenario import ScenarioError, scenario_from_yaml
+    from grop_drake.world import table_geometry
+
+    scenario = scenario_from_yaml(scenario_yaml)
+    banquet = table_geometry(scenario)
+    loading = table_geometry(scenario, scenario.loading_table)
+    try:
+        world = TrialWorld(scenario, Environment(seed=0, chairs=(), table=banquet))
+    except NavigationError as e:
+        raise ScenarioError(f"robot_start {scenario.robot_start}: {e}") from e
+    poses = {"robot_start": scenario.robot_start,
+             **{f"loading_poses.{k}": v for k, v in scenario.loading_poses.items()}}
+    for name, pose in poses.items():
+        pose = np.asarray(pose, dtype=float)
+        if not world.base_free(pose):
+            raise ScenarioError(f"{name} {np.round(pose, 3).tolist()} is in collision (or "
+                                f"outside the room) in the scenario's static world")
+        if name != "robot_start":
+            d = loading.distance_xy(pose[:2])
+            if d > MAX_REACH:
+                raise ScenarioError(f"{name} {np.round(pose, 3).tolist()} is {d:.2f} m from "
+                                    f"the loading table {scenario.loading_table!r} (at most "
+                                    f"{MAX_REACH} m: the arm cannot reach it)")
+            if not np.isfinite(world.navigator.distance(world.start, pose)):
+                raise ScenarioError(f"{name} {np.round(pose, 3).tolist()} cannot be reached "
+                                    f"from robot_start {scenario.robot_start}")

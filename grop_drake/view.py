@@ -1,57 +1,87 @@
 """Shows a GROP scene in Meshcat and replays one trial.
 
-    python -m grop_drake.view --seed 3 --target 0.5,-0.2 --html out/trial.html
+    python -m grop_drake.view --seed 3 --target 0.5,-0.2 --html out/trial.html --no_wait
 
 Without ``--goal`` the goal is the most promising cell of the target's label grid (the cell
-whose ground-truth success, estimated with a few trials, is highest). ``--html`` saves the
-replay as a self-contained file for headless machines; ``--wait`` keeps the server up.
+whose ground-truth success, estimated with a few trials, is highest). ``--target`` is an
+offset from the banquet table's centre (default: a random target of the environment). The
+viewer keeps Meshcat running until Ctrl-C; ``--html`` also saves the replay as a
+self-contained file (for headless machines), and ``--no_wait`` exits right after.
 """
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 
+from grop_drake.cli import (
+    ArgumentParser,
+    UserError,
+    add_quiet_argument,
+    non_negative_int,
+    quiet_drake_logging,
+    run_main,
+)
+from grop_drake.scenario import add_scenario_arguments
 
-def _parse_vec(text: str | None, n: tuple[int, ...]):
+
+def _parse_vec(text: str | None, sizes: tuple[int, ...], flag: str):
     if text is None:
         return None
-    v = np.array([float(x) for x in text.split(",")])
-    if v.shape[0] not in n:
-        raise SystemExit(f"expected {' or '.join(map(str, n))} comma-separated numbers: {text}")
+    try:
+        v = np.array([float(x) for x in text.split(",")])
+    except ValueError:
+        raise UserError(f"{flag} {text!r}: expected comma-separated numbers") from None
+    if v.shape[0] not in sizes or not np.all(np.isfinite(v)):
+        raise UserError(f"{flag} {text!r}: expected {' or '.join(map(str, sizes))} finite "
+                        f"numbers")
     return v
 
 
+def build_parser() -> ArgumentParser:
+    parser = ArgumentParser("python -m grop_drake.view", __doc__)
+    add_scenario_arguments(parser)
+    parser.add_argument("--seed", type=non_negative_int, default=0, help="environment seed")
+    parser.add_argument("--target", default=None,
+                        help="x,y offset from the table's centre (default: random)")
+    parser.add_argument("--goal", default=None, help="x,y[,theta] navigation goal (world)")
+    parser.add_argument("--trial_seed", type=non_negative_int, default=0)
+    parser.add_argument("--html", default=None, help="save the replay as static HTML here")
+    parser.add_argument("--no_wait", action="store_true",
+                        help="exit after publishing (default: keep Meshcat up until Ctrl-C)")
+    add_quiet_argument(parser)
+    return parser
+
+
 def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    return run_main(lambda: _run(args), interrupted="viewer closed")
+
+
+def _run(args) -> int:
     from pydrake.geometry import StartMeshcat
 
     from grop_drake.image_geometry import geometry_from_scenario
     from grop_drake.replay import mark_point, publish_timeline, save_static_html, trial_timeline
-    from grop_drake.scenario import add_scenario_arguments, scenario_from_args
-    from grop_drake.scene import make_environment, sample_targets
+    from grop_drake.scenario import scenario_from_args
+    from grop_drake.scene import make_environment, sample_targets, validate_target
     from grop_drake.station import MakeGropStation
     from grop_drake.trial import TrialWorld, facing_heading, run_trial
 
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_scenario_arguments(parser)
-    parser.add_argument("--seed", type=int, default=0, help="environment seed")
-    parser.add_argument("--target", default=None, help="x,y on the table (default: random)")
-    parser.add_argument("--goal", default=None, help="x,y[,theta] navigation goal")
-    parser.add_argument("--trial_seed", type=int, default=0)
-    parser.add_argument("--html", default=None, help="save the replay as static HTML here")
-    parser.add_argument("--wait", action="store_true", help="keep Meshcat running")
-    args = parser.parse_args(argv)
-
+    quiet_drake_logging(args.verbose)
     scenario = scenario_from_args(args)
     env = make_environment(scenario, args.seed)
-    target = _parse_vec(args.target, (2, 3))
-    if target is None:
-        target = sample_targets(env, 1, args.seed)[0]
+    offset = _parse_vec(args.target, (2,), "--target")
+    goal = _parse_vec(args.goal, (2, 3), "--goal")
+    if offset is None:
+        target = sample_targets(scenario, env, 1, args.seed)[0]
+    else:
+        try:
+            target = validate_target(env, np.asarray(env.table.center) + offset)
+        except ValueError as e:
+            raise UserError(f"--target: {e}") from e
     world = TrialWorld(scenario, env)
-    goal = _parse_vec(args.goal, (2, 3))
     if goal is None:
         _, grid = geometry_from_scenario(scenario)
         cells = grid.cell_positions(target).reshape(-1, 2)
@@ -69,17 +99,17 @@ def main(argv=None) -> int:
     print(env, "\n", outcome)
 
     meshcat = StartMeshcat()
-    diagram, plant, robot = MakeGropStation(scenario, env, meshcat=meshcat)
+    station = MakeGropStation(scenario, env, meshcat=meshcat)
     mark_point(meshcat, "/grop/target", [target[0], target[1], env.table.top_z + 0.01])
     mark_point(meshcat, "/grop/goal", goal[:2], rgba=(1.0, 0.8, 0.0, 1.0))
     mark_point(meshcat, "/grop/landed", outcome.landed[:2],
-              rgba=(0.1, 0.8, 0.1, 1.0) if outcome.success else (0.6, 0.1, 0.8, 1.0))
+               rgba=(0.1, 0.8, 0.1, 1.0) if outcome.success else (0.6, 0.1, 0.8, 1.0))
     timeline = trial_timeline(outcome, world.start, scenario.navigation.velocity)
-    publish_timeline(diagram, plant, robot, timeline, meshcat)
+    publish_timeline(station.diagram, station.plant, station.robot, timeline, meshcat)
     if args.html:
         print("wrote", save_static_html(meshcat, args.html))
-    if args.wait:
-        print("Meshcat:", meshcat.web_url(), "(Ctrl-C to quit)")
+    if not args.no_wait:
+        print("Meshcat:", meshcat.web_url(), "(Ctrl-C to quit)", flush=True)
         while True:
             time.sleep(1.0)
     return 0

@@ -1,15 +1,19 @@
-"""The paper's baselines through GROP's machinery: what each one optimises, and its goals."""
+"""The methods of the registry through GROP's machinery: what each optimises, and its goals."""
+
+import math
 
 import numpy as np
 import pytest
 
-from grop_drake.planning.baselines import METHODS, make_planner
+from grop_drake.evaluation.methods import METHODS, Psi, get_method
+from grop_drake.planning.config import DEFAULT_REACH_RADIUS, HeatmapGoals, PlannerConfig
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
-from grop_drake.planning.locations import DEFAULT_REACH_RADIUS, LocationGeometry
+from grop_drake.planning.grop import Grop
+from grop_drake.planning.locations import LocationGeometry
 from grop_drake.scenario import LoadScenario
 from grop_drake.scene import make_environment
-from grop_drake.systems.diagrams import default_task
+from grop_drake.task_planning import TaskDescription
 from grop_drake.trial import TrialWorld, facing_heading
 
 TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}
@@ -23,26 +27,39 @@ def setup(tiny_checkpoint):
     geometry = LocationGeometry(world, TARGETS)
     fcn = FcnEvaluator.from_checkpoint(tiny_checkpoint,
                                        scenario, env)
-    return scenario, world, geometry, fcn, default_task(tuple(TARGETS))
+    return scenario, world, geometry, fcn, TaskDescription.for_targets(tuple(TARGETS))
+
+
+OPEN_LOOP = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]
+
+
+def make_planner(name, fcn, cost, seed=0):
+    """The planner of a registry method, with the Psi its entry names."""
+    method = get_method(name)
+    evaluator = fcn if method.uses_fcn else UniformEvaluator(1.0, fcn.image_geometry)
+    return Grop(evaluator, cost, method.planner_config(), seed)
 
 
 @pytest.fixture(scope="module")
 def results(setup):
     scenario, _, geometry, fcn, task = setup
     cost = CostModel.from_scenario(scenario)
-    return {m: make_planner(m, fcn, cost, seed=0).plan(task, geometry) for m in METHODS}
+    return {m: make_planner(m, fcn, cost, seed=0).plan(task, geometry) for m in OPEN_LOOP}
 
 
 def test_registry():
-    assert set(METHODS) == {"grop", "satisficing", "petlon", "dvh", "fcn_planning"}
+    assert set(OPEN_LOOP) == {"grop", "grop_sharp", "satisficing", "petlon", "dvh",
+                              "fcn_planning"}
+    assert {n for n, m in METHODS.items() if m.baseline} == {"satisficing", "petlon", "dvh",
+                                                             "fcn_planning"}
     with pytest.raises(KeyError, match="known"):
-        make_planner("astar")
-    for method in ("grop", "dvh", "fcn_planning"):
-        with pytest.raises(ValueError, match="evaluator"):
-            make_planner(method)
-    # Methods without a learned Psi do not need one.
-    assert isinstance(make_planner("petlon").evaluator, UniformEvaluator)
-    assert isinstance(make_planner("satisficing").evaluator, UniformEvaluator)
+        get_method("astar")
+    # The baselines without a learned Psi are the paper's "all actions share the same
+    # feasibility" ones.
+    assert {n for n, m in METHODS.items() if m.psi is Psi.UNIFORM} == {"petlon", "satisficing"}
+    # R is the study's, the rest is the entry's.
+    assert get_method("dvh").planner_config(R=7.0).R == 7.0
+    assert get_method("dvh").planner_config(R=7.0).objective == "feasibility"
 
 
 def test_each_method_optimises_its_objective(results):
@@ -108,3 +125,35 @@ def test_grop_goals_come_from_the_heatmap_region(results, setup):
     for key, goal in r.side_goals.items():
         region = r.regions[key]
         assert np.min(np.linalg.norm(region.xy - goal[:2], axis=1)) < 1e-9
+
+
+def test_sharp_goals_are_the_argmax_and_its_fea_t_is_honest(results, setup):
+    """grop_sharp's goal is the best cell of the side under the FCN, and its Fea^t is the
+    FCN's value there (the expectation under the distribution it actually uses), which is at
+    least the paper's Smp expectation sum h^2 / sum h."""
+    _, _, _, fcn, _ = setup
+    sharp, grop = results["grop_sharp"], results["grop"]
+    assert isinstance(get_method("grop_sharp").planner.goals, HeatmapGoals)
+    assert math.isinf(get_method("grop_sharp").planner.goals.power)
+    for key, goal in sharp.side_goals.items():
+        region = sharp.regions[key]
+        h = sharp.heatmaps[key[0]].fea_m(region.xy)
+        assert h[np.argmin(np.linalg.norm(region.xy - goal[:2], axis=1))] == pytest.approx(
+            h.max())
+        if h.max() > 0:
+            assert sharp.side_feasibility[key] == pytest.approx(h.max())
+            smp = (h * h).sum() / h.sum()
+            assert grop.side_feasibility[key] == pytest.approx(smp, abs=0.15)  # N=100 samples
+            assert sharp.side_feasibility[key] >= smp - 1e-12
+        else:
+            assert sharp.side_feasibility[key] == 0.0
+
+
+def test_planner_config_validates_its_fields():
+    for bad in ({"R": math.nan}, {"R": -1.0}, {"objective": "fast"}, {"goals": "best"},
+                {"tie_break": "coin"}, {"n_samples": 0}, {"feasibility_combination": "max"},
+                {"load_feasibility": 2.0}, {"max_plans": 0}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            PlannerConfig(**bad)
+    with pytest.raises(ValueError, match="power"):
+        HeatmapGoals(power=0.0)

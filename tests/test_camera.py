@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry, bilinear_sample
 from grop_drake.scenario import LoadScenario
 from grop_drake.scene import ChairPose, Environment
+from grop_drake.world import table_geometry
 
 finite = st.floats(-5, 5, allow_nan=False)
 
@@ -64,13 +65,14 @@ def test_rendered_object_lands_at_its_mapped_pixel():
     s = LoadScenario()
     target = np.array([0.4, -0.3, 0.75])
     p = np.array([0.9, -1.2])
-    empty = TopDownRenderer(s, Environment(seed=0, chairs=())).render(target)
+    bare = Environment(seed=0, chairs=(), table=table_geometry(s))
+    empty = TopDownRenderer(s, bare).render(target)
     assert empty.shape == (32, 64, 3) and empty.dtype == np.uint8
     g = TopDownImageGeometry()
     expected = g.world_to_pixel(p, target)
     centroids = []
     for yaw in (0.0, np.pi / 2, np.pi, -np.pi / 2):
-        env = Environment(seed=0, chairs=(ChairPose(p[0], p[1], yaw),))
+        env = Environment(seed=0, chairs=(ChairPose(p[0], p[1], yaw),), table=table_geometry(s))
         c, n = _centroid_of_change(TopDownRenderer(s, env).render(target), empty)
         # A 0.45 m chair covers about (0.45 / 0.0625)^2 = 52 pixels.
         assert 30 < n < 90
@@ -84,7 +86,8 @@ def test_table_renders_where_the_geometry_says():
 
     s = LoadScenario()
     target = np.array([0.0, 0.0, 0.75])
-    img = TopDownRenderer(s, Environment(seed=0, chairs=())).render(target)
+    bare = Environment(seed=0, chairs=(), table=table_geometry(s))
+    img = TopDownRenderer(s, bare).render(target)
     g = TopDownImageGeometry()
     # Column of pixel centres across the table at the image's middle row.
     u = np.arange(64) + 0.5

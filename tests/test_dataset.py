@@ -24,7 +24,6 @@ from grop_drake.dataset import (
     dataset_environment,
     dataset_target,
     environment_seed,
-    ground_truth_heatmap,
     load_dataset,
     prepare_collection,
     read_shard,
@@ -32,6 +31,7 @@ from grop_drake.dataset import (
     task_seed_key,
 )
 from grop_drake.dataset.store import encode_shard
+from grop_drake.ground_truth import ground_truth_heatmap
 from grop_drake.image_geometry import LabelGrid, geometry_from_scenario
 from grop_drake.parallel import make_executor
 from grop_drake.scenario import LoadScenario, ScenarioError
@@ -85,7 +85,7 @@ def test_seeds_derive_from_indices_only(scenario):
     assert task_seed_key(3, 1, 0) == (3, 1, 0)
     env = dataset_environment(scenario, 3, 1)
     assert env == dataset_environment(scenario, 3, 1)
-    t0, t1 = dataset_target(env, 3, 1, 0), dataset_target(env, 3, 1, 1)
+    t0, t1 = dataset_target(scenario, env, 3, 1, 0), dataset_target(scenario, env, 3, 1, 1)
     assert not np.allclose(t0, t1)
     assert env.table.contains_xy(t0)
 
@@ -193,12 +193,12 @@ def test_resume_redoes_damaged_and_unlisted_shards(reference, scenario, tmp_path
     (out / "manifest.json").write_text(json.dumps(manifest))
     (out / shard_name(1, 0)).unlink()
     (out / ".task_001_001.npz.abc.tmp").write_bytes(b"partial")
-    plan = prepare_collection(out, scenario, PARAMS)
+    plan = prepare_collection(out, scenario, PARAMS, "resume")
     assert sorted((u.env_index, u.task_index) for u in plan.pending) == [(0, 1), (1, 0), (1, 1)]
-    summary = collect_dataset(out, scenario, PARAMS)
+    summary = collect_dataset(out, scenario, PARAMS, mode="resume")
     assert summary.computed_tasks == 3 and summary.tasks == 4
     assert_same_dataset(out, reference)
-    again = collect_dataset(out, scenario, PARAMS)
+    again = collect_dataset(out, scenario, PARAMS, mode="resume")
     assert again.computed_tasks == 0
     assert_same_dataset(out, reference)
 
@@ -222,7 +222,7 @@ def test_killed_run_resumes_to_identical_bytes(reference, scenario, tmp_path):
         proc.wait()
     partial = load_dataset(out)  # A killed run leaves a consistent dataset.
     assert 1 <= len(partial) < 4
-    assert collect_cli.main(["--out", str(out), "--executor", "serial", *CLI]) == 0
+    assert collect_cli.main(["--out", str(out), "--executor", "serial", *CLI, "--resume"]) == 0
     assert_same_dataset(out, reference)
 
 
@@ -242,11 +242,11 @@ class _KillSecondCall(futures.Executor):
 
 def test_killed_worker_keeps_finished_shards(reference, scenario, tmp_path):
     out = tmp_path / "ds"
-    with pytest.raises(CollectionError, match="rerun the same command to resume"), \
+    with pytest.raises(CollectionError, match="rerun the same command with --resume"), \
             make_executor("process", 1) as pool:
         collect_dataset(out, scenario, PARAMS, _KillSecondCall(pool), lanes=1)
     assert len(load_dataset(out)) == 1
-    collect_dataset(out, scenario, PARAMS)
+    collect_dataset(out, scenario, PARAMS, mode="resume")
     assert_same_dataset(out, reference)
 
 
@@ -263,10 +263,11 @@ def test_disk_full_removes_temporary_and_keeps_earlier_shards(reference, scenari
     monkeypatch.setattr(os, "fsync", fsync)
     with pytest.raises(CollectionError, match="No space left.*2 shards.*intact.*resume"):
         collect_dataset(out, scenario, PARAMS)
-    assert sorted(os.listdir(out)) == ["manifest.json", shard_name(0, 0), shard_name(0, 1)]
+    assert sorted(os.listdir(out)) == [".lock", "manifest.json", shard_name(0, 0),
+                                       shard_name(0, 1)]
     assert len(load_dataset(out)) == 2
     monkeypatch.setattr(os, "fsync", real_fsync)
-    collect_dataset(out, scenario, PARAMS)
+    collect_dataset(out, scenario, PARAMS, mode="resume")
     assert_same_dataset(out, reference)
 
 
@@ -278,12 +279,14 @@ def test_other_dataset_in_out_dir_is_refused_and_untouched(reference, scenario, 
     shutil.copytree(reference, out)
     before = shard_bytes(out), (out / "manifest.json").read_bytes()
     other = CollectParams(num_envs=2, tasks_per_env=2, grid=(6, 2), trials=3, seed=3)
-    with pytest.raises(DatasetError, match="other params.*trials"):
+    with pytest.raises(DatasetError, match="--resume"):
         prepare_collection(out, scenario, other)
+    with pytest.raises(DatasetError, match="other params.*trials"):
+        prepare_collection(out, scenario, other, "resume")
     with pytest.raises(DatasetError, match="another scenario"):
-        prepare_collection(out, LoadScenario(), PARAMS)
+        prepare_collection(out, LoadScenario(), PARAMS, "resume")
     default_scenario = [a for a in CLI if a not in ("--scenario_text", SCENARIO_TEXT)]
-    assert collect_cli.main(["--out", str(out), *default_scenario]) == 2
+    assert collect_cli.main(["--out", str(out), *default_scenario, "--resume"]) == 2
     assert "another scenario" in capsys.readouterr().err
     assert (shard_bytes(out), (out / "manifest.json").read_bytes()) == before
     stranger = tmp_path / "notes"
@@ -322,7 +325,7 @@ def test_cli_rejects_unknown_scenario(tmp_path, capsys):
 def test_cli_json_summary(reference, tmp_path, capsys):
     out = tmp_path / "ds"
     shutil.copytree(reference, out)
-    assert collect_cli.main(["--out", str(out), *CLI, "--json"]) == 0
+    assert collect_cli.main(["--out", str(out), *CLI, "--json", "--resume"]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert {"tasks", "trials", "wall_s", "trials_per_s", "mean_label",
             "failure_reasons"} <= set(summary)

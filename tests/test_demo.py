@@ -60,7 +60,7 @@ def test_bench_planning_json(checkpoint, capsys):
     assert bench_planning.main(["--checkpoint", str(checkpoint), "--repeats", "1",
                                 "--json"]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert set(summary["median_s"]) == {"grop", "petlon", "dvh", "satisficing",
+    assert set(summary["median_s"]) == {"grop", "grop_sharp", "petlon", "dvh", "satisficing",
                                         "fcn_planning"}
     assert all(v > 0 for v in summary["median_s"].values())
     assert summary["num_plans"] == 48

@@ -14,8 +14,7 @@ from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.scenario import LoadScenario
 from grop_drake.scene import make_environment
-from grop_drake.systems.diagrams import default_task
-from grop_drake.task_planning.planner import Location
+from grop_drake.task_planning import Location, TaskDescription
 from grop_drake.trial import TrialWorld
 
 TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}
@@ -28,8 +27,8 @@ def setup():
     world = TrialWorld(scenario, env)
     geometry = LocationGeometry(world, TARGETS)
     evaluator = GroundTruthEvaluator(world, trials=2, seed=1)
-    grop = Grop(evaluator=evaluator, cost_model=CostModel.from_scenario(scenario), seed=0)
-    result = grop.plan(default_task(tuple(TARGETS)), geometry)
+    grop = Grop(evaluator, CostModel.from_scenario(scenario), seed=0)
+    result = grop.plan(TaskDescription.for_targets(tuple(TARGETS)), geometry)
     return scenario, env, world, geometry, result
 
 
@@ -122,8 +121,8 @@ def test_without_noise_execution_matches_the_planned_unloads(setup):
             for (r, c), pose in zip(region.cells, region.poses, strict=True):
                 label[r, c] = float(nominal(t, pose).success)
         maps.append(Heatmap.from_label_grid(label, grid, image_geometry, t))
-    grop = Grop(evaluator=FixedEvaluator(maps), cost_model=CostModel.from_scenario(exact))
-    result = grop.plan(default_task(tuple(TARGETS)), geometry)
+    grop = Grop(FixedEvaluator(maps), CostModel.from_scenario(exact))
+    result = grop.plan(TaskDescription.for_targets(tuple(TARGETS)), geometry)
     planned = [arm.success for arm in result.best.arm_motions if arm is not None]
     ex = execute_plan(world, result, seed=0)
     assert [a.success for a in ex.unloads] == planned

@@ -1,11 +1,11 @@
 """Tiny versions of every paper experiment: outputs, JSON schema, resumability, seeds."""
 
 import json
+import types
 
 import numpy as np
 import pytest
 
-from experiments import common as C
 from experiments import (
     fig3_methods,
     fig4_illustrative,
@@ -14,6 +14,15 @@ from experiments import (
     table1_velocity,
     tradeoff_sweep,
 )
+from grop_drake.evaluation.aggregate import GROUPS
+from grop_drake.evaluation.context import Context
+from grop_drake.evaluation.disjoint import check_eval_train_disjoint
+from grop_drake.evaluation.methods import get_method
+from grop_drake.evaluation.paper import PAPER_TABLE1
+from grop_drake.evaluation.run import plan_and_execute, run_task
+from grop_drake.evaluation.store import StudyError
+from grop_drake.evaluation.tasks import eval_environment_seed, make_tasks
+from grop_drake.learning.checkpoint import CheckpointRef
 
 
 @pytest.fixture(scope="module")
@@ -36,51 +45,52 @@ def test_eval_environments_are_not_training_environments():
     from grop_drake.dataset.collect import environment_seed
 
     train = {environment_seed(r, e) for r in range(20) for e in range(100)}
-    evals = {C.eval_environment_seed(r, e) for r in range(20) for e in range(100)}
+    evals = {eval_environment_seed(r, e) for r in range(20) for e in range(100)}
     assert not train & evals
     assert len(evals) == 2000
 
 
 def test_disjointness_check_reads_the_training_dataset(tmp_path, make_tiny_checkpoint):
     from grop_drake.dataset.collect import CollectParams, collect_dataset, environment_seed
-    from grop_drake.learning.data import manifest_sha256
+    from grop_drake.dataset.store import manifest_digest
     from grop_drake.scenario import LoadScenario
 
     data = tmp_path / "ds"
     collect_dataset(data, LoadScenario(), CollectParams(2, 1, (2, 2), 1, 7))
-    ckpt = make_tiny_checkpoint(tmp_path, manifest_sha256(data))
-    ok = C.check_eval_train_disjoint(ckpt, [C.eval_environment_seed(7, e) for e in range(5)], data)
+    ckpt = CheckpointRef.from_path(make_tiny_checkpoint(tmp_path, manifest_digest(data)))
+    ok = check_eval_train_disjoint(ckpt, [eval_environment_seed(7, e) for e in range(5)], data)
     assert ok["disjoint"] and "training dataset" in ok["method"] and "(root seed 7)" in ok["method"]
-    with pytest.raises(C.ExperimentError, match="are training environments"):
-        C.check_eval_train_disjoint(ckpt, [environment_seed(7, 1)], data)
+    with pytest.raises(StudyError, match="are training environments"):
+        check_eval_train_disjoint(ckpt, [environment_seed(7, 1)], data)
     (tmp_path / "other").mkdir()
-    other = make_tiny_checkpoint(tmp_path / "other", "0" * 64)
-    with pytest.raises(C.ExperimentError, match="not the checkpoint's training data"):
-        C.check_eval_train_disjoint(other, [1], data)
+    other = CheckpointRef.from_path(make_tiny_checkpoint(tmp_path / "other", "0" * 64))
+    with pytest.raises(StudyError, match="not the checkpoint's training data"):
+        check_eval_train_disjoint(other, [1], data)
 
 
 def test_disjointness_without_dataset_checks_the_seed_roots(checkpoint):
     from grop_drake.dataset.collect import environment_seed
 
-    ok = C.check_eval_train_disjoint(checkpoint, [C.eval_environment_seed(0, 0)])
+    ref = CheckpointRef.from_path(checkpoint)
+    ok = check_eval_train_disjoint(ref, [eval_environment_seed(0, 0)])
     assert ok["disjoint"] and "every root <" in ok["method"]
-    with pytest.raises(C.ExperimentError):
-        C.check_eval_train_disjoint(checkpoint, [environment_seed(3, 4)])
+    with pytest.raises(StudyError):
+        check_eval_train_disjoint(ref, [environment_seed(3, 4)])
 
 
 def test_tasks_are_deterministic_and_paired(checkpoint):
     from grop_drake.scenario import LoadScenario
 
     sc = LoadScenario()
-    a = C.make_tasks(sc, 4, 2, 0, "fig3")
-    assert a == C.make_tasks(sc, 4, 2, 0, "fig3")
+    a = make_tasks(sc, 4, 2, 0, "fig3")
+    assert a == make_tasks(sc, 4, 2, 0, "fig3")
     assert [t.env_index for t in a] == [0, 1, 0, 1]
-    assert a[0].targets != C.make_tasks(sc, 1, 2, 0, "table1")[0].targets
+    assert a[0].targets != make_tasks(sc, 1, 2, 0, "table1")[0].targets
     for t in a:
         xy = np.array(t.targets)[:, :2]
         assert np.all(np.diff(xy[:, 0]) > 0)
         d = np.linalg.norm(xy[:, None] - xy[None], axis=-1)
-        assert np.all(d[~np.eye(3, dtype=bool)] >= C.MIN_TARGET_SEPARATION)
+        assert np.all(d[~np.eye(3, dtype=bool)] >= sc.targets.min_separation)
     assert len({t.exec_seed for t in a}) == 4 and a[0].exec_seed != a[0].plan_seed
 
 
@@ -93,9 +103,9 @@ def test_fig3_outputs_schema_and_resume(fig3_run):
     assert (out / "fig3_methods.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     res = json.loads((out / "results.json").read_text())
     assert res["methods"] == list(fig3_methods.DEFAULT_METHODS)
-    assert sum(res["groups"][g]["tasks"] for g in C.GROUPS) == 6
+    assert sum(res["groups"][g]["tasks"] for g in GROUPS) == 6
     for m in res["methods"]:
-        for g in (*C.GROUPS, "all"):
+        for g in (*GROUPS, "all"):
             s = res["by_method"][m][g]
             assert isinstance(s["completion_rate"], float) and 0 <= s["completion_rate"] <= 1
             assert isinstance(s["mean_time_s"], float) and s["mean_time_s"] > 0
@@ -107,7 +117,7 @@ def test_fig3_outputs_schema_and_resume(fig3_run):
     records = (out / "records.jsonl").read_text().splitlines()
     assert len(records) == 6 * (len(res["methods"]) + 1)
     before = (out / "results.json").read_bytes()
-    assert fig3_methods.main(argv) == 0
+    assert fig3_methods.main([*argv, "--resume"]) == 0
     assert (out / "results.json").read_bytes() == before
     assert len((out / "records.jsonl").read_text().splitlines()) == len(records)
     runs = json.loads((out / "run_info.json").read_text())["invocations"]
@@ -126,7 +136,7 @@ def test_fig3_torn_record_is_recomputed_identically(fig3_run, tmp_path):
     # Drop the last two records and leave a torn line, as a killed run would.
     (copy / "records.jsonl").write_bytes(b"".join(lines[:-2]) + lines[-2][:17])
     argv2 = [a if a != str(out) else str(copy) for a in argv]
-    assert fig3_methods.main(argv2) == 0
+    assert fig3_methods.main([*argv2, "--resume"]) == 0
     assert (copy / "results.json").read_bytes() == (out / "results.json").read_bytes()
 
 
@@ -142,23 +152,26 @@ def test_fig3_process_pool_equals_serial(fig3_run, tmp_path):
 def test_fig3_refuses_another_configuration(fig3_run, capsys):
     out, argv = fig3_run
     bad = [*argv[:-2], "--seed", "3"]
-    assert fig3_methods.main(bad) == 2
+    assert fig3_methods.main([*bad, "--resume"]) == 2
     assert "another configuration" in capsys.readouterr().err
+    assert fig3_methods.main(bad) == 2
+    assert "--resume" in capsys.readouterr().err
 
 
 def test_run_task_record_is_paired_across_methods(checkpoint):
     from grop_drake.scenario import LoadScenario, dump_scenario
 
     sc = LoadScenario()
-    task = C.make_tasks(sc, 1, 1, 5, "unit")[0]
-    ctx = C.Context.get(dump_scenario(sc), task.environment_json, checkpoint,
-                        C.file_sha256(checkpoint))
+    task = make_tasks(sc, 1, 1, 5, "unit")[0]
+    ctx = Context.get(dump_scenario(sc), task.environment_json,
+                      CheckpointRef.from_path(checkpoint))
     ev = ctx.fcn_evaluator()
-    a = C.run_task("grop", task, 0.6, ctx, evaluator=ev)
-    b = C.run_task("grop", task, 0.6, ctx, evaluator=ctx.fcn_evaluator())
+    grop = get_method("grop")
+    a = run_task(grop, task, 0.6, ctx, evaluator=ev).to_json()
+    b = run_task(grop, task, 0.6, ctx, evaluator=ctx.fcn_evaluator()).to_json()
     assert {k: v for k, v in a.items() if k != "planning_s"} == \
         {k: v for k, v in b.items() if k != "planning_s"}
-    slow = C.run_task("grop", task, 0.2, ctx, evaluator=ev)
+    slow = run_task(grop, task, 0.2, ctx, evaluator=ev).to_json()
     assert slow["time_s"] > a["time_s"]
     for r in (a, slow):
         assert set(r["seats"]) == {"t1", "t2", "t3"}
@@ -166,7 +179,8 @@ def test_run_task_record_is_paired_across_methods(checkpoint):
         assert set(r["sides"].values()) <= {"south", "north"}
     # Paired noise: every method's first unload (pair 3) draws the same landing error, and
     # closed-loop GROP's first round is open-loop GROP's plan, so its first unload is identical.
-    first = {m: C.plan_and_execute(m, task, 0.6, ctx, evaluator=ev)[1].unloads[0]
+    first = {m: plan_and_execute(get_method(m), task, 0.6, ctx,
+                                 evaluator=ev if get_method(m).uses_fcn else None)[1].unloads[0]
              for m in ("grop", "petlon", "dvh", "grop_replan")}
     assert np.allclose(first["grop"].landed, first["grop_replan"].landed)
     assert first["grop"].success == first["grop_replan"].success
@@ -178,13 +192,13 @@ def test_run_task_record_is_paired_across_methods(checkpoint):
 
 # -------------------------------------------------------------------------- replanning
 def test_closed_loop_retries_once_and_follows_scene_changes():
-    from grop_drake.planning.baselines import make_planner
     from grop_drake.planning.costs import CostModel
     from grop_drake.planning.evaluators import UniformEvaluator
+    from grop_drake.planning.grop import Grop
     from grop_drake.planning.replanning import ClosedLoopGrop
     from grop_drake.scenario import LoadScenario
     from grop_drake.scene import ChairPose, Environment, make_environment
-    from grop_drake.systems.diagrams import default_task
+    from grop_drake.task_planning import TaskDescription
     from grop_drake.trial import TrialWorld
 
     sc = LoadScenario()
@@ -197,13 +211,13 @@ def test_closed_loop_retries_once_and_follows_scene_changes():
 
     def make(seed, evaluator):
         made.append(evaluator)
-        return make_planner("grop", evaluator, CostModel(0.6), seed)
+        return Grop(evaluator, CostModel(0.6), get_method("grop").planner, seed)
 
     moved = Environment(env.seed, (*env.chairs, ChairPose(0.0, 1.0, -np.pi / 2)), env.table)
     world2 = TrialWorld(sc, moved)
     ev2 = UniformEvaluator.from_scenario(0.4, sc)
     loop = ClosedLoopGrop(make, seed=3, max_retries=1)
-    res = loop.run(world, ev, default_task(tuple(targets)), targets, 11,
+    res = loop.run(world, ev, TaskDescription.for_targets(tuple(targets)), targets, 11,
                    changes={0: (world2, ev2)})
     attempts = res.unload_attempts
     assert 3 <= len(attempts) <= 6 and len(res.rounds) == len(attempts)
@@ -229,7 +243,7 @@ def test_table1_tiny(checkpoint, tmp_path):
         for v in ("0.2", "0.4", "0.8"):
             s = res["by_method"][m][v]
             assert isinstance(s["completion_rate"], float) and s["mean_time_s"] > 0
-            assert res["paper"][m][v]["completion_rate"] == C.PAPER_TABLE1[m][float(v)][0]
+            assert res["paper"][m][v]["completion_rate"] == PAPER_TABLE1[m][float(v)][0]
     # Slower robots take longer with the same plans' kind.
     assert res["by_method"]["dvh"]["0.2"]["mean_time_s"] > \
         res["by_method"]["dvh"]["0.8"]["mean_time_s"]
@@ -238,14 +252,14 @@ def test_table1_tiny(checkpoint, tmp_path):
     assert "(0.80 / 166.16)" in md and "(0.63 / 56.62)" in md
     assert (out / "table1_velocity.png").is_file()
     before = (out / "results.json").read_bytes()
-    assert table1_velocity.main(argv) == 0
+    assert table1_velocity.main([*argv, "--resume"]) == 0
     assert (out / "results.json").read_bytes() == before
 
 
 # ------------------------------------------------------------------------------- Fig. 4
 def test_fig4_rule():
     def rec(s):
-        return {"sides": dict(zip(("t1", "t2", "t3"), s, strict=True))}
+        return types.SimpleNamespace(sides=dict(zip(("t1", "t2", "t3"), s, strict=True)))
 
     same = ["south"] * 3
     other = ["north", "south", "south"]
@@ -266,14 +280,17 @@ def test_fig4_tiny(checkpoint, tmp_path):
                                    "--checkpoint", checkpoint, "--executor", "serial",
                                    "--quiet"]) == 0
     res = json.loads((out / "results.json").read_text())
-    assert res["task"] in (0, 1, 2) and set(res["methods"]) == {"grop", "petlon", "dvh"}
+    assert res["task"] in (0, 1, 2)
+    assert set(res["methods"]) == {"grop", "grop_sharp", "petlon", "dvh"}
     assert (out / "fig4_illustrative.png").read_bytes()[:4] == b"\x89PNG"
     assert len(res["side_feasibility"]) == 6
 
 
 # ------------------------------------------------------------------------ loading demo
 def test_loading_demo_paper_arithmetic(tmp_path, capsys):
-    v = loading_demo.paper_values()
+    from grop_drake.evaluation.loading import paper_values
+
+    v = paper_values()
     assert v["T1"]["sides"]["south"]["utility"] == pytest.approx(7.6, abs=0.05)
     assert v["T1"]["sides"]["east"]["utility"] == pytest.approx(9.5, abs=0.05)
     assert v["T1"]["sides"]["south"]["cost"] == pytest.approx(7.5, abs=0.05)
@@ -306,7 +323,7 @@ def test_loading_demo_tiny(checkpoint, tmp_path, capsys):
     assert res["trials"]["T1"]["regions"]["south"] < res["trials"]["T2"]["regions"]["south"]
     assert (out / "loading_demo.png").is_file()
     before = (out / "results.json").read_bytes()
-    assert loading_demo.main(argv) == 0
+    assert loading_demo.main([*argv, "--resume"]) == 0
     assert (out / "results.json").read_bytes() == before
 
 
@@ -324,5 +341,5 @@ def test_tradeoff_and_report(checkpoint, fig3_run, tmp_path):
     assert report.main(["--runs", str(fig3_run[0]), str(out), "--out", str(doc)]) == 0
     text = doc.read_text()
     assert "Fig. 3" in text and "Where we differ from the paper" in text
-    assert (doc.parent / "figures" / "fig3_fig3_methods.png").is_file()
-    assert (doc.parent / "figures" / "tradeoff_tradeoff_sweep.png").is_file()
+    assert (doc.parent / "figures" / "fig3_methods.png").is_file()
+    assert (doc.parent / "figures" / "tradeoff_sweep.png").is_file()

@@ -9,6 +9,7 @@ import pytest
 from grop_drake.feasibility import Heatmap, fea_t
 from grop_drake.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointError
+from grop_drake.planning.config import PlannerConfig
 from grop_drake.planning.costs import CostModel, NominalUnloads
 from grop_drake.planning.evaluators import (
     FcnEvaluator,
@@ -21,8 +22,7 @@ from grop_drake.planning.grop import Grop, plan_motions, rank_plans, score_plan
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.scenario import LoadScenario
 from grop_drake.scene import make_environment
-from grop_drake.systems.diagrams import default_task
-from grop_drake.task_planning.planner import GEOMETRY_FUNCTIONS, Location
+from grop_drake.task_planning import GEOMETRY_FUNCTIONS, Location, TaskDescription
 from grop_drake.trial import TrialWorld, facing_heading
 
 TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}
@@ -60,11 +60,11 @@ def fcn(checkpoint, scenario, env):
 
 @pytest.fixture(scope="module")
 def task():
-    return default_task(tuple(TARGETS))
+    return TaskDescription.for_targets(tuple(TARGETS))
 
 
-def _grop(evaluator, scenario, **kw):
-    return Grop(evaluator=evaluator, cost_model=CostModel.from_scenario(scenario), **kw)
+def _grop(evaluator, scenario, seed=0, **config):
+    return Grop(evaluator, CostModel.from_scenario(scenario), PlannerConfig(**config), seed)
 
 
 # ------------------------------------------------------------------------------ locations
@@ -126,12 +126,12 @@ def test_fcn_evaluator_rejects_bad_checkpoints(tmp_path, scenario, env, checkpoi
     with pytest.raises(CheckpointError):
         FcnEvaluator.from_checkpoint(bad, scenario, env)
     coarse = LoadScenario(scenario_text="{camera: {meters_per_pixel: 0.05}}")
-    with pytest.raises(ValueError, match="trained on images"):
+    with pytest.raises(CheckpointError, match="trained on images"):
         FcnEvaluator.from_checkpoint(checkpoint, coarse, env)
 
 
 def test_ground_truth_evaluator_is_compute_heatmap(world, geometry, scenario):
-    from grop_drake.dataset.collect import compute_heatmap
+    from grop_drake.ground_truth import compute_heatmap
     from grop_drake.planning.evaluators import target_key
 
     gt = GroundTruthEvaluator(world, trials=1, seed=3)
@@ -291,9 +291,9 @@ def test_planning_is_fast(fcn, geometry, scenario, task):
 
 def test_bad_arguments(fcn, scenario):
     with pytest.raises(ValueError, match="evaluator"):
-        Grop()
-    with pytest.raises(ValueError, match="goal_selection"):
-        _grop(fcn, scenario, goal_selection="best")
+        Grop().plan(TaskDescription.for_targets(("t1",)), None)
+    with pytest.raises(ValueError, match="goals"):
+        _grop(fcn, scenario, goals="best")
     with pytest.raises(ValueError, match="n_samples"):
         _grop(fcn, scenario, n_samples=0)
     with pytest.raises(ValueError, match="manipulation"):

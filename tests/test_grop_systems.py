@@ -10,8 +10,9 @@ from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.scenario import LoadScenario
 from grop_drake.scene import make_environment
-from grop_drake.systems.diagrams import MakeGropPlanningDiagram, default_task
+from grop_drake.systems.diagrams import MakeGropPlanningDiagram
 from grop_drake.systems.grop_planner import GropPlanner
+from grop_drake.task_planning import TaskDescription
 from grop_drake.trial import TrialWorld
 
 TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}
@@ -30,9 +31,9 @@ def setup(tiny_checkpoint):
 def _planner(setup):
     scenario, _, world, _, fcn = setup
     geometry = LocationGeometry(world, TARGETS)
-    grop = Grop(evaluator=fcn, cost_model=CostModel.from_scenario(scenario), seed=2)
-    task = default_task(tuple(TARGETS))
-    return GropPlanner(grop, geometry, task), grop, geometry, task
+    grop = Grop(fcn, CostModel.from_scenario(scenario), seed=2)
+    task = TaskDescription.for_targets(tuple(TARGETS))
+    return GropPlanner(geometry, task, seed=2), grop, geometry, task
 
 
 def test_grop_planner_system_matches_grop_on_fixed_inputs(setup):
@@ -88,8 +89,8 @@ def test_planning_diagram_renders_predicts_and_plans(setup):
         assert np.allclose(result.heatmaps[name].values, expected.values, atol=1e-5)
         image = diagram.GetOutputPort(f"rgb_image_{name}").Eval(context)
         assert image.data.shape == (32, 64, 4)
-    reference = Grop(evaluator=FixedEvaluator(result.heatmaps.values()),
-                     cost_model=CostModel.from_scenario(scenario), seed=2).plan(
+    reference = Grop(FixedEvaluator(result.heatmaps.values()),
+                     CostModel.from_scenario(scenario), seed=2).plan(
         built.task, built.geometry)
     assert result.ranked[0].index == reference.ranked[0].index
     assert pytest.approx(reference.ranked[0].U) == result.ranked[0].U

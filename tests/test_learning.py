@@ -2,25 +2,25 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import random
+import shutil
 import time
 
 import numpy as np
 import pytest
 import torch
 
+from grop_drake.dataset.store import DatasetError, load_dataset, manifest_digest
 from grop_drake.feasibility import Heatmap
 from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry, bilinear_sample
 from grop_drake.learning.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from grop_drake.learning.config import ModelConfig, TrainConfig, default_model_config
 from grop_drake.learning.data import (
-    DatasetReadError,
     dense_targets,
     flip_batch,
     infer_geometry,
-    manifest_sha256,
-    read_shards,
     sample_at_uv,
     split_by_environment,
 )
@@ -50,31 +50,36 @@ def trained(dataset, tmp_path_factory):
 
 
 # ---------------------------------------------------------------------------------- data
-def test_read_shards_dir_and_paths(dataset):
+def read_shards(data):
+    return load_dataset(data).stacked()
+
+
+def test_synthetic_dataset_reads_through_the_verifying_reader(dataset):
     data, _ = dataset
-    a = read_shards(data, verify=True)
+    ds = load_dataset(data)
+    a = ds.stacked()
     assert a["image"].shape == (18, 32, 64, 3) and a["image"].dtype == np.uint8
     assert a["label"].shape == (18, 8, 24) and a["label_uv"].shape == (18, 8, 24, 2)
-    files = [data / e["file"] for e in json.loads((data / "manifest.json").read_text())["shards"]]
-    b = read_shards(files[:4])
-    np.testing.assert_array_equal(b["label"], a["label"][:4])
-    assert len(manifest_sha256(data)) == 64
+    np.testing.assert_array_equal(ds.task(3)["label"], a["label"][3])
+    # The digest is the sha256 of the manifest's bytes.
+    assert ds.digest == manifest_digest(data) == hashlib.sha256(
+        (data / "manifest.json").read_bytes()).hexdigest()
     geometry, grid = infer_geometry(a)
     assert geometry == TopDownImageGeometry() and grid == LabelGrid()
 
 
-def test_read_shards_errors(dataset, tmp_path):
+def test_dataset_read_errors(dataset, tmp_path):
     data, _ = dataset
-    bad = tmp_path / "bad.npz"
-    np.savez(bad, image=np.zeros((32, 64, 3), np.uint8))
-    with pytest.raises(DatasetReadError, match="missing key 'label'"):
-        read_shards([bad])
-    trunc = tmp_path / "trunc.npz"
-    trunc.write_bytes((data / "task_00000.npz").read_bytes()[:100])
-    with pytest.raises(DatasetReadError, match="trunc.npz"):
-        read_shards([trunc])
-    with pytest.raises(DatasetReadError, match="manifest"):
-        read_shards(tmp_path)
+    copy = tmp_path / "copy"
+    shutil.copytree(data, copy)
+    first = load_dataset(copy).shard_paths[0]
+    first.write_bytes(first.read_bytes()[:100])
+    with pytest.raises(DatasetError, match=first.name):
+        load_dataset(copy)
+    with pytest.raises(DatasetError, match="manifest"):
+        load_dataset(tmp_path)
+    with pytest.raises(DatasetError, match="no such dataset"):
+        load_dataset(tmp_path / "nope")
 
 
 def test_split_by_environment():
@@ -216,7 +221,7 @@ def test_train_end_to_end_and_deterministic(dataset, trained, tmp_path):
     assert not set(split["train"]) & set(split["val"])
     assert len(log["history"]) == 3
     assert log["history"][-1]["train_loss"] < log["history"][0]["train_loss"]
-    assert log["dataset_manifest_sha256"] == manifest_sha256(dataset[0])
+    assert log["dataset_manifest_sha256"] == manifest_digest(dataset[0])
     again = train(dataset[0], None, TINY, FAST, progress=False)
     assert again.history == [{**h, "seconds": g["seconds"]} for h, g in
                              zip(result.history, again.history, strict=True)]
@@ -315,11 +320,11 @@ def test_experiment_clis(dataset, tmp_path, capsys):
 
     data, mc = dataset
     assert train_fcn.main(["--data", str(data), "--out", str(tmp_path / "run"), "--width", "4",
-                           "--epochs", "1", "--num_threads", "1", "--no_progress"]) == 0
+                           "--epochs", "1", "--num_threads", "1", "--quiet"]) == 0
     assert (tmp_path / "run" / "model.pt").is_file()
     assert evaluate_fcn.main(["--checkpoint", str(tmp_path / "run" / "model.pt"), "--data",
                               str(data), "--out", str(tmp_path / "ev"), "--num_examples", "1",
-                              "--n_samples", "8", "--no_progress"]) == 0
+                              "--n_samples", "8", "--quiet"]) == 0
     assert "no --mc_data" in capsys.readouterr().out
     assert bench_fcn.main(["--models", "fcn_small", "--runs", "3", "--warmup", "1",
                            "--json"]) == 0
@@ -334,9 +339,8 @@ def test_train_without_validation_split_and_sha_check(dataset, tmp_path):
     assert result.split["val"] == [] and result.log["monitor"] == "train_loss"
     assert result.checkpoint is None and result.log["dataset"] is None
     copy = tmp_path / "copy"
-    copy.mkdir()
-    for f in data.iterdir():
-        (copy / f.name).write_bytes(f.read_bytes())
-    (copy / "task_00001.npz").write_bytes((data / "task_00000.npz").read_bytes())
-    with pytest.raises(DatasetReadError, match="sha256 mismatch"):
-        read_shards(copy, verify=True)
+    shutil.copytree(data, copy)
+    a, b = load_dataset(copy).shard_paths[:2]
+    b.write_bytes(a.read_bytes())  # a shard swapped in from elsewhere
+    with pytest.raises(DatasetError, match="sha256 mismatch"):
+        train(copy, None, TINY, cfg, progress=False)

@@ -14,7 +14,9 @@ from pydrake.geometry import Capsule, Cylinder, Sphere
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from grop_drake.models import MODELS_DIR, MakeParser
+from grop_drake.resources import MakeParser, models_dir
+
+MODELS_DIR = models_dir()
 
 SDF_FILES = sorted(MODELS_DIR.glob("*.sdf"))
 DMD_FILES = sorted(MODELS_DIR.glob("*.dmd.yaml"))

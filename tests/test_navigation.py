@@ -7,12 +7,14 @@ from grop_drake.navigation import NavigationError
 from grop_drake.scenario import LoadScenario
 from grop_drake.scene import ChairPose, Environment
 from grop_drake.trial import TrialWorld
+from grop_drake.world import table_geometry
 
 
 @pytest.fixture(scope="module")
 def world():
     s = LoadScenario()
-    return TrialWorld(s, Environment(seed=0, chairs=(ChairPose(1.0, -0.9, np.pi / 2),)))
+    return TrialWorld(s, Environment(seed=0, chairs=(ChairPose(1.0, -0.9, np.pi / 2),),
+                                     table=table_geometry(s)))
 
 
 def test_map_matches_the_geometry(world):

@@ -6,14 +6,7 @@ from concurrent import futures
 
 import pytest
 
-from grop_drake.parallel import (
-    SerialExecutor,
-    cached_renderer,
-    cached_trial_world,
-    make_executor,
-    map_grouped,
-    scenario_from_yaml,
-)
+from grop_drake.parallel import SerialExecutor, make_executor, map_grouped
 from grop_drake.scenario import (
     LoadScenario,
     ScenarioError,
@@ -21,6 +14,7 @@ from grop_drake.scenario import (
     scenario_fingerprint,
 )
 from grop_drake.scene import make_environment
+from grop_drake.worlds import cached_renderer, cached_scenario, cached_trial_world
 
 
 def test_serial_executor_delivers_results_and_errors():
@@ -73,13 +67,13 @@ def test_map_grouped_on_a_spawn_pool_and_propagates_errors():
 def test_scenario_yaml_round_trip_and_errors():
     scenario = LoadScenario(scenario_text="{noise: {sigma_xy: 0.05}}")
     text = dump_scenario(scenario)
-    again = scenario_from_yaml(text)
+    again = cached_scenario(text)
     assert scenario_fingerprint(again) == scenario_fingerprint(scenario)
     assert again.noise.sigma_xy == 0.05
     with pytest.raises(ScenarioError):
-        scenario_from_yaml("{noise: {no_such_key: 1}}")
+        cached_scenario("{noise: {no_such_key: 1}}")
     with pytest.raises(ScenarioError):
-        scenario_from_yaml("{noise: {kind: bogus}}")
+        cached_scenario("{noise: {kind: bogus}}")
 
 
 def test_world_cache_builds_once_per_environment():

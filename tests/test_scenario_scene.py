@@ -67,7 +67,7 @@ def test_environment_is_deterministic_and_seed_dependent():
             dx = max(abs(chair.x) - env.table.half[0], 0.0)
             dy = max(abs(chair.y) - env.table.half[1], 0.0)
             assert math.hypot(dx, dy) >= p.edge_gap_range[0] - p.along_jitter - 1e-9
-    assert np.array_equal(sample_targets(a, 5, 1), sample_targets(b, 5, 1))
+    assert np.array_equal(sample_targets(s, a, 5, 1), sample_targets(s, b, 5, 1))
 
 
 def test_people_only_when_asked():
@@ -86,8 +86,9 @@ def test_environment_dict_round_trip():
 
 
 def test_targets_on_table_and_validation():
-    env = make_environment(LoadScenario(), 0)
-    for t in sample_targets(env, 50, 0):
+    scenario = LoadScenario()
+    env = make_environment(scenario, 0)
+    for t in sample_targets(scenario, env, 50, 0):
         validate_target(env, t, margin=0.099)
     with pytest.raises(ValueError, match="off the table"):
         validate_target(env, [0.0, 0.8])

@@ -36,7 +36,7 @@ def test_view_saves_a_self_contained_replay(tmp_path):
 
     out = tmp_path / "trial.html"
     rc = view.main(["--seed", "1", "--target", "0.3,-0.25", "--goal", "0.3,-0.95",
-                    "--html", str(out)])
+                    "--html", str(out), "--no_wait"])
     assert rc == 0
     html = out.read_text()
     assert len(html) > 100_000 and "<html" in html.lower()

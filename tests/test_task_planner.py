@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import pytest
 
-from grop_drake.task_planning.planner import (
+from grop_drake.task_planning import (
     GEOMETRY_FUNCTIONS,
     IN_HAND,
     LOADING_TABLE,

@@ -10,6 +10,7 @@ from grop_drake.navigation import NavigationError
 from grop_drake.scenario import LoadScenario
 from grop_drake.scene import make_environment, sample_targets
 from grop_drake.trial import FailureReason, TrialWorld, facing_heading, run_trial
+from grop_drake.world import table_geometry
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +99,7 @@ def test_no_motion_when_the_carried_gripper_is_caged():
     from grop_drake.scene import Environment
     from grop_drake.trial import X_WBase
 
-    env = Environment(seed=0, chairs=())
+    env = Environment(seed=0, chairs=(), table=table_geometry(LoadScenario()))
     plain = LoadScenario(scenario_text="{noise: {kind: none}}")
     goal = np.array([0.0, -0.95, np.pi / 2])
     X_W0 = X_WBase(goal).multiply(TrialWorld(plain, env).X_BaseArm)
@@ -120,7 +121,7 @@ def test_no_motion_when_the_carried_gripper_is_caged():
 
 def test_fast_path_agrees_with_drake_ik_reference(scenario, world):
     _, grid = geometry_from_scenario(scenario)
-    target = sample_targets(world.environment, 1, 3)[0]
+    target = sample_targets(world.scenario, world.environment, 1, 3)[0]
     cells = grid.cell_positions(target).reshape(-1, 2)
     rng = np.random.default_rng(0)
     # Sample mostly cells near the reachable band, where the two paths could disagree.

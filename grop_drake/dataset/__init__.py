@@ -1,25 +1,15 @@
-"""Feasibility datasets: collection (:mod:`.collect`) and the on-disk format (:mod:`.store`)."""
+"""Feasibility datasets: the on-disk format (:mod:`.store`, numpy only) and collection
+(:mod:`.collect`, Drake).
 
-from grop_drake.dataset.collect import (
-    CollectionError,
-    CollectionPlan,
-    CollectParams,
-    CollectSummary,
-    TrialHeatmap,
-    collect_dataset,
-    compute_heatmap,
-    dataset_environment,
-    dataset_target,
-    environment_seed,
-    ground_truth_heatmap,
-    prepare_collection,
-    run_collection,
-    target_seed,
-    task_seed_key,
-)
+Importing this package imports only the numpy-only store, so :mod:`grop_drake.learning` can
+read datasets without loading Drake; the collection names are resolved on first use.
+"""
+
 from grop_drake.dataset.store import (
     FORMAT,
+    MANIFEST,
     SHARD_KEYS,
+    TRAINING_KEYS,
     Dataset,
     DatasetError,
     load_dataset,
@@ -27,27 +17,17 @@ from grop_drake.dataset.store import (
     shard_name,
 )
 
-__all__ = [
-    "FORMAT",
-    "SHARD_KEYS",
-    "collect_dataset",
-    "CollectParams",
-    "CollectSummary",
-    "CollectionError",
-    "CollectionPlan",
-    "compute_heatmap",
-    "Dataset",
-    "dataset_environment",
-    "DatasetError",
-    "dataset_target",
-    "environment_seed",
-    "ground_truth_heatmap",
-    "TrialHeatmap",
-    "load_dataset",
-    "prepare_collection",
-    "read_shard",
-    "run_collection",
-    "shard_name",
-    "target_seed",
-    "task_seed_key",
-]
+_COLLECT = ("CollectParams", "CollectSummary", "CollectionError", "CollectionPlan",
+            "collect_dataset", "dataset_environment", "dataset_target", "environment_seed",
+            "prepare_collection", "run_collection", "target_seed", "task_seed_key")
+
+__all__ = ["FORMAT", "MANIFEST", "SHARD_KEYS", "TRAINING_KEYS", "Dataset", "DatasetError",
+           "load_dataset", "read_shard", "shard_name", *_COLLECT]
+
+
+def __getattr__(name: str):
+    if name in _COLLECT:
+        from grop_drake.dataset import collect
+
+        return getattr(collect, name)
+    raise AttributeError(f"module 'grop_drake.dataset' has no attribute {name!r}")

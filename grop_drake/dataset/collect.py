@@ -5,7 +5,7 @@ and tries to unload at y. Every cell gets N trials; the success rate is the labe
 Randomness derives from ``seed`` and indices only:
 
 * environment ``e``: ``make_environment(scenario, environment_seed(seed, e))``;
-* target of task ``t``: ``sample_targets(env, 1, target_seed(seed, e, t))[0]``;
+* target of task ``t``: ``sample_targets(scenario, env, 1, target_seed(seed, e, t))[0]``;
 * trial ``k`` at cell ``(r, c)``: ``run_trial(..., seed=(seed, e, t, r, c, k))``, i.e.
   ``(*seed_key, r, c, k)`` with ``seed_key = task_seed_key(seed, e, t)``.
 
@@ -22,11 +22,10 @@ import dataclasses
 import datetime
 import importlib.metadata
 import os
-import resource
 import subprocess
 import time
 from collections import Counter
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable
 from concurrent import futures
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,16 +34,18 @@ import numpy as np
 
 import grop_drake
 from grop_drake.dataset import store
-from grop_drake.image_geometry import LabelGrid, geometry_from_scenario
-from grop_drake.navigation import NavigationError
-from grop_drake.parallel import (
-    cached_renderer,
-    cached_trial_world,
-    map_grouped,
+from grop_drake.fileio import FolderLock, FolderLockedError
+from grop_drake.ground_truth import (
+    UnitResult,
+    WorkUnit,
+    run_unit,
+    scenario_label_grid,
 )
-from grop_drake.scenario import LabelGridParams, Scenario, dump_scenario
+from grop_drake.image_geometry import LabelGrid, geometry_from_scenario
+from grop_drake.parallel import map_grouped
+from grop_drake.scenario import Scenario, dump_scenario
 from grop_drake.scene import Environment, make_environment, sample_targets
-from grop_drake.trial import FailureReason, TrialWorld, facing_heading, run_trial
+from grop_drake.trial import FailureReason
 
 # Domain tags keep the environment and target seed streams apart (SeedSequence ignores
 # trailing zero words, so (seed, e) alone would equal (seed, e, 0)).
@@ -118,215 +119,12 @@ def dataset_environment(scenario: Scenario, seed: int, env_index: int) -> Enviro
     return make_environment(scenario, environment_seed(seed, env_index))
 
 
-def dataset_target(environment: Environment, seed: int, env_index: int,
-                  task_index: int) -> np.ndarray:
-    """Target y (3,) of task ``task_index`` in ``environment`` (= environment ``env_index``)."""
-    return sample_targets(environment, 1, target_seed(seed, env_index, task_index))[0]
-
-
-def scenario_label_grid(scenario: Scenario, grid: tuple[int, int] | None = None) -> LabelGrid:
-    """The scenario's label grid, optionally with (cols, rows) replaced (same pitches)."""
-    g = scenario.label_grid
-    cols, rows = (g.cols, g.rows) if grid is None else grid
-    return LabelGrid(int(rows), int(cols), g.pitch_along, g.pitch_across)
-
-
-# ---------------------------------------------------------------------------------------------
-# Heatmaps.
-
-@dataclass(frozen=True)
-class TrialHeatmap:
-    """Outcomes of N trials at every cell of a label grid around one target (plain arrays).
-
-    Attributes:
-        label: (rows, cols) float32 success rate.
-        successes: (rows, cols) int16.
-        trial_success: (rows, cols, N) bool.
-        trial_reason: (rows, cols, N) int8 FailureReason.
-        trial_landed: (rows, cols, N, 3) float32 landed poses x'.
-        goal_theta: (rows, cols) float32 commanded headings (facing the target).
-        cell_xy: (rows, cols, 2) float32 cell centres (world).
-    """
-
-    label: np.ndarray
-    successes: np.ndarray
-    trial_success: np.ndarray
-    trial_reason: np.ndarray
-    trial_landed: np.ndarray
-    goal_theta: np.ndarray
-    cell_xy: np.ndarray
-
-    @property
-    def trials(self) -> int:
-        return int(self.trial_success.shape[2])
-
-    @staticmethod
-    def concat(parts: Sequence[TrialHeatmap]) -> TrialHeatmap:
-        """Stacks row blocks (in order) into one heatmap."""
-        return TrialHeatmap(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
-                          for f in dataclasses.fields(TrialHeatmap)})
-
-
-def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, trials: int,
-                   seed_key: Sequence[int], rows: Iterable[int] | None = None) -> TrialHeatmap:
-    """Runs ``trials`` trials at every cell (or at the given grid rows only).
-
-    Cell ``(r, c)``'s goal is its centre, facing the target; trial ``k`` is seeded with
-    ``(*seed_key, r, c, k)``. A goal outside the navigation map counts as
-    NAVIGATION_BLOCKED (landed = goal), so grids of any extent work.
-
-    Args:
-        world: The environment's TrialWorld.
-        target: Target y, (3,).
-        grid: The label grid (any resolution or extent).
-        trials: N >= 1.
-        seed_key: Prefix of every trial seed (e.g. ``task_seed_key(seed, env, task)``).
-        rows: Grid rows to compute (a block, for parallel ground truth); default all.
-
-    Returns:
-        The heatmap of the selected rows, in the order given.
-    """
-    if int(trials) < 1:
-        raise ValueError(f"trials must be >= 1, got {trials}")
-    target = np.asarray(target, dtype=float)
-    rows = list(range(grid.rows)) if rows is None else [int(r) for r in rows]
-    key = tuple(int(v) for v in seed_key)
-    cells = grid.cell_positions(target)[rows]
-    n_rows, n_cols = len(rows), grid.cols
-    success = np.zeros((n_rows, n_cols, trials), dtype=bool)
-    reason = np.zeros((n_rows, n_cols, trials), dtype=np.int8)
-    landed = np.zeros((n_rows, n_cols, trials, 3), dtype=np.float32)
-    theta = np.zeros((n_rows, n_cols), dtype=np.float32)
-    for i, r in enumerate(rows):
-        for c in range(n_cols):
-            xy = cells[i, c]
-            goal = np.array([xy[0], xy[1], facing_heading(xy, target)])
-            theta[i, c] = goal[2]
-            for k in range(trials):
-                try:
-                    outcome = run_trial(world, target, goal, (*key, r, c, k))
-                except NavigationError:  # Goal off the map: not navigable.
-                    success[i, c, k] = False
-                    reason[i, c, k] = FailureReason.NAVIGATION_BLOCKED
-                    landed[i, c, k] = goal
-                    continue
-                success[i, c, k] = outcome.success
-                reason[i, c, k] = int(outcome.reason)
-                landed[i, c, k] = outcome.landed
-    successes = success.sum(axis=2).astype(np.int16)
-    return TrialHeatmap(label=(successes / np.float32(trials)).astype(np.float32),
-                   successes=successes, trial_success=success, trial_reason=reason,
-                   trial_landed=landed, goal_theta=theta, cell_xy=cells.astype(np.float32))
-
-
-@dataclass(frozen=True)
-class WorkUnit:
-    """Plain-data description of one unit of work (crosses process boundaries).
-
-    Attributes:
-        scenario_yaml: ``dump_scenario(scenario)``.
-        environment_json: ``environment.to_json()``.
-        target: Target y.
-        grid: (rows, cols, pitch_along, pitch_across).
-        trials: N.
-        seed_key: Trial seed prefix.
-        rows: Grid rows to run (None: all).
-        render: Also render IM^y.
-        env_index, task_index: Identify the task.
-    """
-
-    scenario_yaml: str
-    environment_json: str
-    target: tuple[float, float, float]
-    grid: tuple[int, int, float, float]
-    trials: int
-    seed_key: tuple[int, ...]
-    rows: tuple[int, ...] | None = None
-    render: bool = False
-    env_index: int = 0
-    task_index: int = 0
-
-
-@dataclass(frozen=True)
-class UnitResult:
-    """What a worker sends back: the heatmap, the image if asked, and resource use."""
-
-    heatmap: TrialHeatmap
-    image: np.ndarray | None
-    pid: int
-    peak_rss_mib: float
-    seconds: float
-    cpu_seconds: float
-
-
-def run_unit(unit: WorkUnit) -> UnitResult:
-    """Worker entry point: runs a WorkUnit on this process's cached world."""
-    start, cpu = time.perf_counter(), time.process_time()
-    world = cached_trial_world(unit.scenario_yaml, unit.environment_json)
-    image = None
-    if unit.render:
-        image = cached_renderer(unit.scenario_yaml, unit.environment_json).render(
-            np.asarray(unit.target))
-    heatmap = compute_heatmap(world, np.asarray(unit.target), LabelGrid(*unit.grid),
-                             unit.trials, unit.seed_key, unit.rows)
-    return UnitResult(heatmap, image, os.getpid(), _peak_rss_mib(), time.perf_counter() - start,
-                      time.process_time() - cpu)
-
-
-def _peak_rss_mib() -> float:
-    # ru_maxrss is in KiB on Linux.
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
-def _grid_tuple(grid: LabelGrid) -> tuple[int, int, float, float]:
-    return (grid.rows, grid.cols, grid.pitch_along, grid.pitch_across)
-
-
-def ground_truth_heatmap(scenario: Scenario, environment: Environment, target: np.ndarray,
-                       trials: int, grid: LabelGrid | LabelGridParams | None = None,
-                       seed: int | Sequence[int] = 0, *,
-                       executor: futures.Executor | None = None, lanes: int = 1) -> TrialHeatmap:
-    """Dense ground truth: ``trials`` trials at every cell of any grid around ``target``.
-
-    Uses the same trial machinery as dataset collection. Passing a dataset task's
-    ``task_seed_key(seed, env, task)`` as ``seed`` reproduces (and with more trials extends)
-    that task's label; for ground truth independent of the training labels use another key,
-    e.g. ``(*task_seed_key(seed, env, task), 1)``.
-
-    Args:
-        scenario: The scenario.
-        environment: The chair configuration.
-        target: Target y, (3,) (or (2,): the table top height is used).
-        trials: Trials per cell (e.g. 50).
-        grid: Grid (a LabelGrid, or LabelGridParams e.g. with finer pitches); default the
-            scenario's.
-        seed: Trial seed prefix (an int or a tuple of ints >= 0).
-        executor: Optional executor: the grid rows are then run in parallel, one unit each.
-        lanes: Units in flight (the executor's worker count).
-
-    Returns:
-        The TrialHeatmap.
-    """
-    if grid is None:
-        grid = scenario_label_grid(scenario)
-    elif isinstance(grid, LabelGridParams):
-        grid = LabelGrid(grid.rows, grid.cols, grid.pitch_along, grid.pitch_across)
-    if grid.rows < 1 or grid.cols < 1:
-        raise ValueError(f"grid must have rows, cols >= 1, got {grid}")
-    target = np.asarray(target, dtype=float).reshape(-1)
-    if target.shape == (2,):
-        target = np.append(target, environment.table.top_z)
-    key = (int(seed),) if isinstance(seed, int | np.integer) else tuple(int(v) for v in seed)
-    scenario_yaml, env_json = dump_scenario(scenario), environment.to_json()
-    if executor is None:
-        return compute_heatmap(cached_trial_world(scenario_yaml, env_json), target, grid, trials,
-                              key)
-    units = [WorkUnit(scenario_yaml, env_json, tuple(map(float, target)), _grid_tuple(grid),
-                      int(trials), key, rows=(r,)) for r in range(grid.rows)]
-    parts: list[TrialHeatmap | None] = [None] * len(units)
-    for index, result in map_grouped(executor, run_unit, units, lanes=lanes):
-        parts[index] = result.heatmap
-    return TrialHeatmap.concat(parts)
+def dataset_target(scenario: Scenario, environment: Environment, seed: int, env_index: int,
+                   task_index: int) -> np.ndarray:
+    """Target y (3,) of task ``task_index`` in ``environment`` (= environment ``env_index``),
+    drawn like every study's targets (``scenario.targets``)."""
+    return sample_targets(scenario, environment, 1,
+                          target_seed(seed, env_index, task_index))[0]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -434,13 +232,13 @@ def drake_version() -> str:
 
 def _task_units(scenario: Scenario, params: CollectParams) -> list[WorkUnit]:
     scenario_yaml = dump_scenario(scenario)
-    grid = _grid_tuple(scenario_label_grid(scenario, params.grid))
+    grid = dataclasses.astuple(scenario_label_grid(scenario, params.grid))
     units = []
     for e in range(params.num_envs):
         env = dataset_environment(scenario, params.seed, e)
         env_json = env.to_json()
         for t in range(params.tasks_per_env):
-            target = dataset_target(env, params.seed, e, t)
+            target = dataset_target(scenario, env, params.seed, e, t)
             units.append(WorkUnit(scenario_yaml, env_json, tuple(map(float, target)), grid,
                                   params.trials, task_seed_key(params.seed, e, t), render=True,
                                   env_index=e, task_index=t))
@@ -451,21 +249,32 @@ def _is_our_temp(name: str) -> bool:
     return name.startswith(".") and name.endswith(".tmp")
 
 
-def prepare_collection(out_dir: str | Path, scenario: Scenario,
-                      params: CollectParams) -> CollectionPlan:
+def prepare_collection(out_dir: str | Path, scenario: Scenario, params: CollectParams,
+                       mode: str = "new") -> CollectionPlan:
     """Checks the output directory and lists the tasks still to compute.
 
-    A new or empty directory gets a manifest with no shards. A directory holding this same
-    dataset (params and scenario) is resumed: shards whose size and sha256 match the manifest
-    are kept, missing, truncated or modified ones (and shards the manifest does not list yet)
-    are computed again.
+    Everything is validated (params, the scenario's environments and targets) before the
+    directory is touched. Then, by ``mode``:
+
+    * ``new``: a new or empty directory gets a manifest with no shards; a directory that
+      holds a dataset is refused (pass ``resume`` or ``overwrite``);
+    * ``resume``: a directory holding this same dataset (params and scenario) is resumed:
+      shards whose size and sha256 match the manifest are kept, missing, truncated or
+      modified ones (and shards the manifest does not list yet) are computed again;
+    * ``overwrite``: a directory holding a dataset is emptied of it first.
+
+    Hold :class:`grop_drake.fileio.FolderLock` on the directory while preparing and running
+    (:func:`collect_dataset` does).
 
     Raises:
-        ValueError: invalid params.
+        ValueError: invalid params or mode.
         DatasetError: the directory holds something else (another dataset, a corrupt
-            manifest, unrelated files); nothing is changed then.
+            manifest, unrelated files), or a dataset in ``new`` mode; nothing is changed then.
     """
     params.validate()
+    if mode not in ("new", "resume", "overwrite"):
+        raise ValueError(f"mode must be new, resume or overwrite, got {mode!r}")
+    units = _task_units(scenario, params)  # validates the environments and targets first
     out_dir = Path(out_dir)
     scenario_yaml = dump_scenario(scenario)
     wanted = params.to_manifest()
@@ -473,6 +282,14 @@ def prepare_collection(out_dir: str | Path, scenario: Scenario,
     if out_dir.exists() and not out_dir.is_dir():
         raise store.DatasetError(f"{out_dir} exists and is not a directory")
     manifest_path = out_dir / store.MANIFEST
+    if manifest_path.exists() and mode == "new":
+        raise store.DatasetError(f"{out_dir} holds a dataset: pass --resume to continue it, "
+                                 f"--overwrite to replace it, or choose another --out")
+    if manifest_path.exists() and mode == "overwrite":
+        store.read_manifest(out_dir)  # only a folder that holds one of our datasets
+        for name in os.listdir(out_dir):
+            if name.endswith(".npz") or name == store.MANIFEST or _is_our_temp(name):
+                os.unlink(out_dir / name)
     if manifest_path.exists():
         manifest = store.read_manifest(out_dir)
         if manifest["params"] != wanted:
@@ -498,8 +315,7 @@ def prepare_collection(out_dir: str | Path, scenario: Scenario,
                 notes.append(f"redo: {problem}")
         for name in sorted(os.listdir(out_dir)):
             if _is_our_temp(name):
-                # Left by a killed run (single writer per directory is assumed).
-                with contextlib.suppress(OSError):
+                with contextlib.suppress(OSError):  # left by a killed run
                     os.unlink(out_dir / name)
                 notes.append(f"removed stale temporary file {name}")
         if len(good) != len(manifest["shards"]):
@@ -507,7 +323,8 @@ def prepare_collection(out_dir: str | Path, scenario: Scenario,
             store.write_manifest(out_dir, manifest)
     else:
         if out_dir.is_dir():
-            others = [n for n in os.listdir(out_dir) if not _is_our_temp(n)]
+            others = [n for n in os.listdir(out_dir) if not _is_our_temp(n)
+                      and n != FolderLock.NAME]
             if others:
                 raise store.DatasetError(
                     f"{out_dir} is not empty and has no {store.MANIFEST} (found "
@@ -516,11 +333,10 @@ def prepare_collection(out_dir: str | Path, scenario: Scenario,
         out_dir.mkdir(parents=True, exist_ok=True)
         created = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
         manifest = store.new_manifest(wanted, scenario_yaml, code_version=code_version(),
-                                     drake_version=drake_version(), created=created)
+                                      drake_version=drake_version(), created=created)
         store.write_manifest(out_dir, manifest)
     done = {(e["env_index"], e["task_index"]) for e in manifest["shards"]}
-    pending = [u for u in _task_units(scenario, params)
-               if (u.env_index, u.task_index) not in done]
+    pending = [u for u in units if (u.env_index, u.task_index) not in done]
     return CollectionPlan(out_dir, manifest, pending, notes)
 
 
@@ -584,7 +400,7 @@ def run_collection(plan: CollectionPlan, scenario: Scenario,
                 raise CollectionError(
                     f"a worker failed or died ({type(e).__name__}: {e}); the "
                     f"{len(manifest['shards'])} shards in {plan.out_dir} are valid: rerun the "
-                    f"same command to resume") from e
+                    f"same command with --resume to continue") from e
             if item is None:
                 break
             index, result = item
@@ -599,7 +415,7 @@ def run_collection(plan: CollectionPlan, scenario: Scenario,
                 raise CollectionError(
                     f"writing to {plan.out_dir} failed ({e}); the {len(manifest['shards'])} "
                     f"shards listed in its manifest are intact: free space and rerun the same "
-                    f"command to resume") from e
+                    f"command with --resume") from e
             manifest["shards"].append(entry)
             n = _unit_trials(unit)
             computed_trials += n
@@ -608,10 +424,10 @@ def run_collection(plan: CollectionPlan, scenario: Scenario,
             bar.update(n)
             bar.set_postfix(success=f"{successes / max(computed_trials, 1):.1%}", refresh=False)
     wall = time.perf_counter() - start
-    return _Summarize(plan, len(units), computed_trials, wall, rss)
+    return _summarize(plan, len(units), computed_trials, wall, rss)
 
 
-def _Summarize(plan: CollectionPlan, computed_tasks: int, computed_trials: int, wall: float,
+def _summarize(plan: CollectionPlan, computed_tasks: int, computed_trials: int, wall: float,
                rss: dict[int, float]) -> CollectSummary:
     labels, counts, trials = [], Counter(), 0
     for entry in plan.manifest["shards"]:
@@ -629,9 +445,15 @@ def _Summarize(plan: CollectionPlan, computed_tasks: int, computed_trials: int, 
 
 
 def collect_dataset(out_dir: str | Path, scenario: Scenario, params: CollectParams,
-                   executor: futures.Executor | None = None, *, lanes: int = 1,
-                   progress: bool = False,
-                   log: Callable[[str], None] | None = None) -> CollectSummary:
-    """Collects (or resumes) a dataset: :func:`prepare_collection` then :func:`run_collection`."""
-    plan = prepare_collection(out_dir, scenario, params)
-    return run_collection(plan, scenario, executor, lanes=lanes, progress=progress, log=log)
+                    executor: futures.Executor | None = None, *, lanes: int = 1,
+                    progress: bool = False, mode: str = "new",
+                    log: Callable[[str], None] | None = None) -> CollectSummary:
+    """Collects (or resumes) a dataset: :func:`prepare_collection` then :func:`run_collection`,
+    holding the directory's lock (a second collector into it is refused)."""
+    try:
+        with FolderLock(out_dir):
+            plan = prepare_collection(out_dir, scenario, params, mode)
+            return run_collection(plan, scenario, executor, lanes=lanes, progress=progress,
+                                  log=log)
+    except FolderLockedError as e:
+        raise store.DatasetError(str(e)) from e

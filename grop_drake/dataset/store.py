@@ -16,20 +16,22 @@ the manifest is rewritten after each shard, so a killed writer leaves a consiste
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import io
 import json
-import os
-import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from grop_drake.fileio import write_atomic
+
 FORMAT = "grop_drake.dataset/1"
 MANIFEST = "manifest.json"
+#: The shard keys training and evaluation read.
+TRAINING_KEYS = ("image", "label", "label_uv", "cell_xy", "target", "env_index", "task_index",
+                 "trials", "successes")
 PARAM_KEYS = ("num_envs", "tasks_per_env", "grid", "trials", "seed")
 SHARD_ENTRY_KEYS = ("file", "sha256", "env_index", "task_index", "bytes")
 
@@ -118,29 +120,6 @@ def encode_shard(arrays: Mapping[str, np.ndarray]) -> bytes:
     return buffer.getvalue()
 
 
-def write_atomic(path: str | Path, data: bytes) -> None:
-    """Writes ``data`` to ``path`` through a temporary file in the same directory.
-
-    Raises:
-        OSError: if writing fails (disk full, permissions); the temporary file is removed
-        and ``path`` is left as it was.
-    """
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            os.fchmod(f.fileno(), 0o644)  # mkstemp's 0600 would hide datasets from others.
-            f.write(data)
-            f.flush()
-            # Durable before it becomes visible: a crash never exposes a half-written file.
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
-
-
 def write_shard(directory: str | Path, arrays: Mapping[str, np.ndarray]) -> dict:
     """Writes a task's shard atomically; returns its manifest entry."""
     data = encode_shard(arrays)
@@ -193,10 +172,18 @@ def read_manifest(directory: str | Path) -> dict:
     """
     path = Path(directory) / MANIFEST
     try:
-        manifest = json.loads(path.read_text())
+        raw = path.read_bytes()
     except FileNotFoundError as e:
         raise DatasetError(f"{path}: no manifest (not a grop_drake dataset directory)") from e
-    except (OSError, ValueError) as e:
+    except OSError as e:
+        raise DatasetError(f"{path}: cannot read: {e}") from e
+    return _parse_manifest(raw, path)
+
+
+def _parse_manifest(raw: bytes, path: Path) -> dict:
+    try:
+        manifest = json.loads(raw)
+    except ValueError as e:
         raise DatasetError(f"{path}: corrupt manifest: {e}") from e
 
     def need(ok: bool, what: str) -> None:
@@ -253,17 +240,24 @@ def verify_shard(directory: str | Path, entry: Mapping) -> str | None:
 
 @dataclass(frozen=True)
 class Dataset:
-    """A verified dataset directory.
+    """A dataset directory whose manifest and shards were verified when it was opened.
+
+    Every read checks the shard again (its bytes against the manifest's sha256, its env/task
+    indices, trials and grid against the manifest's params), so what is read is what was
+    verified, even if a file changes afterwards.
 
     Attributes:
         directory: The dataset directory.
         manifest: The parsed manifest.
         shard_paths: One path per task, sorted by (env_index, task_index).
+        digest: sha256 of ``manifest.json``'s bytes: the identity of the data (it lists every
+            shard's sha256, the params and the scenario). Checkpoints record it.
     """
 
     directory: Path
     manifest: dict
     shard_paths: tuple[Path, ...]
+    digest: str
 
     def __len__(self) -> int:
         return len(self.shard_paths)
@@ -288,9 +282,16 @@ class Dataset:
         return len(self) == p["num_envs"] * p["tasks_per_env"]
 
     def task(self, i: int) -> dict[str, np.ndarray]:
-        """The arrays of the i-th shard, checked against its manifest entry and the params."""
+        """The arrays of the i-th shard, verified against its manifest entry and the params.
+
+        Raises:
+            DatasetError: the shard's bytes or contents disagree with the manifest.
+        """
         entry = self.manifest["shards"][i]
         path = self.shard_paths[i]
+        problem = verify_shard(self.directory, entry)
+        if problem is not None:
+            raise DatasetError(problem)
         arrays = read_shard(path)
         p = self.params
         got = (int(arrays["env_index"]), int(arrays["task_index"]), int(arrays["trials"]),
@@ -307,22 +308,68 @@ class Dataset:
         for i in range(len(self)):
             yield self.task(i)
 
+    def stacked(self, keys: Sequence[str] = TRAINING_KEYS) -> dict[str, np.ndarray]:
+        """Every task's ``keys`` stacked along a new first axis (verified reads).
 
-def load_dataset(directory: str | Path, *, verify: bool = True) -> Dataset:
-    """Opens a dataset directory, checking the manifest and (by default) every shard's sha256.
+        Raises:
+            DatasetError: an empty dataset, or shards that disagree on an array's shape.
+        """
+        unknown = sorted(set(keys) - set(SHARD_KEYS))
+        if unknown:
+            raise DatasetError(f"unknown shard keys {unknown}")
+        if len(self) == 0:
+            raise DatasetError(f"{self.directory}: the dataset has no shards yet")
+        columns: dict[str, list[np.ndarray]] = {k: [] for k in keys}
+        for arrays in self.tasks():
+            for k in keys:
+                columns[k].append(arrays[k])
+        out = {}
+        for k, items in columns.items():
+            shapes = {a.shape for a in items}
+            if len(shapes) != 1:
+                raise DatasetError(f"{self.directory}: shards disagree on the shape of {k!r}: "
+                                   f"{sorted(shapes)}")
+            out[k] = np.stack(items)
+        return out
+
+
+def manifest_digest(directory: str | Path) -> str:
+    """sha256 of a dataset's ``manifest.json`` bytes (:attr:`Dataset.digest`)."""
+    path = Path(directory) / MANIFEST
+    try:
+        return sha256_hex(path.read_bytes())
+    except OSError as e:
+        raise DatasetError(f"{path}: cannot read: {e}") from e
+
+
+def load_dataset(directory: str | Path) -> Dataset:
+    """Opens a dataset directory: the one reader every consumer uses (training, evaluation,
+    ``show_dataset``, resumed collection, the disjointness check).
+
+    Checks the manifest's structure and every shard's size and sha256 (and, on each later
+    read, the shard's contents against the params).
 
     Raises:
-        DatasetError: naming the file: missing or corrupt manifest, a missing, truncated or
-        modified shard.
+        DatasetError: naming the file: missing or corrupt manifest, a missing, truncated,
+        modified or swapped shard.
     """
     directory = Path(directory)
-    manifest = read_manifest(directory)
-    if verify:
-        for entry in manifest["shards"]:
-            problem = verify_shard(directory, entry)
-            if problem is not None:
-                raise DatasetError(problem)
+    if not directory.is_dir():
+        raise DatasetError(f"{directory}: no such dataset directory (no manifest.json)")
+    path = directory / MANIFEST
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError as e:
+        raise DatasetError(f"{path}: no manifest (not a grop_drake dataset directory)") from e
+    except OSError as e:
+        raise DatasetError(f"{path}: cannot read: {e}") from e
+    digest = sha256_hex(raw)  # of the very bytes parsed below
+    manifest = _parse_manifest(raw, path)
+    for entry in manifest["shards"]:
+        problem = verify_shard(directory, entry)
+        if problem is not None:
+            raise DatasetError(problem)
     manifest["shards"] = sorted(manifest["shards"],
                                 key=lambda e: (e["env_index"], e["task_index"]))
     paths = tuple(directory / e["file"] for e in manifest["shards"])
-    return Dataset(directory, manifest, paths)
+    return Dataset(directory, manifest, paths, digest)

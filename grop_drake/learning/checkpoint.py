@@ -12,7 +12,11 @@ safe ``weights_only`` unpickler reads it)::
 from __future__ import annotations
 
 import dataclasses
+import functools
+import hashlib
 import os
+import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -20,16 +24,13 @@ import torch
 
 from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
 from grop_drake.learning.config import ModelConfig, TrainConfig
+from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import MODELS, FeasibilityNet, build_model
 
-__all__ = ["FORMAT", "CheckpointError", "load_checkpoint", "save_checkpoint"]
+__all__ = ["FORMAT", "CheckpointError", "CheckpointRef", "load_checkpoint", "save_checkpoint"]
 
 FORMAT = "grop_drake.fcn_checkpoint/1"
 _REQUIRED = ("format", "model_config", "state_dict")
-
-
-class CheckpointError(RuntimeError):
-    """A checkpoint that cannot be loaded; the message names the file and the problem."""
 
 
 def save_checkpoint(path: str | Path, model: torch.nn.Module, model_config: ModelConfig,
@@ -111,7 +112,7 @@ def load_checkpoint(path: str | Path) -> tuple[FeasibilityNet, dict[str, Any]]:
         raise CheckpointError(f"{path}: format {payload['format']!r}, expected {FORMAT!r}")
     try:
         model_config = ModelConfig.from_dict(payload["model_config"])
-    except (TypeError, ValueError) as e:
+    except (TypeError, ValueError, AttributeError) as e:
         raise CheckpointError(f"{path}: invalid model_config: {e}") from e
     if model_config.name not in MODELS:
         raise CheckpointError(f"{path}: unknown model name {model_config.name!r}; known: "
@@ -148,4 +149,93 @@ def load_checkpoint(path: str | Path) -> tuple[FeasibilityNet, dict[str, Any]]:
                               if payload.get("label_grid") else None)
     except TypeError as e:
         raise CheckpointError(f"{path}: invalid geometry: {e}") from e
+    return model, meta
+
+
+# ------------------------------------------------------------------------------ reference
+@dataclass(frozen=True)
+class CheckpointRef:
+    """A checkpoint file and the sha256 of its bytes, as one value.
+
+    Studies record it (a rerun with another checkpoint is another study), workers load it
+    (:meth:`load` refuses a file that changed since the reference was made), and every load
+    checks the network against the scenario's image geometry.
+
+    Attributes:
+        path: The file (absolute).
+        sha256: The digest of its bytes.
+    """
+
+    path: Path
+    sha256: str
+
+    @classmethod
+    def from_path(cls, path: str | Path) -> CheckpointRef:
+        """References an existing checkpoint file.
+
+        Raises:
+            CheckpointError: the file does not exist.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise CheckpointError(f"checkpoint not found: {path} (train one with "
+                                  f"'python -m experiments.train_fcn', or pass --checkpoint)")
+        return cls(path.resolve(), _file_sha256(path))
+
+    @classmethod
+    def shipped(cls) -> CheckpointRef:
+        """The checkpoint shipped with the package (``fcn_small``)."""
+        from grop_drake.resources import shipped_checkpoint
+
+        return cls.from_path(shipped_checkpoint())
+
+    def load(self, image_geometry: TopDownImageGeometry | None = None
+             ) -> tuple[FeasibilityNet, dict[str, Any]]:
+        """The model and its meta (cached per process by path and digest).
+
+        Args:
+            image_geometry: The geometry the caller renders (e.g. from the scenario); the
+                checkpoint must have been trained on exactly it.
+
+        Raises:
+            CheckpointError: a corrupt file, a file changed since this reference was made, a
+                checkpoint that records no image geometry, or one trained for another geometry.
+        """
+        model, meta = _load_cached(str(self.path), self.sha256)
+        if image_geometry is not None:
+            trained = meta.get("image_geometry")
+            if trained is None:
+                raise CheckpointError(f"{self.path.name} records no image geometry, so it cannot "
+                                      f"be checked against the scenario's {image_geometry}: "
+                                      f"re-save it with save_checkpoint(..., image_geometry=...)")
+            if trained != image_geometry:
+                raise CheckpointError(f"{self.path.name} was trained on images {trained}, the "
+                                      f"scenario renders {image_geometry}")
+        return model, meta
+
+    def info(self) -> dict[str, Any]:
+        """What reports say about the checkpoint (file, digest, model, training data)."""
+        _, meta = self.load()
+        stat = self.path.stat()
+        return {"path": self.path.name, "sha256": self.sha256, "size": stat.st_size,
+                "mtime": time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(stat.st_mtime)),
+                "model": getattr(meta.get("model_config"), "name", None),
+                "metrics": meta.get("metrics") or {},
+                "dataset_manifest_sha256": meta.get("dataset_manifest_sha256")}
+
+
+def _file_sha256(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=4)
+def _load_cached(path: str, sha256: str):
+    model, meta = load_checkpoint(path)
+    if _file_sha256(path) != sha256:
+        raise CheckpointError(f"checkpoint {path} changed after it was referenced (sha256 "
+                              f"{sha256[:12]}...): rerun with the file you want")
     return model, meta

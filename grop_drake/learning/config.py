@@ -8,6 +8,11 @@ from typing import Any
 
 __all__ = ["ModelConfig", "TrainConfig", "config_from_dict", "default_model_config"]
 
+#: Largest base width, conv6/7 width and input side a ModelConfig may ask for.
+MAX_WIDTH = 1024
+MAX_FC_CHANNELS = 8192
+MAX_INPUT_SIZE = 4096
+
 
 @dataclass(frozen=True)
 class ModelConfig:
@@ -36,6 +41,15 @@ class ModelConfig:
     input_width: int = 64
 
     def __post_init__(self) -> None:
+        # Bounds before anything is allocated: a checkpoint is user input, and a claimed width
+        # of 1e6 would otherwise try to allocate terabytes.
+        for name, value, hi in (("width", self.width, MAX_WIDTH),
+                                ("fc_channels", self.fc_channels, MAX_FC_CHANNELS),
+                                ("input_height", self.input_height, MAX_INPUT_SIZE),
+                                ("input_width", self.input_width, MAX_INPUT_SIZE)):
+            if not (isinstance(value, int) and not isinstance(value, bool) and 1 <= value <= hi):
+                raise ValueError(f"ModelConfig.{name} must be an integer in [1, {hi}], got "
+                                 f"{value!r}")
         if self.width < 1:
             raise ValueError(f"ModelConfig.width must be >= 1, got {self.width}")
         if self.norm not in ("batch", "group", "none"):

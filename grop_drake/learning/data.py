@@ -1,142 +1,27 @@
-"""Reading feasibility shards, the environment split, augmentation and label sampling.
+"""Stacked feasibility arrays: the environment split, augmentation and label sampling.
 
-The collector writes one pickle-free ``.npz`` per task (keys in :data:`SHARD_KEYS`) and a
-``manifest.json`` listing them. :func:`read_shards` is a small stand-alone reader (the
-validating loader lives in ``grop_drake.dataset.store``); it accepts a dataset directory or
-explicit shard paths and stacks the arrays.
+Datasets are read with :func:`grop_drake.dataset.store.load_dataset` (the one verifying
+reader; ``load_dataset(dir).stacked()`` gives the arrays used here): the format is defined
+once, in that numpy-only module.
 """
 
 from __future__ import annotations
-
-import hashlib
-import json
-import zipfile
-from collections.abc import Iterable
-from pathlib import Path
 
 import numpy as np
 import torch
 from torch.nn import functional as F
 
+from grop_drake.dataset.store import DatasetError
 from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
 
 __all__ = [
-    "SHARD_KEYS",
-    "DatasetReadError",
     "dense_targets",
     "flip_batch",
     "infer_geometry",
-    "manifest_sha256",
-    "read_manifest",
-    "read_shards",
     "sample_at_uv",
     "select",
     "split_by_environment",
 ]
-
-MANIFEST = "manifest.json"
-FORMAT = "grop_drake.dataset/1"
-
-#: Shard keys and their number of dimensions.
-SHARD_KEYS: dict[str, int] = {
-    "image": 3, "label": 2, "label_uv": 3, "cell_xy": 3, "target": 1,
-    "env_index": 0, "task_index": 0, "trials": 0, "successes": 2,
-}
-
-
-class DatasetReadError(ValueError):
-    """A dataset directory or shard that cannot be read (the message names the file)."""
-
-
-def read_manifest(dataset_dir: str | Path) -> dict:
-    """The parsed ``manifest.json`` of a dataset directory."""
-    path = Path(dataset_dir) / MANIFEST
-    try:
-        manifest = json.loads(path.read_text())
-    except (OSError, ValueError) as e:
-        raise DatasetReadError(f"cannot read {path}: {e}") from e
-    if not isinstance(manifest, dict) or not isinstance(manifest.get("shards"), list):
-        raise DatasetReadError(f"{path}: expected an object with a 'shards' list")
-    if manifest.get("format") != FORMAT:
-        raise DatasetReadError(f"{path}: format {manifest.get('format')!r} != {FORMAT!r}")
-    return manifest
-
-
-def manifest_sha256(dataset_dir: str | Path) -> str:
-    """The manifest's own ``manifest_sha256`` if present, else the sha256 of its bytes."""
-    manifest = read_manifest(dataset_dir)
-    digest = manifest.get("manifest_sha256")
-    if isinstance(digest, str) and digest:
-        return digest
-    return hashlib.sha256((Path(dataset_dir) / MANIFEST).read_bytes()).hexdigest()
-
-
-def _shard_paths(paths: str | Path | Iterable[str | Path], verify: bool) -> list[Path]:
-    items = [paths] if isinstance(paths, str | Path) else list(paths)
-    out: list[Path] = []
-    for item in items:
-        p = Path(item)
-        if p.is_dir():
-            manifest = read_manifest(p)
-            for entry in manifest["shards"]:
-                f = p / entry["file"]
-                if verify and "sha256" in entry:
-                    digest = hashlib.sha256(f.read_bytes()).hexdigest()
-                    if digest != entry["sha256"]:
-                        raise DatasetReadError(f"{f}: sha256 mismatch with {p / MANIFEST}")
-                out.append(f)
-        else:
-            out.append(p)
-    if not out:
-        raise DatasetReadError(f"no shards in {paths!r}")
-    return out
-
-
-def read_shards(paths: str | Path | Iterable[str | Path], *,
-                verify: bool = False) -> dict[str, np.ndarray]:
-    """Reads shards and stacks them: ``{key: array of shape (N, ...)}``.
-
-    Args:
-        paths: A dataset directory (its ``manifest.json`` lists the shards, in order), a shard
-            path, or an iterable of either.
-        verify: Check each listed shard's sha256 against the manifest.
-
-    Returns:
-        The keys of :data:`SHARD_KEYS`, each stacked along a new first axis.
-
-    Raises:
-        DatasetReadError: naming the file on a missing/unreadable shard, a missing key or
-            inconsistent shapes.
-    """
-    files = _shard_paths(paths, verify)
-    columns: dict[str, list[np.ndarray]] = {k: [] for k in SHARD_KEYS}
-    for f in files:
-        try:
-            with np.load(f, allow_pickle=False) as npz:
-                for key, ndim in SHARD_KEYS.items():
-                    if key not in npz.files:
-                        raise DatasetReadError(f"{f}: missing key {key!r}")
-                    a = npz[key]
-                    if a.ndim != ndim:
-                        raise DatasetReadError(f"{f}: {key!r} has {a.ndim} dims, expected {ndim}")
-                    columns[key].append(a)
-        except DatasetReadError:
-            raise
-        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
-            raise DatasetReadError(f"cannot read shard {f}: {e}") from e
-    out = {}
-    for key, arrays in columns.items():
-        shapes = {a.shape for a in arrays}
-        if len(shapes) != 1:
-            raise DatasetReadError(f"shards disagree on the shape of {key!r}: {sorted(shapes)}")
-        out[key] = np.stack(arrays)
-    n, rows, cols = out["label"].shape
-    if out["label_uv"].shape != (n, rows, cols, 2) or out["cell_xy"].shape != (n, rows, cols, 2):
-        raise DatasetReadError("label_uv / cell_xy must be (rows, cols, 2) like label")
-    if out["image"].shape[-1] != 3 or out["image"].dtype != np.uint8:
-        raise DatasetReadError(f"image must be uint8 (H, W, 3), got {out['image'].dtype} "
-                               f"{out['image'].shape[1:]}")
-    return out
 
 
 def select(arrays: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, np.ndarray]:
@@ -151,7 +36,7 @@ def infer_geometry(arrays: dict[str, np.ndarray]) -> tuple[TopDownImageGeometry,
     ``cell_xy``, ``target`` and ``label_uv`` (``world = target + (uv - size/2) * s``).
 
     Raises:
-        DatasetReadError: If the arrays are not consistent with one such geometry.
+        DatasetError: If the arrays are not consistent with one such geometry.
     """
     _, h, w, _ = arrays["image"].shape
     _, rows, cols = arrays["label"].shape
@@ -162,7 +47,7 @@ def infer_geometry(arrays: dict[str, np.ndarray]) -> tuple[TopDownImageGeometry,
     s_u = float(du @ d[..., 1].ravel() / max(du @ du, 1e-12))
     s_v = float(dv @ d[..., 0].ravel() / max(dv @ dv, 1e-12))
     if not (s_u > 0 and abs(s_u - s_v) <= 1e-4 * s_u):
-        raise DatasetReadError(f"label_uv and cell_xy imply non-square or invalid pixels "
+        raise DatasetError(f"label_uv and cell_xy imply non-square or invalid pixels "
                                f"({s_u:.6g} vs {s_v:.6g} m/px)")
     pitch_along = float(np.mean(np.diff(d[:, 0, 0]))) if rows > 1 else 4 * s_v
     pitch_across = float(np.mean(np.diff(d[0, :, 1]))) if cols > 1 else 2 * s_u
@@ -170,7 +55,7 @@ def infer_geometry(arrays: dict[str, np.ndarray]) -> tuple[TopDownImageGeometry,
     grid = LabelGrid(int(rows), int(cols), _round7(pitch_along), _round7(pitch_across))
     expected = grid.cell_uv(geometry)
     if not np.allclose(expected, arrays["label_uv"], atol=1e-3):
-        raise DatasetReadError("label_uv is not the cell_uv of a regular label grid")
+        raise DatasetError("label_uv is not the cell_uv of a regular label grid")
     return geometry, grid
 
 

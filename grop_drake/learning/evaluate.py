@@ -11,8 +11,9 @@ Metrics (``metrics.json``):
   ``mc_data``. ``ece_labels`` is the ECE against the labels.
 * ``fea_t_mae`` (and ``_south`` / ``_north``): mean |Fea^t(pred) - Fea^t(true)| over the test
   tasks and both sides of the table, where each side's location ``l'`` is its label cells
-  (world y below / at-or-above ``side_split_y``), Fea^t is Eq. 4 with ``n_samples`` samples and
-  the *same* seeded generator for the predicted and the true heatmap, and the true heatmap is
+  (world y below / at-or-above the long axis of the task's table, read from its stored
+  environment), Fea^t is Eq. 4 with ``n_samples`` samples and the *same* seeded generator
+  for the predicted and the true heatmap, and the true heatmap is
   the label grid (``fea_t_mae_mc``: the Monte-Carlo grid). ``fea_t_expected_mae`` uses the
   exact expectation instead of samples.
 * ``inference_ms``: median batch-1 forward time after warm-up on 1 thread
@@ -30,10 +31,11 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from grop_drake.dataset.store import TRAINING_KEYS, load_dataset
 from grop_drake.feasibility import Heatmap, fea_t, fea_t_expected, side_candidates
 from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
 from grop_drake.learning.checkpoint import load_checkpoint
-from grop_drake.learning.data import infer_geometry, read_shards, select
+from grop_drake.learning.data import infer_geometry, select
 from grop_drake.learning.models import FeasibilityNet
 from grop_drake.learning.train import _json_safe, predict_cells
 
@@ -96,12 +98,17 @@ def benchmark_inference(model: FeasibilityNet, image: np.ndarray, *, threads: in
     return float(np.median(times) * 1e3)
 
 
+def _table_split_y(environment_json: str) -> float:
+    """World y of the long axis of the task's table (the split between its two sides)."""
+    return float(json.loads(str(environment_json))["table"]["center"][1])
+
+
 def _fea_t_table(dense: np.ndarray, grids: dict[str, np.ndarray], arrays: dict[str, np.ndarray],
-                 geometry: TopDownImageGeometry, grid: LabelGrid, side_split_y: float,
-                 n_samples: int, seed: int,
+                 geometry: TopDownImageGeometry, grid: LabelGrid, n_samples: int, seed: int,
                  has: dict[str, np.ndarray]) -> list[dict[str, Any]]:
     rows = []
     for i in range(len(dense)):
+        side_split_y = _table_split_y(arrays["environment_json"][i])
         target = arrays["target"][i]
         task = int(arrays["task_index"][i])
         env = int(arrays["env_index"][i])
@@ -211,7 +218,7 @@ def _match_mc(arrays: dict[str, np.ndarray], mc: dict[str, np.ndarray]) -> np.nd
 
 def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
              data: str | Path, out_dir: str | Path | None, *, mc_data: str | Path | None = None,
-             side_split_y: float = 0.0, n_samples: int = 64, seed: int = 0,
+             n_samples: int = 64, seed: int = 0,
              num_examples: int = 6, progress: bool = True,
              environments: str = "test") -> dict[str, Any]:
     """Evaluates a checkpoint on the test environments recorded in it (or on a held-out set).
@@ -223,7 +230,6 @@ def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
         out_dir: Where ``metrics.json``, ``fea_t.json``, ``reliability.png`` and
             ``examples/*.png`` go; None writes nothing.
         mc_data: A many-trial ground-truth dataset of the same tasks, or None.
-        side_split_y: World y of the table's long axis (splits the cells into sides).
         n_samples: N of Eq. 4.
         seed: Seeds the Eq. 4 samplers.
         num_examples: Number of example figures.
@@ -237,7 +243,8 @@ def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
     """
     model, meta = load_checkpoint(checkpoint) if isinstance(checkpoint, str | Path) \
         else checkpoint
-    arrays = read_shards(data)
+    dataset = load_dataset(data)
+    arrays = dataset.stacked((*TRAINING_KEYS, "environment_json"))
     geometry, grid = infer_geometry(arrays)
     if meta.get("image_geometry") is not None and meta["image_geometry"] != geometry:
         raise ValueError(f"data geometry {geometry} != checkpoint's {meta['image_geometry']}")
@@ -245,9 +252,7 @@ def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
     if environments not in ("test", "all"):
         raise ValueError(f"environments must be 'test' or 'all', got {environments!r}")
     if environments == "all":
-        from grop_drake.learning.data import manifest_sha256
-
-        if manifest_sha256(data) == meta.get("dataset_manifest_sha256"):
+        if dataset.digest == meta.get("dataset_manifest_sha256"):
             raise ValueError(f"{data} is the checkpoint's training dataset: evaluate its test "
                              "split (environments='test') or pass a held-out dataset")
         envs = sorted(int(e) for e in np.unique(arrays["env_index"]))
@@ -278,7 +283,7 @@ def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
     grids = {"labels": label}
     mc_rows = None
     if mc_data is not None:
-        mc = read_shards(mc_data)
+        mc = load_dataset(mc_data).stacked()
         mc_rows = _match_mc(test, mc)
         ok = mc_rows >= 0
         metrics["mc_tasks_matched"] = int(ok.sum())
@@ -300,13 +305,13 @@ def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
     has = {"labels": np.ones(len(label), bool)}
     if "mc" in grids:  # only tasks with an mc ground truth count for the mc errors
         has["mc"] = mc_rows >= 0
-    rows = _fea_t_table(dense, grids, test, geometry, grid, side_split_y, n_samples, seed, has)
+    rows = _fea_t_table(dense, grids, test, geometry, grid, n_samples, seed, has)
     metrics.update({
         "fea_t_mae": _mae(rows, "fea_t", "labels"),
         "fea_t_mae_south": _mae(rows, "fea_t", "labels", "south"),
         "fea_t_mae_north": _mae(rows, "fea_t", "labels", "north"),
         "fea_t_expected_mae": _mae(rows, "fea_t_expected", "labels"),
-        "fea_t_n_samples": n_samples, "side_split_y": side_split_y,
+        "fea_t_n_samples": n_samples,
     })
     if "mc" in grids:
         metrics.update({

@@ -12,19 +12,16 @@ p) / trials, so a second call with many trials and another ``label_seed`` yields
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from grop_drake.dataset import store
 from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
 
 __all__ = ["SyntheticConfig", "make_synthetic_dataset", "render_task", "success_probability"]
-
-FORMAT = "grop_drake.dataset/1"
 
 _FLOOR = np.array([170.0, 170.0, 160.0])
 _TABLE = np.array([140.0, 100.0, 60.0])
@@ -125,12 +122,14 @@ def render_task(cfg: SyntheticConfig, target: np.ndarray, chairs: np.ndarray,
     return np.clip(np.rint(img), 0, 255).astype(np.uint8)
 
 
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def make_synthetic_dataset(out_dir: str | Path, cfg: SyntheticConfig) -> Path:
-    """Writes ``cfg.num_envs * cfg.tasks_per_env`` shards and ``manifest.json`` to ``out_dir``.
+    """Writes ``cfg.num_envs * cfg.tasks_per_env`` shards and ``manifest.json`` to ``out_dir``,
+    in the collector's format (:mod:`grop_drake.dataset.store`), so every reader verifies it
+    like a collected dataset.
+
+    The per-trial arrays are consistent with the labels: the first ``successes`` of a cell's
+    trials succeed (reason NONE), the others fail as NAVIGATION_BLOCKED; landed poses are the
+    commanded cell centres (the synthetic world has no trial simulator).
 
     Returns:
         The dataset directory.
@@ -141,38 +140,41 @@ def make_synthetic_dataset(out_dir: str | Path, cfg: SyntheticConfig) -> Path:
     label_rng = np.random.default_rng(cfg.label_seed)
     label_uv = cfg.grid.cell_uv(cfg.geometry).astype(np.float32)
     shards = []
-    task = 0
+    n = cfg.trials
     for env in range(cfg.num_envs):
         chairs = _chairs(cfg, world_rng)
-        for _ in range(cfg.tasks_per_env):
+        environment = {"seed": int(cfg.seed * 100_003 + env), "synthetic": True,
+                       "table": {"center": [0.0, 0.0], "top_z": 0.75,
+                                 "size": [2 * cfg.table_half_length, 2 * cfg.table_half_width]},
+                       "chairs": [[float(x), float(y)] for x, y in chairs]}
+        for task in range(cfg.tasks_per_env):
             side = world_rng.choice([-1.0, 1.0])
             target = np.array([world_rng.uniform(-1.8, 1.8),
                                side * world_rng.uniform(0.1, cfg.table_half_width - 0.05), 0.75])
             cell_xy = cfg.grid.cell_positions(target)
             p = success_probability(cfg, cell_xy, target, chairs)
-            successes = label_rng.binomial(cfg.trials, p)
-            name = f"task_{task:05d}.npz"
-            np.savez_compressed(
-                out / name,
-                image=render_task(cfg, target, chairs, world_rng),
-                label=(successes / cfg.trials).astype(np.float32),
-                label_uv=label_uv,
-                cell_xy=cell_xy.astype(np.float32),
-                target=target.astype(np.float64),
-                env_index=np.int64(env),
-                task_index=np.int64(task),
-                trials=np.int64(cfg.trials),
-                successes=successes.astype(np.int16),
-            )
-            shards.append({"file": name, "sha256": _sha256(out / name), "env_index": env,
-                           "task_index": task})
-            task += 1
-    manifest = {"format": FORMAT, "shards": shards,
-                "params": {"synthetic": dataclasses.asdict(cfg)},
-                "scenario_sha256": "synthetic"}
-    text = json.dumps(manifest, indent=1, sort_keys=True)
-    manifest["manifest_sha256"] = hashlib.sha256(text.encode()).hexdigest()
-    tmp = out / "manifest.json.tmp"
-    tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True))
-    os.replace(tmp, out / "manifest.json")
+            successes = label_rng.binomial(n, p)
+            trial_success = np.arange(n)[None, None, :] < successes[..., None]
+            theta = np.arctan2(target[1] - cell_xy[..., 1], target[0] - cell_xy[..., 0])
+            landed = np.concatenate([cell_xy, theta[..., None]], -1)
+            shards.append(store.write_shard(out, {
+                "image": render_task(cfg, target, chairs, world_rng),
+                "label": (successes / n).astype(np.float32), "label_uv": label_uv,
+                "cell_xy": cell_xy, "target": target, "env_index": env, "task_index": task,
+                "trials": n, "successes": successes,
+                "trial_success": trial_success,
+                "trial_reason": np.where(trial_success, 0, 1),
+                "trial_landed": np.repeat(landed[:, :, None, :], n, axis=2),
+                "goal_theta": theta, "environment_json": json.dumps(environment, sort_keys=True),
+                "seed_key": [cfg.seed, env, task]}))
+    params = {"num_envs": cfg.num_envs, "tasks_per_env": cfg.tasks_per_env,
+              "grid": {"cols": cfg.grid.cols, "rows": cfg.grid.rows}, "trials": n,
+              "seed": int(cfg.seed)}
+    description = json.dumps({"synthetic": dataclasses.asdict(cfg)}, sort_keys=True,
+                             default=str)
+    manifest = store.new_manifest(params, f"# synthetic dataset\n{description}\n",
+                                  code_version="synthetic", drake_version="none",
+                                  created="synthetic")
+    manifest["shards"] = shards
+    store.write_manifest(out, manifest)
     return out

@@ -30,21 +30,21 @@ import torch
 from torch.nn import functional as F
 from tqdm import tqdm
 
+from grop_drake.dataset.store import Dataset, load_dataset
 from grop_drake.learning.checkpoint import save_checkpoint
 from grop_drake.learning.config import ModelConfig, TrainConfig
 from grop_drake.learning.data import (
     dense_targets,
     flip_batch,
     infer_geometry,
-    manifest_sha256,
-    read_shards,
     sample_at_uv,
     split_by_environment,
 )
+from grop_drake.learning.errors import TrainingError
 from grop_drake.learning.models import FeasibilityNet, build_model, count_parameters
 
-__all__ = ["TrainResult", "cell_loss", "predict_cells", "torch_determinism", "train",
-           "training_loss"]
+__all__ = ["TrainResult", "TrainingError", "cell_loss", "predict_cells", "torch_determinism",
+           "train", "training_loss"]
 
 _EPS = 1e-6
 
@@ -179,19 +179,21 @@ def _to_tensors(arrays: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
             "label_uv": torch.from_numpy(arrays["label_uv"].astype(np.float32))}
 
 
-def train(data: str | Path | dict[str, np.ndarray], out_dir: str | Path | None,
+def train(data: str | Path | Dataset | dict[str, np.ndarray], out_dir: str | Path | None,
           model_config: ModelConfig, train_config: TrainConfig, *,
           dataset_sha256: str | None = None, progress: bool = True) -> TrainResult:
     """Trains Psi with Adam and early stopping on the validation loss.
 
     Args:
-        data: A dataset directory / shard paths (see :func:`read_shards`) or stacked arrays.
+        data: A dataset directory or :class:`~grop_drake.dataset.store.Dataset` (read through
+            the verifying reader; the checkpoint records its manifest digest), or stacked
+            arrays (then ``dataset_sha256`` is what is recorded).
         out_dir: Run folder for ``model.pt`` (best model, rewritten on each improvement),
             ``train_log.json`` and ``learning_curve.png``; None writes nothing.
         model_config: The architecture; its input size is set from the images.
         train_config: Hyper-parameters, split fractions, seed.
-        dataset_sha256: The dataset manifest digest to record (read from ``data`` when it is
-            a directory and this is None).
+        dataset_sha256: The digest to record with stacked arrays; with a dataset it must be
+            None or equal to the dataset's own digest.
         progress: Show a tqdm progress bar over epochs.
 
     Returns:
@@ -201,14 +203,25 @@ def train(data: str | Path | dict[str, np.ndarray], out_dir: str | Path | None,
     if isinstance(data, dict):
         arrays = data
     else:
-        arrays = read_shards(data)
-        if dataset_sha256 is None and isinstance(data, str | Path) and Path(data).is_dir():
-            dataset_sha256 = manifest_sha256(data)
+        dataset = data if isinstance(data, Dataset) else load_dataset(data)
+        if dataset_sha256 is not None and dataset_sha256 != dataset.digest:
+            raise ValueError(f"dataset_sha256 {dataset_sha256[:12]}... is not the digest of "
+                             f"{dataset.directory} ({dataset.digest[:12]}...)")
+        arrays = dataset.stacked()
+        dataset_sha256 = dataset.digest
     geometry, grid = infer_geometry(arrays)
     model_config = dataclasses.replace(model_config, input_height=geometry.height,
                                        input_width=geometry.width)
-    split = split_by_environment(arrays["env_index"], cfg.val_fraction, cfg.test_fraction,
-                                 cfg.seed)
+    try:
+        split = split_by_environment(arrays["env_index"], cfg.val_fraction, cfg.test_fraction,
+                                     cfg.seed)
+    except ValueError as e:
+        raise TrainingError(str(e)) from e
+    if cfg.val_fraction > 0 and not split["val"]:
+        n = len(np.unique(arrays["env_index"]))
+        raise TrainingError(f"the validation split is empty ({n} environments, val_fraction "
+                            f"{cfg.val_fraction}): collect more environments (>= 3) or pass "
+                            f"val_fraction=0 to monitor the training loss instead")
     env = arrays["env_index"]
     idx = {k: torch.from_numpy(np.flatnonzero(np.isin(env, v))) for k, v in split.items()}
     t = _to_tensors(arrays)

@@ -7,7 +7,9 @@ Modules, by concern:
 * :mod:`~grop_drake.planning.evaluators`: Psi, target -> heatmap (FCN, ground truth, uniform);
 * :mod:`~grop_drake.planning.costs`: Cst, seconds per action (navigation, unload, load);
 * :mod:`~grop_drake.planning.grop`: Algorithm 1, ``score_plan`` (Eq. 1) and ranking;
-* :mod:`~grop_drake.planning.baselines`: Satisficing, PETLON, DVH, FCN-Planning (``METHODS``);
+* :mod:`~grop_drake.planning.config`: ``PlannerConfig`` (objective, goal rule, R, N): GROP and,
+  with other values, its baselines (the presets are ``grop_drake.evaluation.METHODS``);
 * :mod:`~grop_drake.planning.execution`: runs a plan with noisy landings and real unloads;
+* :mod:`~grop_drake.planning.replanning`: closed-loop GROP (re-plan after every attempt);
 * :mod:`~grop_drake.planning.episode`: Meshcat replay and top-down figure of an episode.
 """

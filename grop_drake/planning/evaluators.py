@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterable
-from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -152,23 +151,22 @@ class FcnEvaluator(_Cached):
         self.render_seconds = 0.0
 
     @classmethod
-    def from_checkpoint(cls, path: str | Path, scenario, environment,
+    def from_checkpoint(cls, checkpoint, scenario, environment,
                         num_threads: int | None = 1) -> FcnEvaluator:
-        """Loads a checkpoint and builds the environment's renderer.
+        """Loads a checkpoint (a path or a ``CheckpointRef``) and builds the environment's
+        renderer.
 
         Raises:
-            grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint.
-            ValueError: the checkpoint was trained for another image geometry.
+            grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint, or
+                one trained for another image geometry than the scenario renders.
         """
         from grop_drake.camera import TopDownRenderer
-        from grop_drake.learning.checkpoint import load_checkpoint
+        from grop_drake.learning.checkpoint import CheckpointRef
 
-        model, meta = load_checkpoint(path)
+        ref = checkpoint if isinstance(checkpoint, CheckpointRef) else \
+            CheckpointRef.from_path(checkpoint)
         geometry = geometry_from_scenario(scenario)[0]
-        trained = meta.get("image_geometry")
-        if trained is not None and trained != geometry:
-            raise ValueError(f"checkpoint {path} was trained on images {trained}, the "
-                             f"scenario renders {geometry}")
+        model, _ = ref.load(geometry)
         return cls(model, TopDownRenderer(scenario, environment), geometry, num_threads)
 
     def __repr__(self) -> str:
@@ -215,7 +213,7 @@ class GroundTruthEvaluator(_Cached):
         return f"GroundTruthEvaluator(trials={self.trials}, seed={self.seed})"
 
     def _compute(self, target: np.ndarray) -> Heatmap:
-        from grop_drake.dataset.collect import compute_heatmap
+        from grop_drake.ground_truth import compute_heatmap
 
         t = target if target.shape == (3,) else np.append(target[:2],
                                                            self.world.environment.table.top_z)

@@ -14,22 +14,26 @@ For each action pair, in order:
   ``base_collision`` (landing pose in collision) -> it aborts at the commanded goal;
   otherwise at the landed pose x'.
 
+A plan whose cost is not finite (some pair has no reachable goal, so U = -inf) is never run:
+every action is reported ``not_executed`` and no seat is set.
+
 Trial ``i`` (the i-th pair) is seeded ``(seed, i)``. Total execution time = sum of driven
 distances / velocity + sum of arm durations (loads: the plan's load cost).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from grop_drake.navigation import NavigationError
-from grop_drake.planning.grop import GropResult, ScoredPlan, TaskMotionPlan
-from grop_drake.task_planning.planner import ActionPair, Load
+from grop_drake.planning.grop import GropResult, PairScore, ScoredPlan, TaskMotionPlan
+from grop_drake.task_planning import ActionPair, Load
 from grop_drake.trial import FailureReason, TrialWorld, run_trial
 
-__all__ = ["execute_plan", "ExecutedAction", "ExecutionResult"]
+__all__ = ["ExecutedAction", "ExecutionResult", "execute_load", "execute_plan", "execute_unload"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -165,8 +169,8 @@ def _scored(plan: TaskMotionPlan | GropResult | ScoredPlan) -> tuple[ScoredPlan,
 
 
 def execute_plan(world: TrialWorld, plan: TaskMotionPlan | GropResult | ScoredPlan, seed: int,
-                *, x_init: np.ndarray | None = None, record_paths: bool = True,
-                method: str | None = None) -> ExecutionResult:
+                 *, x_init: np.ndarray | None = None, record_paths: bool = True,
+                 method: str | None = None) -> ExecutionResult:
     """Runs every action pair of ``plan`` (see the module docstring).
 
     Args:
@@ -184,52 +188,91 @@ def execute_plan(world: TrialWorld, plan: TaskMotionPlan | GropResult | ScoredPl
     velocity = world.scenario.navigation.velocity
     pose = np.array(world.start if x_init is None else world.occupancy.check_pose(x_init),
                     dtype=float)
+    if not math.isfinite(scored.C):
+        # Some pair has no reachable goal: the plan has no motion plan and is never run.
+        return ExecutionResult(method or name, tuple(_not_executed(scored, pose)), velocity)
     actions = []
     for i, ps in enumerate(scored.pairs):
-        start = pose.copy()
-        common = dict(index=i, pair=ps.pair, predicted_feasibility=ps.feasibility,
-                      goal_feasibility=ps.goal_feasibility, predicted_cost=ps.cost,
-                      goal=ps.goal, start=start)
         if isinstance(ps.pair.manipulate, Load):
-            distance, path = 0.0, None
-            if not ps.pair.navigate.is_stay:
-                distance = world.navigator.distance(start, ps.goal)
-                if record_paths:
-                    p = world.navigator.plan(start, ps.goal)
-                    path = None if p is None else p.waypoints
-                pose = np.array(ps.goal, dtype=float)
-            actions.append(ExecutedAction(**common, target_name=None, target=None,
-                                          landed=pose.copy(), end_pose=pose.copy(),
-                                          success=True, reason="assumed",
-                                          nav_distance=float(distance),
-                                          arm_duration=ps.manip_cost, base_path=path))
-            continue
-        name_t = ps.pair.manipulate.target
-        if ps.goal is None:
-            actions.append(ExecutedAction(**common, target_name=name_t, target=ps.target,
-                                          landed=pose.copy(), end_pose=pose.copy(),
-                                          success=False, reason="no_goal",
-                                          nav_distance=0.0, arm_duration=0.0))
-            continue
-        try:
-            out = run_trial(world, ps.target, ps.goal, (int(seed), i), start=start,
-                           record_path=record_paths)
-        except NavigationError:
-            actions.append(ExecutedAction(**common, target_name=name_t, target=ps.target,
-                                          landed=pose.copy(), end_pose=pose.copy(),
-                                          success=False, reason="navigation_blocked",
-                                          nav_distance=0.0,
-                                          arm_duration=0.0))
-            continue
-        if out.reason == FailureReason.NAVIGATION_BLOCKED:
-            distance, path, landed = 0.0, None, start.copy()
+            action, pose = execute_load(world, ps, pose, i, record_paths)
         else:
-            distance, path, landed = out.nav_distance, out.base_path, np.array(out.landed)
-            pose = np.array(ps.goal if out.reason == FailureReason.BASE_COLLISION
-                            else out.landed, dtype=float)
-        actions.append(ExecutedAction(
-            **common, target_name=name_t, target=ps.target, landed=landed, end_pose=pose.copy(),
-            success=out.success, reason="ok" if out.success else out.reason.name.lower(),
-            nav_distance=float(distance), arm_duration=out.arm_duration, base_path=path,
-            arm_times=out.arm_times, arm_waypoints=out.arm_waypoints, placed=out.placed))
+            action, pose = execute_unload(world, ps, pose, (int(seed), i), i, record_paths)
+        actions.append(action)
     return ExecutionResult(method or name, tuple(actions), velocity)
+
+
+def _not_executed(scored: ScoredPlan, pose: np.ndarray) -> list[ExecutedAction]:
+    """The actions of a plan that is not run: nothing moves, no seat is set."""
+    out = []
+    for i, ps in enumerate(scored.pairs):
+        unload = not isinstance(ps.pair.manipulate, Load)
+        out.append(ExecutedAction(
+            index=i, pair=ps.pair, target_name=ps.pair.manipulate.target if unload else None,
+            target=ps.target, predicted_feasibility=ps.feasibility,
+            goal_feasibility=ps.goal_feasibility, predicted_cost=ps.cost, goal=ps.goal,
+            start=pose.copy(), landed=pose.copy(), end_pose=pose.copy(), success=False,
+            reason="not_executed", nav_distance=0.0, arm_duration=0.0))
+    return out
+
+
+def execute_load(world: TrialWorld, ps: PairScore, pose: np.ndarray, index: int,
+                 record_paths: bool) -> tuple[ExecutedAction, np.ndarray]:
+    """One load: drive to the loading pose, land there exactly, assume success.
+
+    Returns:
+        The executed action and the robot's pose afterwards.
+    """
+    start = pose.copy()
+    distance, path = 0.0, None
+    if not ps.pair.navigate.is_stay:
+        distance = world.navigator.distance(start, ps.goal)
+        if record_paths:
+            p = world.navigator.plan(start, ps.goal)
+            path = None if p is None else p.waypoints
+        pose = np.array(ps.goal, dtype=float)
+    action = ExecutedAction(index=index, pair=ps.pair, target_name=None, target=None,
+                            predicted_feasibility=ps.feasibility,
+                            goal_feasibility=ps.goal_feasibility, predicted_cost=ps.cost,
+                            goal=ps.goal, start=start, landed=pose.copy(),
+                            end_pose=pose.copy(), success=True, reason="assumed",
+                            nav_distance=float(distance), arm_duration=ps.manip_cost,
+                            base_path=path)
+    return action, pose
+
+
+def execute_unload(world: TrialWorld, ps: PairScore, pose: np.ndarray, seed: tuple[int, int],
+                   index: int, record_paths: bool) -> tuple[ExecutedAction, np.ndarray]:
+    """One unload attempt: a noisy-landing trial from ``pose`` to the planned goal.
+
+    Where the robot ends up follows the module docstring's rules.
+
+    Returns:
+        The executed action and the robot's pose afterwards.
+    """
+    start = pose.copy()
+    common = dict(index=index, pair=ps.pair, target_name=ps.pair.manipulate.target,
+                  target=ps.target, predicted_feasibility=ps.feasibility,
+                  goal_feasibility=ps.goal_feasibility, predicted_cost=ps.cost, goal=ps.goal,
+                  start=start)
+    if ps.goal is None:
+        return ExecutedAction(**common, landed=start.copy(), end_pose=start.copy(),
+                              success=False, reason="no_goal", nav_distance=0.0,
+                              arm_duration=0.0), pose
+    try:
+        out = run_trial(world, ps.target, ps.goal, seed, start=start, record_path=record_paths)
+    except NavigationError:
+        return ExecutedAction(**common, landed=start.copy(), end_pose=start.copy(),
+                              success=False, reason="navigation_blocked", nav_distance=0.0,
+                              arm_duration=0.0), pose
+    if out.reason == FailureReason.NAVIGATION_BLOCKED:
+        distance, path, landed = 0.0, None, start.copy()
+    else:
+        distance, path, landed = out.nav_distance, out.base_path, np.array(out.landed)
+        pose = np.array(ps.goal if out.reason == FailureReason.BASE_COLLISION else out.landed,
+                        dtype=float)
+    action = ExecutedAction(**common, landed=landed, end_pose=pose.copy(), success=out.success,
+                            reason="ok" if out.success else out.reason.name.lower(),
+                            nav_distance=float(distance), arm_duration=out.arm_duration,
+                            base_path=path, arm_times=out.arm_times,
+                            arm_waypoints=out.arm_waypoints, placed=out.placed)
+    return action, pose

@@ -34,14 +34,19 @@ Design decisions (also in BUILD-notes.md):
   :func:`plan_motions` computes them for any other scored plan on demand.
 * Everything random comes from ``seed`` and ids: Fea^t's samples and the goal of
   ``near(t, side)`` use ``SeedSequence((seed, tag, *target_key(t), crc32(side)))``.
-* Baselines (:mod:`grop_drake.planning.baselines`) are this class with other flags:
-  ``objective`` (``utility``: U; ``cost``: -C; ``feasibility``: F; ``none``: 0),
-  ``goal_selection`` (``heatmap``: Smp; ``random``: a random obstacle-free pose close to the
-  target) and ``tie_break`` (``first``: planner order; ``random``: a seeded permutation).
+* Baselines are this class with another :class:`~grop_drake.planning.config.PlannerConfig`
+  (the presets are :data:`grop_drake.evaluation.methods.METHODS`): ``objective``
+  (``utility``: U; ``cost``: -C; ``feasibility``: F; ``none``: 0), ``goals``
+  (:class:`~grop_drake.planning.config.HeatmapGoals`: Smp, the paper's ``power=1`` or a
+  sharper one; :class:`~grop_drake.planning.config.RandomCloseGoals`: a random obstacle-free
+  pose close to the target) and ``tie_break`` (``first`` or a seeded ``random`` permutation).
+  With random goals, Fea^t stays the paper's Eq. 4 with Smp proportional to h (FCN-Planning
+  "is the same as GROP except that the heatmap is not used for selecting goals").
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 import zlib
@@ -53,14 +58,23 @@ import numpy as np
 
 from grop_drake.feasibility import Heatmap, fea_t, smp
 from grop_drake.navigation import Path2D
+from grop_drake.planning.config import (
+    FEASIBILITY_COMBINATIONS,
+    OBJECTIVES,
+    PAPER_R,
+    TIE_BREAKS,
+    HeatmapGoals,
+    PlannerConfig,
+)
 from grop_drake.planning.costs import CostModel, NominalUnloads, pose_key
 from grop_drake.planning.evaluators import FeasibilityEvaluator, target_key
-from grop_drake.planning.locations import DEFAULT_REACH_RADIUS, LocationGeometry, Region
-from grop_drake.task_planning.planner import (
+from grop_drake.planning.locations import LocationGeometry, Region
+from grop_drake.task_planning import (
     ActionPair,
     Load,
     Location,
     TaskDescription,
+    TaskDescriptionError,
     TaskPlan,
     TaskPlanner,
     Unload,
@@ -68,10 +82,6 @@ from grop_drake.task_planning.planner import (
 from grop_drake.trial import TrialOutcome, facing_heading
 
 __all__ = [
-    "FEASIBILITY_COMBINATIONS",
-    "GOAL_SELECTIONS",
-    "OBJECTIVES",
-    "TIE_BREAKS",
     "Grop",
     "GropResult",
     "plan_motions",
@@ -83,11 +93,6 @@ __all__ = [
     "rank_plans",
     "score_plan",
 ]
-
-FEASIBILITY_COMBINATIONS = ("sum", "product")
-GOAL_SELECTIONS = ("heatmap", "random")
-OBJECTIVES = ("utility", "cost", "feasibility", "none")
-TIE_BREAKS = ("first", "random")
 
 _FEA_TAG = 0xFEA7
 _GOAL_TAG = 0x60A1
@@ -110,7 +115,7 @@ class PlanScore:
 
 
 def score_plan(pair_feasibilities: Sequence[float], pair_costs: Sequence[float],
-               R: float = 40.0, combination: str = "sum") -> PlanScore:
+               R: float = PAPER_R, combination: str = "sum") -> PlanScore:
     """Eq. 1 over a plan's action pairs (Algorithm 1, lines 10, 12, 19-20).
 
     Args:
@@ -138,16 +143,22 @@ def score_plan(pair_feasibilities: Sequence[float], pair_costs: Sequence[float],
 
 
 def objective_value(score: PlanScore, objective: str) -> float:
-    """What a planner maximises: U (GROP), -C (PETLON), F (DVH) or nothing (Satisficing)."""
+    """What a planner maximises: U (GROP), -C (PETLON), F (DVH) or nothing (Satisficing).
+
+    A plan with infinite cost (some pair has no reachable goal: it has no motion plan) is not
+    a task-motion plan at all, so it ranks last (-inf) for every objective.
+    """
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    if not math.isfinite(score.C):
+        return -math.inf
     if objective == "utility":
         return score.U
     if objective == "cost":
         return -score.C
     if objective == "feasibility":
         return score.F
-    if objective == "none":
-        return 0.0
-    raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    return 0.0  # "none": every satisficing plan is as good as any other
 
 
 def rank_plans(scores: Sequence[PlanScore], objective: str = "utility",
@@ -315,6 +326,15 @@ class GropResult:
     def best_plan(self) -> ScoredPlan:
         return self.ranked[0]
 
+    @property
+    def is_feasible(self) -> bool:
+        """True when p* can be executed (finite cost: every pair has a reachable goal)."""
+        return bool(self.ranked) and math.isfinite(self.ranked[0].C)
+
+    def infeasible_pairs(self) -> list[str]:
+        """Why p* cannot be executed: its pairs without a reachable goal (empty if it can)."""
+        return [repr(ps.pair) for ps in self.ranked[0].pairs if not math.isfinite(ps.cost)]
+
     def __repr__(self) -> str:
         b = self.ranked[0]
         return (f"GropResult({self.method}, {len(self.ranked)} plans, best #{b.index} "
@@ -333,64 +353,58 @@ class GropResult:
 
 # ---------------------------------------------------------------------------------- planner
 class Grop:
-    """The GROP planner and, with other flags, its baselines.
+    """The GROP planner and, with another configuration, its baselines.
 
     Args:
-        task_planner: Plnr^t (default ``TaskPlanner()``).
-        evaluator: Psi (a :class:`~grop_drake.planning.evaluators.FeasibilityEvaluator`).
+        evaluator: Psi (a :class:`~grop_drake.planning.evaluators.FeasibilityEvaluator`);
+            None when every :meth:`plan` call brings its own (e.g. heatmaps arriving on a
+            Drake input port).
         cost_model: Cst (default ``CostModel()``; use ``CostModel.from_scenario``).
-        R: Success bonus.
-        n_samples: N of Eq. 4.
-        feasibility_combination: ``sum`` (default) or ``product``.
-        goal_selection: ``heatmap`` (Smp) or ``random`` (close obstacle-free pose).
+        config: Objective, goal rule, R, N, ... (default: GROP as in the paper).
         seed: Seeds Fea^t's samples, the goals and random tie breaks.
-        objective: ``utility`` | ``cost`` | ``feasibility`` | ``none``.
-        tie_break: ``first`` | ``random``.
-        reach_radius: "Close to the target" for random goals (m).
-        load_feasibility: Fea^t of a load pair.
-        name: Reported in results.
+        task_planner: Plnr^t (default ``TaskPlanner()``).
     """
 
-    def __init__(self, task_planner: TaskPlanner | None = None,
-                 evaluator: FeasibilityEvaluator | None = None,
-                 cost_model: CostModel | None = None, R: float = 40.0, n_samples: int = 100,
-                 feasibility_combination: str = "sum", goal_selection: str = "heatmap",
-                 seed: int = 0, *, objective: str = "utility", tie_break: str = "first",
-                 reach_radius: float = DEFAULT_REACH_RADIUS, load_feasibility: float = 1.0,
-                 name: str = "grop"):
-        if evaluator is None:
-            raise ValueError("Grop needs a feasibility evaluator")
-        if feasibility_combination not in FEASIBILITY_COMBINATIONS:
-            raise ValueError(f"feasibility_combination must be one of "
-                             f"{FEASIBILITY_COMBINATIONS}, got {feasibility_combination!r}")
-        if goal_selection not in GOAL_SELECTIONS:
-            raise ValueError(f"goal_selection must be one of {GOAL_SELECTIONS}, got "
-                             f"{goal_selection!r}")
-        if objective not in OBJECTIVES:
-            raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-        if tie_break not in TIE_BREAKS:
-            raise ValueError(f"tie_break must be one of {TIE_BREAKS}, got {tie_break!r}")
-        if int(n_samples) < 1:
-            raise ValueError(f"n_samples must be >= 1, got {n_samples}")
+    def __init__(self, evaluator: FeasibilityEvaluator | None = None,
+                 cost_model: CostModel | None = None, config: PlannerConfig | None = None,
+                 seed: int = 0, task_planner: TaskPlanner | None = None):
+        config = config if config is not None else PlannerConfig()
+        if not isinstance(config, PlannerConfig):
+            raise TypeError(f"config must be a PlannerConfig, got {type(config).__name__}")
+        self.config = config
         self.task_planner = task_planner if task_planner is not None else TaskPlanner()
         self.evaluator = evaluator
         self.cost_model = cost_model if cost_model is not None else CostModel()
-        self.R = float(R)
-        self.n_samples = int(n_samples)
-        self.feasibility_combination = feasibility_combination
-        self.goal_selection = goal_selection
         self.seed = int(seed)
-        self.objective = objective
-        self.tie_break = tie_break
-        self.reach_radius = float(reach_radius)
-        self.load_feasibility = float(load_feasibility)
-        self.name = name
         self._nominal: dict[int, NominalUnloads] = {}
 
+    @property
+    def name(self) -> str:
+        return self.config.name
+
+    @property
+    def R(self) -> float:
+        return self.config.R
+
     def __repr__(self) -> str:
-        return (f"Grop({self.name}: objective={self.objective}, goals={self.goal_selection}, "
-                f"F={self.feasibility_combination}, R={self.R:g}, N={self.n_samples}, "
+        c = self.config
+        return (f"Grop({c.name}: objective={c.objective}, goals={c.goals}, "
+                f"F={c.feasibility_combination}, R={c.R:g}, N={c.n_samples}, "
                 f"seed={self.seed})")
+
+    def _task_plans(self, task: TaskDescription) -> list[TaskPlan]:
+        """Algorithm 1 line 3, bounded by ``config.max_plans``.
+
+        Raises:
+            TaskDescriptionError: the task has more satisficing plans than the bound.
+        """
+        limit = self.config.max_plans
+        plans = list(itertools.islice(self.task_planner.iter_plans(task), limit + 1))
+        if len(plans) > limit:
+            raise TaskDescriptionError(
+                f"the task has more than {limit} satisficing plans ({len(task.objects)} "
+                f"objects: n! 2^n plans); plan fewer objects at once or raise max_plans")
+        return sorted(plans, key=TaskPlan.sort_key)
 
     def nominal_unloads(self, geometry: LocationGeometry) -> NominalUnloads:
         """The (cached) noise-free unload planner of the geometry's world."""
@@ -401,7 +415,8 @@ class Grop:
         return hit
 
     def plan(self, task: TaskDescription, geometry: LocationGeometry,
-             x_init: np.ndarray | None = None) -> GropResult:
+             x_init: np.ndarray | None = None,
+             evaluator: FeasibilityEvaluator | None = None) -> GropResult:
         """Algorithm 1: all satisficing plans, scored and ranked, and p*'s motion plan.
 
         Args:
@@ -409,17 +424,25 @@ class Grop:
                 ``geometry.targets``).
             geometry: The location binding of the environment.
             x_init: The robot's initial pose (default ``geometry.x_init``).
+            evaluator: Psi for this call (default: the planner's).
 
         Returns:
             The :class:`GropResult`.
+
+        Raises:
+            ValueError: no evaluator (neither here nor at construction).
+            TaskDescriptionError: more than ``config.max_plans`` task plans.
         """
         t0 = time.perf_counter()
+        evaluator = evaluator if evaluator is not None else self.evaluator
+        if evaluator is None:
+            raise ValueError("Grop.plan needs a feasibility evaluator (Psi)")
         if x_init is not None:
             geometry = geometry.with_start(x_init)
-        feas0 = float(getattr(self.evaluator, "seconds", 0.0))
-        plans = self.task_planner.plan(task)  # line 3
+        feas0 = float(getattr(evaluator, "seconds", 0.0))
+        plans = self._task_plans(task)  # line 3
         t_tp = time.perf_counter()
-        session = _Session(self, geometry)
+        session = _Session(self, geometry, evaluator)
         pair_scores = []
         for p in plans:  # line 4
             x_prev = geometry.x_init  # line 5: X^seq = [x^init]
@@ -431,16 +454,17 @@ class Grop:
                     x_prev = ps.goal
             pair_scores.append(tuple(scores))
         t_eval = time.perf_counter()
-        totals = [score_plan([s.feasibility for s in ps], [s.cost for s in ps], self.R,
-                             self.feasibility_combination) for ps in pair_scores]  # 19-20
-        scored = [ScoredPlan(i, p, ps, sc, objective_value(sc, self.objective))
+        c = self.config
+        totals = [score_plan([s.feasibility for s in ps], [s.cost for s in ps], c.R,
+                             c.feasibility_combination) for ps in pair_scores]  # 19-20
+        scored = [ScoredPlan(i, p, ps, sc, objective_value(sc, c.objective))
                   for i, (p, ps, sc) in enumerate(zip(plans, pair_scores, totals, strict=True))]
-        order = rank_plans(totals, self.objective, self.tie_break, self.seed)  # line 22
+        order = rank_plans(totals, c.objective, c.tie_break, self.seed)  # line 22
         ranked = tuple(scored[i] for i in order)
         t_score = time.perf_counter()
         best = plan_motions(geometry, ranked[0], self.nominal_unloads(geometry))  # 14-17 for p*
         t_end = time.perf_counter()
-        feasibility = float(getattr(self.evaluator, "seconds", 0.0)) - feas0
+        feasibility = float(getattr(evaluator, "seconds", 0.0)) - feas0
         total = t_end - t0
         timings = {"task_planning": t_tp - t0, "feasibility": feasibility,
                    "evaluation": t_eval - t_tp - feasibility, "scoring": t_score - t_eval,
@@ -484,9 +508,10 @@ class _Session:
     """Per-call caches: heatmaps per target, regions/Fea^t/goals/costs per (target, side),
     distances per (source, goal)."""
 
-    def __init__(self, grop: Grop, geometry: LocationGeometry):
+    def __init__(self, grop: Grop, geometry: LocationGeometry, evaluator: FeasibilityEvaluator):
         self.grop = grop
         self.geometry = geometry
+        self.evaluator = evaluator
         self.heatmaps: dict[str, Heatmap] = {}
         self.regions: dict[tuple[str, str], Region] = {}
         self.fea: dict[tuple[str, str], float] = {}
@@ -519,7 +544,7 @@ class _Session:
         manipulation = pair.manipulate
         if isinstance(manipulation, Load):
             goal = self.geometry.region(pair.location).poses[0]
-            return PairScore(pair, self.grop.load_feasibility, goal,
+            return PairScore(pair, self.grop.config.load_feasibility, goal,
                              self.nav_cost(pair, x_prev, goal), self.grop.cost_model.load_cost())
         key = (manipulation.target, pair.location.side)
         if key not in self.fea:
@@ -535,20 +560,25 @@ class _Session:
         target = geometry.target_position(name)
         region = self.regions[key] = geometry.region(location)
         if name not in self.heatmaps:
-            self.heatmaps[name] = grop.evaluator.heatmap(target)  # lines 8-9
+            self.heatmaps[name] = self.evaluator.heatmap(target)  # lines 8-9
         h = self.heatmaps[name]
         if region.is_empty:
             self.fea[key], self.goals[key], self.goal_fea[key] = 0.0, None, 0.0
             self.manip[key] = grop.cost_model.unload_cost(None)
             return
-        self.fea[key] = fea_t(h, region.xy, grop.n_samples,
-                              self._rng(_FEA_TAG, target, side))  # line 10 (Eq. 4)
+        goals = grop.config.goals
+        # Eq. 4 with the sampler that picks the goal (the paper's Smp when goals are random).
+        sampler = goals if isinstance(goals, HeatmapGoals) else HeatmapGoals()
+        self.fea[key] = fea_t(h, region.xy, grop.config.n_samples,
+                              self._rng(_FEA_TAG, target, side), power=sampler.power,
+                              smooth_sigma=sampler.smooth_sigma)  # line 10 (Eq. 4)
         rng = self._rng(_GOAL_TAG, target, side)
-        if grop.goal_selection == "heatmap":  # line 11: x' = Smp(l', h)
-            xy = smp(h, region.xy, 1, rng)[0]
+        if isinstance(goals, HeatmapGoals):  # line 11: x' = Smp(l', h)
+            xy = smp(h, region.xy, 1, rng, power=goals.power,
+                     smooth_sigma=goals.smooth_sigma)[0]
             goal = np.array([xy[0], xy[1], facing_heading(xy, target)])
         else:
-            goal = _random_close_goal(geometry, location, grop.reach_radius, rng)
+            goal = _random_close_goal(geometry, location, goals.reach_radius, rng)
         self.goals[key] = goal
         self.goal_fea[key] = float(h.fea_m(goal[:2]))
         nominal = self._nominal(target, goal) if self._nominal is not None else None

@@ -14,7 +14,10 @@ candidate base poses:
   set of obstacle-free 2D poses". The baselines' random goals pass the same check, so every
   method samples from the same set.
 
-Regions are cached per location, so every plan that visits a location shares one region.
+Regions are cached per location, so every plan that visits a location shares one region, and
+``near`` regions (which depend only on the environment and the target, not on where the robot
+starts) are also cached on the world, so every method and every replanning round of a task
+share them.
 """
 
 from __future__ import annotations
@@ -27,16 +30,14 @@ import numpy as np
 
 from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry, geometry_from_scenario
 from grop_drake.navigation import Navigator
-from grop_drake.task_planning.planner import Location, geometry_function_name
+from grop_drake.planning.evaluators import target_key
+from grop_drake.task_planning import Location, geometry_function_name
 from grop_drake.trial import TrialWorld, facing_heading
 
-__all__ = ["DEFAULT_REACH_RADIUS", "LocationGeometry", "Region"]
+__all__ = ["LocationGeometry", "Region"]
 
-#: Baselines' notion of "close to the unloading position": base centre within this distance
-#: of the target. Measured: in a noise-free sweep of the full label grid (6 environments x 6
-#: targets, 229 successful unloads) the base-target distance of every success was within
-#: [0.58, 1.01] m (median 0.89 m).
-DEFAULT_REACH_RADIUS = 1.05
+#: At most this many ``near`` regions are kept per world (they do not depend on the start).
+_MAX_CACHED_REGIONS = 4096
 
 
 @dataclass(frozen=True, eq=False)
@@ -149,6 +150,18 @@ class LocationGeometry:
         """``near(t, side)``: free label-grid cells around ``t`` on that side, facing ``t``."""
         _expect(location, "near")
         target = self.target_position(location.target)
+        cache = self.world.region_cache
+        key = ("near", target_key(target), location.side)
+        hit = cache.get(key)
+        if hit is not None:
+            return Region(location, hit.poses, target=target, cells=hit.cells)
+        region = self._near_region(location, target)
+        if len(cache) >= _MAX_CACHED_REGIONS:
+            cache.clear()
+        cache[key] = region
+        return region
+
+    def _near_region(self, location: Location, target: np.ndarray) -> Region:
         cells = self.label_grid.cell_positions(target)  # (rows, cols, 2)
         rc = np.argwhere(np.ones(self.label_grid.shape, dtype=bool))
         xy = cells.reshape(-1, 2)

@@ -37,13 +37,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grop_drake.navigation import NavigationError
 from grop_drake.planning.evaluators import FeasibilityEvaluator
-from grop_drake.planning.execution import ExecutedAction, ExecutionResult
-from grop_drake.planning.grop import Grop, GropResult, PairScore
+from grop_drake.planning.execution import (
+    ExecutedAction,
+    ExecutionResult,
+    execute_load,
+    execute_unload,
+)
+from grop_drake.planning.grop import Grop, GropResult
 from grop_drake.planning.locations import LocationGeometry
-from grop_drake.task_planning.planner import IN_HAND, Load, TaskDescription
-from grop_drake.trial import FailureReason, TrialWorld, run_trial
+from grop_drake.task_planning import IN_HAND, Load, TaskDescription
+from grop_drake.trial import TrialWorld
 
 __all__ = ["REPLAN_TAG", "ClosedLoopGrop", "ClosedLoopResult", "ReplanRound"]
 
@@ -221,15 +225,18 @@ class ClosedLoopGrop:
             geometry = LocationGeometry(world, targets, x_init=pose)
             result = self.make_planner(seed, evaluator).plan(description, geometry)
             start_pose = pose.copy()
+            if not result.is_feasible:  # no goal reachable for some pending object: stop
+                rounds.append(ReplanRound(index, seed, result, (), start_pose))
+                break
             executed: list[ExecutedAction] = []
             attempted = False
             for ps in result.best_plan.pairs:
                 i = len(actions)
                 if isinstance(ps.pair.manipulate, Load):
-                    action, pose = _execute_load(world, ps, pose, i, record_paths)
+                    action, pose = execute_load(world, ps, pose, i, record_paths)
                     in_hand.add(ps.pair.manipulate.obj)
                 else:
-                    action, pose = _execute_unload(world, ps, pose, (int(exec_seed), i), i,
+                    action, pose = execute_unload(world, ps, pose, (int(exec_seed), i), i,
                                                   record_paths)
                     attempted = True
                     obj = ps.pair.manipulate.obj
@@ -252,56 +259,3 @@ class ClosedLoopGrop:
                 world, evaluator = changes[index]
         return ClosedLoopResult(self.name, tuple(rounds), tuple(actions),
                                 tuple(sorted(set(goals.values()))), velocity)
-
-
-def _execute_load(world: TrialWorld, ps: PairScore, pose: np.ndarray, index: int,
-                 record_paths: bool) -> tuple[ExecutedAction, np.ndarray]:
-    """A load, as execute_plan does it: drive to the loading pose, land exactly, assume success."""
-    start = pose.copy()
-    distance, path = 0.0, None
-    if not ps.pair.navigate.is_stay:
-        distance = world.navigator.distance(start, ps.goal)
-        if record_paths:
-            p = world.navigator.plan(start, ps.goal)
-            path = None if p is None else p.waypoints
-        pose = np.array(ps.goal, dtype=float)
-    action = ExecutedAction(index=index, pair=ps.pair, target_name=None, target=None,
-                            predicted_feasibility=ps.feasibility,
-                            goal_feasibility=ps.goal_feasibility, predicted_cost=ps.cost,
-                            goal=ps.goal, start=start, landed=pose.copy(),
-                            end_pose=pose.copy(), success=True, reason="assumed",
-                            nav_distance=float(distance), arm_duration=ps.manip_cost,
-                            base_path=path)
-    return action, pose
-
-
-def _execute_unload(world: TrialWorld, ps: PairScore, pose: np.ndarray, seed: tuple[int, int],
-                   index: int, record_paths: bool) -> tuple[ExecutedAction, np.ndarray]:
-    """One unload attempt with execute_plan's rules (noisy landing, where the robot ends up)."""
-    start = pose.copy()
-    common = dict(index=index, pair=ps.pair, target_name=ps.pair.manipulate.target,
-                  target=ps.target, predicted_feasibility=ps.feasibility,
-                  goal_feasibility=ps.goal_feasibility, predicted_cost=ps.cost, goal=ps.goal,
-                  start=start)
-    if ps.goal is None:
-        return ExecutedAction(**common, landed=start.copy(), end_pose=start.copy(),
-                              success=False, reason="no_goal", nav_distance=0.0,
-                              arm_duration=0.0), pose
-    try:
-        out = run_trial(world, ps.target, ps.goal, seed, start=start, record_path=record_paths)
-    except NavigationError:
-        return ExecutedAction(**common, landed=start.copy(), end_pose=start.copy(),
-                              success=False, reason="navigation_blocked", nav_distance=0.0,
-                              arm_duration=0.0), pose
-    if out.reason == FailureReason.NAVIGATION_BLOCKED:
-        distance, path, landed = 0.0, None, start.copy()
-    else:
-        distance, path, landed = out.nav_distance, out.base_path, np.array(out.landed)
-        pose = np.array(ps.goal if out.reason == FailureReason.BASE_COLLISION else out.landed,
-                        dtype=float)
-    action = ExecutedAction(**common, landed=landed, end_pose=pose.copy(), success=out.success,
-                            reason="ok" if out.success else out.reason.name.lower(),
-                            nav_distance=float(distance), arm_duration=out.arm_duration,
-                            base_path=path, arm_times=out.arm_times,
-                            arm_waypoints=out.arm_waypoints, placed=out.placed)
-    return action, pose

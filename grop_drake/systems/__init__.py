@@ -1,1 +1,15 @@
-"""grop_drake.systems."""
+"""Drake systems of GROP, to build into your own diagrams.
+
+* :class:`FeasibilityPredictor`: ``rgb_image`` + ``target`` -> ``feasibility_map`` (Psi, Eq. 3);
+* :class:`GropPlanner`: ``feasibility_map_i`` (one per target) + ``robot_pose`` -> ``plan``
+  (the :class:`~grop_drake.planning.grop.GropResult`) and ``base_goals`` (Algorithm 1);
+* :func:`MakeGropPlanningDiagram`: top-down cameras -> a FeasibilityPredictor per target ->
+  GropPlanner, as one Diagram (:class:`GropPlanningDiagram`).
+"""
+
+from grop_drake.systems.diagrams import GropPlanningDiagram, MakeGropPlanningDiagram
+from grop_drake.systems.feasibility_predictor import FeasibilityPredictor
+from grop_drake.systems.grop_planner import GropPlanner
+
+__all__ = ["FeasibilityPredictor", "GropPlanner", "GropPlanningDiagram",
+           "MakeGropPlanningDiagram"]

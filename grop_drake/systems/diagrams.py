@@ -26,29 +26,21 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from grop_drake.camera import AddTopDownCamera, X_WCamera
 from grop_drake.image_geometry import TopDownImageGeometry
-from grop_drake.planning.baselines import make_planner
+from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.planning.config import PlannerConfig
 from grop_drake.planning.costs import CostModel
-from grop_drake.planning.evaluators import UniformEvaluator
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.scenario import Scenario
 from grop_drake.scene import Environment
 from grop_drake.systems.grop_planner import GropPlanner
-from grop_drake.task_planning.planner import TaskDescription
+from grop_drake.task_planning import TaskDescription
 from grop_drake.trial import TrialWorld
 
-__all__ = ["default_task", "GropPlanningDiagram", "MakeGropPlanningDiagram"]
+__all__ = ["GropPlanningDiagram", "MakeGropPlanningDiagram"]
 
 #: ``(model, meta, image_geometry) -> LeafSystem`` with ports ``rgb_image``, ``target`` in and
 #: ``feasibility_map`` out.
 PredictorFactory = Callable[[object, dict, TopDownImageGeometry], object]
-
-
-def default_task(target_names) -> TaskDescription:
-    """Objects ``o1..on`` on the loading table, object ``oi`` to the i-th target."""
-    names = tuple(target_names)
-    objects = tuple(f"o{i + 1}" for i in range(len(names)))
-    return TaskDescription(objects=objects, goals=dict(zip(objects, names, strict=True)),
-                           targets=names)
 
 
 def _MakeDefaultPredictor(model, meta: dict, image_geometry: TopDownImageGeometry):
@@ -80,50 +72,54 @@ class GropPlanningDiagram:
 
 
 def MakeGropPlanningDiagram(scenario: Scenario, environment: Environment,
-                            targets: Mapping[str, np.ndarray], checkpoint: str | Path, *,
-                            task: TaskDescription | None = None, method: str = "grop",
-                            seed: int = 0, world: TrialWorld | None = None,
+                            targets: Mapping[str, np.ndarray],
+                            checkpoint: CheckpointRef | str | Path | None = None, *,
+                            task: TaskDescription | None = None,
+                            config: PlannerConfig | None = None, seed: int = 0,
+                            world: TrialWorld | None = None,
                             cost_model: CostModel | None = None,
-                            predictor_factory: PredictorFactory | None = None,
-                            **grop_options) -> GropPlanningDiagram:
+                            predictor_factory: PredictorFactory | None = None
+                            ) -> GropPlanningDiagram:
     """Builds cameras -> FeasibilityPredictor per target -> GropPlanner.
 
     Args:
         scenario: The world description.
         environment: The chair configuration.
         targets: Target name -> world position [x, y(, z)].
-        checkpoint: The FCN checkpoint (``load_checkpoint``).
-        task: The task (default :func:`default_task` over the targets).
-        method: A key of :data:`~grop_drake.planning.baselines.METHODS`.
+        checkpoint: The FCN checkpoint (default: the shipped one).
+        task: The task (default ``TaskDescription.for_targets`` of the targets).
+        config: The planner configuration (default: GROP as in the paper).
         seed: The planner's seed.
         world: The environment's TrialWorld (built when None).
         cost_model: Cst (default: the scenario's velocity, planned unloads).
         predictor_factory: Builds each predictor (default: ``FeasibilityPredictor(model,
             image_geometry)``).
-        **grop_options: Further Grop keyword arguments.
 
     Raises:
-        grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint.
+        grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint, or one
+            trained for another image geometry than the scenario renders.
     """
-    from grop_drake.learning.checkpoint import load_checkpoint
-    from grop_drake.station import AddWorld
+    from grop_drake.image_geometry import geometry_from_scenario
+    from grop_drake.world import AddWorld
 
-    model, meta = load_checkpoint(checkpoint)
+    if checkpoint is None:
+        checkpoint = CheckpointRef.shipped()
+    elif not isinstance(checkpoint, CheckpointRef):
+        checkpoint = CheckpointRef.from_path(checkpoint)
+    model, meta = checkpoint.load(geometry_from_scenario(scenario)[0])
     world = world if world is not None else TrialWorld(scenario, environment)
     geometry = LocationGeometry(world, targets)
     names = tuple(geometry.targets)
-    task = task if task is not None else default_task(names)
+    task = task if task is not None else TaskDescription.for_targets(names)
     cost_model = cost_model if cost_model is not None else CostModel.from_scenario(scenario)
-    # The planner's own evaluator is replaced by the input ports; any placeholder will do.
-    grop = make_planner(method, UniformEvaluator(1.0, geometry.image_geometry), cost_model,
-                       seed, **grop_options)
     factory = predictor_factory if predictor_factory is not None else _MakeDefaultPredictor
 
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     AddWorld(plant, scenario, environment)
     plant.Finalize()
-    planner = builder.AddNamedSystem("grop_planner", GropPlanner(grop, geometry, task, names))
+    planner = builder.AddNamedSystem("grop_planner", GropPlanner(
+        geometry, task, config, cost_model, seed, names))
     sensors, predictors = {}, {}
     for i, name in enumerate(names):
         target = geometry.target_position(name)

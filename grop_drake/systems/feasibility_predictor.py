@@ -26,7 +26,7 @@ from pydrake.systems.sensors import ImageRgba8U
 
 from grop_drake.feasibility import Heatmap
 from grop_drake.image_geometry import TopDownImageGeometry
-from grop_drake.learning.checkpoint import load_checkpoint
+from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.learning.models import FeasibilityNet
 
 __all__ = ["FeasibilityPredictor"]
@@ -35,13 +35,12 @@ __all__ = ["FeasibilityPredictor"]
 class FeasibilityPredictor(LeafSystem):
     """Runs Psi on the ``rgb_image`` input and outputs the Heatmap around ``target``."""
 
-    def __init__(self, model: FeasibilityNet | str | Path,
+    def __init__(self, model: FeasibilityNet | CheckpointRef | str | Path,
                  image_geometry: TopDownImageGeometry | None = None) -> None:
         """Constructs the system.
 
         Args:
-            model: A FeasibilityNet (put in eval mode) or a checkpoint path (loaded with
-                :func:`grop_drake.learning.checkpoint.load_checkpoint`).
+            model: A FeasibilityNet (put in eval mode), a CheckpointRef or a checkpoint path.
             image_geometry: The geometry of the input images; defaults to the checkpoint's
                 recorded geometry, else to the model's input size at the default resolution.
 
@@ -50,7 +49,9 @@ class FeasibilityPredictor(LeafSystem):
         """
         super().__init__()
         if isinstance(model, str | Path):
-            model, meta = load_checkpoint(model)
+            model = CheckpointRef.from_path(model)
+        if isinstance(model, CheckpointRef):
+            model, meta = model.load(image_geometry)
             if image_geometry is None:
                 image_geometry = meta.get("image_geometry")
         cfg = model.config
@@ -69,12 +70,12 @@ class FeasibilityPredictor(LeafSystem):
         self._dense_cache = self.DeclareCacheEntry(
             "dense feasibility prediction",
             ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros((h, w))),
-                          calc=self._calc_dense),
+                          calc=self._CalcDense),
             {self.input_port_ticket(self._image_port.get_index())})
         self.DeclareAbstractOutputPort(
             "feasibility_map",
             lambda: AbstractValue.Make(Heatmap.uniform(0.0, image_geometry, np.zeros(3))),
-            self._calc_heatmap,
+            self._CalcHeatmap,
             {self._dense_cache.ticket(),
              self.input_port_ticket(self._target_port.get_index())})
 
@@ -88,7 +89,7 @@ class FeasibilityPredictor(LeafSystem):
         """The wrapped network."""
         return self._model
 
-    def _calc_dense(self, context, value: AbstractValue) -> None:
+    def _CalcDense(self, context, value: AbstractValue) -> None:
         if not self._image_port.HasValue(context):
             raise RuntimeError("FeasibilityPredictor: input port 'rgb_image' is not connected")
         image = self._image_port.Eval(context)
@@ -102,7 +103,7 @@ class FeasibilityPredictor(LeafSystem):
         self.num_predictions += 1
         value.set_value(p[0, 0].numpy().astype(float))
 
-    def _calc_heatmap(self, context, output: AbstractValue) -> None:
+    def _CalcHeatmap(self, context, output: AbstractValue) -> None:
         if not self._target_port.HasValue(context):
             raise RuntimeError("FeasibilityPredictor: input port 'target' is not connected")
         dense = self._dense_cache.Eval(context)

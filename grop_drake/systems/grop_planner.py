@@ -16,7 +16,6 @@ Both outputs are cached by Drake on their inputs; ``base_goals`` evaluates ``pla
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Sequence
 
 import numpy as np
@@ -24,28 +23,37 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from grop_drake.feasibility import Heatmap
+from grop_drake.planning.config import PlannerConfig
+from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FixedEvaluator, target_key
 from grop_drake.planning.grop import Grop, GropResult
 from grop_drake.planning.locations import LocationGeometry
-from grop_drake.task_planning.planner import TaskDescription
+from grop_drake.task_planning import TaskDescription
 
 __all__ = ["GropPlanner"]
 
 
 class GropPlanner(LeafSystem):
-    """Runs :meth:`Grop.plan` on the heatmaps arriving at its input ports.
+    """Runs Algorithm 1 (:meth:`Grop.plan`) on the heatmaps arriving at its input ports.
 
     Args:
-        grop: The configured planner (its evaluator is replaced by the input heatmaps).
         geometry: The location binding of the environment.
         task: The task description T.
+        config: The planner configuration (default: GROP as in the paper; any method's
+            ``METHODS[name].planner`` works).
+        cost_model: Cst (default: the geometry's scenario velocity, planned unloads).
+        seed: The planner's seed.
         target_names: Order of the ``feasibility_map_i`` ports (default ``task.targets``).
     """
 
-    def __init__(self, grop: Grop, geometry: LocationGeometry, task: TaskDescription,
-                 target_names: Sequence[str] | None = None):
+    def __init__(self, geometry: LocationGeometry, task: TaskDescription,
+                 config: PlannerConfig | None = None, cost_model: CostModel | None = None,
+                 seed: int = 0, target_names: Sequence[str] | None = None):
         super().__init__()
-        self._grop = grop
+        cost_model = cost_model if cost_model is not None else \
+            CostModel.from_scenario(geometry.scenario)
+        # No evaluator of its own: every evaluation plans with the ports' heatmaps.
+        self._grop = Grop(None, cost_model, config, seed)
         self._geometry = geometry
         self._task = task
         self.target_names = tuple(task.targets if target_names is None else target_names)
@@ -62,6 +70,10 @@ class GropPlanner(LeafSystem):
             "plan", lambda: AbstractValue.Make(None), self._CalcPlan)
         self.DeclareVectorOutputPort("base_goals", 3 * len(self.target_names),
                                      self._CalcBaseGoals)
+
+    @property
+    def config(self) -> PlannerConfig:
+        return self._grop.config
 
     def __repr__(self) -> str:
         return f"GropPlanner({self._grop.name}, targets={list(self.target_names)})"
@@ -81,11 +93,10 @@ class GropPlanner(LeafSystem):
         return maps
 
     def _CalcPlan(self, context, output) -> None:
-        grop = copy.copy(self._grop)
-        grop.evaluator = FixedEvaluator(self._heatmaps(context))
         x_init = (np.asarray(self._pose_port.Eval(context), dtype=float)
                   if self._pose_port.HasValue(context) else None)
-        output.set_value(grop.plan(self._task, self._geometry, x_init))
+        output.set_value(self._grop.plan(self._task, self._geometry, x_init,
+                                         evaluator=FixedEvaluator(self._heatmaps(context))))
 
     def _CalcBaseGoals(self, context, output: BasicVector) -> None:
         result: GropResult = self._plan_port.Eval(context)

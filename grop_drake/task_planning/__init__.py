@@ -1,1 +1,31 @@
-"""Task-level planning: ASP (clingo) programs and the symbol-to-geometry table."""
+"""Task-level planning: ASP (clingo) programs, the domain's symbols and the planner.
+
+* :mod:`~.symbols`: locations, actions, task plans, task descriptions and the
+  symbol-to-geometry table (:data:`GEOMETRY_FUNCTIONS`);
+* :mod:`~.planner`: :class:`TaskPlanner`, every satisficing plan of a task via clingo.
+"""
+
+from grop_drake.task_planning.planner import TaskPlanner
+from grop_drake.task_planning.symbols import (
+    GEOMETRY_FUNCTIONS,
+    IN_HAND,
+    LOADING_TABLE,
+    ActionPair,
+    GeometryBinding,
+    Load,
+    Location,
+    LocationKind,
+    Manipulation,
+    Navigate,
+    TaskDescription,
+    TaskDescriptionError,
+    TaskPlan,
+    Unload,
+    UnsatisfiableTaskError,
+    geometry_function_name,
+)
+
+__all__ = ["GEOMETRY_FUNCTIONS", "IN_HAND", "LOADING_TABLE", "ActionPair", "GeometryBinding",
+           "Load", "Location", "LocationKind", "Manipulation", "Navigate", "TaskDescription",
+           "TaskDescriptionError", "TaskPlan", "TaskPlanner", "Unload", "UnsatisfiableTaskError",
+           "geometry_function_name"]

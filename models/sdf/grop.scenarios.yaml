@@ -22,11 +22,40 @@ banquet_no_noise:
   noise:
     kind: none
 
+# The same hall with the banquet table moved by (+0.8, +0.4) m: chairs, targets, sides and
+# images all follow the table read from the plant (tests/test_scenario_world.py).
+banquet_shifted:
+  directives:
+  - add_model:
+      name: floor
+      file: package://grop_drake/floor.sdf
+  - add_weld:
+      parent: world
+      child: floor::floor_link
+  - add_model:
+      name: banquet_table
+      file: package://grop_drake/banquet_table.sdf
+  - add_weld:
+      parent: world
+      child: banquet_table::table_link
+      X_PC:
+        translation: [0.8, 0.4, 0.0]
+  - add_model:
+      name: loading_table
+      file: package://grop_drake/loading_table.sdf
+  - add_weld:
+      parent: world
+      child: loading_table::table_link
+      X_PC:
+        translation: [-1.2, -3.05, 0.0]
+
 # Loading demo (experiments/loading_demo.py): the paper's Fig. 5 real-robot scene in sim. An
 # object on a small table with two loading sides, south (near the start, partly blocked by a
 # box in T1) and east (a long detour around two walls); the robot starts far away in the
 # south-west; cost = distance / 0.6 m/s. T1 has the obstacle, T2 is the same without it.
 loading_demo_t1:
+  banquet_table: object_table
+  loading_table: object_table
   directives:
   - add_directives:
       file: package://grop_drake/loading_demo.dmd.yaml
@@ -34,7 +63,7 @@ loading_demo_t1:
       file: package://grop_drake/loading_demo_obstacle.dmd.yaml
   robot_start: [-3.5, -3.2, 0.0]
   loading_poses:
-    south: [-0.3, -0.8, 0.7700000000000000]
+    south: [-0.3, -0.75, 0.77]
     east: [1.2, -0.12, 3.141592653589793]
   environment:
     min_chairs: 0
@@ -43,12 +72,14 @@ loading_demo_t1:
     velocity: 0.6
 
 loading_demo_t2:
+  banquet_table: object_table
+  loading_table: object_table
   directives:
   - add_directives:
       file: package://grop_drake/loading_demo.dmd.yaml
   robot_start: [-3.5, -3.2, 0.0]
   loading_poses:
-    south: [-0.3, -0.8, 0.7700000000000000]
+    south: [-0.3, -0.75, 0.77]
     east: [1.2, -0.12, 3.141592653589793]
   environment:
     min_chairs: 0

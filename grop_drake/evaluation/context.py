@@ -1,0 +1,71 @@
+"""What one worker process needs for the tasks of one environment, built once and cached.
+
+Work units travel as plain data (the scenario as YAML, the environment as JSON, a
+:class:`~grop_drake.learning.checkpoint.CheckpointRef`); :meth:`Context.get` rebuilds the
+TrialWorld and the renderer through :mod:`grop_drake.parallel`'s per-process cache and loads
+the FCN once per process (cached by path and digest).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from grop_drake.image_geometry import geometry_from_scenario
+from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
+from grop_drake.scenario import Scenario
+from grop_drake.scene import Environment
+from grop_drake.trial import TrialWorld
+from grop_drake.worlds import cached_renderer, cached_scenario, cached_trial_world
+
+__all__ = ["Context"]
+
+
+@dataclass
+class Context:
+    """The world of one environment in this process.
+
+    Attributes:
+        scenario: The scenario.
+        environment: The chair configuration.
+        world: Its :class:`~grop_drake.trial.TrialWorld` (from the per-process cache).
+        checkpoint: The FCN checkpoint (None: no FCN; FCN methods then fail).
+        scenario_yaml: The scenario's YAML (the cache key).
+        environment_json: The environment's JSON (the cache key).
+    """
+
+    scenario: Scenario
+    environment: Environment
+    world: TrialWorld
+    checkpoint: CheckpointRef | None
+    scenario_yaml: str
+    environment_json: str
+
+    @classmethod
+    def get(cls, scenario_yaml: str, environment_json: str,
+            checkpoint: CheckpointRef | None) -> Context:
+        """This process's context (world and renderer come from grop_drake.parallel's cache)."""
+        world = cached_trial_world(scenario_yaml, environment_json)
+        return cls(cached_scenario(scenario_yaml), world.environment, world, checkpoint,
+                   scenario_yaml, environment_json)
+
+    def fcn_evaluator(self) -> FcnEvaluator:
+        """A fresh FCN evaluator (empty heatmap cache) sharing this process's model and the
+        environment's renderer.
+
+        Raises:
+            CheckpointError: no checkpoint, a changed file, or one trained for another image
+                geometry than the scenario renders.
+        """
+        from grop_drake.learning.checkpoint import CheckpointError
+
+        if self.checkpoint is None:
+            raise CheckpointError("this method needs an FCN checkpoint")
+        geometry = geometry_from_scenario(self.scenario)[0]
+        model, _ = self.checkpoint.load(geometry)
+        renderer = cached_renderer(self.scenario_yaml, self.environment_json)
+        return FcnEvaluator(model, renderer, geometry, num_threads=1)
+
+    def uniform_evaluator(self) -> UniformEvaluator:
+        """Feasibility 1 everywhere (the baselines without Psi)."""
+        return UniformEvaluator.from_scenario(1.0, self.scenario)

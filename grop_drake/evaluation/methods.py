@@ -1,0 +1,131 @@
+"""The methods a study compares: one registry entry each (planner, Psi, label, colour).
+
+=============  ==========================  ===========  ==================  =================
+method         ranks by                    Psi          navigation goals    ties
+=============  ==========================  ===========  ==================  =================
+grop           U = R F - C                 FCN          Smp, p ~ h          planner order
+grop_sharp     U = R F - C                 FCN          sharper Smp (ours)  planner order
+fcn_planning   U = R F - C                 FCN          random close        planner order
+dvh            F (ignores cost)            FCN          random close        seeded random
+petlon         -C (ignores feasibility)    uniform 1    random close        planner order
+satisficing    nothing (arbitrary plan)    uniform 1    random close        seeded random
+grop_replan    U, re-planned after every   FCN          Smp, p ~ h          planner order
+               attempt (ours)
+grop_oracle    U (diagnostic)              Monte Carlo  Smp, p ~ h          planner order
+=============  ==========================  ===========  ==================  =================
+
+"All baselines select navigation goals by randomly sampling an obstacle-free position that is
+close to the unloading position": a uniformly random cell of ``near(t, side)``'s region within
+``reach_radius`` of the target whose exact base footprint is collision-free
+(:class:`~grop_drake.planning.config.RandomCloseGoals`). Satisficing and DVH choose among
+equally scored plans arbitrarily (a seeded permutation); DVH's F depends on the sides only, so
+many plans tie and DVH does not avoid long drives.
+
+Adding a method is one :class:`Method` in :data:`METHODS`; nothing downstream switches on
+method names.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+from grop_drake.planning.config import (
+    HeatmapGoals,
+    PlannerConfig,
+    RandomCloseGoals,
+)
+
+__all__ = ["METHODS", "Method", "Psi", "get_method", "method_names"]
+
+
+class Psi(enum.Enum):
+    """Where a method's feasibility heatmaps come from."""
+
+    #: The trained FCN on the rendered top-down image (Eq. 3).
+    LEARNED = "learned"
+    #: One value everywhere: "all actions share the same feasibility" (no FCN).
+    UNIFORM = "uniform"
+    #: Monte-Carlo ground truth of the study's trials (a diagnostic upper reference).
+    ORACLE = "oracle"
+
+
+@dataclass(frozen=True)
+class Method:
+    """A planning method of the studies.
+
+    Attributes:
+        name: Registry key and record label.
+        label: Display name.
+        color: Matplotlib colour.
+        planner: The planner configuration (a study's R replaces ``planner.R``).
+        psi: Where the heatmaps come from.
+        closed_loop: Re-plan after every unload attempt (:class:`~grop_drake.planning.
+            replanning.ClosedLoopGrop`) instead of executing p* open loop.
+        baseline: One of the paper's four baselines.
+        grop_variant: A GROP method whose paired difference to the baselines is reported.
+        diagnostic: Not a method one would deploy (drawn dashed, left out of claims).
+    """
+
+    name: str
+    label: str
+    color: str
+    planner: PlannerConfig
+    psi: Psi = Psi.LEARNED
+    closed_loop: bool = False
+    baseline: bool = False
+    grop_variant: bool = False
+    diagnostic: bool = False
+
+    def planner_config(self, R: float | None = None) -> PlannerConfig:
+        """The planner configuration, with the study's success bonus ``R`` if given."""
+        return self.planner if R is None else self.planner.replace(R=float(R))
+
+    @property
+    def uses_fcn(self) -> bool:
+        return self.psi is Psi.LEARNED
+
+
+#: The sharper goal selector of ``grop_sharp`` (chosen on calibration seeds, BUILD-notes.md):
+#: the argmax of the FCN heatmap over the side's obstacle-free poses.
+SHARP_GOALS = HeatmapGoals(power=math.inf)
+
+#: Every method, in plotting order.
+METHODS: dict[str, Method] = {m.name: m for m in (
+    Method("grop", "GROP", "tab:red", PlannerConfig(name="grop"), grop_variant=True),
+    Method("grop_sharp", "GROP-sharp", "tab:brown",
+           PlannerConfig(name="grop_sharp", goals=SHARP_GOALS), grop_variant=True),
+    Method("satisficing", "Satisficing", "tab:gray",
+           PlannerConfig(name="satisficing", objective="none", goals=RandomCloseGoals(),
+                         tie_break="random"), psi=Psi.UNIFORM, baseline=True),
+    Method("petlon", "PETLON", "tab:blue",
+           PlannerConfig(name="petlon", objective="cost", goals=RandomCloseGoals()),
+           psi=Psi.UNIFORM, baseline=True),
+    Method("dvh", "DVH", "tab:green",
+           PlannerConfig(name="dvh", objective="feasibility", goals=RandomCloseGoals(),
+                         tie_break="random"), baseline=True),
+    Method("fcn_planning", "FCN-Planning", "tab:orange",
+           PlannerConfig(name="fcn_planning", goals=RandomCloseGoals()), baseline=True),
+    Method("grop_replan", "GROP-replan", "tab:purple", PlannerConfig(name="grop"),
+           closed_loop=True, grop_variant=True),
+    Method("grop_oracle", "GROP (oracle Psi)", "black", PlannerConfig(name="grop_oracle"),
+           psi=Psi.ORACLE, diagnostic=True),
+)}
+
+
+def method_names(*, diagnostic: bool = True) -> list[str]:
+    """The registered method names (optionally without the diagnostics), in registry order."""
+    return [n for n, m in METHODS.items() if diagnostic or not m.diagnostic]
+
+
+def get_method(name: str) -> Method:
+    """The method called ``name``.
+
+    Raises:
+        KeyError: an unknown name (the message lists the known ones).
+    """
+    try:
+        return METHODS[name]
+    except KeyError:
+        raise KeyError(f"unknown method {name!r}; known: {', '.join(METHODS)}") from None

@@ -1,0 +1,316 @@
+"""Planning and executing tasks with methods, in workers, into the result store.
+
+Work is cut into one :class:`TaskUnit` per task (all requested method configurations of that
+task plus, if asked, its ground-truth difficulty); units travel as plain data to the
+executor's workers (:func:`grop_drake.parallel.make_executor`), which build the TrialWorld,
+the renderer and the FCN once per process and environment (:class:`~.context.Context`). The
+parent alone appends each finished record to the :class:`~.store.ResultStore`, so a rerun
+skips what is done and gives the same results.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+from grop_drake.evaluation.context import Context
+from grop_drake.evaluation.methods import Method, Psi, get_method
+from grop_drake.evaluation.records import DifficultyRecord, RunRecord, rounded
+from grop_drake.evaluation.store import ResultStore
+from grop_drake.evaluation.tasks import TaskSpec
+from grop_drake.evaluation.truth import (
+    ground_truth_feasibility,
+    ground_truth_heatmaps,
+    ground_truth_scores,
+    task_difficulty,
+)
+from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.planning.config import PAPER_R
+from grop_drake.planning.costs import CostModel
+from grop_drake.planning.evaluators import FeasibilityEvaluator, FixedEvaluator
+from grop_drake.planning.execution import ExecutionResult, execute_plan
+from grop_drake.planning.grop import Grop, GropResult
+from grop_drake.planning.locations import LocationGeometry
+from grop_drake.planning.replanning import ClosedLoopGrop, ClosedLoopResult
+from grop_drake.task_planning import TaskDescription
+
+__all__ = ["ExecutorSettings", "RunSpec", "TaskUnit", "difficulty_key", "make_planner",
+           "pending_units", "plan_and_execute", "run_key", "run_task", "run_task_unit",
+           "run_units"]
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One method configuration to run on a task.
+
+    Attributes:
+        method: A name of :data:`~grop_drake.evaluation.methods.METHODS`.
+        velocity: Base speed (m/s): the cost model's and the execution time's.
+        R: Success bonus.
+        label: Record key (default ``method``).
+    """
+
+    method: str
+    velocity: float
+    R: float = PAPER_R
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        get_method(self.method)  # raises KeyError naming the known methods
+        if not (math.isfinite(self.velocity) and self.velocity > 0):
+            raise ValueError(f"velocity must be a finite number > 0, got {self.velocity}")
+        if not (math.isfinite(self.R) and self.R >= 0):
+            raise ValueError(f"R must be a finite number >= 0, got {self.R}")
+
+    @property
+    def key(self) -> str:
+        return self.label or self.method
+
+
+@dataclass(frozen=True)
+class ExecutorSettings:
+    """Where the work units run (see :func:`grop_drake.parallel.make_executor`)."""
+
+    kind: str = "process"
+    workers: int = 2
+    scheduler: str | None = None
+    progress: bool = True
+
+
+def make_planner(method: Method, evaluator: FeasibilityEvaluator, velocity: float, seed: int,
+                 R: float = PAPER_R) -> Grop:
+    """The open-loop planner of ``method`` for one task."""
+    return Grop(evaluator, CostModel(velocity=float(velocity)), method.planner_config(R), seed)
+
+
+def plan_and_execute(method: Method, task: TaskSpec, velocity: float, context: Context, *,
+                     R: float = PAPER_R, evaluator: FeasibilityEvaluator | None = None,
+                     record_paths: bool = False
+                     ) -> tuple[GropResult | ClosedLoopResult, ExecutionResult, float]:
+    """Plans ``task`` with ``method`` and executes p* in the true world.
+
+    Args:
+        method: The method.
+        task: The task.
+        velocity: Base speed (m/s).
+        context: The environment's context.
+        R: Success bonus.
+        evaluator: Psi to plan with (default: the method's own: the context's FCN, or the
+            uniform one); oracle methods must be given theirs.
+        record_paths: Record driven paths (figures).
+
+    Returns:
+        ``(result, execution, planning_seconds)``; for closed-loop methods ``result`` is the
+        :class:`~grop_drake.planning.replanning.ClosedLoopResult` and ``execution`` its
+        ExecutionResult view.
+    """
+    if evaluator is None:
+        if method.psi is Psi.ORACLE:
+            raise ValueError(f"method {method.name!r} plans with ground-truth heatmaps: pass "
+                             f"them as the evaluator")
+        evaluator = context.fcn_evaluator() if method.uses_fcn else context.uniform_evaluator()
+    geometry = LocationGeometry(context.world, task.target_map())
+    description = TaskDescription.for_targets(task.names)
+    start = time.perf_counter()
+    if method.closed_loop:
+        loop = ClosedLoopGrop(lambda seed, ev: make_planner(method, ev, velocity, seed, R),
+                              task.plan_seed, name=method.name)
+        closed = loop.run(context.world, evaluator, description, geometry.targets,
+                          task.exec_seed, velocity=velocity, record_paths=record_paths)
+        return closed, closed.execution(), time.perf_counter() - start
+    planner = make_planner(method, evaluator, velocity, task.plan_seed, R)
+    result = planner.plan(description, geometry)
+    seconds = time.perf_counter() - start
+    execution = execute_plan(context.world, result, task.exec_seed, record_paths=record_paths)
+    return result, dataclasses.replace(execution, velocity=float(velocity)), seconds
+
+
+def run_task(method: Method, task: TaskSpec, velocity: float, context: Context, *,
+             R: float = PAPER_R, evaluator: FeasibilityEvaluator | None = None,
+             gt: Mapping | None = None) -> RunRecord:
+    """Plans and executes one task; returns its :class:`RunRecord`.
+
+    Args:
+        method: The method.
+        task: The task.
+        velocity: Base speed (m/s) of the cost model and of the execution time.
+        context: The environment's context (world, FCN).
+        R: Success bonus.
+        evaluator: Psi to plan with (see :func:`plan_and_execute`).
+        gt: Target -> ground-truth :class:`~grop_drake.feasibility.Heatmap`; fills the
+            ``gt_*`` fields (:func:`~.truth.ground_truth_scores`).
+    """
+    result, execution, seconds = plan_and_execute(method, task, velocity, context, R=R,
+                                                  evaluator=evaluator)
+    if isinstance(result, ClosedLoopResult):
+        first = result.rounds[0].result
+        seats = result.seats
+        attempts = [[a.target_name, a.pair.location.side, bool(a.success)]
+                    for a in result.unload_attempts]
+        completion = result.completion_rate
+        replans = len(result.rounds)
+    else:
+        first = result
+        seats = execution.seats
+        attempts = [[a.target_name, a.pair.location.side, bool(a.success)]
+                    for a in execution.unloads]
+        completion = execution.completion_rate
+        replans = 1
+    sides = {t: s for t, s, _ in attempts}
+    order = list(dict.fromkeys(t for t, _, _ in attempts))
+    reasons = {a.target_name: a.reason for a in execution.unloads}
+    unload_fea = {a.target_name: rounded(a.predicted_feasibility) for a in execution.unloads}
+    best = first.best_plan
+    world = context.world
+    side_dist: dict[str, dict[str, float | None]] = {}
+    for (t, s), goal in sorted(first.side_goals.items()):
+        d = world.navigator.distance(world.start, goal) if goal is not None else math.inf
+        side_dist.setdefault(t, {})[s] = rounded(d, 3)
+    far = 0
+    for t, s in sides.items():
+        d = side_dist.get(t, {})
+        other = [v for k, v in d.items() if k != s]
+        mine = d.get(s)
+        if mine is not None and other and other[0] is not None and mine > other[0]:
+            far += 1
+    side_fea: dict[str, dict[str, float | None]] = {}
+    if method.psi is not Psi.UNIFORM:
+        for (t, s), f in sorted(first.side_feasibility.items()):
+            side_fea.setdefault(t, {})[s] = rounded(f)
+    record = RunRecord(
+        task=task.index, env_index=task.env_index, method=method.name,
+        velocity=float(velocity), R=float(R), completion_rate=rounded(completion),
+        seats_set=int(sum(seats.values())), time_s=rounded(execution.total_time),
+        nav_distance_m=rounded(execution.nav_distance), arm_time_s=rounded(execution.arm_time),
+        sides=sides, order=order, F=rounded(best.F), C=rounded(best.C), U=rounded(best.U),
+        unload_fea=unload_fea, side_feasibility=side_fea, side_distance_m=side_dist,
+        far_sides=far, seats={t: bool(v) for t, v in seats.items()}, reasons=reasons,
+        replans=replans, attempts=attempts, planning_s=round(seconds, 4))
+    if gt is not None:
+        record = dataclasses.replace(record, **ground_truth_scores(record, execution, gt,
+                                                                   context, task))
+    return record
+
+
+# ------------------------------------------------------------------------------ work units
+@dataclass(frozen=True)
+class TaskUnit:
+    """Plain-data work unit: some runs and optionally the difficulty of one task.
+
+    Attributes:
+        scenario_yaml: ``dump_scenario(scenario)``.
+        checkpoint: The FCN checkpoint (None: no FCN).
+        task: The task.
+        runs: The method configurations still to run.
+        gt_trials: Trials per cell of the ground-truth heatmaps (0: none). They give the
+            difficulty, the oracle methods' Psi and the ``gt_*`` fields of records.
+        need_difficulty: Also return the difficulty record.
+    """
+
+    scenario_yaml: str
+    checkpoint: CheckpointRef | None
+    task: TaskSpec
+    runs: tuple[RunSpec, ...] = ()
+    gt_trials: int = 0
+    need_difficulty: bool = False
+
+
+def run_key(task_index: int, label: str) -> str:
+    """Record key of one method run on one task."""
+    return f"run/{int(task_index)}/{label}"
+
+
+def difficulty_key(task_index: int) -> str:
+    """Record key of a task's difficulty."""
+    return f"difficulty/{int(task_index)}"
+
+
+def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
+    """Worker entry point: ``[(record key, record JSON), ...]`` for one unit.
+
+    The FCN heatmaps (and ground-truth heatmaps) of the task's targets are computed once and
+    shared by every method.
+    """
+    context = Context.get(unit.scenario_yaml, unit.task.environment_json, unit.checkpoint)
+    out: list[tuple[str, dict]] = []
+    fcn = context.fcn_evaluator() if unit.checkpoint is not None else None
+    uniform = context.uniform_evaluator()
+    gt = oracle = None
+    if unit.gt_trials > 0:
+        labels = ground_truth_heatmaps(unit.task, context, unit.gt_trials)
+        gt = ground_truth_feasibility(unit.task, context, labels)
+        oracle = FixedEvaluator(gt.values())
+        if unit.need_difficulty:
+            record = task_difficulty(unit.task, context, unit.gt_trials, labels, fcn)
+            out.append((difficulty_key(unit.task.index), record.to_json()))
+    for run in unit.runs:
+        method = get_method(run.method)
+        if method.psi is Psi.ORACLE:
+            if oracle is None:
+                raise ValueError(f"{method.name} needs ground-truth heatmaps (gt_trials > 0)")
+            evaluator = oracle
+        elif method.psi is Psi.LEARNED:
+            if fcn is None:
+                raise ValueError(f"{method.name} needs an FCN checkpoint")
+            evaluator = fcn
+        else:
+            evaluator = uniform
+        record = run_task(method, unit.task, run.velocity, context, R=run.R,
+                          evaluator=evaluator, gt=gt)
+        out.append((run_key(unit.task.index, run.key), record.to_json()))
+    return out
+
+
+def pending_units(store: ResultStore, tasks: Sequence[TaskSpec], runs: Sequence[RunSpec],
+                  scenario_yaml: str, checkpoint: CheckpointRef | None, gt_trials: int = 0,
+                  difficulty: bool = False) -> list[TaskUnit]:
+    """One unit per task with something missing in ``store``, sorted by environment."""
+    units = []
+    for task in tasks:
+        todo = tuple(r for r in runs if run_key(task.index, r.key) not in store)
+        need_diff = difficulty and gt_trials > 0 and difficulty_key(task.index) not in store
+        if todo or need_diff:
+            units.append(TaskUnit(scenario_yaml, checkpoint, task, todo, gt_trials, need_diff))
+    units.sort(key=lambda u: (u.task.env_index, u.task.index))
+    return units
+
+
+def run_units(store: ResultStore, units: Sequence[TaskUnit], settings: ExecutorSettings,
+              desc: str = "tasks", fn: Callable = run_task_unit) -> float:
+    """Runs the units through the project's executor and appends their records.
+
+    Returns:
+        Wall seconds spent.
+    """
+    from tqdm import tqdm
+
+    from grop_drake.parallel import make_executor, map_grouped
+
+    start = time.perf_counter()
+    if not units:
+        return 0.0
+    bar = tqdm(total=len(units), desc=desc, unit="task", disable=not settings.progress,
+               dynamic_ncols=True)
+    with contextlib.ExitStack() as stack:
+        stack.callback(bar.close)
+        ex = stack.enter_context(make_executor(settings.kind, max(1, settings.workers),
+                                               settings.scheduler))
+        for _, records in map_grouped(ex, fn, list(units), lanes=max(1, settings.workers)):
+            for key, data in records:
+                store.append(key, data)
+            bar.update(1)
+    return time.perf_counter() - start
+
+
+def difficulty_of(store: ResultStore, task_index: int) -> DifficultyRecord:
+    """The stored difficulty record of a task."""
+    return DifficultyRecord.from_json(store.get(difficulty_key(task_index)))
+
+
+def record_of(store: ResultStore, task_index: int, label: str) -> RunRecord:
+    """The stored run record of a task and a run label."""
+    return RunRecord.from_json(store.get(run_key(task_index, label)))

@@ -1,0 +1,134 @@
+"""The planner's configuration: one typed value carried from a command line to :class:`Grop`.
+
+A :class:`PlannerConfig` says how a planner ranks the satisficing task plans (the objective:
+GROP's U = R F - C or a baseline's), how it chooses each navigation goal (:class:`HeatmapGoals`:
+Smp over the location's poses weighted by the heatmap, Algorithm 1 line 11; or
+:class:`RandomCloseGoals`: the paper baselines' "randomly sampling an obstacle-free position that
+is close to the unloading position"), and the constants of Eq. 1 and Eq. 4. The success bonus R
+has one default, :data:`PAPER_R`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+from grop_drake.robot import MAX_REACH
+
+__all__ = ["DEFAULT_REACH_RADIUS", "FEASIBILITY_COMBINATIONS", "OBJECTIVES", "PAPER_R",
+           "TIE_BREAKS", "HeatmapGoals", "PlannerConfig", "RandomCloseGoals"]
+
+#: The paper's success bonus R (Sec. V: "Reward R has a value of 40").
+PAPER_R = 40.0
+#: Baselines' notion of "close to the unloading position": base centre within the arm's
+#: reach of the target (:data:`grop_drake.robot.MAX_REACH`).
+DEFAULT_REACH_RADIUS = MAX_REACH
+
+FEASIBILITY_COMBINATIONS = ("sum", "product")
+OBJECTIVES = ("utility", "cost", "feasibility", "none")
+TIE_BREAKS = ("first", "random")
+
+
+@dataclass(frozen=True)
+class HeatmapGoals:
+    """Goals drawn from the location's poses with probability proportional to ``h^power``.
+
+    ``power = 1`` is the paper's Smp (Eq. 4's sampler); larger powers concentrate on the
+    high-feasibility cells, ``power = inf`` is the argmax. With ``smooth_sigma > 0`` the
+    weights come from the heatmap convolved with a Gaussian of that standard deviation (m),
+    which guards the argmax against isolated spikes of the learned map (the optimizer's
+    curse). Fea^t (Eq. 4) is always the expectation of h under this same distribution, so F
+    is the expected success of the goal actually chosen.
+    """
+
+    power: float = 1.0
+    smooth_sigma: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (self.power > 0 and not math.isnan(self.power)):
+            raise ValueError(f"HeatmapGoals.power must be > 0 (inf: argmax), got {self.power}")
+        if not (math.isfinite(self.smooth_sigma) and self.smooth_sigma >= 0):
+            raise ValueError(f"HeatmapGoals.smooth_sigma must be >= 0, got {self.smooth_sigma}")
+
+    @property
+    def is_paper_smp(self) -> bool:
+        return self.power == 1.0 and self.smooth_sigma == 0.0
+
+
+@dataclass(frozen=True)
+class RandomCloseGoals:
+    """The baselines' goals: a uniformly random pose of the location within ``reach_radius``
+    of the target whose exact base footprint is collision-free."""
+
+    reach_radius: float = DEFAULT_REACH_RADIUS
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.reach_radius) and self.reach_radius > 0):
+            raise ValueError(f"RandomCloseGoals.reach_radius must be > 0, got "
+                             f"{self.reach_radius}")
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """How a planner scores, ranks and grounds task plans.
+
+    Attributes:
+        name: Reported in results (``grop``, ``petlon``, ...).
+        R: Success bonus of Eq. 1 (seconds of execution time one expected success is worth).
+        objective: What p* maximises: ``utility`` (U, GROP), ``cost`` (-C, PETLON),
+            ``feasibility`` (F, DVH) or ``none`` (an arbitrary satisficing plan).
+        goals: How each navigation goal is chosen (:class:`HeatmapGoals` or
+            :class:`RandomCloseGoals`).
+        tie_break: Among equal objective values: ``first`` (planner order) or ``random`` (a
+            seeded permutation).
+        n_samples: N of Eq. 4.
+        feasibility_combination: ``sum`` (Algorithm 1: tmp_f += Fea^t) or ``product``.
+        load_feasibility: Fea^t of a load pair.
+        max_plans: Most satisficing task plans a call may enumerate (n objects have
+            n! 2^n plans: 5 give 3,840, 8 about 10 million); more is an error, not a hang.
+    """
+
+    name: str = "grop"
+    R: float = PAPER_R
+    objective: str = "utility"
+    goals: HeatmapGoals | RandomCloseGoals = field(default_factory=HeatmapGoals)
+    tie_break: str = "first"
+    n_samples: int = 100
+    feasibility_combination: str = "sum"
+    load_feasibility: float = 1.0
+    max_plans: int = 100_000
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.R, int | float) and math.isfinite(self.R) and self.R >= 0):
+            raise ValueError(f"R must be a finite number >= 0, got {self.R!r}")
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
+        if not isinstance(self.goals, HeatmapGoals | RandomCloseGoals):
+            raise ValueError(f"goals must be HeatmapGoals(...) or RandomCloseGoals(...), got "
+                             f"{self.goals!r}")
+        if self.tie_break not in TIE_BREAKS:
+            raise ValueError(f"tie_break must be one of {TIE_BREAKS}, got {self.tie_break!r}")
+        if not (isinstance(self.n_samples, int) and self.n_samples >= 1):
+            raise ValueError(f"n_samples must be an integer >= 1, got {self.n_samples!r}")
+        if self.feasibility_combination not in FEASIBILITY_COMBINATIONS:
+            raise ValueError(f"feasibility_combination must be one of "
+                             f"{FEASIBILITY_COMBINATIONS}, got {self.feasibility_combination!r}")
+        if not (isinstance(self.max_plans, int) and self.max_plans >= 1):
+            raise ValueError(f"max_plans must be an integer >= 1, got {self.max_plans!r}")
+        if not 0.0 <= self.load_feasibility <= 1.0:
+            raise ValueError(f"load_feasibility must be in [0, 1], got {self.load_feasibility}")
+
+    def replace(self, **changes) -> PlannerConfig:
+        """A copy with ``changes`` (validated)."""
+        return replace(self, **changes)
+
+    def to_json(self) -> dict:
+        """A plain-JSON description (for result stores and reports)."""
+        goals = ({"heatmap": {"power": "inf" if math.isinf(self.goals.power) else self.goals.power,
+                              "smooth_sigma": self.goals.smooth_sigma}}
+                 if isinstance(self.goals, HeatmapGoals)
+                 else {"random_close": {"reach_radius": self.goals.reach_radius}})
+        return {"name": self.name, "R": self.R, "objective": self.objective, "goals": goals,
+                "tie_break": self.tie_break, "n_samples": self.n_samples,
+                "feasibility_combination": self.feasibility_combination,
+                "load_feasibility": self.load_feasibility, "max_plans": self.max_plans}

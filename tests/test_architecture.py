@@ -1,0 +1,154 @@
+"""The package's structure: floors import only from below, no cycles, no god modules, every
+package in the wheel, no import-time heavy loads."""
+
+from __future__ import annotations
+
+import ast
+import collections
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "grop_drake"
+
+#: Floors, bottom first (README, "Contributing"). A module may import from its own floor and
+#: those below, at module level or inside a function.
+FLOORS = [
+    ["fileio", "lifecycle", "resources", "image_geometry", "feasibility", "learning.errors",
+     "dataset.store", "manipulation.ur5e_dh", "manipulation.ur5e_ik", "models"],
+    ["scenario"],
+    ["world", "robot"],
+    ["scene", "camera"],
+    ["station", "navigation", "manipulation", "replay"],
+    ["trial"],
+    ["parallel", "worlds", "ground_truth"],
+    ["dataset"],
+    ["learning"],
+    ["task_planning"],
+    ["planning"],
+    ["systems"],
+    ["evaluation", "cli"],
+    ["demo", "view", "experiments", ""],
+]
+
+
+def _floor(module: str) -> int:
+    """The floor of ``grop_drake.<module>`` (the longest matching prefix decides)."""
+    best, best_len = None, -1
+    for i, names in enumerate(FLOORS):
+        for name in names:
+            if (module == name or module.startswith(name + ".") or name == "") and \
+                    len(name) > best_len:
+                best, best_len = i, len(name)
+    assert best is not None, module
+    return best
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for path in PACKAGE.rglob("*.py"):
+        rel = path.relative_to(PACKAGE).with_suffix("")
+        parts = list(rel.parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = path
+    return out
+
+
+def _imports(module: str, path: Path) -> list[tuple[str, int, bool]]:
+    """``(imported grop_drake module, line, at module level)`` of a module."""
+    tree = ast.parse(path.read_text())
+    top = set(map(id, tree.body))
+    out = []
+    package = module.split(".") if path.name == "__init__.py" else module.split(".")[:-1]
+    for node in ast.walk(tree):
+        names = []
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[:len(package) - node.level + 1]
+                full = ".".join(["grop_drake", *base, *( [node.module] if node.module else [])])
+            else:
+                full = node.module or ""
+            names = [full] + [f"{full}.{a.name}" for a in node.names]
+        for name in names:
+            if name == "grop_drake" or name.startswith("grop_drake."):
+                out.append((name[len("grop_drake."):] if "." in name else "", node.lineno,
+                            id(node) in top))
+    return out
+
+
+def test_no_import_cycles_and_no_upward_imports():
+    modules = _modules()
+    graph = collections.defaultdict(set)
+    upward = []
+    for module, path in modules.items():
+        for target, line, top in _imports(module, path):
+            if target not in modules or target == "":
+                # A name imported from a module (grop_drake.scene.Environment), or
+                # ``from grop_drake import <submodule>`` (the submodule is listed itself).
+                continue
+            if target != module and top:
+                graph[module].add(target)
+            if _floor(target) > _floor(module):
+                upward.append(f"{module}:{line} imports {target}")
+    assert not upward, "imports from a higher floor:\n" + "\n".join(upward)
+    state: dict[str, int] = {}
+
+    def visit(node, stack):
+        state[node] = 1
+        for nxt in graph[node]:
+            if state.get(nxt) == 1:
+                raise AssertionError("import cycle: " + " -> ".join([*stack, node, nxt]))
+            if not state.get(nxt):
+                visit(nxt, [*stack, node])
+        state[node] = 2
+
+    for module in modules:
+        if not state.get(module):
+            visit(module, [])
+
+
+def test_the_check_sees_a_planted_upward_import(tmp_path):
+    """The floor check is not vacuous: an upward import in a copy of a module is found."""
+    path = tmp_path / "scene.py"
+    path.write_text("from grop_drake.planning.grop import Grop\n")
+    found = [(t, _floor(t) > _floor("scene")) for t, _, _ in _imports("scene", path)]
+    assert ("planning.grop", True) in found
+
+
+def test_no_god_modules():
+    big = {m: n for m, p in _modules().items()
+           if (n := len(p.read_text().splitlines())) > 900}
+    assert not big, f"modules over 900 lines: {big}"
+
+
+def test_every_package_is_in_the_wheel():
+    config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed = set(config["packages"])
+    found = {"grop_drake" + ("." + ".".join(p.parent.relative_to(PACKAGE).parts)
+                             if p.parent != PACKAGE else "")
+             for p in PACKAGE.rglob("__init__.py")}
+    assert found <= listed, f"packages missing from pyproject.toml: {sorted(found - listed)}"
+    assert config["package-dir"] == {"grop_drake.models": "models/sdf",
+                                     "grop_drake.experiments": "experiments"}
+
+
+@pytest.mark.parametrize("module", ["grop_drake", "grop_drake.scenario", "grop_drake.cli",
+                                    "grop_drake.dataset", "grop_drake.evaluation",
+                                    "grop_drake.learning.synthetic"])
+def test_light_imports(module):
+    """Importing the package, the scenario, the CLI helpers, the dataset format or the
+    evaluation package loads no torch; the package and the dataset format load no Drake."""
+    code = (f"import sys, {module}; print('torch' in sys.modules, "
+            f"'pydrake' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=ROOT).stdout.split()
+    assert out[0] == "False", f"{module} imports torch"
+    if module in ("grop_drake", "grop_drake.dataset", "grop_drake.learning.synthetic"):
+        assert out[1] == "False", f"{module} imports Drake"
