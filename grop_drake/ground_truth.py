@@ -11,6 +11,7 @@ Work travels to executors as plain-data :class:`WorkUnit` s (:func:`run_unit`).
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import resource
 import time
@@ -24,7 +25,7 @@ from grop_drake.image_geometry import LabelGrid
 from grop_drake.navigation import NavigationError
 from grop_drake.parallel import map_grouped
 from grop_drake.scenario import LabelGridParams, Scenario, dump_scenario
-from grop_drake.scene import Environment
+from grop_drake.scene import Environment, validate_target
 from grop_drake.trial import FailureReason, TrialWorld, facing_heading, run_trial
 from grop_drake.worlds import cached_renderer, cached_trial_world
 
@@ -96,7 +97,7 @@ def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, tria
     """
     if int(trials) < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
-    target = np.asarray(target, dtype=float)
+    target = validate_target(world.environment, target)
     rows = list(range(grid.rows)) if rows is None else [int(r) for r in rows]
     key = tuple(int(v) for v in seed_key)
     cells = grid.cell_positions(target)[rows]
@@ -110,6 +111,12 @@ def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, tria
             xy = cells[i, c]
             goal = np.array([xy[0], xy[1], facing_heading(xy, target)])
             theta[i, c] = goal[2]
+            if not _goal_navigable(world, goal):
+                # run_trial's first check, and it does not depend on the seed: every trial
+                # of the cell is NAVIGATION_BLOCKED (landed = goal).
+                reason[i, c, :] = FailureReason.NAVIGATION_BLOCKED
+                landed[i, c, :] = goal
+                continue
             for k in range(trials):
                 try:
                     outcome = run_trial(world, target, goal, (*key, r, c, k))
@@ -125,6 +132,14 @@ def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, tria
     return TrialHeatmap(label=(successes / np.float32(trials)).astype(np.float32),
                    successes=successes, trial_success=success, trial_reason=reason,
                    trial_landed=landed, goal_theta=theta, cell_xy=cells.astype(np.float32))
+
+
+def _goal_navigable(world: TrialWorld, goal: np.ndarray) -> bool:
+    """run_trial's navigation check of a goal from the world's start (False off the map)."""
+    if not bool(world.occupancy.grid.inside(goal[:2])):
+        return False
+    free, distance = world.goal_check(world.start, goal)
+    return bool(free) and math.isfinite(distance)
 
 
 @dataclass(frozen=True)

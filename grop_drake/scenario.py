@@ -25,7 +25,7 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.parsing import ModelDirective
 
-__all__ = ["CameraParams", "EnvironmentParams", "LabelGridParams", "LoadScenario",
+__all__ = ["BaselineParams", "CameraParams", "EnvironmentParams", "LabelGridParams", "LoadScenario",
            "ManipulationParams", "NavigationParams", "NoiseModel", "Scenario", "ScenarioError",
            "TargetParams", "DEFAULT_SCENARIO_NAME", "add_scenario_arguments", "dump_scenario",
            "scenario_fingerprint", "scenario_from_args", "scenario_from_yaml",
@@ -63,17 +63,29 @@ class EnvironmentParams:
 class TargetParams:
     """Where the unloading targets of a task lie on the banquet table.
 
-    ``placement``: ``uniform`` (uniformly on the table top, ``edge_margin`` from every edge) or
-    ``seats`` (place settings: in front of a random seat slot of a random long side,
-    ``edge_offset_range`` in from that side's edge, jittered by +-``along_jitter`` along it).
-    A task's targets are at least ``min_separation`` apart (different place settings).
+    ``placement``: ``seats`` (default: place settings -- in front of a seat slot of one of the
+    two long sides, the slots the chairs use, ends excluded, ``edge_offset_range`` in from
+    that side's edge, jittered by +-``along_jitter`` along it; the targets of one draw sit at
+    distinct seats) or ``uniform`` (uniformly on the table top, ``edge_margin`` from every
+    edge). A task's targets are at least ``min_separation`` apart. The paper scores "whether
+    each seat of the table is set up"; the offset range is calibrated on the baselines
+    (BUILD-notes.md, "World calibration").
     """
 
-    placement: str = "uniform"
+    placement: str = "seats"
     edge_margin: float = 0.1
-    edge_offset_range: list[float] = field(default_factory=lambda: [0.15, 0.30])
+    edge_offset_range: list[float] = field(default_factory=lambda: [0.20, 0.45])
     along_jitter: float = 0.05
     min_separation: float = 0.5
+
+
+@dataclass
+class BaselineParams:
+    """How the paper's baselines read "randomly sampling an obstacle-free position that is
+    close to the unloading position": close is a base centre within ``reach_radius`` (m) of the
+    target (calibrated on the baselines; 0.85 m is the UR5e's nominal reach)."""
+
+    reach_radius: float = 0.85
 
 
 @dataclass
@@ -84,7 +96,8 @@ class NoiseModel:
     """
 
     kind: str = "gaussian"
-    sigma_xy: float = 0.10
+    #: Calibrated on the baselines (BUILD-notes.md); 0.05 m is a well-localised base.
+    sigma_xy: float = 0.05
     sigma_theta: float = 0.10
 
 
@@ -175,6 +188,7 @@ class Scenario:
     )
     environment: EnvironmentParams = field(default_factory=EnvironmentParams)
     targets: TargetParams = field(default_factory=TargetParams)
+    baselines: BaselineParams = field(default_factory=BaselineParams)
     noise: NoiseModel = field(default_factory=NoiseModel)
     camera: CameraParams = field(default_factory=CameraParams)
     label_grid: LabelGridParams = field(default_factory=LabelGridParams)
@@ -217,8 +231,9 @@ class Scenario:
                f"targets.placement must be 'uniform' or 'seats', got {tg.placement!r}")
         _number("targets.edge_margin", tg.edge_margin, 0.0, 1.0)
         _range("targets.edge_offset_range", tg.edge_offset_range, 0.0, 2.0)
-        _number("targets.along_jitter", tg.along_jitter, 0.0, 1.0)
+        _number("targets.along_jitter", tg.along_jitter, 0.0, env.seat_pitch / 2)
         _number("targets.min_separation", tg.min_separation, 0.0, 5.0)
+        _number("baselines.reach_radius", self.baselines.reach_radius, 0.1, 5.0)
         noise = self.noise
         _check(noise.kind in ("gaussian", "none"),
                f"noise.kind must be 'gaussian' or 'none', got {noise.kind!r}")

@@ -149,6 +149,8 @@ class TrialWorld:
         #: Planner-side caches keyed by plain data (e.g. the ``near`` regions of targets);
         #: everything in it is a function of this world only.
         self.region_cache: dict = {}
+        #: :func:`cached_trial`'s memo: trial outcomes keyed by their arguments.
+        self.trial_cache: dict = {}
 
     def __repr__(self) -> str:
         return f"TrialWorld({self.environment!r}, {self.occupancy!r})"
@@ -264,6 +266,35 @@ def run_trial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
     return TrialOutcome(True, FailureReason.NONE, goal, landed, placed=placed,
                         nav_distance=distance, arm_waypoints=np.asarray(waypoints),
                         arm_times=np.asarray(traj.get_segment_times()), base_path=base_path)
+
+
+#: Bound of :attr:`TrialWorld.trial_cache` (entries; cleared when full).
+_MAX_CACHED_TRIALS = 8192
+
+
+def cached_trial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed, *,
+                 record_path: bool = False, start: np.ndarray | None = None,
+                 noise: bool = True) -> TrialOutcome:
+    """:func:`run_trial`, memoised on the world.
+
+    A trial is a function of its arguments alone (the seed is its only randomness), so methods
+    that send the robot to the same goal with the same seed -- the baselines share their goal
+    streams, GROP and its closed loop their first round, every planner the noise-free unloads
+    of the goals it costs -- share one outcome. Treat the outcome as read-only.
+    """
+    key = (np.asarray(target, dtype=float).tobytes(), np.asarray(goal, dtype=float).tobytes(),
+           None if start is None else np.asarray(start, dtype=float).tobytes(),
+           tuple(int(v) for v in seed) if isinstance(seed, tuple | list) else int(seed),
+           bool(record_path), bool(noise))
+    cache = world.trial_cache
+    hit = cache.get(key)
+    if hit is None:
+        hit = run_trial(world, target, goal, seed, record_path=record_path, start=start,
+                        noise=noise)
+        if len(cache) >= _MAX_CACHED_TRIALS:
+            cache.clear()
+        cache[key] = hit
+    return hit
 
 
 def _motion_seed(rng: np.random.Generator) -> int:
@@ -403,6 +434,11 @@ def _check_scenario_world(scenario_yaml: str) -> None:
     scenario = scenario_from_yaml(scenario_yaml)
     banquet = table_geometry(scenario)
     loading = table_geometry(scenario, scenario.loading_table)
+    if scenario.targets.placement == "seats" and \
+            scenario.targets.edge_offset_range[1] > banquet.size[1]:
+        raise ScenarioError(f"targets.edge_offset_range {scenario.targets.edge_offset_range} "
+                            f"reaches past the far edge of the table {scenario.banquet_table!r} "
+                            f"({banquet.size[1]:g} m wide)")
     try:
         world = TrialWorld(scenario, Environment(seed=0, chairs=(), table=banquet))
     except NavigationError as e:

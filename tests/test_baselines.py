@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from grop_drake.evaluation.methods import METHODS, Psi, get_method
-from grop_drake.planning.config import DEFAULT_REACH_RADIUS, HeatmapGoals, PlannerConfig
+from grop_drake.planning.config import HeatmapGoals, PlannerConfig
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
 from grop_drake.planning.grop import Grop
@@ -100,20 +100,22 @@ def test_dvh_and_satisficing_choose_arbitrarily_among_ties(setup):
 def test_baseline_goals_are_free_and_close_to_the_target(results, setup, method):
     _, world, geometry, _, _ = setup
     fallbacks = 0
+    reach = geometry.scenario.baselines.reach_radius
     for (name, side), goal in results[method].side_goals.items():
         t = geometry.target_position(name)
         assert goal is not None
         assert (goal[1] < 0) == (side == "south")
-        assert world.occupancy.is_free(goal[:2])
+        # The regions pre-screen with the un-inflated map; the exact footprint decides.
+        assert world.occupancy.is_free(goal[:2], inflated=False)
         assert world.base_free(goal)  # exact footprint
         assert goal[2] == pytest.approx(facing_heading(goal[:2], t))
         d = np.linalg.norm(goal[:2] - t[:2])
-        if d > DEFAULT_REACH_RADIUS:
+        if d > reach:
             # Fallback: no obstacle-free candidate is close, so the nearest free one is used.
             region = results[method].regions[(name, side)]
             dist = np.linalg.norm(region.xy - t[:2], axis=1)
             free = np.array([world.base_free(p) for p in region.poses])
-            assert not np.any(free & (dist <= DEFAULT_REACH_RADIUS))
+            assert not np.any(free & (dist <= reach))
             assert d == pytest.approx(dist[free].min())
             fallbacks += 1
     assert fallbacks < len(results[method].side_goals)

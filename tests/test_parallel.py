@@ -65,11 +65,11 @@ def test_map_grouped_on_a_spawn_pool_and_propagates_errors():
 
 
 def test_scenario_yaml_round_trip_and_errors():
-    scenario = LoadScenario(scenario_text="{noise: {sigma_xy: 0.05}}")
+    scenario = LoadScenario(scenario_text="{noise: {sigma_xy: 0.07}}")
     text = dump_scenario(scenario)
     again = cached_scenario(text)
     assert scenario_fingerprint(again) == scenario_fingerprint(scenario)
-    assert again.noise.sigma_xy == 0.05
+    assert again.noise.sigma_xy == 0.07
     with pytest.raises(ScenarioError):
         cached_scenario("{noise: {no_such_key: 1}}")
     with pytest.raises(ScenarioError):

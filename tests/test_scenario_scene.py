@@ -22,9 +22,9 @@ def test_default_scenario_loads_with_directives():
 
 
 def test_named_variant_and_text_override_layer():
-    s = LoadScenario(scenario_name="banquet_people", scenario_text="{noise: {sigma_xy: 0.05}}")
+    s = LoadScenario(scenario_name="banquet_people", scenario_text="{noise: {sigma_xy: 0.07}}")
     assert s.environment.people_probability == pytest.approx(0.4)
-    assert s.noise.sigma_xy == pytest.approx(0.05)
+    assert s.noise.sigma_xy == pytest.approx(0.07)
 
 
 def test_dump_round_trips():

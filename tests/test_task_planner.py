@@ -453,3 +453,14 @@ def test_bad_planner_arguments() -> None:
         TaskPlanner(horizon=-1)
     with pytest.raises(ValueError):
         TaskPlanner(max_plans=0)
+
+
+def test_first_plans_is_the_memoised_head_of_the_enumeration() -> None:
+    planner = TaskPlanner()
+    task = TaskDescription.for_targets(("t1", "t2"))
+    head = planner.first_plans(task, 3)
+    assert head == tuple(list(planner.iter_plans(task))[:3])
+    assert planner.first_plans(task, 3) is head  # memoised
+    assert len(planner.first_plans(task, 1000)) == len(planner.plan(task))
+    other = TaskDescription.for_targets(("t1", "t3"))
+    assert planner.first_plans(other, 3) != head  # keyed by the task's facts

@@ -9,7 +9,7 @@ from grop_drake.image_geometry import geometry_from_scenario
 from grop_drake.navigation import NavigationError
 from grop_drake.scenario import LoadScenario
 from grop_drake.scene import make_environment, sample_targets
-from grop_drake.trial import FailureReason, TrialWorld, facing_heading, run_trial
+from grop_drake.trial import FailureReason, TrialWorld, cached_trial, facing_heading, run_trial
 from grop_drake.world import table_geometry
 
 
@@ -25,6 +25,24 @@ def world(scenario):
 
 def _goal(xy, target):
     return np.array([xy[0], xy[1], facing_heading(xy, target)])
+
+
+def test_cached_trial_is_run_trial_memoised_per_world_and_arguments(scenario, world):
+    target = np.array([0.3, -0.2, 0.75])
+    goal = _goal([0.3, -0.95], target)
+    world.trial_cache.clear()
+    a = cached_trial(world, target, goal, (4, 5))
+    assert cached_trial(world, target, goal, (4, 5)) is a  # memoised
+    fresh = run_trial(world, target, goal, (4, 5))
+    assert (a.success, a.reason) == (fresh.success, fresh.reason)
+    assert np.array_equal(a.landed, fresh.landed)
+    # Every argument is part of the key: another seed, start or noise is another trial.
+    assert cached_trial(world, target, goal, (4, 6)) is not a
+    assert not np.array_equal(cached_trial(world, target, goal, (4, 6)).landed, a.landed)
+    exact = cached_trial(world, target, goal, (4, 5), noise=False)
+    assert np.array_equal(exact.landed, goal) and exact is not a
+    assert cached_trial(world, target, goal, (4, 5), start=goal) is not a
+    assert len(world.trial_cache) == 4
 
 
 def test_trial_is_a_pure_function_of_its_inputs(scenario, world):

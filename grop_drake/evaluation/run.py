@@ -36,7 +36,7 @@ from grop_drake.planning.execution import ExecutionResult, execute_plan
 from grop_drake.planning.grop import Grop, GropResult
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.planning.replanning import ClosedLoopGrop, ClosedLoopResult
-from grop_drake.task_planning import TaskDescription
+from grop_drake.task_planning import TaskDescription, TaskPlanner
 
 __all__ = ["ExecutorSettings", "RunSpec", "TaskUnit", "difficulty_key", "make_planner",
            "pending_units", "plan_and_execute", "run_key", "run_task", "run_task_unit",
@@ -82,14 +82,16 @@ class ExecutorSettings:
 
 
 def make_planner(method: Method, evaluator: FeasibilityEvaluator, velocity: float, seed: int,
-                 R: float = PAPER_R) -> Grop:
-    """The open-loop planner of ``method`` for one task."""
-    return Grop(evaluator, CostModel(velocity=float(velocity)), method.planner_config(R), seed)
+                 R: float = PAPER_R, task_planner: TaskPlanner | None = None) -> Grop:
+    """The open-loop planner of ``method`` for one task (``task_planner``: share one, and its
+    memo of the task's plans, between the methods of a task)."""
+    return Grop(evaluator, CostModel(velocity=float(velocity)), method.planner_config(R), seed,
+                task_planner=task_planner)
 
 
 def plan_and_execute(method: Method, task: TaskSpec, velocity: float, context: Context, *,
                      R: float = PAPER_R, evaluator: FeasibilityEvaluator | None = None,
-                     record_paths: bool = False
+                     record_paths: bool = False, task_planner: TaskPlanner | None = None
                      ) -> tuple[GropResult | ClosedLoopResult, ExecutionResult, float]:
     """Plans ``task`` with ``method`` and executes p* in the true world.
 
@@ -102,6 +104,7 @@ def plan_and_execute(method: Method, task: TaskSpec, velocity: float, context: C
         evaluator: Psi to plan with (default: the method's own: the context's FCN, or the
             uniform one); oracle methods must be given theirs.
         record_paths: Record driven paths (figures).
+        task_planner: Plnr^t to share (see :func:`make_planner`).
 
     Returns:
         ``(result, execution, planning_seconds)``; for closed-loop methods ``result`` is the
@@ -117,12 +120,13 @@ def plan_and_execute(method: Method, task: TaskSpec, velocity: float, context: C
     description = TaskDescription.for_targets(task.names)
     start = time.perf_counter()
     if method.closed_loop:
-        loop = ClosedLoopGrop(lambda seed, ev: make_planner(method, ev, velocity, seed, R),
+        loop = ClosedLoopGrop(lambda seed, ev: make_planner(method, ev, velocity, seed, R,
+                                                            task_planner),
                               task.plan_seed, name=method.name)
         closed = loop.run(context.world, evaluator, description, geometry.targets,
                           task.exec_seed, velocity=velocity, record_paths=record_paths)
         return closed, closed.execution(), time.perf_counter() - start
-    planner = make_planner(method, evaluator, velocity, task.plan_seed, R)
+    planner = make_planner(method, evaluator, velocity, task.plan_seed, R, task_planner)
     result = planner.plan(description, geometry)
     seconds = time.perf_counter() - start
     execution = execute_plan(context.world, result, task.exec_seed, record_paths=record_paths)
@@ -131,7 +135,8 @@ def plan_and_execute(method: Method, task: TaskSpec, velocity: float, context: C
 
 def run_task(method: Method, task: TaskSpec, velocity: float, context: Context, *,
              R: float = PAPER_R, evaluator: FeasibilityEvaluator | None = None,
-             gt: Mapping | None = None) -> RunRecord:
+             gt: Mapping | None = None, task_planner: TaskPlanner | None = None
+             ) -> RunRecord:
     """Plans and executes one task; returns its :class:`RunRecord`.
 
     Args:
@@ -143,9 +148,10 @@ def run_task(method: Method, task: TaskSpec, velocity: float, context: Context, 
         evaluator: Psi to plan with (see :func:`plan_and_execute`).
         gt: Target -> ground-truth :class:`~grop_drake.feasibility.Heatmap`; fills the
             ``gt_*`` fields (:func:`~.truth.ground_truth_scores`).
+        task_planner: Plnr^t to share (see :func:`make_planner`).
     """
     result, execution, seconds = plan_and_execute(method, task, velocity, context, R=R,
-                                                  evaluator=evaluator)
+                                                  evaluator=evaluator, task_planner=task_planner)
     if isinstance(result, ClosedLoopResult):
         first = result.rounds[0].result
         seats = result.seats
@@ -232,13 +238,16 @@ def difficulty_key(task_index: int) -> str:
 def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
     """Worker entry point: ``[(record key, record JSON), ...]`` for one unit.
 
-    The FCN heatmaps (and ground-truth heatmaps) of the task's targets are computed once and
-    shared by every method.
+    Shared by every method of the task: the FCN heatmaps (and ground-truth heatmaps) of its
+    targets, its task plans (one :class:`~grop_drake.task_planning.TaskPlanner`), and, through
+    the world's memo (:func:`grop_drake.trial.cached_trial`), every trial two methods both run
+    (the same goal with the same seed) -- so sharing changes no record.
     """
     context = Context.get(unit.scenario_yaml, unit.task.environment_json, unit.checkpoint)
     out: list[tuple[str, dict]] = []
     fcn = context.fcn_evaluator() if unit.checkpoint is not None else None
     uniform = context.uniform_evaluator()
+    task_planner = TaskPlanner()
     gt = oracle = None
     if unit.gt_trials > 0:
         labels = ground_truth_heatmaps(unit.task, context, unit.gt_trials)
@@ -260,7 +269,7 @@ def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
         else:
             evaluator = uniform
         record = run_task(method, unit.task, run.velocity, context, R=run.R,
-                          evaluator=evaluator, gt=gt)
+                          evaluator=evaluator, gt=gt, task_planner=task_planner)
         out.append((run_key(unit.task.index, run.key), record.to_json()))
     return out
 

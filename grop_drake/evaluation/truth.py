@@ -19,7 +19,7 @@ from grop_drake.evaluation.tasks import DIFFICULTY_TAG, TaskSpec
 from grop_drake.feasibility import Heatmap, fea_t_expected, selection_probabilities
 from grop_drake.ground_truth import TrialHeatmap, compute_heatmap
 from grop_drake.image_geometry import geometry_from_scenario
-from grop_drake.planning.config import DEFAULT_REACH_RADIUS, HeatmapGoals
+from grop_drake.planning.config import HeatmapGoals
 from grop_drake.planning.evaluators import FeasibilityEvaluator
 from grop_drake.planning.execution import ExecutionResult
 from grop_drake.planning.locations import LocationGeometry
@@ -66,8 +66,8 @@ def task_difficulty(task: TaskSpec, context: Context, trials: int,
     the targets (smaller = harder). Also records, per target and side, the ground-truth Fea^t
     and the FCN's (when an evaluator is given), and the goal-quality diagnostics: the expected
     ground-truth success of one goal chosen by the FCN-driven selectors of the registry, by
-    uniform sampling within the baselines' reach radius, and by the baselines' rule (those
-    cells whose exact footprint is collision-free).
+    uniform sampling within the baselines' reach radius (``scenario.baselines``), and by the
+    baselines' rule (those cells whose exact footprint is collision-free).
     """
     _, grid = geometry_from_scenario(context.scenario)
     labels = labels if labels is not None else ground_truth_heatmaps(task, context, trials)
@@ -76,6 +76,7 @@ def task_difficulty(task: TaskSpec, context: Context, trials: int,
     geometry = LocationGeometry(context.world, task.target_map())
     split = context.environment.table.center[1]
     selectors = _selector_methods()
+    reach = context.scenario.baselines.reach_radius
     target_area, side_area, gt_fea, fcn_fea, quality = {}, {}, {}, {}, {}
     total = 0.0
     for name, heat in labels.items():
@@ -94,7 +95,7 @@ def task_difficulty(task: TaskSpec, context: Context, trials: int,
             gt_fea.setdefault(name, {})[side] = rounded(g)
             gv = gt[name].fea_m(region.xy) if len(region) else np.zeros(0)
             close = (np.linalg.norm(region.xy - region.target[:2], axis=1)
-                     <= DEFAULT_REACH_RADIUS) if len(region) else np.zeros(0, dtype=bool)
+                     <= reach) if len(region) else np.zeros(0, dtype=bool)
             free = close.copy()
             for i in np.flatnonzero(close):
                 free[i] = geometry.pose_free(region.poses[i])

@@ -20,8 +20,9 @@ __all__ = ["DEFAULT_REACH_RADIUS", "FEASIBILITY_COMBINATIONS", "OBJECTIVES", "PA
 
 #: The paper's success bonus R (Sec. V: "Reward R has a value of 40").
 PAPER_R = 40.0
-#: Baselines' notion of "close to the unloading position": base centre within the arm's
-#: reach of the target (:data:`grop_drake.robot.MAX_REACH`).
+#: The arm's measured maximum reach (:data:`grop_drake.robot.MAX_REACH`): the largest
+#: "close to the unloading position" that can matter (the scenarios set the baselines' own,
+#: ``baselines.reach_radius``).
 DEFAULT_REACH_RADIUS = MAX_REACH
 
 FEASIBILITY_COMBINATIONS = ("sum", "product")
@@ -58,12 +59,16 @@ class HeatmapGoals:
 @dataclass(frozen=True)
 class RandomCloseGoals:
     """The baselines' goals: a uniformly random pose of the location within ``reach_radius``
-    of the target whose exact base footprint is collision-free."""
+    of the target whose exact base footprint is collision-free.
 
-    reach_radius: float = DEFAULT_REACH_RADIUS
+    ``reach_radius=None`` (the presets) reads the scenario's ``baselines.reach_radius``, the
+    world's calibrated notion of "close to the unloading position"."""
+
+    reach_radius: float | None = None
 
     def __post_init__(self) -> None:
-        if not (math.isfinite(self.reach_radius) and self.reach_radius > 0):
+        if self.reach_radius is not None and not (math.isfinite(self.reach_radius)
+                                                  and self.reach_radius > 0):
             raise ValueError(f"RandomCloseGoals.reach_radius must be > 0, got "
                              f"{self.reach_radius}")
 
@@ -127,7 +132,7 @@ class PlannerConfig:
         goals = ({"heatmap": {"power": "inf" if math.isinf(self.goals.power) else self.goals.power,
                               "smooth_sigma": self.goals.smooth_sigma}}
                  if isinstance(self.goals, HeatmapGoals)
-                 else {"random_close": {"reach_radius": self.goals.reach_radius}})
+                 else {"random_close": {"reach_radius": self.goals.reach_radius or "scenario"}})
         return {"name": self.name, "R": self.R, "objective": self.objective, "goals": goals,
                 "tie_break": self.tie_break, "n_samples": self.n_samples,
                 "feasibility_combination": self.feasibility_combination,

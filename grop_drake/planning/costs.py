@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from grop_drake.planning.evaluators import target_key
-from grop_drake.trial import TrialOutcome, TrialWorld, run_trial
+from grop_drake.trial import TrialOutcome, TrialWorld, cached_trial
 
 __all__ = ["MANIPULATION_COST_MODES", "CostModel", "NominalUnloads", "pose_key"]
 
@@ -119,6 +119,6 @@ class NominalUnloads:
         if hit is None:
             goal = np.asarray(goal, dtype=float)
             # start=goal: only the unload matters here, not whether x^init reaches the goal.
-            hit = run_trial(self.source, target, goal, key, start=goal, noise=False)
+            hit = cached_trial(self.source, target, goal, key, start=goal, noise=False)
             self._cache[key] = hit
         return hit

@@ -31,7 +31,7 @@ import numpy as np
 from grop_drake.navigation import NavigationError
 from grop_drake.planning.grop import GropResult, PairScore, ScoredPlan, TaskMotionPlan
 from grop_drake.task_planning import ActionPair, Load
-from grop_drake.trial import FailureReason, TrialWorld, run_trial
+from grop_drake.trial import FailureReason, TrialWorld, cached_trial
 
 __all__ = ["ExecutedAction", "ExecutionResult", "execute_load", "execute_plan", "execute_unload"]
 
@@ -259,7 +259,8 @@ def execute_unload(world: TrialWorld, ps: PairScore, pose: np.ndarray, seed: tup
                               success=False, reason="no_goal", nav_distance=0.0,
                               arm_duration=0.0), pose
     try:
-        out = run_trial(world, ps.target, ps.goal, seed, start=start, record_path=record_paths)
+        out = cached_trial(world, ps.target, ps.goal, seed, start=start,
+                           record_path=record_paths)
     except NavigationError:
         return ExecutedAction(**common, landed=start.copy(), end_pose=start.copy(),
                               success=False, reason="navigation_blocked", nav_distance=0.0,

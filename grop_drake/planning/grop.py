@@ -31,7 +31,10 @@ Design decisions (also in BUILD-notes.md):
   goal samples, six nominal unload motions and a few distance fields.
 * Lines 14-17 (motion plans) do not change U (the navigation cost is the geodesic length the
   path planner realises), so base paths and arm trajectories are planned for p* only;
-  :func:`plan_motions` computes them for any other scored plan on demand.
+  :func:`plan_motions` computes them for any other scored plan on demand. The arm motions
+  are the nominal unloads the costs already planned; the base paths are planned on first
+  use of :attr:`TaskMotionPlan.base_paths` (an evaluation that only executes p* never
+  needs them: each drive is planned again from where the robot really is).
 * Everything random comes from ``seed`` and ids: Fea^t's samples and the goal of
   ``near(t, side)`` use ``SeedSequence((seed, tag, *target_key(t), crc32(side)))``.
 * Baselines are this class with another :class:`~grop_drake.planning.config.PlannerConfig`
@@ -46,7 +49,7 @@ Design decisions (also in BUILD-notes.md):
 
 from __future__ import annotations
 
-import itertools
+import functools
 import math
 import time
 import zlib
@@ -57,7 +60,7 @@ from types import MappingProxyType
 import numpy as np
 
 from grop_drake.feasibility import Heatmap, fea_t, smp
-from grop_drake.navigation import Path2D
+from grop_drake.navigation import Navigator, Path2D
 from grop_drake.planning.config import (
     FEASIBILITY_COMBINATIONS,
     OBJECTIVES,
@@ -271,15 +274,33 @@ class TaskMotionPlan:
 
     Attributes:
         scored: The scored task plan (goals, costs, feasibilities).
-        base_paths: Per pair, the base path from the previous goal to this goal (None for
-            ``stay`` or an unreachable goal).
         arm_motions: Per pair, the nominal (noise-free) unload at the goal, whose
             ``arm_waypoints`` / ``arm_times`` are the arm trajectory (None for loads).
+        navigator: Plans :attr:`base_paths`.
+        x_init: Where the first pair drives from.
     """
 
     scored: ScoredPlan
-    base_paths: tuple[Path2D | None, ...]
     arm_motions: tuple[TrialOutcome | None, ...]
+    navigator: Navigator
+    x_init: np.ndarray
+
+    @functools.cached_property
+    def base_paths(self) -> tuple[Path2D | None, ...]:
+        """Per pair, the base path from the previous goal to this goal (None for ``stay`` or
+        an unreachable goal). Planned on first use: executing a plan needs only the goals
+        (each drive is planned again from where the robot really is), so batch evaluations
+        never pay for the paths of plans nobody draws."""
+        x_prev, paths = self.x_init, []
+        for ps in self.scored.pairs:
+            goal = ps.goal
+            if goal is None or ps.pair.navigate.is_stay:
+                paths.append(None)
+            else:
+                paths.append(self.navigator.plan(x_prev, goal))
+            if goal is not None:
+                x_prev = goal
+        return tuple(paths)
 
     @property
     def task_plan(self) -> TaskPlan:
@@ -310,7 +331,8 @@ class GropResult:
         side_goals: (target, side) -> x' (None: empty region).
         timings: Seconds per phase: ``task_planning``, ``feasibility`` (one-off heatmap
             work: render + network, or trials), ``evaluation`` (Fea^t, goals, costs),
-            ``scoring``, ``motion`` (p*'s motion plan), ``total``, ``total_excl_feasibility``.
+            ``scoring``, ``motion`` (p*'s arm motions; base paths are lazy), ``total``,
+            ``total_excl_feasibility``.
     """
 
     method: str
@@ -399,7 +421,7 @@ class Grop:
             TaskDescriptionError: the task has more satisficing plans than the bound.
         """
         limit = self.config.max_plans
-        plans = list(itertools.islice(self.task_planner.iter_plans(task), limit + 1))
+        plans = list(self.task_planner.first_plans(task, limit + 1))
         if len(plans) > limit:
             raise TaskDescriptionError(
                 f"the task has more than {limit} satisficing plans ({len(task.objects)} "
@@ -478,7 +500,8 @@ class Grop:
 
 def plan_motions(geometry: LocationGeometry, scored: ScoredPlan,
                nominal: NominalUnloads | None = None) -> TaskMotionPlan:
-    """Algorithm 1, lines 14-17: base paths between consecutive goals, arm motion per unload.
+    """Algorithm 1, lines 14-17: arm motion per unload, base paths between consecutive goals
+    (planned when :attr:`TaskMotionPlan.base_paths` is first read).
 
     Args:
         geometry: The location binding (its navigator plans the base paths).
@@ -486,22 +509,9 @@ def plan_motions(geometry: LocationGeometry, scored: ScoredPlan,
         nominal: The noise-free unload planner (default: a new one for the world).
     """
     nominal = nominal if nominal is not None else NominalUnloads(geometry.world)
-    x_prev = geometry.x_init
-    paths: list[Path2D | None] = []
-    arms: list[TrialOutcome | None] = []
-    for ps in scored.pairs:
-        goal = ps.goal
-        if goal is None or ps.pair.navigate.is_stay:
-            paths.append(None)
-        else:
-            paths.append(geometry.navigator.plan(x_prev, goal))
-        if ps.is_unload and goal is not None:
-            arms.append(nominal(ps.target, goal))
-        else:
-            arms.append(None)
-        if goal is not None:
-            x_prev = goal
-    return TaskMotionPlan(scored, tuple(paths), tuple(arms))
+    arms = tuple(nominal(ps.target, ps.goal) if ps.is_unload and ps.goal is not None else None
+                 for ps in scored.pairs)
+    return TaskMotionPlan(scored, arms, geometry.navigator, np.array(geometry.x_init))
 
 
 class _Session:
@@ -578,7 +588,9 @@ class _Session:
                      smooth_sigma=goals.smooth_sigma)[0]
             goal = np.array([xy[0], xy[1], facing_heading(xy, target)])
         else:
-            goal = _random_close_goal(geometry, location, goals.reach_radius, rng)
+            radius = (goals.reach_radius if goals.reach_radius is not None
+                      else geometry.scenario.baselines.reach_radius)
+            goal = _random_close_goal(geometry, location, radius, rng)
         self.goals[key] = goal
         self.goal_fea[key] = float(h.fea_m(goal[:2]))
         nominal = self._nominal(target, goal) if self._nominal is not None else None
@@ -589,8 +601,9 @@ def _random_close_goal(geometry: LocationGeometry, location: Location, reach_rad
                        rng: np.random.Generator) -> np.ndarray:
     """The baselines' goal: a random obstacle-free pose of ``near(t, side)`` close to ``t``.
 
-    "Close": base centre within ``reach_radius`` of the target; "obstacle-free": free in the
-    inflated map (the region) *and* the exact base footprint (arm in carry) collision-free.
+    "Close": base centre within ``reach_radius`` of the target; "obstacle-free": a cell of the
+    region (free in the un-inflated map) whose exact base footprint (arm in carry) is
+    collision-free.
     Candidates within the radius are tried in a seeded random order; if none passes, the
     remaining candidates are tried nearest first; if still none, the nearest candidate.
     """

@@ -56,6 +56,7 @@ Symbols meet geometry in exactly one place: :data:`GEOMETRY_FUNCTIONS`.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 from collections.abc import Iterable, Iterator
@@ -83,6 +84,8 @@ __all__ = ["TaskPlanner"]
 _LOGGER: Final = logging.getLogger(__name__)
 _PROGRAM_DIR: Final[Path] = Path(__file__).resolve().parent
 _PROGRAM_FILES: Final[tuple[str, ...]] = ("domain.lp", "pruning.lp")
+#: Bound of :meth:`TaskPlanner.first_plans`' memo (tasks; cleared when full).
+_MAX_MEMOISED_TASKS: Final = 256
 
 
 # --------------------------------------------------------------------------
@@ -130,6 +133,7 @@ class TaskPlanner:
         self.max_plans = max_plans
         self.canonical_visit_order = canonical_visit_order
         self.greedy_loading = greedy_loading
+        self._first: dict[tuple[str, int], tuple[TaskPlan, ...]] = {}
 
     @staticmethod
     def minimal_horizon(task: TaskDescription) -> int:
@@ -220,6 +224,21 @@ class TaskPlanner:
             raise UnsatisfiableTaskError(
                 f"unsatisfiable: no task plan within horizon {horizon}{hint}"
             )
+
+    def first_plans(self, task: TaskDescription, count: int) -> tuple[TaskPlan, ...]:
+        """The first ``count`` plans of :meth:`iter_plans`, memoised per task (the facts).
+
+        Every method of a study plans the same task; the enumeration is deterministic, so it
+        runs once per planner instance and task.
+        """
+        key = (self.facts(task), int(count))
+        hit = self._first.get(key)
+        if hit is None:
+            hit = tuple(itertools.islice(self.iter_plans(task), int(count)))
+            if len(self._first) >= _MAX_MEMOISED_TASKS:
+                self._first.clear()
+            self._first[key] = hit
+        return hit
 
     def plan(self, task: TaskDescription) -> list[TaskPlan]:
         """Returns all satisficing plans, deduplicated and sorted by :meth:`TaskPlan.sort_key`.

@@ -1,10 +1,26 @@
 # Named GROP scenarios. Each entry is a grop_drake.scenario.Scenario; unspecified fields keep
 # their defaults. Select one with --scenario_name, override with --scenario_text.
 
+# The default world: the banquet hall, with the defaults calibrated on the paper's baselines
+# (place-setting targets 0.20-0.45 m in from the edge, 3-10 chairs, sigma_xy = 0.05 m, the
+# baselines' "close" = 0.85 m; BUILD-notes.md, "World calibration").
 banquet:
   directives:
   - add_directives:
       file: package://grop_drake/banquet_hall.dmd.yaml
+
+# The world before the calibration (issues 2-6): uniform targets on the table top, landing
+# noise 0.10 m, the baselines' "close" = the measured maximum reach 1.05 m.
+banquet_original:
+  directives:
+  - add_directives:
+      file: package://grop_drake/banquet_hall.dmd.yaml
+  targets:
+    placement: uniform
+  noise:
+    sigma_xy: 0.10
+  baselines:
+    reach_radius: 1.05
 
 # Same world with people seated on some chairs (the paper's dynamic obstacles).
 banquet_people:
