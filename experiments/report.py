@@ -25,6 +25,7 @@ from grop_drake.evaluation.paper import PAPER_FIG5, PAPER_FIG5_DECISION, PAPER_F
 from grop_drake.evaluation.store import StudyError, read_run_info, write_text
 
 from .markdown import fmt, markdown_table
+from .report_claims import claims_section
 
 ORDER = ("fig3", "table1", "fig4", "loading_demo", "tradeoff")
 TITLES = {"fig3": "Fig. 3: GROP vs. baselines by difficulty",
@@ -243,6 +244,24 @@ def _max_r(ts: dict) -> str:
     return f" At v = {v} m/s the largest R gives {g:.3f} vs. DVH's {d:.3f}."
 
 
+def _reach(d: dict) -> str:
+    w = d.get("world")
+    return f"{w['reach_radius']:g} m" if w else "the reach radius"
+
+
+def _world_text(d: dict) -> str:
+    """One sentence on the world the run used (from its ``results.json``)."""
+    w = d.get("world")
+    if not w:
+        return ""
+    where = ("place settings {:g}-{:g} m in from a long edge".format(*w["edge_offset_range"])
+             if w["placement"] == "seats" else "uniform on the 4.8 x 0.9 m table top")
+    return (f"World: targets at {where}, {w['chairs'][0]}-{w['chairs'][1]} chairs, landing "
+            f"noise sigma_xy = {w['sigma_xy']:g} m, the baselines' reach {w['reach_radius']:g} m "
+            f"(calibrated on PETLON and DVH, BUILD-notes.md). The arm reaches a target only "
+            f"from a band of base positions about 0.6-1.0 m away, and chairs fill that band.")
+
+
 def _resolved(ci) -> str:
     if ci is None:
         return "unresolved"
@@ -272,17 +291,13 @@ def discussion(runs: dict[str, dict]) -> list[str]:
                     for m in order if m != "grop" and m in f3.get("paired_vs_grop", {})) +
                 ". The paper reports GROP first in every group; where our order differs, the "
                 "items below say why.")
-            out.append(
-                f"- **Absolute level.** Our completion rates (GROP {a:.3f} over all tasks) are "
-                f"{level} the paper's 0.6-0.9. Targets are uniform on the 4.8 x 0.9 m table top "
-                f"(the dataset's distribution, not hand-picked place settings), the arm reaches "
-                f"a target only from a band of base positions 0.58-1.01 m away, chairs fill "
-                f"that band, and the landing error (sigma = 0.10 m per axis) is large against "
-                f"it: picking each target's better side and sampling the goal from the *true* "
-                f"heatmap as Eq. 4 does would complete "
-                f"{diag.get('gt_best_side_fea_mean', float('nan')):.3f} of the seats on "
-                f"average; {diag.get('area_m2', {}).get('zero_area_tasks', 0)} of "
-                f"{f3['tasks']['count']} tasks have no feasible cell at all.")
+            out.append(f"- **Absolute level.** Our completion rates (GROP {a:.3f} over all "
+                       f"tasks) are {level} the paper's 0.6-0.9. " + _world_text(f3) +
+                       f" Picking each target's better side and sampling the goal from the "
+                       f"*true* heatmap as Eq. 4 does would complete "
+                       f"{diag.get('gt_best_side_fea_mean', float('nan')):.3f} of the seats on "
+                       f"average; {diag.get('area_m2', {}).get('zero_area_tasks', 0)} of "
+                       f"{f3['tasks']['count']} tasks have no feasible cell at all.")
         if "fcn_planning" in bm and "grop" in bm:
             g, fp = bm["grop"]["all"], bm["fcn_planning"]["all"]
             o = bm.get("grop_oracle", {}).get("all")
@@ -292,7 +307,7 @@ def discussion(runs: dict[str, dict]) -> list[str]:
                     f"obstacle-free label cells (exact base footprint; probability "
                     f"proportional to h, Algorithm 1 line 11), FCN-Planning (like every "
                     f"baseline) draws a uniformly random one of the obstacle-free cells within "
-                    f"1.05 m of the target (the measured maximum reach). Completion: GROP "
+                    f"{_reach(f3)} of the target (the baselines' reach radius). Completion: GROP "
                     f"{g['completion_rate']:.3f}, FCN-Planning "
                     f"{fp['completion_rate']:.3f} (paired difference "
                     f"{fmt(d.get('completion_rate', {}).get('mean'), 3)}, "
@@ -305,7 +320,7 @@ def discussion(runs: dict[str, dict]) -> list[str]:
                 text += (f" Per side (the {q['sides']} sides with any feasible cell), one goal "
                          f"drawn by Smp from the FCN heatmap succeeds with probability "
                          f"{fmt(q['fcn_smp_gt'], 3)}, one drawn uniformly from the cells "
-                         f"within 1.05 m with {fmt(q['close_uniform_gt'], 3)}, and one drawn "
+                         f"within {_reach(f3)} with {fmt(q['close_uniform_gt'], 3)}, and one drawn "
                          f"by the baselines' rule (those cells with a collision-free footprint) "
                          f"with {fmt(q['close_free_uniform_gt'], 3)}; the FCN leaves "
                          f"{fmt(q['fcn_infeasible_mass'], 3)} of its probability mass on cells "
@@ -403,12 +418,15 @@ def discussion(runs: dict[str, dict]) -> list[str]:
                    f"never trained on this scene (a small table, walls, a box: out of "
                    f"distribution), decides T1 {fcn.get('T1')} and T2 {fcn.get('T2')}. The "
                    f"published arithmetic is reproduced by `score_plan` (`--paper_values`).")
-    out.append("- **Simulator, noise and sampling.** Landing noise is Gaussian (sigma_xy = "
-               "0.10 m, sigma_theta = 0.10 rad, BUILD-notes.md), navigation a grid planner "
-               "without dynamics (the paper: Gazebo and move_base), so our failures are "
-               "landing collisions and unreachable placements only. All comparisons are "
-               "paired (same tasks, same landing noise per pair index), and the intervals "
-               "above say which differences the number of tasks resolves.")
+    w = next((r["world"] for r in runs.values() if "world" in r), None)
+    noise = (f"sigma_xy = {w['sigma_xy']:g} m, sigma_theta = {w['sigma_theta']:g} rad"
+             if w else "see BUILD-notes.md")
+    out.append(f"- **Simulator, noise and sampling.** Landing noise is Gaussian ({noise}, "
+               "BUILD-notes.md), navigation a grid planner without dynamics (the paper: Gazebo "
+               "and move_base), so our failures are landing collisions and unreachable "
+               "placements only. All comparisons are paired (same tasks, same landing noise "
+               "per pair index), and the intervals above say which differences the number of "
+               "tasks resolves.")
     return out
 
 
@@ -437,6 +455,9 @@ def _run(args) -> int:
              ""]
     sections = {"fig3": fig3_section, "table1": table1_section, "fig4": fig4_section,
                 "loading_demo": loading_section, "tradeoff": tradeoff_section}
+    claims = claims_section(runs)
+    if claims:
+        lines += ["## The paper's claims, answered", "", *claims, ""]
     for key in ORDER:
         d = runs.get(key)
         if d is None:

@@ -57,7 +57,7 @@ from grop_drake.scenario import (
 )
 
 __all__ = ["Study", "StudyPlan", "StudyRun", "StudySetup", "add_study_arguments", "run_study",
-           "study_main"]
+           "study_main", "world_summary"]
 
 
 def add_study_arguments(parser: argparse.ArgumentParser, *, seed: int = 0,
@@ -188,6 +188,19 @@ def run_study(setup: StudySetup, plan: StudyPlan) -> StudyRun:
     return StudyRun(setup, plan, store, disjoint, wall, len(units))
 
 
+def world_summary(scenario: Scenario) -> dict[str, Any]:
+    """The world parameters a reader of the results needs (the scenario's fingerprint and the
+    calibrated fields: target placement, chairs, landing noise, the baselines' reach)."""
+    t, e = scenario.targets, scenario.environment
+    return {"fingerprint": scenario_fingerprint(scenario), "placement": t.placement,
+            "edge_offset_range": list(t.edge_offset_range), "edge_margin": t.edge_margin,
+            "chairs": [e.min_chairs, e.max_chairs], "edge_gap_range": list(e.edge_gap_range),
+            "people_probability": e.people_probability, "sigma_xy": scenario.noise.sigma_xy,
+            "sigma_theta": scenario.noise.sigma_theta,
+            "reach_radius": scenario.baselines.reach_radius,
+            "velocity": scenario.navigation.velocity}
+
+
 class Study:
     """A study's own parts; subclasses override what they need (see the module docstring).
 
@@ -243,6 +256,7 @@ def study_main(study: Study, argv: Sequence[str] | None = None) -> int:
         run = run_study(setup, plan)
         results = study.results(run, args)
         results["disjointness"] = run.disjointness
+        results["world"] = world_summary(setup.scenario)
         out = setup.out
         write_json(out / "results.json", results)
         study.plot(results, out / study.figure)
