@@ -104,6 +104,13 @@ def _seat_slots(table: TableGeometry, pitch: float, end_chairs: bool):
     return slots
 
 
+def seat_slot_count(scenario: Scenario) -> int:
+    """How many chairs the scenario's banquet table seats (its seat slots): the most chairs an
+    environment can have (:func:`make_environment` draws at most this many)."""
+    params = scenario.environment
+    return len(_seat_slots(table_geometry(scenario), params.seat_pitch, params.end_chairs))
+
+
 def make_environment(scenario: Scenario, seed: int) -> Environment:
     """Draws a chair configuration around the scenario's banquet table.
 

@@ -13,6 +13,8 @@ Modules, by concern (each importable on its own):
 * :mod:`~.stats`: summaries, Fig. 3's ellipses, paired intervals (scipy);
 * :mod:`~.aggregate`: the studies' aggregates (Fig. 3, Table I, trade-off);
 * :mod:`~.study`: one runner for every study (:class:`Study`, :func:`study_main`);
+* :mod:`~.sensitivity`: GROP vs. the baselines across world settings, one scenario parameter at
+  a time (axes, settings, per-setting tasks and Psi, paired differences);
 * :mod:`~.paper`: the paper's published numbers.
 """
 

@@ -11,7 +11,7 @@ rest, in this order, for all of them:
    evaluation/training disjointness -- *before* the output folder is claimed, so a mistake
    leaves nothing behind and the corrected command is not refused as "another run";
 3. open the :class:`~.store.ResultStore` (``--resume`` / ``--overwrite`` / a new folder) and
-   compute the missing records through the executor;
+   compute the missing records through the executor (:meth:`Study.run`);
 4. aggregate, write ``results.json`` (strict JSON), the figure, ``results.md`` and
    ``run_info.json``, and print a summary.
 """
@@ -212,6 +212,11 @@ class Study:
         """The tasks and runs (raise UserError / TaskError for bad flags)."""
         raise NotImplementedError
 
+    def run(self, setup: StudySetup, plan: StudyPlan) -> StudyRun:
+        """Claims the output folder and computes the missing records (default:
+        :func:`run_study`; a study whose settings differ per task overrides it)."""
+        return run_study(setup, plan)
+
     def results(self, run: StudyRun, args: argparse.Namespace) -> dict[str, Any]:
         """The aggregate written to ``results.json``."""
         raise NotImplementedError
@@ -240,7 +245,7 @@ def study_main(study: Study, argv: Sequence[str] | None = None) -> int:
         start = time.perf_counter()
         setup = StudySetup.from_args(args, study.module, argv)
         plan = study.plan(setup, args)
-        run = run_study(setup, plan)
+        run = study.run(setup, plan)
         results = study.results(run, args)
         results["disjointness"] = run.disjointness
         out = setup.out
