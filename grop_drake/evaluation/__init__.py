@@ -13,7 +13,11 @@ Modules, by concern (each importable on its own):
 * :mod:`~.stats`: summaries, Fig. 3's ellipses, paired intervals (scipy);
 * :mod:`~.aggregate`: the studies' aggregates (Fig. 3, Table I, trade-off);
 * :mod:`~.study`: one runner for every study (:class:`Study`, :func:`study_main`);
-* :mod:`~.paper`: the paper's published numbers.
+* :mod:`~.paper`: the paper's published numbers;
+* :mod:`~.calibration`, :mod:`~.calibration_truth`, :mod:`~.calibration_run`: the world
+  calibration on the baselines (candidate worlds, score, branch and bound; oracle Psi and the
+  work unit; the resumable procedure);
+* :mod:`~.selector_probe`: which goal per (target, side) a selector should aim at.
 """
 
 import importlib
@@ -26,7 +30,8 @@ _EXPORTS = {
     "ExecutorSettings": "run", "RunSpec": "run", "run_task": "run",
     "ResultStore": "store", "StudyError": "store", "Study": "study", "StudyPlan": "study",
     "StudySetup": "study", "run_study": "study", "study_main": "study", "TaskSpec": "tasks",
-    "make_tasks": "tasks",
+    "make_tasks": "tasks", "CandidateWorld": "calibration", "CalibrationSettings":
+    "calibration_run", "calibrate": "calibration_run",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import json
 import zlib
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,7 +132,8 @@ def _task_targets(scenario: Scenario, environment: Environment, seed_key: tuple[
 
 
 def make_tasks(scenario: Scenario, num_tasks: int, num_envs: int, seed: int, study: str,
-               env_indices: Sequence[int] | None = None) -> list[TaskSpec]:
+               env_indices: Sequence[int] | None = None,
+               env_seed: Callable[[int, int], int] = eval_environment_seed) -> list[TaskSpec]:
     """The tasks of a study: task ``k`` lives in environment ``env_indices[k mod n]``.
 
     Args:
@@ -142,6 +143,9 @@ def make_tasks(scenario: Scenario, num_tasks: int, num_envs: int, seed: int, stu
         seed: Root seed.
         study: Study name (``fig3``, ``table1``, ...): separates the task streams.
         env_indices: Explicit evaluation environment indices (e.g. ``[0]`` for one env).
+        env_seed: ``(seed, env_index) -> make_environment seed``: the environments' seed
+            namespace (default the evaluation's, :func:`eval_environment_seed`; the world
+            calibration has its own, :func:`~.calibration.calibration_environment_seed`).
 
     Returns:
         The tasks, in index order.
@@ -155,7 +159,7 @@ def make_tasks(scenario: Scenario, num_tasks: int, num_envs: int, seed: int, stu
     for k in range(num_tasks):
         e = envs[k % len(envs)]
         if e not in cache:
-            env = make_environment(scenario, eval_environment_seed(seed, e))
+            env = make_environment(scenario, int(env_seed(int(seed), e)))
             cache[e] = (env, env.to_json())
         env, env_json = cache[e]
         key = (tag, int(seed), k)
