@@ -15,6 +15,10 @@ Modules, by concern (each importable on its own):
 * :mod:`~.study`: one runner for every study (:class:`Study`, :func:`study_main`);
 * :mod:`~.sensitivity`: GROP vs. the baselines across world settings, one scenario parameter at
   a time (axes, settings, per-setting tasks and Psi, paired differences);
+* :mod:`~.calibration`, :mod:`~.calibration_truth`, :mod:`~.calibration_run`: the world
+  calibration on the baselines (candidate worlds, score, branch and bound; oracle Psi and the
+  work unit; the resumable procedure);
+* :mod:`~.selector_probe`: which goal per (target, side) a selector should aim at;
 * :mod:`~.paper`: the paper's published numbers.
 """
 
@@ -28,7 +32,8 @@ _EXPORTS = {
     "ExecutorSettings": "run", "RunSpec": "run", "run_task": "run",
     "ResultStore": "store", "StudyError": "store", "Study": "study", "StudyPlan": "study",
     "StudySetup": "study", "run_study": "study", "study_main": "study", "TaskSpec": "tasks",
-    "make_tasks": "tasks",
+    "make_tasks": "tasks", "CandidateWorld": "calibration", "CalibrationSettings":
+    "calibration_run", "calibrate": "calibration_run",
 }
 
 __all__ = sorted(_EXPORTS)
