@@ -13,7 +13,7 @@ calibrated ``banquet`` world: sigma_xy 0.05 m, 3-10 chairs, reach 0.85 m):
 * ``noise``: landing noise sigma_xy 0.05 / 0.10 / 0.15 m. Psi should be retrained per sigma
   (its labels are trials under that noise): ``--noise_checkpoints`` gives one checkpoint per
   sigma; without it every sigma uses ``--checkpoint`` (results.md says which Psi each setting
-  used; the shipped ``fcn_small.pt`` was trained on 0.10 m data);
+  used; the shipped ``fcn_small.pt`` was trained in the calibrated world, 0.05 m);
 * ``chairs``: chairs per environment, low 1-5 / calibrated 3-10 / high 6-14 (the table has 18
   seat slots; "high" leaves at least 4 free; a range past the slots is refused);
 * ``reach``: the baselines' "close" radius 0.65 / 0.85 / 1.05 m (GROP does not read it).

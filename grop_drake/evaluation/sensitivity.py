@@ -6,8 +6,8 @@ A sensitivity study varies one scenario parameter at a time (an :class:`Axis` of
 * ``noise``: the landing noise ``noise.sigma_xy`` (0.05 / 0.10 / 0.15 m). Psi is learned from
   trials under one landing noise, so the FCN should be retrained per sigma: a setting may carry
   its own checkpoint (``noise_axis(checkpoints=...)``); without one it uses the study's, which is
-  then mis-specified at the other sigmas (the shipped ``fcn_small.pt`` was trained on 0.10 m
-  data, BUILD-notes.md);
+  then mis-specified at the other sigmas (the shipped ``fcn_small.pt`` was trained in the
+  calibrated world, sigma_xy = 0.05 m, BUILD-notes.md);
 * ``chairs``: the chair density ``environment.min_chairs``-``max_chairs`` (low 1-5, the
   calibrated 3-10, high 6-14). The default table has 18 seat slots
   (:func:`grop_drake.scene.seat_slot_count`: 8 per long side at 0.6 m pitch on the 4.8 m

@@ -105,7 +105,9 @@ class TrainConfig:
             (BCE towards 0; the grid is taken to cover the reachable region); 0: off.
         flip_rows: Augment with a flip along the table axis (image rows with label rows).
         flip_cols: Augment with a flip across the table (image columns with label columns).
-        num_threads: torch intra-op threads during training (fixed for determinism).
+        num_threads: torch intra-op threads during training (fixed for determinism). One by
+            default: with two threads on a busy 2-core machine an epoch of the 1,000-task set
+            took ~3 min instead of ~7 s (thread oversubscription, measured).
         deterministic: Call ``torch.use_deterministic_algorithms(True)`` while training.
         max_train_seconds: Stop after the epoch that exceeds this wall time (None: no limit).
     """
@@ -123,7 +125,7 @@ class TrainConfig:
     outside_weight: float = 0.1
     flip_rows: bool = True
     flip_cols: bool = False
-    num_threads: int = 2
+    num_threads: int = 1
     deterministic: bool = True
     max_train_seconds: float | None = None
 
