@@ -79,15 +79,35 @@ def assert_same_dataset(a, b):
 # --- seeds and the shard format ---------------------------------------------------------------
 
 def test_seeds_derive_from_indices_only(scenario):
-    assert environment_seed(0, 1) == environment_seed(0, 1)
-    seeds = {environment_seed(s, e) for s in range(3) for e in range(5)}
-    assert len(seeds) == 15
-    assert task_seed_key(3, 1, 0) == (3, 1, 0)
+    """Seeds, environments and targets are functions of (root seed, indices) alone: a fresh
+    interpreter gives the same values, the order of the calls does not matter, and different
+    indices give different values."""
+    keys = [(s, e) for s in range(3) for e in range(5)]
+    seeds = {k: environment_seed(*k) for k in keys}
+    assert len(set(seeds.values())) == 15
+    assert all(0 <= v < 2**32 for v in seeds.values())
+    assert {k: environment_seed(*k) for k in reversed(keys)} == seeds
     env = dataset_environment(scenario, 3, 1)
-    assert env == dataset_environment(scenario, 3, 1)
     t0, t1 = dataset_target(scenario, env, 3, 1, 0), dataset_target(scenario, env, 3, 1, 1)
+    dataset_environment(scenario, 3, 2)  # unrelated calls in between change nothing
+    assert np.array_equal(dataset_target(scenario, env, 3, 1, 0), t0)
     assert not np.allclose(t0, t1)
-    assert env.table.contains_xy(t0)
+    assert env.table.contains_xy(t0) and env.table.contains_xy(t1)
+    assert dataset_environment(scenario, 3, 1).to_json() == env.to_json()
+    assert dataset_environment(scenario, 3, 2).to_json() != env.to_json()
+    assert task_seed_key(3, 1, 0) == (3, 1, 0)
+    code = ("import json, sys; from grop_drake.dataset import dataset_environment, "
+            "dataset_target, environment_seed; from grop_drake.scenario import LoadScenario; "
+            "sc = LoadScenario(scenario_text=sys.argv[1]); env = dataset_environment(sc, 3, 1); "
+            "print(json.dumps({'seeds': [environment_seed(s, e) for s in range(3) "
+            "for e in range(5)], 'env': env.to_json(), "
+            "'target': dataset_target(sc, env, 3, 1, 0).tolist()}))")
+    out = subprocess.run([sys.executable, "-c", code, SCENARIO_TEXT], capture_output=True,
+                         text=True, check=True, cwd=REPO).stdout
+    fresh = json.loads(out.strip().splitlines()[-1])
+    assert fresh["seeds"] == [seeds[k] for k in keys]
+    assert fresh["env"] == env.to_json()
+    assert fresh["target"] == t0.tolist()
 
 
 def test_shard_keys_dtypes_and_contents(reference, scenario):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import ndimage, stats
+from scipy import stats
 
 from grop_drake.feasibility import (
     Heatmap,
@@ -151,25 +151,62 @@ def test_candidates_split_by_side():
     np.testing.assert_allclose(cell_candidates(GRID, TARGET, mask), [cells[0, 0] + [0.7, -0.5]])
 
 
-def test_noise_aware():
+def _sampled_gaussian(sigma: float, radius: int) -> np.ndarray:
+    """The discrete Gaussian kernel written out: exp(-k^2 / (2 sigma^2)) for |k| <= radius,
+    normalised to sum 1."""
+    k = np.arange(-radius, radius + 1)
+    g = np.exp(-k * k / (2.0 * sigma * sigma))
+    return g / g.sum()
+
+
+def test_noise_aware_blurs_a_delta_into_the_gaussian_kernel():
     values = np.zeros((GEOM.height, GEOM.width))
     values[16, 32] = 1.0
     h = Heatmap(values, GEOM, TARGET)
     sigma = 0.1
-    blurred = noise_aware(h, sigma)
-    s = sigma / GEOM.meters_per_pixel
-    np.testing.assert_allclose(blurred.values, ndimage.gaussian_filter(values, s,
-                                                                       mode="constant"))
-    assert blurred.values.sum() == pytest.approx(1.0, rel=1e-6)  # interior mass kept
-    # The peak is spread over ~2 pi s^2 pixels.
-    assert blurred.values.max() == pytest.approx(1 / (2 * np.pi * s * s), rel=0.1)
+    blurred = noise_aware(h, sigma).values
+    s = sigma / GEOM.meters_per_pixel  # 1.6 px
+    assert s == pytest.approx(1.6)
+    # The kernel over 4 sigma (7 px each way); the tail beyond it is < 1e-3 of the mass.
+    g = _sampled_gaussian(s, 7)
+    for dv, du in [(0, 0), (1, 0), (0, 2), (-3, 2), (2, -1), (5, 5)]:
+        expected = g[7 + dv] * g[7 + du]
+        assert blurred[16 + dv, 32 + du] == pytest.approx(expected, rel=2e-3, abs=1e-9), (dv, du)
+    # Numbers: the centre is 1 / (2 pi s^2) to 1 %, the profile falls as exp(-k^2 / 2 s^2).
+    assert blurred[16, 32] == pytest.approx(1 / (2 * np.pi * s * s), rel=0.01)
+    assert blurred[16, 34] / blurred[16, 32] == pytest.approx(np.exp(-4 / (2 * s * s)), rel=1e-3)
+    assert blurred.sum() == pytest.approx(1.0, rel=1e-6)  # interior mass kept
+    assert np.array_equal(np.argwhere(blurred == blurred.max()), [[16, 32]])
     np.testing.assert_array_equal(noise_aware(h, 0.0).values, values)
-    # Grid maps use per-axis sigmas in cells.
+    # Grid maps: per-axis sigmas in cells, 0.25 m -> 1 cell along, 2 cells across.
     label = np.zeros(GRID.shape)
     label[4, 12] = 1.0
-    g = noise_aware(Heatmap.from_label_grid(label, GRID, GEOM, TARGET), 0.25)
-    np.testing.assert_allclose(g.values, ndimage.gaussian_filter(
-        label, (0.25 / GRID.pitch_along, 0.25 / GRID.pitch_across), mode="constant"))
-    assert g.is_grid
+    grid = noise_aware(Heatmap.from_label_grid(label, GRID, GEOM, TARGET), 0.25)
+    assert grid.is_grid
+    ga, gc = _sampled_gaussian(1.0, 4), _sampled_gaussian(2.0, 8)
+    for dr, dc in [(0, 0), (1, 0), (0, 3), (-2, -2), (3, 1)]:
+        assert grid.values[4 + dr, 12 + dc] == pytest.approx(ga[4 + dr] * gc[8 + dc], rel=2e-3)
     with pytest.raises(ValueError):
         noise_aware(h, -1.0)
+
+
+def test_noise_aware_is_the_expected_success_under_landing_noise():
+    """E[h(x + e)], e ~ N(0, sigma^2 I), in closed form for h quadratic along the map's u
+    axis: E[c (u + e_u - u0)^2] = c ((u - u0)^2 + s^2) with s = sigma in pixels (away from
+    the border, where the map's zero surroundings do not count), and by Monte Carlo."""
+    _, u = np.mgrid[0:GEOM.height, 0:GEOM.width]
+    u0, c = 31.5, 1.0 / 32.0 ** 2
+    values = c * (u - u0) ** 2  # in [0, 1]
+    h = Heatmap(values, GEOM, TARGET)
+    sigma = 0.1
+    s = sigma / GEOM.meters_per_pixel
+    blurred = noise_aware(h, sigma).values
+    inner = (slice(8, 24), slice(8, 56))  # >= 5 s from every border
+    np.testing.assert_allclose(blurred[inner], values[inner] + c * s * s, rtol=0, atol=2e-4)
+    # The same at a few world points by Monte Carlo over the landing noise (bilinear Eq. 2).
+    rng = np.random.default_rng(0)
+    for du, dv in [(10.5, 12.5), (20.5, 16.5), (45.5, 10.5)]:
+        x = GEOM.pixel_to_world(np.array([du, dv]), TARGET)
+        e = rng.normal(0.0, sigma, size=(200_000, 2))
+        mc = h.fea_m(x + e).mean()
+        assert noise_aware(h, sigma).fea_m(x) == pytest.approx(mc, abs=3e-3)

@@ -17,8 +17,10 @@ from grop_drake.learning.checkpoint import save_checkpoint
 from grop_drake.learning.config import ModelConfig
 from grop_drake.learning.models import build_model
 from grop_drake.systems.feasibility_predictor import FeasibilityPredictor
+from tests.helpers import red_channel_heatmap, red_channel_model
 
 CFG = ModelConfig(name="fcn_small", width=4)
+GAIN, BIAS = 1.5, 0.25
 
 
 def _model():
@@ -34,7 +36,7 @@ def _image(seed: int = 0) -> ImageRgba8U:
 
 
 def test_ports_output_and_caching():
-    model = _model()
+    model = red_channel_model(GAIN, BIAS)
     system = FeasibilityPredictor(model)
     assert system.get_input_port(0).get_name() == "rgb_image"
     assert system.get_input_port(1).get_name() == "target"
@@ -46,14 +48,17 @@ def test_ports_output_and_caching():
     heatmap = system.GetOutputPort("feasibility_map").Eval(context)
     assert isinstance(heatmap, Heatmap)
     np.testing.assert_allclose(heatmap.target, [0.5, -0.2, 0.75])
-    expected = model.predict(torch.from_numpy(np.array(image.data))[None, ..., :3])[0, 0]
-    np.testing.assert_allclose(heatmap.values, expected.numpy(), atol=1e-6)
+    # The heatmap in closed form: sigmoid(gain * normalised red + bias) at every pixel.
+    np.testing.assert_allclose(heatmap.values, red_channel_heatmap(image.data, GAIN, BIAS),
+                               atol=1e-5)
+    assert heatmap.values.std() > 0.05
     assert system.num_predictions == 1
     system.GetOutputPort("feasibility_map").Eval(context)
     # A new target re-centres without re-running the network.
     system.GetInputPort("target").FixValue(context, [1.0, 0.3, 0.75])
     moved = system.GetOutputPort("feasibility_map").Eval(context)
     np.testing.assert_allclose(moved.target, [1.0, 0.3, 0.75])
+    np.testing.assert_array_equal(moved.values, heatmap.values)
     assert system.num_predictions == 1
     # CalcOutput gives the same value.
     output = system.AllocateOutput()
@@ -61,14 +66,17 @@ def test_ports_output_and_caching():
     np.testing.assert_array_equal(output.get_data(0).get_value().values, moved.values)
     # A new image runs the network again.
     system.GetInputPort("rgb_image").FixValue(context, _image(1))
-    system.GetOutputPort("feasibility_map").Eval(context)
+    again = system.GetOutputPort("feasibility_map").Eval(context)
     assert system.num_predictions == 2
+    np.testing.assert_allclose(again.values, red_channel_heatmap(_image(1).data, GAIN, BIAS),
+                               atol=1e-5)
 
 
 def test_from_checkpoint_and_in_a_diagram(tmp_path):
-    model = _model()
+    model = red_channel_model(GAIN, BIAS)
     geometry = TopDownImageGeometry()
-    save_checkpoint(tmp_path / "m.pt", model, CFG, None, None, {}, image_geometry=geometry)
+    save_checkpoint(tmp_path / "m.pt", model, model.config, None, None, {},
+                    image_geometry=geometry)
     builder = DiagramBuilder()
     system = builder.AddSystem(FeasibilityPredictor(tmp_path / "m.pt"))
     assert system.image_geometry == geometry
@@ -88,6 +96,8 @@ def test_from_checkpoint_and_in_a_diagram(tmp_path):
     np.testing.assert_allclose(heatmap.values,
                                direct.GetOutputPort("feasibility_map").Eval(ctx).values,
                                atol=1e-6)
+    np.testing.assert_allclose(heatmap.values, red_channel_heatmap(_image().data, GAIN, BIAS),
+                               atol=1e-5)
     assert heatmap.fea_m(np.array([0.0, 0.4])) == pytest.approx(
         float(heatmap.values[15:17, 31:33].mean()), abs=1e-9)
 

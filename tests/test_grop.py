@@ -6,7 +6,7 @@ import time
 import numpy as np
 import pytest
 
-from grop_drake.feasibility import Heatmap, fea_t
+from grop_drake.feasibility import Heatmap
 from grop_drake.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointError
 from grop_drake.planning.config import PlannerConfig
@@ -24,6 +24,7 @@ from grop_drake.scenario import LoadScenario
 from grop_drake.scene import make_environment
 from grop_drake.task_planning import GEOMETRY_FUNCTIONS, Location, TaskDescription
 from grop_drake.trial import TrialWorld, facing_heading
+from tests.helpers import red_channel_heatmap, red_channel_model
 
 TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}
 
@@ -106,16 +107,29 @@ def test_near_region_is_the_obstacle_free_cells_on_that_side_facing_the_target(g
 
 # ----------------------------------------------------------------------------- evaluators
 def test_fcn_evaluator_renders_runs_the_network_and_caches(fcn, geometry):
+    """With a network known in closed form (heatmap = sigmoid(gain * red + bias) per pixel),
+    the evaluator's heatmap is that function of the image rendered above the target."""
     assert isinstance(fcn, FeasibilityEvaluator)
+    image_geometry = geometry.image_geometry
+    ev = FcnEvaluator(red_channel_model(2.0, -0.5), fcn.renderer, image_geometry)
     t = geometry.target_position("t2")
-    fcn.clear()
-    h = fcn.heatmap(t)
-    expected = fcn.model.predict(fcn.renderer.render(t))[0, 0].numpy()
-    assert np.allclose(h.values, expected, atol=1e-6)
+    h = ev.heatmap(t)
+    image = fcn.renderer.render(t)
+    expected = red_channel_heatmap(image, 2.0, -0.5)
+    assert expected.std() > 0.05  # the scene's colours differ: the check is not constant
     assert h.values.shape == (32, 64) and np.allclose(h.target, t)
-    assert fcn.heatmap(t.copy()) is h and fcn.computed == 1
-    other = fcn.heatmap(geometry.target_position("t1"))
-    assert other is not h and fcn.computed == 2 and fcn.seconds > 0
+    np.testing.assert_allclose(h.values, expected, atol=1e-5)
+    # Eq. 2 at a pixel centre reads that pixel.
+    uv = np.array([40.5, 10.5])
+    assert h.fea_m(image_geometry.pixel_to_world(uv, t)) == pytest.approx(expected[10, 40],
+                                                                          abs=1e-5)
+    assert ev.heatmap(t.copy()) is h and ev.computed == 1
+    other = ev.heatmap(geometry.target_position("t1"))
+    assert other is not h and ev.computed == 2 and ev.seconds > 0
+    assert not np.allclose(other.values, h.values)  # another image, another map
+    # The trained tiny checkpoint goes through the same path.
+    fcn.clear()
+    assert fcn.heatmap(t).values.shape == (32, 64) and fcn.computed == 1
 
 
 def test_fcn_evaluator_rejects_bad_checkpoints(tmp_path, scenario, env, checkpoint):
@@ -245,8 +259,6 @@ def test_fea_t_uses_n_samples(fcn, geometry, scenario, task):
     w = h.fea_m(region.xy)
     assert many.side_feasibility[("t1", "south")] == pytest.approx(
         (w * w).sum() / w.sum(), abs=0.02)  # Eq. 4's expectation
-    rng = np.random.default_rng(0)
-    assert fea_t(h, region.xy, 10, rng) >= 0.0
 
 
 def test_product_combination(fcn, geometry, scenario, task):
