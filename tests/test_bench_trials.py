@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from experiments import bench_trials
 
 
@@ -15,7 +17,9 @@ def test_bench_json_keys_and_types(capsys):
     result = json.loads(out[0])
     assert set(result) == {"trials_per_s", "speedup", "agreement", "trials"}
     assert set(result["trials_per_s"]) == {"1", "2"}
-    assert all(isinstance(v, float) and v > 0 for v in result["trials_per_s"].values())
-    assert isinstance(result["speedup"], float) and result["speedup"] > 0
-    assert isinstance(result["agreement"], float) and 0.0 <= result["agreement"] <= 1.0
+    tps = result["trials_per_s"]
+    # The speed-up is the ratio of the two throughputs (each rounded to 0.1 trial/s).
+    assert result["speedup"] == pytest.approx(tps["2"] / tps["1"], rel=2e-3)
+    # The agreement is a fraction of at most 2 sampled arm-stage trials (1.0 when none).
+    assert result["agreement"] in (0.0, 0.5, 1.0)
     assert result["trials"] == 1 * 1 * 6 * 2 * 2

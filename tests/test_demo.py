@@ -62,5 +62,8 @@ def test_bench_planning_json(checkpoint, capsys):
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert set(summary["median_s"]) == {"grop", "grop_sharp", "petlon", "dvh", "satisficing",
                                         "fcn_planning"}
-    assert all(v > 0 for v in summary["median_s"].values())
+    assert set(summary["median_incl_fcn_s"]) == set(summary["median_s"])
+    # A planning call takes about 0.3 s; 5 s means something broke (e.g. regions rebuilt for
+    # every plan instead of once per (target, side)).
+    assert all(0 < v < 5.0 for v in summary["median_s"].values()), summary["median_s"]
     assert summary["num_plans"] == 48

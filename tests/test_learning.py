@@ -287,35 +287,106 @@ def test_checkpoint_errors(trained, tmp_path):
 
 
 # ---------------------------------------------------------------------------- evaluation
-def test_evaluate_with_and_without_mc(dataset, trained, tmp_path):
+@pytest.fixture
+def quick_inference_benchmark(monkeypatch):
+    """evaluate() times 2 x 120 forward passes; 2 + 3 are enough where the timing is not what
+    is tested (the forward pass costs ~35 ms on a loaded 2-core machine)."""
+    from grop_drake.learning import evaluate as module
+
+    original = module.benchmark_inference
+    monkeypatch.setattr(module, "benchmark_inference",
+                        lambda *a, **k: original(*a, **{**k, "warmup": 2, "runs": 3}))
+
+
+def _error_relations(m: dict, suffix: str) -> None:
+    """Relations every correct MAE / Brier / ECE triple satisfies (errors in [-1, 1]):
+    MAE^2 <= Brier <= MAE (Jensen; |e| <= 1) and ECE <= MAE (triangle inequality per bin)."""
+    mae, brier, ece = m[f"mae_{suffix}"], m[f"brier_{suffix}"], m[f"ece_{suffix}"]
+    assert 0 < mae < 1
+    assert mae ** 2 <= brier + 1e-12 and brier <= mae + 1e-12
+    assert ece <= mae + 1e-12
+
+
+def test_evaluate_with_and_without_mc(dataset, trained, tmp_path, quick_inference_benchmark):
     data, mc = dataset
     _, run = trained
     m = evaluate(run / "model.pt", data, tmp_path / "eval", mc_data=mc, n_samples=16,
                  num_examples=2, progress=False)
-    for key in ("mae_labels", "brier_labels", "mae_mc", "brier_mc", "ece_mc", "fea_t_mae",
-                "fea_t_mae_south", "fea_t_mae_north", "fea_t_mae_mc", "inference_ms"):
-        assert isinstance(m[key], float), key
     assert m["mc_tasks_matched"] == m["num_test_tasks"] > 0
+    _error_relations(m, "labels")
+    _error_relations(m, "mc")
     split = json.loads((run / "train_log.json").read_text())["split"]
     assert m["test_envs"] == split["test"]
     out = tmp_path / "eval"
     assert json.loads((out / "metrics.json").read_text()) == m
     assert (out / "reliability.png").is_file() and len(list((out / "examples").glob("*.png"))) == 2
+    # Fea^t errors: the means of the per-(task, side) rows, recomputed by hand.
     rows = json.loads((out / "fea_t.json").read_text())
     assert {r["side"] for r in rows} == {"south", "north"}
+    assert len(rows) == 2 * m["num_test_tasks"]
+
+    def mean_abs(key, truth, side=None):
+        v = [abs(r[f"{key}_pred"] - r[f"{key}_{truth}"]) for r in rows
+             if side is None or r["side"] == side]
+        return sum(v) / len(v)
+
+    assert m["fea_t_mae"] == pytest.approx(mean_abs("fea_t", "labels"), abs=1e-12)
+    assert m["fea_t_mae_south"] == pytest.approx(mean_abs("fea_t", "labels", "south"), abs=1e-12)
+    assert m["fea_t_mae_north"] == pytest.approx(mean_abs("fea_t", "labels", "north"), abs=1e-12)
+    assert m["fea_t_mae_mc"] == pytest.approx(mean_abs("fea_t", "mc"), abs=1e-12)
+    assert m["fea_t_expected_mae"] == pytest.approx(mean_abs("fea_t_expected", "labels"),
+                                                    abs=1e-12)
+    # The reliability bins written out give the ECE against the Monte-Carlo truth.
+    rel = json.loads((out / "reliability.json").read_text())
+    n = sum(rel["count"])
+    ece = sum(c / n * abs(p - t) for c, p, t in zip(rel["count"], rel["mean_pred"],
+                                                    rel["mean_true"], strict=True) if c)
+    assert m["ece_mc"] == pytest.approx(ece, abs=1e-12)
     m2 = evaluate(run / "model.pt", data, None, progress=False, n_samples=8)
     assert m2["mae_mc"] is None and m2["ece_mc"] is None and "no --mc_data" in m2["mc_note"]
     assert m2["mae_labels"] == m["mae_labels"] and m2["fea_t_mae"] is not None
 
 
-def test_ece():
-    pred = np.array([0.05, 0.15, 0.95, 0.9])
-    assert expected_calibration_error(pred, pred) == pytest.approx(0.0)
+def test_ece_and_reliability_bins_on_hand_made_bins():
+    from grop_drake.learning.evaluate import reliability_bins
+
+    pred = np.array([0.05, 0.15, 0.12, 0.95, 0.9, 0.55, 1.0])
+    true = np.array([0.0, 1.0, 0.0, 1.0, 1.0, 0.5, 1.0])
+    bins = reliability_bins(pred, true)
+    # 0.05 -> bin 0; 0.15, 0.12 -> bin 1; 0.55 -> bin 5; 0.95, 0.9 and 1.0 (the closed upper
+    # edge) -> bin 9.
+    assert bins["count"] == [1, 2, 0, 0, 0, 1, 0, 0, 0, 3]
+    assert bins["edges"] == pytest.approx([i / 10 for i in range(11)])
+    for b, (p, t) in {0: (0.05, 0.0), 1: (0.135, 0.5), 5: (0.55, 0.5), 9: (0.95, 1.0)}.items():
+        assert bins["mean_pred"][b] == pytest.approx(p) and bins["mean_true"][b] == pytest.approx(t)
+    # ECE = (1 * 0.05 + 2 * 0.365 + 1 * 0.05 + 3 * 0.05) / 7 = 0.98 / 7 = 0.14.
+    assert expected_calibration_error(pred, true) == pytest.approx(0.14)
+    # MAE of the same cells: (0.05 + 0.85 + 0.12 + 0.05 + 0.1 + 0.05 + 0) / 7 = 1.22 / 7.
+    assert np.abs(pred - true).mean() == pytest.approx(1.22 / 7)
+    # Perfectly calibrated bins have ECE 0 even with errors inside a bin; 5 bins regroup.
+    assert expected_calibration_error(np.array([0.3, 0.3]), np.array([0.0, 0.6])) == \
+        pytest.approx(0.0)
+    # 5 bins: {0.05, 0.15, 0.12} (mean 0.32 / 3 vs 1 / 3), {0.55} vs 0.5, {0.95, 0.9, 1.0}
+    # vs 1: (3 * 0.68 / 3 + 0.05 + 3 * 0.05) / 7 = 0.88 / 7.
+    assert expected_calibration_error(pred, true, bins=5) == pytest.approx(0.88 / 7)
     assert expected_calibration_error(np.full(4, 0.8), np.full(4, 0.5)) == pytest.approx(0.3)
 
 
+def test_fea_t_mae_on_hand_made_rows():
+    from grop_drake.learning.evaluate import _mae
+
+    rows = [{"side": "south", "fea_t_pred": 0.5, "fea_t_labels": 0.25},
+            {"side": "north", "fea_t_pred": 0.1, "fea_t_labels": 0.6, "fea_t_mc": 0.2},
+            {"side": "south", "fea_t_pred": 0.9, "fea_t_labels": 0.9}]
+    assert _mae(rows, "fea_t", "labels") == pytest.approx((0.25 + 0.5 + 0.0) / 3)
+    assert _mae(rows, "fea_t", "labels", "south") == pytest.approx(0.125)
+    assert _mae(rows, "fea_t", "labels", "north") == pytest.approx(0.5)
+    assert _mae(rows, "fea_t", "mc") == pytest.approx(0.1)  # only the rows that have it
+    assert np.isnan(_mae(rows, "fea_t", "mc", "south"))
+
+
 # ---------------------------------------------------------------------------------- CLIs
-def test_experiment_clis(dataset, tmp_path, capsys):
+def test_experiment_clis(dataset, tmp_path, capsys, quick_inference_benchmark):
     from experiments import bench_fcn, evaluate_fcn, train_fcn
 
     data, mc = dataset
@@ -329,7 +400,10 @@ def test_experiment_clis(dataset, tmp_path, capsys):
     assert bench_fcn.main(["--models", "fcn_small", "--runs", "3", "--warmup", "1",
                            "--json"]) == 0
     result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert result["models"]["fcn_small"]["params"] > 0
+    # fcn_small at width 16 (batch norm, 3 + 2 CoordConv inputs), by hand: stem 5*16*9 + 32,
+    # down1 16*32*9 + 64 + 32*32*9 + 64, down2 32*64*9 + 128 + 64*64*9 + 128, proj2
+    # 64*32 + 32, fuse2 32*32*9 + 64, proj1 32*16 + 16, fuse1 16*16*9 + 32, head 16 + 1.
+    assert result["models"]["fcn_small"]["params"] == 84497
 
 
 def test_train_without_validation_split_and_sha_check(dataset, tmp_path):
