@@ -74,7 +74,7 @@ def test_malformed_sdf_names_file(tmp_path):
     broken = tmp_path / "broken_cup.sdf"
     broken.write_text(good.replace("</link>", "", 1))
     plant, _, parser = _fresh()
-    with pytest.raises(Exception, match="broken_cup.sdf"):
+    with pytest.raises(RuntimeError, match=r"broken_cup.sdf.*XML_ERROR_MISMATCHED_ELEMENT"):
         parser.AddModels(str(broken))
 
 
@@ -83,7 +83,7 @@ def test_unknown_element_is_an_error_in_strict_mode(tmp_path):
     odd = tmp_path / "odd_plate.sdf"
     odd.write_text(good.replace("<mass>", "<bogus_tag>1</bogus_tag><mass>", 1))
     plant, _, parser = _fresh()
-    with pytest.raises(Exception, match="odd_plate.sdf"):
+    with pytest.raises(RuntimeError, match=r"odd_plate.sdf.*bogus_tag.*not defined in SDF"):
         parser.AddModels(str(odd))
 
 

@@ -249,9 +249,11 @@ def test_shoulder_boundary_is_finite():
     T = top_down_pose(p5, 0.0, tcp_offset=0.0)
     T[:3, 3] = p5 + D[5] * T[:3, 2]
     S = ik(T)
-    assert np.all(np.isfinite(S))
-    if len(S):
-        np.testing.assert_allclose(fk_batch(S), np.broadcast_to(T, (len(S), 4, 4)), atol=1e-7)
+    # The two shoulder branches coincide: one shoulder angle, the 2 x 2 elbow/wrist branches.
+    assert S.shape == (4, 6) and np.all(np.isfinite(S))
+    np.testing.assert_allclose(S[:, 0], S[0, 0], atol=1e-6)
+    assert len({tuple(np.round(q, 6)) for q in S}) == 4
+    np.testing.assert_allclose(fk_batch(S), np.broadcast_to(T, (len(S), 4, 4)), atol=1e-7)
 
 
 def test_all_branches():
@@ -456,17 +458,16 @@ def test_drake_ik_min_distance():
 _REPO_UR5E_SDF = Path(__file__).resolve().parents[1] / "models" / "sdf" / "ur5e.sdf"
 
 
-@pytest.mark.skipif(not _REPO_UR5E_SDF.exists(), reason="models/sdf/ur5e.sdf not written yet")
 def test_fk_matches_repo_ur5e_sdf():
+    """The repository's own ur5e.sdf (a required model) loads standalone and its base ->
+    flange transform is the published DH chain's."""
+    assert _REPO_UR5E_SDF.is_file()
     plant = MultibodyPlant(0.0)
     parser = Parser(plant)
     parser.package_map().PopulateFromFolder(str(_REPO_UR5E_SDF.parent))
-    try:
-        (model,) = parser.AddModels(str(_REPO_UR5E_SDF))
-        base = plant.GetFrameByName(LINK_NAMES[0], model)
-        plant.Finalize()  # welded or floating: only base -> flange matters
-    except Exception as e:  # the model is developed concurrently; only check a usable one
-        pytest.skip(f"models/sdf/ur5e.sdf does not load standalone: {e}")
+    (model,) = parser.AddModels(str(_REPO_UR5E_SDF))
+    base = plant.GetFrameByName(LINK_NAMES[0], model)
+    plant.Finalize()  # welded or floating: only base -> flange matters
     ctx = plant.CreateDefaultContext()
     flange = plant.GetFrameByName(LINK_NAMES[6], model)
     joints = [plant.GetJointByName(n, model) for n in JOINT_NAMES]
