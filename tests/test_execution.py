@@ -7,6 +7,7 @@ import pytest
 
 from grop_drake.feasibility import Heatmap
 from grop_drake.image_geometry import geometry_from_scenario
+from grop_drake.navigation import NavigationError
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FixedEvaluator, GroundTruthEvaluator
 from grop_drake.planning.execution import execute_plan
@@ -15,7 +16,7 @@ from grop_drake.planning.locations import LocationGeometry
 from grop_drake.scenario import LoadScenario
 from grop_drake.scene import make_environment
 from grop_drake.task_planning import Location, TaskDescription
-from grop_drake.trial import TrialWorld
+from grop_drake.trial import TrialWorld, run_trial
 
 TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}
 
@@ -150,3 +151,79 @@ def test_episode_timeline_replays_every_action(setup):
         a.arm_duration for a in ex.unloads)
     for a in ex.unloads:  # every noisy landing is visited
         assert any(np.allclose(b, a.landed) for b in timeline.base)
+
+
+# ------------------------------------------------------------- NavigationError on the way
+OFF_MAP = np.array([40.0, -1.0, 0.0])  # outside the room: run_trial raises NavigationError
+
+
+def _with_goal(scored, index, goal):
+    pairs = list(scored.pairs)
+    pairs[index] = dataclasses.replace(pairs[index], goal=np.array(goal, dtype=float))
+    return dataclasses.replace(scored, pairs=tuple(pairs))
+
+
+def test_a_navigation_error_blocks_that_unload_only(setup):
+    _, _, world, _, result = setup
+    scored = result.best.scored
+    first = next(i for i, p in enumerate(scored.pairs) if p.is_unload)
+    with pytest.raises(NavigationError, match="outside the map"):
+        run_trial(world, scored.pairs[first].target, OFF_MAP, (0, first))
+    ex = execute_plan(world, _with_goal(scored, first, OFF_MAP), seed=0)
+    ref = execute_plan(world, scored, seed=0)
+    a = ex.actions[first]
+    assert a.reason == "navigation_blocked" and not a.success
+    assert a.nav_distance == 0.0 and a.arm_duration == 0.0 and a.placed is None
+    # The robot did not move: it landed and ends where it started, and goes on from there.
+    assert np.array_equal(a.landed, a.start) and np.array_equal(a.end_pose, a.start)
+    assert np.array_equal(ex.actions[first + 1].start, a.start)
+    assert np.array_equal(a.start, ref.actions[first].start)
+    assert not ex.seats[a.target_name]
+    # Everything before it is the unmodified run; every later pair was still executed.
+    for x, y in zip(ex.actions[:first], ref.actions[:first], strict=True):
+        assert x.reason == y.reason and np.array_equal(x.end_pose, y.end_pose)
+    assert all(x.reason != "not_executed" for x in ex.actions[first + 1:])
+    assert ex.nav_distance == pytest.approx(sum(x.nav_distance for x in ex.actions))
+
+
+def test_closed_loop_replans_from_where_a_navigation_error_left_the_robot(setup):
+    from grop_drake.planning.evaluators import UniformEvaluator
+    from grop_drake.planning.replanning import ClosedLoopGrop
+
+    scenario, _, world, _, _ = setup
+    blocked = []
+
+    class FirstUnloadOffTheMap:
+        """The round's planner, except that round 0's first unload goal is off the map."""
+
+        def __init__(self, seed, evaluator):
+            self.grop = Grop(evaluator, CostModel.from_scenario(scenario), seed=seed)
+
+        def plan(self, task, geometry):
+            result = self.grop.plan(task, geometry)
+            if blocked:
+                return result
+            best = result.ranked[0]
+            i = next(k for k, p in enumerate(best.pairs) if p.is_unload)
+            blocked.append(best.pairs[i].pair.manipulate.target)
+            return dataclasses.replace(result, ranked=(_with_goal(best, i, OFF_MAP),
+                                                       *result.ranked[1:]))
+
+    loop = ClosedLoopGrop(FirstUnloadOffTheMap, seed=0, max_retries=1)
+    res = loop.run(world, UniformEvaluator.from_scenario(0.6, scenario),
+                   TaskDescription.for_targets(tuple(TARGETS)), TARGETS, 5)
+    (target,) = blocked
+    first = res.rounds[0].executed[-1]
+    assert first.reason == "navigation_blocked" and first.target_name == target
+    assert np.array_equal(first.end_pose, first.start)
+    # Round 1 plans from that pose, with the object still in hand and its goal kept ...
+    assert np.array_equal(res.rounds[1].start, first.start)
+    assert target in res.rounds[1].result.best_plan.summary()
+    # ... and retries it once, with a goal on the map.
+    tries = [a for a in res.unload_attempts if a.target_name == target]
+    assert len(tries) == 2 and tries[1].reason != "navigation_blocked"
+    assert world.occupancy.grid.inside(tries[1].goal[:2])
+    assert len(res.rounds) == len(res.unload_attempts) <= 6
+    assert all(sum(a.target_name == t for a in res.unload_attempts) <= 2 for t in TARGETS)
+    assert res.seats[target] == tries[1].success
+    assert res.completion_rate == pytest.approx(sum(res.seats.values()) / 3)

@@ -109,6 +109,30 @@ def test_unreachable_when_standing_too_far(scenario):
     assert o.reason == FailureReason.UNREACHABLE
 
 
+def test_the_unload_tolerance_lets_a_slightly_far_target_succeed():
+    """Standing 0.94 m behind a target (no noise, no chairs), the arm cannot place at y itself
+    but can 0.095 m closer to its shoulder, inside the 0.1 m tolerance disc; without the
+    tolerance the same trial is UNREACHABLE."""
+    from grop_drake.scene import Environment
+    from grop_drake.trial import X_WBase
+
+    exact = LoadScenario(scenario_text="{noise: {kind: none}}")
+    strict = LoadScenario(scenario_text="{noise: {kind: none}, "
+                                        "manipulation: {unload_tolerance: 0.0}}")
+    env = Environment(seed=0, chairs=(), table=table_geometry(exact))
+    target = np.array([0.0, -0.3, 0.75])
+    goal = np.array([0.0, -1.24, np.pi / 2])
+    world = TrialWorld(exact, env)
+    o = run_trial(world, target, goal, 0)
+    assert o.success, o.reason
+    shoulder = X_WBase(goal).multiply(world.X_BaseArm).translation()
+    toward = (shoulder[:2] - target[:2]) / np.linalg.norm(shoulder[:2] - target[:2])
+    np.testing.assert_allclose(o.placed[:2], target[:2] + 0.95 * 0.1 * toward, atol=1e-9)
+    assert o.placed[2] == pytest.approx(0.75 + 0.10)  # table top + place height
+    assert run_trial(TrialWorld(strict, env), target, goal, 0).reason == \
+        FailureReason.UNREACHABLE
+
+
 def test_no_motion_when_the_carried_gripper_is_caged():
     """Four short pegs box the carried gripper in horizontally (1 cm clearance): the carry
     and unload poses are both collision-free, but no arm motion connects them."""
