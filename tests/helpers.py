@@ -9,10 +9,12 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-#: Today's study world spelled out on the command line, so that a change of the default
-#: scenario does not move the pinned numbers of the tiny studies (tests/golden/).
+#: The tiny studies' world spelled out on the command line (the pre-calibration world, as the
+#: shipped ``banquet_original`` entry), so that a change of the default scenario does not move
+#: the pinned numbers of the tiny studies (tests/golden/).
 SCENARIO_TEXT = ("{targets: {placement: uniform}, "
-                 "noise: {kind: gaussian, sigma_xy: 0.10, sigma_theta: 0.10}}")
+                 "noise: {kind: gaussian, sigma_xy: 0.10, sigma_theta: 0.10}, "
+                 "baselines: {reach_radius: 1.05}}")
 
 
 def make_tiny_checkpoint(folder: Path, dataset_sha256: str | None = None) -> Path:
