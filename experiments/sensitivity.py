@@ -54,9 +54,9 @@ from grop_drake.evaluation.sensitivity import (
     make_axes,
     plan_sensitivity,
     run_sensitivity,
-    sensitivity_results,
     split_methods,
 )
+from grop_drake.evaluation.sensitivity_results import sensitivity_results
 from grop_drake.planning.config import PAPER_R
 
 from .markdown import ci, markdown_table

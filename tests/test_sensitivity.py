@@ -9,7 +9,8 @@ import pytest
 from scipy import stats
 
 from experiments import sensitivity
-from grop_drake.evaluation.sensitivity import VERDICTS, make_axes, plan_sensitivity, verdict
+from grop_drake.evaluation.sensitivity import make_axes, plan_sensitivity
+from grop_drake.evaluation.sensitivity_results import VERDICTS, verdict
 from grop_drake.evaluation.study import StudySetup
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.scenario import LoadScenario, scenario_fingerprint

@@ -14,7 +14,8 @@ Modules, by concern (each importable on its own):
 * :mod:`~.aggregate`: the studies' aggregates (Fig. 3, Table I, trade-off);
 * :mod:`~.study`: one runner for every study (:class:`Study`, :func:`study_main`);
 * :mod:`~.sensitivity`: GROP vs. the baselines across world settings, one scenario parameter at
-  a time (axes, settings, per-setting tasks and Psi, paired differences);
+  a time (axes, settings, per-setting tasks and Psi); :mod:`~.sensitivity_results`: its
+  results (paired differences against the best baseline, verdicts);
 * :mod:`~.calibration`, :mod:`~.calibration_truth`, :mod:`~.calibration_run`: the world
   calibration on the baselines (candidate worlds, score, branch and bound; oracle Psi and the
   work unit; the resumable procedure);
@@ -33,7 +34,9 @@ _EXPORTS = {
     "ResultStore": "store", "StudyError": "store", "Study": "study", "StudyPlan": "study",
     "StudySetup": "study", "run_study": "study", "study_main": "study", "TaskSpec": "tasks",
     "make_tasks": "tasks", "CandidateWorld": "calibration", "CalibrationSettings":
-    "calibration_run", "calibrate": "calibration_run",
+    "calibration_run", "calibrate": "calibration_run", "Axis": "sensitivity",
+    "Setting": "sensitivity", "make_axes": "sensitivity", "run_sensitivity": "sensitivity",
+    "sensitivity_results": "sensitivity_results",
 }
 
 __all__ = sorted(_EXPORTS)
