@@ -3,7 +3,8 @@
     python -m experiments.report --runs DIR [DIR ...] --out docs/results.md
 
 Each ``DIR`` is the ``--out`` folder of one experiment (``fig3_methods``, ``table1_velocity``,
-``fig4_illustrative``, ``loading_demo``, ``tradeoff_sweep``); its ``results.json`` says which.
+``fig4_illustrative``, ``loading_demo``, ``tradeoff_sweep``, ``sensitivity``,
+``calibrate_world``); its ``results.json`` says which.
 The report copies every run's PNG figures to ``<folder of --out>/figures/`` (named
 ``<experiment>_<file>``), lists the commands that made them with their wall times
 (``run_info.json``), puts the paper's numbers beside ours, checks the paper's qualitative
@@ -26,12 +27,15 @@ from grop_drake.evaluation.store import StudyError, read_run_info, write_text
 
 from .markdown import fmt, markdown_table
 from .report_claims import claims_section
+from .report_studies import CALIBRATION, SENSITIVITY, calibration_section, sensitivity_section
 
-ORDER = ("fig3", "table1", "fig4", "loading_demo", "tradeoff")
+ORDER = ("fig3", "table1", "fig4", "loading_demo", "tradeoff", SENSITIVITY, CALIBRATION)
 TITLES = {"fig3": "Fig. 3: GROP vs. baselines by difficulty",
           "table1": "Table I: robot velocity", "fig4": "Fig. 4: illustrative trials",
           "loading_demo": "Fig. 5: loading demo (T1, T2) in simulation",
-          "tradeoff": "Beyond the paper: R x velocity sweep and closed-loop replanning"}
+          "tradeoff": "Beyond the paper: R x velocity sweep and closed-loop replanning",
+          SENSITIVITY: "Beyond the paper: where GROP's advantage holds (sensitivity)",
+          CALIBRATION: "How the world was calibrated (baselines only)"}
 
 
 def build_parser() -> ArgumentParser:
@@ -454,7 +458,8 @@ def _run(args) -> int:
              "\"Visually Grounded Task and Motion Planning for Mobile Manipulation\", Sec. V.",
              ""]
     sections = {"fig3": fig3_section, "table1": table1_section, "fig4": fig4_section,
-                "loading_demo": loading_section, "tradeoff": tradeoff_section}
+                "loading_demo": loading_section, "tradeoff": tradeoff_section,
+                SENSITIVITY: sensitivity_section, CALIBRATION: calibration_section}
     claims = claims_section(runs)
     if claims:
         lines += ["## The paper's claims, answered", "", *claims, ""]

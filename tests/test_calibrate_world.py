@@ -357,3 +357,21 @@ def test_selector_probe_bad_flags_exit_2_with_one_line(flags, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert e.value.code == 2 and len(err.splitlines()) == 1 and "error" in err, err
     assert not (tmp_path / "o").exists()
+
+
+def test_report_renders_the_calibration(tiny, tmp_path):
+    """experiments.report's calibration section: every candidate in rank order, the chosen one
+    in bold with its loadable scenario."""
+    from experiments import report
+
+    res = _strict(tiny / "results.json")
+    doc = tmp_path / "results.md"
+    assert report.main(["--runs", str(tiny), "--out", str(doc)]) == 0
+    text = doc.read_text()
+    section = text[text.index("## How the world was calibrated"):]
+    rows = [line for line in section.splitlines() if line.startswith("| ") and "@" in line]
+    assert [r.split(" | ")[0].strip("| *") for r in rows] == res["ranked"]
+    best = next(c for c in res["candidates"] if c["id"] == res["best"])
+    assert f"| **{best['id']}** |" in section
+    assert f"--scenario_text \"{best['scenario_text']}\"" in section
+    assert f"| {best['summary']['petlon']['mean']:.3f} |" in rows[0]

@@ -173,3 +173,28 @@ def test_bad_inputs_exit_2_with_one_line_and_leave_nothing(study, tmp_path, caps
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and err.startswith("error: ") and needle in err, err
         assert not out.exists()
+
+
+def test_report_renders_the_study(study, tmp_path):
+    """experiments.report's sensitivity section: one row per setting with that setting's best
+    baseline, each variant's interval and verdict as in results.json."""
+    from experiments import report
+
+    out = study[0]
+    res = _strict((out / "results.json").read_text())
+    doc = tmp_path / "docs" / "results.md"
+    assert report.main(["--runs", str(out), "--out", str(doc)]) == 0
+    text = doc.read_text()
+    head = "## Beyond the paper: where GROP's advantage holds (sensitivity)"
+    assert head in text
+    section = text[text.index(head):text.index("## Where we differ")]
+    for s in res["axes"]["noise"]["settings"]:
+        p = s["paired"]["grop"]
+        d = p["best_baseline"]["completion_rate"]
+        lo, hi = d["ci95"]
+        row = next(line for line in section.splitlines()
+                   if line.startswith(f"| {s['label']}"))
+        assert f"{d['mean']:+.3f} [{lo:+.3f}, {hi:+.3f}] {p['verdict']}" in row
+        assert f"PETLON ({s['by_method']['petlon']['completion_rate']:.3f})" in row
+    assert res["axes"]["noise"]["summary"]["grop"] in section
+    assert (doc.parent / "figures" / "sensitivity.png").is_file()

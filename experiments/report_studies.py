@@ -1,0 +1,83 @@
+"""The report's sections for the studies beyond the paper: the sensitivity study and the world
+calibration (``python -m experiments.sensitivity``, ``python -m experiments.calibrate_world``).
+
+Each takes that run's ``results.json`` and returns markdown lines; the text is computed from the
+results (the verdicts are :func:`grop_drake.evaluation.sensitivity_results.verdict`'s).
+"""
+
+from __future__ import annotations
+
+from grop_drake.evaluation.methods import METHODS
+
+from .markdown import ci, fmt, markdown_table
+
+__all__ = ["calibration_section", "sensitivity_section"]
+
+#: The experiment names (``results.json["experiment"]``) these sections render.
+SENSITIVITY = "sensitivity"
+CALIBRATION = "calibrate_world"
+
+
+def _label(method: str) -> str:
+    return METHODS[method].label if method in METHODS else method
+
+
+def sensitivity_section(d: dict) -> list[str]:
+    """Per axis: each GROP variant minus the best baseline of each setting, and the verdict."""
+    st = d.get("settings", {})
+    variants = d["variants"]
+    lines = [f"{st.get('num_tasks', '?')} tasks per setting in {st.get('num_envs', '?')} "
+             f"evaluation environments (seed {st.get('seed', '?')}, R = {st.get('R', '?')}); "
+             "one scenario parameter varied at a time, the others at the calibrated world. "
+             "Within a setting the methods are paired (same tasks, same landing noise); the best "
+             "baseline is picked after the fact, which biases 'variant minus best' downwards.",
+             ""]
+    for name in d["axis_order"]:
+        entry = d["axes"][name]
+        header = ["setting", "Psi", "best baseline (CR)",
+                  *(f"{_label(v)} CR" for v in variants),
+                  *(f"{_label(v)} - best [95% CI]" for v in variants)]
+        rows = []
+        for s in entry["settings"]:
+            bm, top = s["by_method"], s["best_baseline"]
+            ck = s.get("checkpoint")
+            psi = "-" if not ck else (("own " if ck["own"] else "") + ck["sha256"][:8])
+            rows.append([s["label"] + (" *" if s["base"] else ""), psi,
+                         f"{_label(top)} ({fmt(bm[top]['completion_rate'], 3)})",
+                         *(fmt(bm[v]["completion_rate"], 3) for v in variants),
+                         *(f"{ci(s['paired'][v]['best_baseline']['completion_rate'])} "
+                           f"{s['paired'][v]['verdict']}" for v in variants)])
+        lines += [f"**{name}** ({entry['title']}, `{entry['parameter']}`; * = calibrated "
+                  "world)", "", markdown_table(header, rows), ""]
+        lines += [entry["summary"][v] for v in variants if v in entry.get("summary", {})]
+        lines.append("")
+    return lines
+
+
+def calibration_section(d: dict) -> list[str]:
+    """The candidate worlds, their PETLON/DVH completion and score, and the chosen one."""
+    targets = d.get("paper_targets", {})
+    st = d.get("settings", {})
+    lines = [f"Baselines' completion measured on {st.get('num_envs', '?')} x "
+             f"{st.get('tasks_per_env', '?')} calibration tasks (seed {st.get('seed', '?')}, "
+             "disjoint from the evaluation seeds) against the paper's "
+             + ", ".join(f"{k} {v}" for k, v in targets.items())
+             + "; score = distance to the paper's baseline numbers, branch and bound over the "
+             "candidate worlds (GROP is never run here: the world is not tuned to make it win).",
+             ""]
+    rows = []
+    by_id = {c["id"]: c for c in d["candidates"]}
+    for cid in d["ranked"]:
+        c = by_id[cid]
+        s = c["summary"]
+        dvh = s.get("dvh") or {}
+        rows.append([("**" + cid + "**") if cid == d.get("best") else cid, c["label"],
+                     f"{c['radius']:.2f}", fmt(s["petlon"]["mean"], 3),
+                     fmt(dvh.get("mean"), 3), fmt(s.get("score"), 3), c["status"]])
+    lines += [markdown_table(["candidate", "world", "reach (m)", "PETLON", "DVH", "score",
+                              "status"], rows), ""]
+    best = by_id.get(d.get("best"))
+    if best:
+        lines += [f"Chosen: `{best['id']}` = `--scenario_name {best['scenario_name']} "
+                  f"--scenario_text \"{best['scenario_text']}\"`.", ""]
+    return lines
