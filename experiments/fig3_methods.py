@@ -33,7 +33,7 @@ from grop_drake.evaluation import METHODS, RunSpec, Study, StudyPlan, make_tasks
 from grop_drake.evaluation.aggregate import GROUPS, fig3_results
 from grop_drake.planning.config import PAPER_R
 
-from .markdown import ci, fmt, markdown_table
+from .markdown import ci, disjointness_line, fmt, markdown_table
 
 #: Methods run by default: the paper's five, our variants and the oracle diagnostic.
 DEFAULT_METHODS = ("grop", "grop_sharp", "satisficing", "petlon", "dvh", "fcn_planning",
@@ -192,10 +192,7 @@ def markdown(results: dict, run, info: dict) -> str:
                   f"cells within reach) {fmt(q['close_free_uniform_gt'], 3)}; the FCN puts "
                   f"{fmt(q['fcn_infeasible_mass'], 3)} of its mass on cells where no "
                   f"ground-truth trial succeeded.", ""]
-    disjoint = results["disjointness"]
-    lines += [f"Evaluation vs. training environments: disjoint = {disjoint['disjoint']}; "
-              f"{disjoint['namespace']}; checked {disjoint['eval_seeds']} evaluation seeds: "
-              f"{disjoint['method']}.", ""]
+    lines += [disjointness_line(results["disjointness"]), ""]
     return "\n".join(lines)
 
 

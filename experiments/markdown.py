@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 
-__all__ = ["fmt", "markdown_table"]
+__all__ = ["ci", "disjointness_line", "fmt", "markdown_table"]
 
 
 def markdown_table(header: Sequence[str], rows: Iterable[Sequence]) -> str:
@@ -30,3 +30,9 @@ def ci(d: dict | None, nd: int = 3) -> str:
         return "-"
     lo, hi = d["ci95"]
     return f"{d['mean']:+.{nd}f} [{lo:+.{nd}f}, {hi:+.{nd}f}]"
+
+
+def disjointness_line(d: dict) -> str:
+    """The results' train/evaluation disjointness check, as one sentence."""
+    return (f"Evaluation vs. training environments: disjoint = {d['disjoint']}; "
+            f"{d['namespace']}; checked {d['eval_seeds']} evaluation seeds: {d['method']}.")

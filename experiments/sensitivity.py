@@ -59,7 +59,7 @@ from grop_drake.evaluation.sensitivity import (
 from grop_drake.evaluation.sensitivity_results import sensitivity_results
 from grop_drake.planning.config import PAPER_R
 
-from .markdown import ci, markdown_table
+from .markdown import ci, disjointness_line, markdown_table
 
 DEFAULT_METHODS = ("grop", "grop_sharp", "satisficing", "petlon", "dvh", "fcn_planning")
 #: What a verdict means in the table.
@@ -271,10 +271,7 @@ def markdown(results: dict, run, info: dict) -> str:
               "advantage holds', slightly liberal for 'it vanishes or reverses'. No correction "
               "for the number of settings. Settings with the same effective scenario and "
               "checkpoint share their records (the calibrated world is computed once).", ""]
-    disjoint = results["disjointness"]
-    lines += [f"Evaluation vs. training environments: disjoint = {disjoint['disjoint']}; "
-              f"{disjoint['namespace']}; checked {disjoint['eval_seeds']} evaluation seeds: "
-              f"{disjoint['method']}.", ""]
+    lines += [disjointness_line(results["disjointness"]), ""]
     return "\n".join(lines)
 
 
