@@ -182,12 +182,14 @@ def markdown(results: dict, run, info: dict) -> str:
     if "goal_quality" in diag:
         q = diag["goal_quality"]
         per = q.get("fcn_selector_gt", {})
+        reach = results.get("world", {}).get("reach_radius")
+        reach_text = f"{reach:g} m" if reach is not None else "the scenario's"
         lines += [f"Goal quality over the {q['sides']} (target, side) pairs with any feasible "
                   f"cell (expected ground-truth success of one goal): "
                   + ", ".join(f"{METHODS[m].label}'s selector on the FCN heatmap "
                               f"{fmt(v, 3)}" for m, v in per.items())
                   + f"; Smp on the ground-truth heatmap {fmt(q['gt_smp_gt'], 3)} (optimistic: "
-                  f"the same estimate), uniform within the baselines' 1.05 m reach "
+                  f"the same estimate), uniform within the baselines' {reach_text} reach "
                   f"{fmt(q['close_uniform_gt'], 3)}, the baselines' rule (footprint-free "
                   f"cells within reach) {fmt(q['close_free_uniform_gt'], 3)}; the FCN puts "
                   f"{fmt(q['fcn_infeasible_mass'], 3)} of its mass on cells where no "
