@@ -318,7 +318,16 @@ def test_pool_workers_outlive_a_submitting_thread_and_die_on_interrupt():
 
 
 # --------------------------------------------------------------------- handle_termination
-def test_handle_termination_statuses_message_and_restore(capsys):
+@pytest.fixture
+def python_sigint():
+    """Python's Ctrl-C handler, as a foreground terminal gives it, also where the suite runs
+    with SIGINT ignored (a non-interactive shell's background job); restored afterwards."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_handle_termination_statuses_message_and_restore(capsys, python_sigint):
     before = signal.getsignal(signal.SIGTERM)
 
     @lifecycle.handle_termination
