@@ -7,6 +7,7 @@ import pytest
 from experiments import bench_trials
 
 
+@pytest.mark.slow
 def test_bench_json_keys_and_types(capsys):
     argv = ["--json", "--envs", "1", "--targets", "1", "--grid", "6x2", "--trials", "2",
             "--agreement_samples", "2",

@@ -196,6 +196,7 @@ def tiny(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_tiny_run_writes_results(tiny):
     res = _strict(tiny / "results.json")
     cands = res["candidates"]
@@ -232,6 +233,7 @@ def test_tiny_run_writes_results(tiny):
     assert info[0]["units_computed"] == 4 * 2 + 2
 
 
+@pytest.mark.slow
 def test_tiny_run_records_are_the_harness_runs(tiny):
     """PETLON reads no Psi (screen and full records agree), and a radius is exactly the
     candidate scenario's ``baselines.reach_radius`` (run_task on that world agrees)."""
@@ -264,6 +266,7 @@ def test_tiny_run_records_are_the_harness_runs(tiny):
         (got.completion_rate, got.sides, got.time_s, got.reasons)
 
 
+@pytest.mark.slow
 def test_tiny_run_resumes_to_identical_bytes(tiny):
     before = (tiny / "results.json").read_bytes()
     assert calibrate_world.main(["--out", str(tiny), *TINY, "--resume"]) == 0
@@ -301,6 +304,7 @@ def test_bad_flags_exit_2_with_one_line(flags, tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_bad_use_of_a_finished_run_exits_2_with_one_line(tiny, tmp_path, capsys):
     res = _strict(tiny / "results.json")
     before = (tiny / "records.jsonl").read_bytes()
@@ -359,6 +363,7 @@ def test_selector_probe_bad_flags_exit_2_with_one_line(flags, tmp_path, capsys):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_report_renders_the_calibration(tiny, tmp_path):
     """experiments.report's calibration section: every candidate in rank order, the chosen one
     in bold with its loadable scenario."""

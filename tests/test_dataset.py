@@ -191,7 +191,9 @@ def test_load_dataset_names_the_damaged_file(reference, tmp_path):
 
 # --- parallel runs give the same bytes ----------------------------------------------------
 
-@pytest.mark.parametrize("kind, workers", [("process", 1), ("process", 2), ("dask", 2)])
+@pytest.mark.parametrize("kind, workers", [("process", 1),
+                                           pytest.param("process", 2, marks=pytest.mark.slow),
+                                           pytest.param("dask", 2, marks=pytest.mark.slow)])
 def test_executors_give_byte_identical_datasets(reference, scenario, tmp_path, kind, workers):
     out = tmp_path / "ds"
     with make_executor(kind, workers) as executor:
@@ -223,6 +225,7 @@ def test_resume_redoes_damaged_and_unlisted_shards(reference, scenario, tmp_path
     assert_same_dataset(out, reference)
 
 
+@pytest.mark.slow
 def test_killed_run_resumes_to_identical_bytes(reference, scenario, tmp_path):
     out = tmp_path / "ds"
     cmd = [sys.executable, "-m", "experiments.collect_dataset", "--out", str(out),
@@ -260,6 +263,7 @@ class _KillSecondCall(futures.Executor):
         return self.inner.submit(fn, *args, **kwargs)
 
 
+@pytest.mark.slow
 def test_killed_worker_keeps_finished_shards(reference, scenario, tmp_path):
     out = tmp_path / "ds"
     with pytest.raises(CollectionError, match="rerun the same command with --resume"), \

@@ -54,6 +54,7 @@ def test_demo_help_documents_the_defaults(capsys):
     assert "--scenario_file" in text and "--seed" in text
 
 
+@pytest.mark.slow
 def test_bench_planning_json(checkpoint, capsys):
     from experiments import bench_planning
 

@@ -216,6 +216,7 @@ def _without_timing(records: dict[str, dict]) -> dict[str, dict]:
     return {k: {f: v for f, v in d.items() if f != "planning_s"} for k, d in records.items()}
 
 
+@pytest.mark.slow
 def test_fig3_process_pool_equals_serial(fig3_run, tmp_path):
     """Two methods in a pool of two workers give the serial run's records and aggregates."""
     out, argv = fig3_run

@@ -188,6 +188,7 @@ def test_collect_kill9_leaves_no_worker(runner, tmp_path):
     assert rc == -signal.SIGKILL
 
 
+@pytest.mark.slow
 def test_collect_sigterm_exits_143_keeps_shards_and_resumes(runner, tmp_path):
     # Three environments with one task each on two workers: one worker does two of them and
     # builds a second world in between, so there are seconds between the first shards and
@@ -219,6 +220,7 @@ def test_collect_sigterm_exits_143_keeps_shards_and_resumes(runner, tmp_path):
     assert all((out / f).read_bytes() == data for f, data in before.items())
 
 
+@pytest.mark.slow
 def test_collect_dask_local_cluster_kill9_leaves_no_worker(runner, tmp_path):
     import distributed  # noqa: F401 - the [dask] extra is part of the test install
     proc = runner.start(["-m", "experiments.collect_dataset", "--out", str(tmp_path / "ds"),
@@ -234,9 +236,9 @@ def checkpoint(tiny_checkpoint):
     return str(tiny_checkpoint)
 
 
-# The -9 case repeats collect_dataset's (same make_executor path): slow, ~10 s.
-@pytest.mark.parametrize("sig", [pytest.param(signal.SIGKILL, marks=pytest.mark.slow),
-                                 signal.SIGTERM], ids=["kill9", "term"])
+# Both signals on a whole study (~25 s each): slow; collect_dataset's -9 case is the default one.
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["kill9", "term"])
 def test_fig3_kill_leaves_no_worker(runner, tmp_path, checkpoint, sig):
     proc = runner.start(["-m", "experiments.fig3_methods", "--out", str(tmp_path / "run"),
                          "--num_tasks", "6", "--num_envs", "2", "--trials", "2", "--chunk", "2",

@@ -2,10 +2,13 @@
 
 import json
 
+import pytest
+
 from experiments import fcn_data_scaling
 from grop_drake.learning.synthetic import SyntheticConfig, make_synthetic_dataset
 
 
+@pytest.mark.slow
 def test_scaling_study_trains_and_evaluates_each_training_set(tmp_path, monkeypatch):
     from grop_drake.learning import evaluate as module
 
