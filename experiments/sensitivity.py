@@ -239,7 +239,7 @@ def markdown(results: dict, run, info: dict) -> str:
     for name in results["axis_order"]:
         entry = results["axes"][name]
         lines += [f"## {name}: {entry['title']} (`{entry['parameter']}`)", "",
-                  f"Note: {entry['note']}.", ""]
+                  f"Note: {entry['note'].rstrip('.')}.", ""]
         header = ["setting", "chairs (mean)", "Psi",
                   *(f"{METHODS[m].label} CR / time (s)" for m in results["methods"]),
                   "best baseline",
