@@ -165,9 +165,14 @@ def table1_section(d: dict) -> list[str]:
     for m in d["methods"]:
         header += [f"{METHODS[m].label} (ours)", f"{METHODS[m].label} (paper)"]
     st = d["settings"]
-    lines = [f"{st['num_tasks']} tasks in evaluation environment {st['env_index']} (env seed "
-             f"{st['env_seed']}, {st['chairs']} chairs); completion rate / mean execution "
-             f"time (s):", "", markdown_table(header, rows), ""]
+    if st.get("num_envs", 1) > 1:
+        where = (f"{st['num_tasks']} tasks over {st['num_envs']} evaluation environments "
+                 f"(the paper used one; task k in environment k mod {st['num_envs']})")
+    else:
+        where = (f"{st['num_tasks']} tasks in evaluation environment {st['env_index']} (env "
+                 f"seed {st['env_seed']}, {st['chairs']} chairs)")
+    lines = [f"{where}; completion rate / mean execution time (s):", "",
+             markdown_table(header, rows), ""]
     rows = []
     for v in d["velocities"]:
         key = f"{v:g}"
@@ -442,13 +447,16 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args) -> int:
     out = Path(args.out)
-    runs: dict[str, dict] = {}
+    # Experiment name -> its runs, in the order given (e.g. Table I in one and in K
+    # environments); the discussion reads the first of each.
+    by_experiment: dict[str, list[dict]] = {}
     for r in args.runs:
         try:
             data = _load(Path(r))
         except (json.JSONDecodeError, KeyError) as e:
             raise StudyError(f"{r}: unreadable results.json ({e})") from e
-        runs[data["experiment"]] = data
+        by_experiment.setdefault(data["experiment"], []).append(data)
+    runs = {k: v[0] for k, v in by_experiment.items()}
     figures = out.parent / "figures"
     figures.mkdir(parents=True, exist_ok=True)
     lines = ["# GROP reproduction: results", "",
@@ -460,14 +468,13 @@ def _run(args) -> int:
     sections = {"fig3": fig3_section, "table1": table1_section, "fig4": fig4_section,
                 "loading_demo": loading_section, "tradeoff": tradeoff_section,
                 SENSITIVITY: sensitivity_section, CALIBRATION: calibration_section}
-    claims = claims_section(runs)
+    claims = claims_section(runs, by_experiment.get("table1", []))
     if claims:
         lines += ["## The paper's claims, answered", "", *claims, ""]
-    for key in ORDER:
-        d = runs.get(key)
-        if d is None:
-            continue
-        lines += [f"## {TITLES[key]}", "", *_commands(d), ""]
+    for key, d in ((k, d) for k in ORDER for d in by_experiment.get(k, [])):
+        envs = d.get("settings", {}).get("num_envs", 1) if key == "table1" else 1
+        title = TITLES[key] + (f" ({envs} environments)" if envs > 1 else "")
+        lines += [f"## {title}", "", *_commands(d), ""]
         lines += [*sections[key](d), "", *_figures(d, figures, "figures"), ""]
         disjoint = d.get("disjointness")
         if disjoint:

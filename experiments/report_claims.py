@@ -13,6 +13,8 @@ answers are conservative.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from grop_drake.evaluation.aggregate import GROUPS
 from grop_drake.evaluation.methods import METHODS
 from grop_drake.evaluation.paper import PAPER_TABLE1
@@ -119,13 +121,14 @@ def table1_claims(d: dict) -> list[list[str]]:
     return rows
 
 
-def claims_section(runs: dict[str, dict]) -> list[str]:
-    """The claims table (empty when neither Fig. 3 nor Table I ran)."""
+def claims_section(runs: dict[str, dict], table1_runs: Sequence[dict] = ()) -> list[str]:
+    """The claims table (empty when neither Fig. 3 nor Table I ran); Table I's claims are
+    answered on every Table I run given (``table1_runs``, default ``runs["table1"]``)."""
     rows = []
     if "fig3" in runs:
         rows += fig3_claims(runs["fig3"])
-    if "table1" in runs:
-        rows += table1_claims(runs["table1"])
+    for t1 in table1_runs or ([runs["table1"]] if "table1" in runs else []):
+        rows += table1_claims(t1)
     if "fig4" in runs:
         f4 = runs["fig4"]["methods"]
         seats = {m: sum(r["seats"].values()) for m, r in f4.items()}

@@ -546,6 +546,11 @@ def test_report_sections_by_hand():
     assert "| 0.8 m/s | 0.67 / 30.12 | 0.88 / 59.56 | 0.00 / 31.00 | - |" in lines[2]
     assert "| 0.2 m/s | 0.250 | 0.000 | yes |" in lines[-1]
     assert "| 0.8 m/s | 0.500 | 0.333 | **no** |" in lines[-1]
+    # Table I over K environments says so instead of naming environment 0.
+    k10 = {**t1, "settings": {**t1["settings"], "num_tasks": 600, "num_envs": 10}}
+    assert report.table1_section(k10)[0] == (
+        "600 tasks over 10 evaluation environments (the paper used one; task k in environment "
+        "k mod 10); completion rate / mean execution time (s):")
 
     f4 = {"task": 2, "candidates": 5, "rule": "GROP differs from both",
           "methods": {"grop": {"sides": {"t2": "north", "t1": "south"},
