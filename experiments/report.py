@@ -57,10 +57,11 @@ def _load(run: Path) -> dict:
     return data
 
 
-def _figures(data: dict, figures: Path, rel: str) -> list[str]:
+def _figures(data: dict, figures: Path, rel: str, prefix: str = "") -> list[str]:
     out = []
     for png in sorted(Path(data["_dir"]).glob("*.png")):
-        name = png.name  # the studies' figure names are already distinct
+        # The studies' figure names are distinct; a second run of one study gets a prefix.
+        name = prefix + png.name
         shutil.copyfile(png, figures / name)
         out.append(f"![{name}]({rel}/{name})")
     return out
@@ -471,11 +472,12 @@ def _run(args) -> int:
     claims = claims_section(runs, by_experiment.get("table1", []))
     if claims:
         lines += ["## The paper's claims, answered", "", *claims, ""]
-    for key, d in ((k, d) for k in ORDER for d in by_experiment.get(k, [])):
+    for key, i, d in ((k, i, d) for k in ORDER for i, d in enumerate(by_experiment.get(k, []))):
         envs = d.get("settings", {}).get("num_envs", 1) if key == "table1" else 1
         title = TITLES[key] + (f" ({envs} environments)" if envs > 1 else "")
         lines += [f"## {title}", "", *_commands(d), ""]
-        lines += [*sections[key](d), "", *_figures(d, figures, "figures"), ""]
+        prefix = f"{Path(d['_dir']).name}_" if i else ""
+        lines += [*sections[key](d), "", *_figures(d, figures, "figures", prefix), ""]
         disjoint = d.get("disjointness")
         if disjoint:
             lines += [f"Evaluation vs. training environments: disjoint = "
