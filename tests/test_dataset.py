@@ -191,7 +191,7 @@ def test_load_dataset_names_the_damaged_file(reference, tmp_path):
 
 # --- parallel runs give the same bytes ----------------------------------------------------
 
-@pytest.mark.parametrize("kind, workers", [("process", 1),
+@pytest.mark.parametrize("kind, workers", [pytest.param("process", 1, marks=pytest.mark.slow),
                                            pytest.param("process", 2, marks=pytest.mark.slow),
                                            pytest.param("dask", 2, marks=pytest.mark.slow)])
 def test_executors_give_byte_identical_datasets(reference, scenario, tmp_path, kind, workers):

@@ -44,6 +44,7 @@ def test_eval_environments_are_not_training_environments():
     assert len(evals) == 2000
 
 
+@pytest.mark.slow
 def test_disjointness_check_reads_the_training_dataset(tmp_path, make_tiny_checkpoint):
     from grop_drake.dataset.collect import CollectParams, collect_dataset, environment_seed
     from grop_drake.dataset.store import manifest_digest
@@ -242,6 +243,7 @@ def test_fig3_refuses_another_configuration(fig3_run, capsys):
     assert "--resume" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_run_task_record_is_paired_across_methods(checkpoint):
     from grop_drake.scenario import LoadScenario, dump_scenario
 
@@ -431,6 +433,7 @@ def fig4_run(checkpoint, tmp_path_factory):
     return out, None
 
 
+@pytest.mark.slow
 def test_fig4_tiny(fig4_run):
     out, _ = fig4_run
     res = json.loads((out / "results.json").read_text())
@@ -477,6 +480,7 @@ def loading_run(checkpoint, tmp_path_factory):
     return out, argv
 
 
+@pytest.mark.slow
 def test_loading_demo_tiny(loading_run, capsys):
     out, argv = loading_run
     res = json.loads((out / "results.json").read_text())
@@ -584,6 +588,7 @@ def test_report_sections_by_hand():
                          "9.51 -> south (paper south).")
 
 
+@pytest.mark.slow
 def test_report(fig3_run, table1_run, fig4_run, loading_run, tradeoff_run, tmp_path):
     runs = [fig3_run[0], table1_run[0], fig4_run[0], loading_run[0], tradeoff_run[0]]
     doc = tmp_path / "docs" / "results.md"

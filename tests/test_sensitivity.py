@@ -55,6 +55,7 @@ def _paired(x, y) -> tuple[float, float, float]:
     return m, m - half, m + half
 
 
+@pytest.mark.slow
 def test_schema_and_paired_differences_recomputed_from_records(study):
     out, _, ck = study
     for name in ("results.json", "results.md", "sensitivity.png", "records.jsonl",
@@ -106,6 +107,7 @@ def test_schema_and_paired_differences_recomputed_from_records(study):
     assert "`fcn.pt`" in md and "biased downwards" in md and "disjoint = True" in md
 
 
+@pytest.mark.slow
 def test_resume_gives_identical_bytes_and_computes_nothing(study):
     out, argv, _ = study
     before = (out / "results.json").read_bytes()
@@ -117,6 +119,7 @@ def test_resume_gives_identical_bytes_and_computes_nothing(study):
     assert [r["units_computed"] for r in runs] == [4, 0]
 
 
+@pytest.mark.slow
 def test_shared_settings_share_records(study):
     """The study's world on another axis has the same record labels; GROP ignores the
     baselines' reach, so its records are shared across the reach settings, PETLON's are not."""
@@ -158,6 +161,7 @@ def test_bad_flags_exit_2_with_one_line(tmp_path, capsys, flags, needle):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_bad_inputs_exit_2_with_one_line_and_leave_nothing(study, tmp_path, capsys):
     _, _, ck = study
     out = tmp_path / "never"
@@ -175,6 +179,7 @@ def test_bad_inputs_exit_2_with_one_line_and_leave_nothing(study, tmp_path, caps
         assert not out.exists()
 
 
+@pytest.mark.slow
 def test_report_renders_the_study(study, tmp_path):
     """experiments.report's sensitivity section: one row per setting with that setting's best
     baseline, each variant's interval and verdict as in results.json."""

@@ -133,6 +133,7 @@ def test_the_unload_tolerance_lets_a_slightly_far_target_succeed():
         FailureReason.UNREACHABLE
 
 
+@pytest.mark.slow
 def test_no_motion_when_the_carried_gripper_is_caged():
     """Four short pegs box the carried gripper in horizontally (1 cm clearance): the carry
     and unload poses are both collision-free, but no arm motion connects them."""
