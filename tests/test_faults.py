@@ -189,8 +189,8 @@ def test_non_empty_out_is_never_used_silently(capsys, tmp_path):
 
 def test_a_bad_checkpoint_does_not_claim_the_folder(capsys, tmp_path, tiny_checkpoint):
     out = tmp_path / "run"
-    base = ["--out", str(out), "--num_tasks", "1", "--num_envs", "1", "--trials", "1",
-            "--methods", "grop", "--executor", "serial", "--quiet"]
+    base = ["--out", str(out), "--num_tasks", "3", "--num_envs", "1", "--trials", "1",
+            "--methods", "grop,petlon", "--executor", "serial", "--quiet"]
     one_line_error(capsys, fig3_methods.main([*base, "--checkpoint", str(tmp_path / "no.pt")]),
                    "checkpoint not found")
     assert not out.exists()
