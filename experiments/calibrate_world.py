@@ -40,6 +40,7 @@ from grop_drake.cli import (
     add_output_arguments,
     add_quiet_argument,
     float_list,
+    int_at_least,
     non_negative_int,
     output_mode,
     positive_float,
@@ -47,25 +48,19 @@ from grop_drake.cli import (
     quiet_drake_logging,
     run_main,
 )
+from grop_drake.evaluation.tasks import MIN_ROOT_SEED
 
 from .markdown import fmt, markdown_table
 
 MODULE = "experiments.calibrate_world"
 
 
-def _root_seed(text: str) -> int:
-    value = non_negative_int(text)
-    if value < 7000:
-        raise argparse.ArgumentTypeError(f"calibration root seeds are >= 7000 (their own "
-                                         f"namespace), got {value}")
-    return value
-
-
 def make_parser() -> ArgumentParser:
     p = ArgumentParser(prog=f"python -m {MODULE}", description=__doc__)
     add_output_arguments(p, help_out="output folder (a new or empty one; see --resume and "
                                      "--overwrite)")
-    p.add_argument("--seed", type=_root_seed, default=7000, help="root seed (>= 7000)")
+    p.add_argument("--seed", type=int_at_least(MIN_ROOT_SEED, "calibration root seeds"),
+                   default=MIN_ROOT_SEED, help=f"root seed (>= {MIN_ROOT_SEED})")
     p.add_argument("--num_envs", type=positive_int, default=15,
                    help="calibration environments")
     p.add_argument("--tasks_per_env", type=positive_int, default=8, help="tasks per environment")

@@ -17,7 +17,6 @@ holds one record per task (--resume computes only what is missing).
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
@@ -26,12 +25,13 @@ from grop_drake.cli import (
     add_executor_arguments,
     add_output_arguments,
     add_quiet_argument,
-    non_negative_int,
+    int_at_least,
     output_mode,
     positive_int,
     quiet_drake_logging,
     run_main,
 )
+from grop_drake.evaluation.tasks import MIN_ROOT_SEED
 from grop_drake.scenario import add_scenario_arguments
 
 from .markdown import fmt, markdown_table
@@ -39,18 +39,12 @@ from .markdown import fmt, markdown_table
 MODULE = "experiments.selector_probe"
 
 
-def _root_seed(text: str) -> int:
-    value = non_negative_int(text)
-    if value < 7000:
-        raise argparse.ArgumentTypeError(f"calibration root seeds are >= 7000, got {value}")
-    return value
-
-
 def _trials(text: str) -> int:
-    value = positive_int(text)
-    if value < 20:
-        raise argparse.ArgumentTypeError(f"the truth needs >= 20 trials per cell, got {value}")
-    return value
+    # The library's bound, imported when a value is parsed (the module loads Drake and torch,
+    # which --help should not).
+    from grop_drake.evaluation.selector_probe import MIN_TRIALS
+
+    return int_at_least(MIN_TRIALS, "ground-truth trials per cell")(text)
 
 
 def make_parser() -> ArgumentParser:
@@ -61,10 +55,12 @@ def make_parser() -> ArgumentParser:
                    help="FCN checkpoint (default: the shipped fcn_small.pt)")
     p.add_argument("--train_data", default=None,
                    help="the checkpoint's dataset (checks probe/training disjointness)")
-    p.add_argument("--seed", type=_root_seed, default=7000, help="root seed (>= 7000)")
+    p.add_argument("--seed", type=int_at_least(MIN_ROOT_SEED, "calibration root seeds"),
+                   default=MIN_ROOT_SEED, help=f"root seed (>= {MIN_ROOT_SEED})")
     p.add_argument("--num_envs", type=positive_int, default=15, help="environments")
     p.add_argument("--num_tasks", type=positive_int, default=45, help="tasks")
-    p.add_argument("--trials", type=_trials, default=24, help="ground-truth trials per cell")
+    p.add_argument("--trials", type=_trials, default=24,
+                   help="ground-truth trials per cell (>= 20: halves of >= 10 for the cross-fit)")
     add_executor_arguments(p)
     add_quiet_argument(p)
     add_scenario_arguments(p)

@@ -28,8 +28,9 @@ from grop_drake.lifecycle import describe, exit_status, sigterm_raises
 
 __all__ = ["COMMANDS", "ArgumentParser", "UserError", "add_executor_arguments",
            "add_output_arguments", "add_quiet_argument", "claim_output", "finite_float",
-           "float_list", "main", "name_list", "non_negative_float", "non_negative_int",
-           "output_mode", "positive_float", "positive_int", "quiet_drake_logging", "run_main"]
+           "float_list", "int_at_least", "main", "name_list", "non_negative_float",
+           "non_negative_int", "output_mode", "positive_float", "positive_int",
+           "quiet_drake_logging", "run_main"]
 
 #: ``grop-drake <command>`` -> the module whose ``main(argv)`` runs it.
 COMMANDS = {
@@ -99,6 +100,23 @@ def non_negative_int(text: str) -> int:
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
     return value
+
+
+def int_at_least(minimum: int, what: str):
+    """argparse type: an integer >= ``minimum``; ``what`` names the quantity in the error
+    (e.g. ``int_at_least(7000, "calibration root seeds")``)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{what} are >= {minimum}, got {value}")
+        return value
+
+    parse.__name__ = f"int_at_least_{minimum}"
+    return parse
 
 
 def finite_float(text: str) -> float:

@@ -44,7 +44,7 @@ import numpy as np
 from grop_drake.evaluation.calibration_truth import CalibrationRecord
 from grop_drake.evaluation.paper import PAPER_TABLE1
 from grop_drake.evaluation.store import StudyError
-from grop_drake.evaluation.tasks import seed_of
+from grop_drake.evaluation.tasks import MIN_ROOT_SEED, seed_of
 from grop_drake.scenario import LoadScenario, Scenario
 
 __all__ = ["BASELINE_WORLD", "BASE_SCENARIO", "CALIBRATION_METHODS", "CALIB_ENV_TAG",
@@ -55,8 +55,6 @@ __all__ = ["BASELINE_WORLD", "BASE_SCENARIO", "CALIBRATION_METHODS", "CALIB_ENV_
 
 STUDY = "calibrate_world"
 CALIB_ENV_TAG = 0xCA11E
-#: Calibration root seeds start here (the studies use smaller ones).
-MIN_ROOT_SEED = 7000
 #: The scenario every candidate world is written on top of: the world before calibration.
 BASE_SCENARIO = "banquet_original"
 #: The baselines the score is made of (never GROP).

@@ -36,7 +36,8 @@ import numpy as np
 from grop_drake.scenario import Scenario
 from grop_drake.scene import Environment, make_environment, sample_targets
 
-__all__ = ["DIFFICULTY_TAG", "EVAL_ENV_TAG", "EVAL_TARGET_TAG", "EXEC_TAG", "PLAN_TAG",
+__all__ = ["DIFFICULTY_TAG", "EVAL_ENV_TAG", "EVAL_TARGET_TAG", "EXEC_TAG", "MIN_ROOT_SEED",
+           "PLAN_TAG",
            "TaskError", "TaskSpec", "eval_environment_seed", "make_tasks", "seed_of",
            "study_tag"]
 
@@ -46,6 +47,10 @@ EVAL_TARGET_TAG = 0x7A26E7A1
 PLAN_TAG = 0x9A11
 EXEC_TAG = 0xE8EC
 DIFFICULTY_TAG = 0xD1FF
+#: Root seeds of the world calibration (and the selector probe on its tasks) start here; the
+#: studies use smaller ones. Defined here with the other seed namespaces so that the CLIs can
+#: check ``--seed`` without importing the calibration (which loads Drake and torch).
+MIN_ROOT_SEED = 7000
 #: Targets per task (the paper's three objects).
 TARGETS_PER_TASK = 3
 
