@@ -29,6 +29,7 @@ _EXPORTS = {
     "GropPlanningDiagram": "systems",
     # Trials, feasibility and planning.
     "TrialWorld": "trial", "run_trial": "trial", "Heatmap": "feasibility",
+    "CollisionQueries": "manipulation.collision",
     "Grop": "planning.grop", "GropResult": "planning.grop",
     "PlannerConfig": "planning.config", "HeatmapGoals": "planning.config",
     "RandomCloseGoals": "planning.config", "PAPER_R": "planning.config",

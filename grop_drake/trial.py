@@ -25,6 +25,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RotationMatrix
 
 from grop_drake.manipulation import ur5e_ik
+from grop_drake.manipulation.collision import CollisionQueries
 from grop_drake.manipulation.motion import ArmMotionPlanner, MakeArmTrajectory
 from grop_drake.navigation import NavigationError, Navigator, occupancy_map_from_plant
 from grop_drake.robot import (
@@ -125,6 +126,8 @@ class TrialWorld:
         self.plant = plant
         man = scenario.manipulation
         self.checker = MakeCollisionChecker(self.model, edge_step_size=man.edge_step)
+        #: What answers the trials' collision checks (the checker's meaning, a faster query).
+        self.collision = CollisionQueries(self.checker)
         self._diagram_context = self.model.diagram.CreateDefaultContext()
         self.plant_context = plant.GetMyMutableContextFromRoot(self._diagram_context)
         scene_graph = self.model.diagram.scene_graph()
@@ -136,7 +139,7 @@ class TrialWorld:
         self.arm_indices = arm_joint_indices(plant, self.model.robot)
         self.base_indices = base_joint_indices(plant, self.model.robot)
         self.q_template = plant.GetPositions(self.plant_context).copy()
-        self.motion = ArmMotionPlanner(self.checker, self.arm_indices, man.edge_step)
+        self.motion = ArmMotionPlanner(self.collision, self.arm_indices, man.edge_step)
         self.tcp_frame = plant.GetFrameByName(TCP_FRAME, self.model.robot.gripper)
         arm_base = plant.GetBodyByName("ur_base_link", self.model.robot.arm)
         base = plant.GetBodyByName("base_link", self.model.robot.base)
@@ -165,7 +168,7 @@ class TrialWorld:
         """True if the robot, arm in carry pose, is collision-free at ``base_pose``."""
         if not bool(self.occupancy.grid.inside(np.asarray(base_pose)[:2])):
             return False
-        return bool(self.checker.CheckConfigCollisionFree(self.q_full(base_pose)))
+        return self.collision.config_free(self.q_full(base_pose))
 
     def goal_check(self, start: np.ndarray, goal: np.ndarray) -> tuple[bool, float]:
         """(goal pose collision-free, path length start -> goal), cached per (start, goal):

@@ -32,6 +32,13 @@ def tiny_checkpoint(tmp_path_factory, make_tiny_checkpoint):
     return make_tiny_checkpoint(tmp_path_factory.mktemp("fcn"))
 
 
+@pytest.fixture(scope="session")
+def closed_form_checkpoint(tmp_path_factory):
+    """The golden studies' checkpoint: a network known in closed form (the same heatmaps on
+    every CPU; :func:`tests.helpers.make_closed_form_checkpoint`)."""
+    return helpers.make_closed_form_checkpoint(tmp_path_factory.mktemp("closed_form"))
+
+
 def _tiny_study(name, tmp_path_factory, checkpoint):
     from tests.golden import run_study
 
@@ -40,18 +47,18 @@ def _tiny_study(name, tmp_path_factory, checkpoint):
 
 
 @pytest.fixture(scope="session")
-def fig3_run(tiny_checkpoint, tmp_path_factory):
+def fig3_run(closed_form_checkpoint, tmp_path_factory):
     """``(out, argv)`` of the tiny Fig. 3 study (3 tasks, 1 trial per cell, serial)."""
-    return _tiny_study("fig3", tmp_path_factory, tiny_checkpoint)
+    return _tiny_study("fig3", tmp_path_factory, closed_form_checkpoint)
 
 
 @pytest.fixture(scope="session")
-def table1_run(tiny_checkpoint, tmp_path_factory):
+def table1_run(closed_form_checkpoint, tmp_path_factory):
     """``(out, argv)`` of the tiny Table I study (2 tasks, three velocities)."""
-    return _tiny_study("table1", tmp_path_factory, tiny_checkpoint)
+    return _tiny_study("table1", tmp_path_factory, closed_form_checkpoint)
 
 
 @pytest.fixture(scope="session")
-def tradeoff_run(tiny_checkpoint, tmp_path_factory):
+def tradeoff_run(closed_form_checkpoint, tmp_path_factory):
     """``(out, argv)`` of the tiny R sweep (2 tasks, R in {10, 80})."""
-    return _tiny_study("tradeoff", tmp_path_factory, tiny_checkpoint)
+    return _tiny_study("tradeoff", tmp_path_factory, closed_form_checkpoint)

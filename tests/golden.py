@@ -6,10 +6,11 @@
 The tiny studies are byte-deterministic, so their key numbers are pinned: completion rate and
 mean execution time per method and group (or velocity, or R), the chosen side of every
 target of every task, and the per-(target, side) Fea^t (ground truth, FCN, and the planner's
-own). They are run with the tiny *test* checkpoint (:func:`tests.helpers.make_tiny_checkpoint`,
-trained on the spot) and with the world spelled out on the command line
-(:data:`tests.helpers.SCENARIO_TEXT`), not with the shipped checkpoint or the default
-scenario, so only a change of the code (or of the machine's floating point) moves them.
+own). They are run with a network known in closed form
+(:func:`tests.helpers.make_closed_form_checkpoint`: its heatmaps are the same on every CPU,
+unlike a trained one's, whose convolution sums depend on the CPU's vector width) and with the
+world spelled out on the command line (:data:`tests.helpers.SCENARIO_TEXT`), not with the
+shipped checkpoint or the default scenario, so only a change of the code moves them.
 ``tests/test_golden.py`` compares the runs of the test session with these files.
 """
 
@@ -29,7 +30,7 @@ os.environ["DRAKE_ALLOW_NETWORK"] = "meshcat:package_map"  # as tests/conftest.p
 from tests.helpers import (  # noqa: E402
     SCENARIO_TEXT,
     fig3_argv,
-    make_tiny_checkpoint,
+    make_closed_form_checkpoint,
     table1_argv,
     tradeoff_argv,
     weights_digest,
@@ -37,8 +38,9 @@ from tests.helpers import (  # noqa: E402
 
 GOLDEN_DIR = Path(__file__).resolve().parent / "golden"
 STUDIES = ("fig3", "table1", "tradeoff")
-#: Floats are compared to this absolute tolerance (records round to 4-6 decimals).
-FLOAT_TOL = 1e-6
+#: Floats are compared to this absolute tolerance: records round to 4-6 decimals, and a value
+#: in the last ulps before a rounding boundary may round either way (one unit of the 6th).
+FLOAT_TOL = 2e-6
 UPDATE_HINT = ("if the change is meant to move these numbers, regenerate them with "
                "`python -m tests.golden --update` and review the diff of tests/golden/*.json")
 
@@ -131,7 +133,7 @@ def golden_document(name: str, out: Path, checkpoint: Path, argv: list[str]) -> 
     """What ``tests/golden/<name>.json`` holds."""
     shown = [a for a in argv if a not in (str(out), str(checkpoint))]
     return {"study": name, "argv_without_paths": shown, "scenario_text": SCENARIO_TEXT,
-            "tiny_checkpoint_weights_sha256": weights_digest(checkpoint),
+            "network_weights_sha256": weights_digest(checkpoint),
             "numbers": extract(name, out)}
 
 
@@ -191,11 +193,11 @@ def check(name: str, out: Path, checkpoint: Path) -> list[str]:
     golden = load_golden(name)
     lines = []
     digest = weights_digest(checkpoint)
-    if digest != golden["tiny_checkpoint_weights_sha256"]:
-        lines.append(f"the tiny test checkpoint's weights differ from the ones the golden "
+    if digest != golden["network_weights_sha256"]:
+        lines.append(f"the closed-form test network's weights differ from the ones the golden "
                      f"numbers were made with ({digest[:12]} vs "
-                     f"{golden['tiny_checkpoint_weights_sha256'][:12]}): training, the "
-                     f"synthetic dataset or torch changed")
+                     f"{golden['network_weights_sha256'][:12]}): "
+                     f"tests.helpers.red_channel_model or CLOSED_FORM_NET changed")
     lines += differences(golden["numbers"], extract(name, out))
     if lines:
         lines = [f"tests/golden/{name}.json: the tiny {name} study moved:", *lines,
@@ -226,8 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     failed = False
     with tempfile.TemporaryDirectory(prefix="golden_") as tmp:
         tmp = Path(tmp)
-        (tmp / "fcn").mkdir()
-        checkpoint = make_tiny_checkpoint(tmp / "fcn")
+        checkpoint = make_closed_form_checkpoint(tmp / "fcn")
         for name in names:
             out = tmp / name
             run_argv = run_study(name, out, checkpoint)

@@ -37,6 +37,32 @@ def make_tiny_checkpoint(folder: Path, dataset_sha256: str | None = None) -> Pat
                            label_grid=LabelGrid())
 
 
+#: The golden studies' network (:func:`make_closed_form_checkpoint`): gain and bias of
+#: ``sigmoid(gain * r + bias)`` over the normalised red channel r (h from about 0.13 to 0.94
+#: on the rendered images).
+CLOSED_FORM_NET = (1.5, 0.5)
+
+
+def make_closed_form_checkpoint(folder: Path) -> Path:
+    """:func:`red_channel_model` with :data:`CLOSED_FORM_NET`, saved as a real checkpoint.
+
+    The golden studies use it instead of a trained network: every weight is 0 or a hand-set
+    value, so each convolution sums one product and zeros, exactly, on every CPU. A trained
+    network's sums are ordered by the CPU's vector width (AVX2 vs AVX-512 kernels), its
+    heatmaps move in the 7th digit, and the tiny studies' nearly tied plans (a 1-epoch net's
+    heatmaps are nearly flat) then rank differently: the same checkpoint gave another DVH
+    plan on another CPU.
+    """
+    from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
+    from grop_drake.learning.checkpoint import save_checkpoint
+    from grop_drake.learning.config import ModelConfig
+
+    gain, bias = CLOSED_FORM_NET
+    return save_checkpoint(Path(folder) / "closed_form.pt", red_channel_model(gain, bias),
+                           ModelConfig(name="fcn_small", width=4, norm="none"), None, None, {},
+                           image_geometry=TopDownImageGeometry(), label_grid=LabelGrid())
+
+
 def weights_digest(checkpoint: Path) -> str:
     """sha256 over a checkpoint's tensors (names, shapes, bytes): what the numbers depend
     on, unlike the file's bytes."""

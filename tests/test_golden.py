@@ -13,13 +13,13 @@ from tests import golden
 
 
 @pytest.mark.parametrize("study", golden.STUDIES)
-def test_tiny_study_matches_its_golden_numbers(study, request, tiny_checkpoint):
+def test_tiny_study_matches_its_golden_numbers(study, request, closed_form_checkpoint):
     out, argv = request.getfixturevalue(f"{study}_run")
     pinned = golden.load_golden(study)
     assert pinned["argv_without_paths"] == [a for a in argv if a not in
-                                            (str(out), str(tiny_checkpoint))], \
+                                            (str(out), str(closed_form_checkpoint))], \
         f"the tiny {study} study's command line changed; {golden.UPDATE_HINT}"
-    problems = golden.check(study, out, tiny_checkpoint)
+    problems = golden.check(study, out, closed_form_checkpoint)
     assert not problems, "\n".join(problems)
 
 
@@ -48,9 +48,9 @@ def test_golden_numbers_are_not_vacuous():
 
 def test_differences_are_exact_for_integers_and_strings_and_tight_for_floats():
     a = {"n": 3, "s": "north", "x": 1.0, "none": None, "list": [1, 2]}
-    assert golden.differences(a, {**a, "x": 1.0 + 5e-7}) == []
-    assert golden.differences(a, {**a, "x": 1.0 + 2e-6}) == [
-        f"x: expected 1.0, got {1.0 + 2e-6!r}"]
+    assert golden.differences(a, {**a, "x": 1.0 + 1.5e-6}) == []  # one unit of the 6th
+    assert golden.differences(a, {**a, "x": 1.0 + 3e-6}) == [
+        f"x: expected 1.0, got {1.0 + 3e-6!r}"]
     assert golden.differences(a, {**a, "n": 4}) == ["n: expected 3, got 4"]
     assert golden.differences(a, {**a, "s": "south"}) == ["s: expected 'north', got 'south'"]
     assert golden.differences(a, {**a, "none": 0.0}) == ["none: expected None, got 0.0"]

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
+from grop_drake.manipulation.collision import CollisionQueries
 from grop_drake.manipulation.ur5e_dh import Q_LOWER, Q_UPPER, V_MAX
 
 
@@ -20,13 +21,18 @@ class ArmMotionPlanner:
     """Plans collision-free arm paths for a fixed base pose.
 
     Args:
-        checker: A SceneGraphCollisionChecker over the whole robot.
+        checker: A SceneGraphCollisionChecker over the whole robot, or the
+            :class:`~grop_drake.manipulation.collision.CollisionQueries` over one (what
+            answers the checks; a bare checker is wrapped in one).
         arm_indices: Positions of the 6 arm joints in the checker's plant q.
-        edge_step: Joint-space step (rad) used to check edges.
+        edge_step: Joint-space step (rad) of the RRT's state validity resolution (edges are
+            checked at the checker's own ``edge_step_size``).
     """
 
     def __init__(self, checker, arm_indices: np.ndarray, edge_step: float = 0.05):
-        self.checker = checker
+        self.collision = (checker if isinstance(checker, CollisionQueries)
+                          else CollisionQueries(checker))
+        self.checker = self.collision.checker
         self.arm_indices = np.asarray(arm_indices, dtype=int)
         self.edge_step = float(edge_step)
         self._q = None
@@ -41,15 +47,15 @@ class ArmMotionPlanner:
         return q
 
     def config_free(self, q_arm: np.ndarray) -> bool:
-        return bool(self.checker.CheckConfigCollisionFree(self.full(q_arm)))
+        return self.collision.config_free(self.full(q_arm))
 
     def edge_free(self, qa: np.ndarray, qb: np.ndarray) -> bool:
         """True if the straight joint-space edge qa -> qb is collision-free.
 
-        Checked in C++ by the checker at its ``edge_step_size`` (Euclidean joint distance;
-        the base coordinates are equal at both ends, so only the arm moves).
+        Sampled as the checker samples it, at its ``edge_step_size`` (Euclidean joint
+        distance; the base coordinates are equal at both ends, so only the arm moves).
         """
-        return bool(self.checker.CheckEdgeCollisionFree(self.full(qa), self.full(qb)))
+        return self.collision.edge_free(self.full(qa), self.full(qb))
 
     def path_free(self, waypoints: list[np.ndarray]) -> bool:
         return all(self.edge_free(a, b) for a, b in zip(waypoints[:-1], waypoints[1:], strict=True))
