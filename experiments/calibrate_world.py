@@ -135,6 +135,27 @@ def candidate_table(result) -> str:
     return markdown_table(header, rows)
 
 
+def decision_line(result) -> str:
+    """What the calibration decides about the shipped default world (the incumbent)."""
+    from grop_drake.evaluation.calibration import REPLACE_Z
+
+    d = result.decision
+    inc = result.candidate(d.incumbent) if d.incumbent else None
+    inc_text = (f"the incumbent `{d.incumbent}` (the shipped world; score "
+                f"{inc.summary.score:.3f})" if inc is not None and inc.summary.score is not None
+                else "the incumbent (not scored)")
+    if d.best is None:
+        return f"Decision: keep {inc_text}: no candidate was scored."
+    if d.best == d.incumbent:
+        return f"Decision: keep {inc_text}: it is the best candidate."
+    if d.difference is None:
+        return f"Decision: replace {inc_text} by `{d.best}`."
+    verb = "replace" if d.replace else "keep"
+    how = "more" if d.replace else "less"
+    return (f"Decision: {verb} {inc_text}: `{d.best}` scores {d.difference:+.3f} better "
+            f"(± {d.se:.3f} s.e.), {how} than {REPLACE_Z:g} standard errors.")
+
+
 def markdown(result, command: str, info: dict, stage_wall: dict) -> str:
     from grop_drake.evaluation.calibration import BASE_SCENARIO, PAPER_TARGETS
     from grop_drake.scenario import LoadScenario, dump_scenario
@@ -164,6 +185,7 @@ def markdown(result, command: str, info: dict, stage_wall: dict) -> str:
                   f"'{best.world.scenario_text(best.radius)}'`", "",
                   f"The shipped default scenario (`banquet`) is this world: "
                   f"{'yes' if shipped else 'no'}.", ""]
+    lines += [decision_line(result), ""]
     lines += [f"Wall time: {info['wall_s']:.1f} s this invocation ({info['units_computed']} "
               f"units computed; {', '.join(f'{k} {v:.0f} s' for k, v in stage_wall.items())}), "
               f"{info['total_s']:.1f} s over all invocations in this folder, "

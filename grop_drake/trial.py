@@ -115,10 +115,13 @@ class TrialWorld:
         scenario: World and parameters.
         environment: The chair configuration.
         start: Navigation start pose (default: ``scenario.robot_start``).
+        reference_checks: Answer the collision checks with Drake's checker itself instead of
+            :class:`~grop_drake.manipulation.collision.CollisionQueries`' faster query (the
+            same answers; for comparisons and benchmarks).
     """
 
     def __init__(self, scenario: Scenario, environment: Environment,
-                 start: np.ndarray | None = None):
+                 start: np.ndarray | None = None, *, reference_checks: bool = False):
         self.scenario = scenario
         self.environment = environment
         self.model = MakePlanningDiagram(scenario, environment)
@@ -127,7 +130,8 @@ class TrialWorld:
         man = scenario.manipulation
         self.checker = MakeCollisionChecker(self.model, edge_step_size=man.edge_step)
         #: What answers the trials' collision checks (the checker's meaning, a faster query).
-        self.collision = CollisionQueries(self.checker)
+        self.collision = CollisionQueries(self.checker,
+                                          use_scene_graph_query=not reference_checks)
         self._diagram_context = self.model.diagram.CreateDefaultContext()
         self.plant_context = plant.GetMyMutableContextFromRoot(self._diagram_context)
         scene_graph = self.model.diagram.scene_graph()

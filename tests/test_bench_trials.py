@@ -24,3 +24,18 @@ def test_bench_json_keys_and_types(capsys):
     # The agreement is a fraction of at most 2 sampled arm-stage trials (1.0 when none).
     assert result["agreement"] in (0.0, 0.5, 1.0)
     assert result["trials"] == 1 * 1 * 6 * 2 * 2
+
+
+@pytest.mark.slow
+def test_bench_collision_json_and_identical_outcomes(capsys):
+    from experiments import bench_collision
+
+    argv = ["--json", "--envs", "1", "--targets", "1", "--trials", "1", "--repeats", "2",
+            "--scenario_text", "{label_grid: {cols: 8, rows: 2}}"]
+    assert bench_collision.main(argv) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert set(result) == {"fast_s", "reference_s", "speedup", "trials", "identical"}
+    assert result["identical"] is True
+    assert result["trials"] == 1 * 8 * 2 * 1 * 2
+    assert result["fast_s"] > 0 and result["speedup"] == pytest.approx(
+        result["reference_s"] / result["fast_s"], rel=0.02)

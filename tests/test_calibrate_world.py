@@ -87,6 +87,13 @@ def test_stage_worlds_change_one_thing_around_the_best():
         stage_worlds("C", SEAT_05)
 
 
+def test_a_world_round_trips_through_its_scenario():
+    """from_scenario reads back every field a candidate writes (what the incumbent relies on)."""
+    for w in (*stage_worlds("A"), *stage_worlds("B", SEAT_05)):
+        assert CandidateWorld.from_scenario(w.scenario(0.85)) == w
+    assert CandidateWorld.from_scenario(LoadScenario()).placement == "seats"
+
+
 def test_calibration_seeds_are_their_own_namespace():
     from grop_drake.dataset.collect import environment_seed
     from grop_drake.evaluation.tasks import eval_environment_seed, make_tasks
@@ -135,6 +142,38 @@ def test_summary_score_and_clustered_errors():
     one_env = summarize_candidate(recs[:2])
     assert one_env.petlon.se_env is None and one_env.petlon.se_task is not None
     json.dumps(one_env.to_json(), allow_nan=False)
+
+
+def _candidate(world, petlon, dvh, se):
+    from grop_drake.evaluation.calibration import (
+        CandidateResult,
+        CandidateSummary,
+        MethodStats,
+    )
+
+    def stats(m):
+        return MethodStats(m, se, se, 320, 40)
+
+    score = abs(petlon - 0.63) + abs(dvh - 0.73)
+    return CandidateResult("A", world, 0.85, CandidateSummary(
+        stats(petlon), abs(petlon - 0.63), stats(dvh), stats(dvh - petlon), score), "scored")
+
+
+def test_the_incumbent_is_replaced_only_beyond_the_noise():
+    from grop_drake.evaluation.calibration import REPLACE_Z, decide
+
+    inc = _candidate(SEAT_05, 0.55, 0.75, 0.02)      # score 0.10
+    near = _candidate(BASELINE_WORLD, 0.57, 0.75, 0.02)  # score 0.08: within the noise
+    far = _candidate(BASELINE_WORLD, 0.63, 0.74, 0.02)   # score 0.01: far better
+    se = np.sqrt(4 * 0.02 ** 2)
+    d = decide(inc, near)
+    assert (d.incumbent, d.best) == (inc.id, near.id) and not d.replace
+    assert d.difference == pytest.approx(0.02) and d.se == pytest.approx(se)
+    d = decide(inc, far)
+    assert d.replace and d.difference == pytest.approx(0.09) and REPLACE_Z * se < 0.09
+    assert not decide(inc, inc).replace
+    assert decide(None, near).replace and not decide(inc, None).replace
+    json.dumps(d.to_json(), allow_nan=False)
 
 
 def test_branch_and_bound_skips_exactly_the_worlds_that_provably_lose():
@@ -200,11 +239,18 @@ def tiny(tmp_path_factory):
 def test_tiny_run_writes_results(tiny):
     res = _strict(tiny / "results.json")
     cands = res["candidates"]
-    assert len(cands) == 4 and [c["stage"] for c in cands] == ["A"] * 4
+    # Screen A's four worlds, then the incumbent (the shipped default world, not one of A's).
+    assert len(cands) == 5 and [c["stage"] for c in cands] == ["A"] * 4 + ["incumbent"]
+    assert CandidateWorld.from_json(cands[-1]["world"]) == \
+        CandidateWorld.from_scenario(LoadScenario())
     assert res["settings"]["radii"] == [0.85] and res["settings"]["stages"] == ["A"]
-    assert len(res["scored_worlds"]) == 1
+    incumbent = cands[-1]["id"].split("@")[0]
+    # The branch and bound's one world (budget 1), then the incumbent if that was another.
+    scored_worlds = res["scored_worlds"]
+    assert incumbent in scored_worlds and len(scored_worlds) in (1, 2)
+    assert len(scored_worlds) == 1 or scored_worlds[-1] == incumbent
     assert len(res["scored_worlds"]) + len(res["pruned_worlds"]) + \
-        len(res["over_budget_worlds"]) == 4
+        len(res["over_budget_worlds"]) == 5
     scored = [c for c in cands if c["status"] == "scored"]
     assert {c["id"].split("@")[0] for c in scored} == set(res["scored_worlds"])
     for c in cands:
@@ -222,15 +268,20 @@ def test_tiny_run_writes_results(tiny):
     for c in cands:
         wid = c["id"].split("@")[0]
         bounds[wid] = min(bounds.get(wid, math.inf), c["summary"]["bound"])
-    assert res["scored_worlds"] == [min(bounds, key=bounds.get)]
+    assert scored_worlds[0] == min(bounds, key=bounds.get)
     assert res["best"] == res["ranked"][0] and res["best"].split("@")[0] in res["scored_worlds"]
     assert res["best_score"] == min(c["summary"]["score"] for c in scored)
     md = (tiny / "results.md").read_text()
-    assert md.count("\n| A | `") == 4 and f"Best: `{res['best']}`" in md
+    assert md.count("\n| A | `") == 4 and md.count("\n| incumbent | `") == 1
+    assert f"Best: `{res['best']}`" in md
     assert "--scenario_name banquet_original --scenario_text" in md
+    decision = res["decision"]
+    assert decision["incumbent"] == cands[-1]["id"] and decision["best"] == res["best"]
+    assert "\nDecision: " in md and (decision["best"] != decision["incumbent"]) == \
+        (decision["difference"] is not None and decision["difference"] > 0)
     info = _strict(tiny / "run_info.json")["invocations"]
-    # One unit per (world, task): the screen's 4 x 2, the scored world's 2.
-    assert info[0]["units_computed"] == 4 * 2 + 2
+    # One unit per (world, task): the screen's and the incumbent's 5 x 2, each scored world's 2.
+    assert info[0]["units_computed"] == 5 * 2 + 2 * len(scored_worlds)
 
 
 @pytest.mark.slow

@@ -48,7 +48,8 @@ from grop_drake.evaluation.tasks import MIN_ROOT_SEED, seed_of
 from grop_drake.scenario import LoadScenario, Scenario
 
 __all__ = ["BASELINE_WORLD", "BASE_SCENARIO", "CALIBRATION_METHODS", "CALIB_ENV_TAG",
-           "DEFAULT_RADII", "MIN_ROOT_SEED", "PAPER_TARGETS", "PLACEMENTS", "STAGES", "STUDY",
+           "DEFAULT_RADII", "INCUMBENT", "MIN_ROOT_SEED", "PAPER_TARGETS", "PLACEMENTS",
+           "REPLACE_Z", "STAGES", "STUDY", "Decision", "decide",
            "CalibrationError", "CandidateResult", "CandidateSummary", "CandidateWorld",
            "MethodStats", "Selection", "branch_and_bound", "calibration_environment_seed",
            "candidate_id", "stage_worlds", "summarize_candidate"]
@@ -62,6 +63,12 @@ CALIBRATION_METHODS = ("petlon", "dvh")
 PLACEMENTS = ("uniform", "seats")
 DEFAULT_RADII = (0.85, 0.95, 1.05)
 STAGES = ("A", "B")
+#: The stage label of the incumbent: the shipped default world (``LoadScenario()``), screened
+#: after the stages so a rerun compares its candidates with the world they would replace.
+INCUMBENT = "incumbent"
+#: The best candidate replaces the incumbent only if the incumbent's score is higher by more
+#: than this many standard errors of the difference (:func:`decide`).
+REPLACE_Z = 2.0
 
 
 def _table1_completion(method: str) -> float:
@@ -175,6 +182,14 @@ class CandidateWorld:
         return {"placement": self.placement, "edge_margin": self.edge_margin,
                 "edge_offset_range": list(self.edge_offset_range), "chairs": list(self.chairs),
                 "gap": list(self.gap), "sigma_xy": self.sigma_xy}
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> CandidateWorld:
+        """The world of a scenario (what a candidate would replace), e.g. the shipped default."""
+        t, e = scenario.targets, scenario.environment
+        return cls(t.placement, t.edge_margin, tuple(t.edge_offset_range),
+                   (e.min_chairs, e.max_chairs), tuple(e.edge_gap_range),
+                   scenario.noise.sigma_xy)
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> CandidateWorld:
@@ -354,6 +369,61 @@ def branch_and_bound(bounds: Mapping[str, float], score: Callable[[str], float],
     rest = [w for w in order if w not in done]
     return Selection(tuple(done), tuple(w for w in rest if bounds[w] >= best),
                      tuple(w for w in rest if bounds[w] < best), best)
+
+
+@dataclass(frozen=True)
+class Decision:
+    """Whether the calibration's best candidate replaces the incumbent (:func:`decide`).
+
+    Attributes:
+        incumbent: The incumbent's candidate id (the shipped world at the shipped radius), or
+            None if it was not screened.
+        best: The best scored candidate's id, or None.
+        difference: Incumbent score minus best score (None unless both are scored).
+        se: Standard error of that difference (environment-clustered, the two candidates'
+            PETLON and DVH errors combined as independent).
+        replace: Whether the best candidate should become the default world.
+    """
+
+    incumbent: str | None
+    best: str | None
+    difference: float | None
+    se: float | None
+    replace: bool
+
+    def to_json(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: Mapping[str, Any]) -> Decision:
+        return cls(**data)
+
+
+def _score_variance(summary: CandidateSummary) -> float:
+    parts = (summary.petlon, summary.dvh)
+    if any(p is None or p.se_env is None for p in parts):
+        return math.inf
+    return sum(p.se_env ** 2 for p in parts)
+
+
+def decide(incumbent: CandidateResult | None, best: CandidateResult | None) -> Decision:
+    """Keep the incumbent world unless the best candidate is better beyond the noise.
+
+    The scores are means over a few dozen environments (standard errors ~0.02 each for PETLON
+    and DVH), and a new default world costs a new dataset, a new FCN and every study: the best
+    candidate replaces the incumbent only if ``incumbent score - best score > REPLACE_Z * se``.
+    An incumbent that was not scored in full is replaced by a different best candidate.
+    """
+    inc_id = incumbent.id if incumbent is not None else None
+    if best is None:
+        return Decision(inc_id, None, None, None, False)
+    if best.id == inc_id:
+        return Decision(inc_id, best.id, 0.0, None, False)
+    if incumbent is None or incumbent.summary.score is None:
+        return Decision(inc_id, best.id, None, None, True)
+    difference = incumbent.summary.score - best.summary.score
+    se = math.sqrt(_score_variance(incumbent.summary) + _score_variance(best.summary))
+    return Decision(inc_id, best.id, difference, se, bool(difference > REPLACE_Z * se))
 
 
 @dataclass(frozen=True)

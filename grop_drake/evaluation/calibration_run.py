@@ -12,6 +12,7 @@ resumes to the same result.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -24,6 +25,7 @@ from grop_drake.evaluation.calibration import (
     BASELINE_WORLD,
     CALIB_ENV_TAG,
     DEFAULT_RADII,
+    INCUMBENT,
     MIN_ROOT_SEED,
     PAPER_TARGETS,
     STAGES,
@@ -32,9 +34,11 @@ from grop_drake.evaluation.calibration import (
     CandidateResult,
     CandidateSummary,
     CandidateWorld,
+    Decision,
     Selection,
     branch_and_bound,
     calibration_environment_seed,
+    decide,
     stage_worlds,
     summarize_candidate,
 )
@@ -49,7 +53,7 @@ from grop_drake.evaluation.run import ExecutorSettings, run_units
 from grop_drake.evaluation.store import ResultStore
 from grop_drake.evaluation.tasks import TaskSpec, make_tasks
 from grop_drake.learning.checkpoint import CheckpointRef
-from grop_drake.scenario import dump_scenario, scenario_fingerprint
+from grop_drake.scenario import LoadScenario, dump_scenario, scenario_fingerprint
 
 __all__ = ["CalibrationResult", "CalibrationRun", "CalibrationSettings", "FcnRerun",
            "calibrate", "rerun_fcn"]
@@ -121,13 +125,16 @@ class CalibrationResult:
         settings: The settings' JSON.
         candidates: Every candidate, in screening order (world, then radius).
         ranked: Candidate ids, scored ones by score first, then the others by bound.
-        selection: What the branch and bound scored and skipped.
+        selection: What the branch and bound scored and skipped (the incumbent is scored
+            in full in any case, after it).
+        decision: Whether the best candidate replaces the incumbent.
     """
 
     settings: dict[str, Any]
     candidates: tuple[CandidateResult, ...]
     ranked: tuple[str, ...]
     selection: Selection
+    decision: Decision
 
     @property
     def best(self) -> CandidateResult | None:
@@ -147,7 +154,8 @@ class CalibrationResult:
                 "ranked": list(self.ranked), "best": best.id if best else None,
                 "scored_worlds": list(sel.scored), "pruned_worlds": list(sel.pruned),
                 "over_budget_worlds": list(sel.over_budget),
-                "best_score": sel.best_score if sel.scored else None}
+                "best_score": sel.best_score if sel.scored else None,
+                "decision": self.decision.to_json()}
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> CalibrationResult:
@@ -156,7 +164,7 @@ class CalibrationResult:
                         data["best_score"] if data["best_score"] is not None else float("inf"))
         return cls(data["settings"], tuple(CandidateResult.from_json(c)
                                            for c in data["candidates"]),
-                   tuple(data["ranked"]), sel)
+                   tuple(data["ranked"]), sel, Decision.from_json(data["decision"]))
 
 
 @dataclass
@@ -251,6 +259,17 @@ def calibrate(settings: CalibrationSettings, store: ResultStore, executor: Execu
         best, r, s = min(rows, key=lambda row: row[2].bound)
         log(f"after screen {stage}: best PETLON match {best.label} r={r:.2f} PETLON "
             f"{s.petlon.mean:.3f} (bound {s.bound:.3f})")
+    # The incumbent (the shipped default world) is always screened, after the stages: the
+    # stages are a greedy path (B varies A's best), so without it a rerun could pick a world
+    # without ever measuring the one it replaces on the same seeds.
+    incumbent = CandidateWorld.from_scenario(LoadScenario())
+    if incumbent.id not in worlds.worlds:
+        worlds.add(INCUMBENT, incumbent)
+        units = worlds.units(incumbent, "petlon", radii)
+        walls[f"screen {INCUMBENT}"] = round(_run(store, units, executor, INCUMBENT), 1)
+        computed += len(units)
+        s = min((worlds.summary(incumbent, r) for r in radii), key=lambda x: x.bound)
+        log(f"incumbent {incumbent.label}: PETLON {s.petlon.mean:.3f} (bound {s.bound:.3f})")
     bounds = {wid: min(worlds.summary(w, r).bound for r in radii)
               for wid, w in worlds.worlds.items()}
     start = time.perf_counter()
@@ -267,6 +286,13 @@ def calibrate(settings: CalibrationSettings, store: ResultStore, executor: Execu
         return best_score
 
     selection = branch_and_bound(bounds, score, settings.dvh_worlds)
+    if incumbent.id not in selection.scored:
+        # The decision compares full scores: the incumbent is scored whatever its bound.
+        inc_score = score(incumbent.id)
+        selection = Selection((*selection.scored, incumbent.id),
+                              tuple(w for w in selection.pruned if w != incumbent.id),
+                              tuple(w for w in selection.over_budget if w != incumbent.id),
+                              min(selection.best_score, inc_score))
     walls["DVH"] = round(time.perf_counter() - start, 1)
     status = {**dict.fromkeys(selection.scored, "scored"),
               **dict.fromkeys(selection.pruned, "pruned"),
@@ -280,7 +306,14 @@ def calibrate(settings: CalibrationSettings, store: ResultStore, executor: Execu
                 summary = CandidateSummary(summary.petlon, summary.bound)
             candidates.append(CandidateResult(worlds.stage[wid], w, r, summary, status[wid]))
     ranked = tuple(c.id for c in sorted(candidates, key=lambda c: c.rank_key))
-    result = CalibrationResult(settings.to_json(), tuple(candidates), ranked, selection)
+    ranked_candidates = [next(c for c in candidates if c.id == cid) for cid in ranked]
+    best = ranked_candidates[0] if ranked_candidates and \
+        ranked_candidates[0].summary.score is not None else None
+    shipped_radius = LoadScenario().baselines.reach_radius
+    inc = next((c for c in candidates if c.world == incumbent
+                and math.isclose(c.radius, shipped_radius)), None)
+    result = CalibrationResult(settings.to_json(), tuple(candidates), ranked, selection,
+                               decide(inc, best))
     return CalibrationRun(result, walls, computed)
 
 
