@@ -77,7 +77,25 @@ def calibration_section(d: dict) -> list[str]:
     lines += [markdown_table(["candidate", "world", "reach (m)", "PETLON", "DVH", "score",
                               "status"], rows), ""]
     best = by_id.get(d.get("best"))
-    if best:
+    decision = d.get("decision")
+    if best and decision is None:
         lines += [f"Chosen: `{best['id']}` = `--scenario_name {best['scenario_name']} "
                   f"--scenario_text \"{best['scenario_text']}\"`.", ""]
+    elif best:
+        lines += [f"Best candidate: `{best['id']}` = `--scenario_name {best['scenario_name']} "
+                  f"--scenario_text \"{best['scenario_text']}\"`.", "",
+                  _decision_text(decision), ""]
     return lines
+
+
+def _decision_text(decision: dict) -> str:
+    """The calibration's decision about the shipped world (the incumbent), in one line."""
+    inc, best = decision.get("incumbent"), decision.get("best")
+    if best == inc:
+        return f"Decision: keep the shipped world `{inc}`: it is the best candidate."
+    if decision.get("difference") is None:
+        return f"Decision: replace the shipped world `{inc}` by `{best}`."
+    verb = "replace" if decision["replace"] else "keep"
+    return (f"Decision: {verb} the shipped world `{inc}`: the best candidate scores "
+            f"{decision['difference']:+.3f} better (± {decision['se']:.3f} s.e.; it replaces "
+            f"the shipped world only beyond 2 standard errors).")

@@ -431,3 +431,4 @@ def test_report_renders_the_calibration(tiny, tmp_path):
     assert f"| **{best['id']}** |" in section
     assert f"--scenario_text \"{best['scenario_text']}\"" in section
     assert f"| {best['summary']['petlon']['mean']:.3f} |" in rows[0]
+    assert "\nDecision: " in section and "Chosen:" not in section

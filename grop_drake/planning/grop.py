@@ -133,14 +133,20 @@ def score_plan(pair_feasibilities: Sequence[float], pair_costs: Sequence[float],
     """
     f = [float(v) for v in pair_feasibilities]
     c = [float(v) for v in pair_costs]
+    # Correctly rounded sums (and a product in a fixed order): a plan's F and C do not depend
+    # on the order of its pairs. With plain left-to-right sums, two orders of the same pairs
+    # differ in the last bit, so "ties" (DVH maximises F alone: every order of the best side
+    # assignment ties) were decided by rounding, i.e. by the last bits of Psi, which differ
+    # between CPUs; the seeded random tie break then chose among whichever orders happened to
+    # round alike.
     if combination == "sum":
-        F = float(sum(f))
+        F = math.fsum(f)
     elif combination == "product":
-        F = float(math.prod(f))
+        F = float(math.prod(sorted(f)))
     else:
         raise ValueError(f"combination must be one of {FEASIBILITY_COMBINATIONS}, got "
                          f"{combination!r}")
-    C = float(sum(c))
+    C = math.fsum(c) if all(math.isfinite(v) for v in c) else float(sum(c))
     U = R * F - C if math.isfinite(C) else -math.inf
     return PlanScore(F, C, U)
 
