@@ -6,7 +6,9 @@ free?" (profiled in the ground-truth heatmaps: ``CheckEdgeCollisionFree`` and
 ``CheckConfigCollisionFree`` took 55 % of the time). Drake's checker answers each one with
 ``ComputeSignedDistancePairwiseClosestPoints`` (witness points and distances for every candidate
 pair, then its own body-pair filter); ``HasCollisions`` stops at the first penetrating pair and
-computes no distances, about 4x faster here.
+computes no distances: measured here, 5-10x faster on a colliding configuration, 1.2x on a free
+one, 1.4x on a free carry -> place edge (``python -m experiments.bench_collision`` times whole
+heatmaps, where most checks are free: 1.03-1.2x).
 
 The two agree exactly when every pair SceneGraph would collide is a pair the checker considers:
 each candidate geometry pair involves a robot body, is not filtered by the checker's body
