@@ -137,23 +137,11 @@ def candidate_table(result) -> str:
 
 def decision_line(result) -> str:
     """What the calibration decides about the shipped default world (the incumbent)."""
-    from grop_drake.evaluation.calibration import REPLACE_Z
+    from .report_studies import decision_text
 
     d = result.decision
     inc = result.candidate(d.incumbent) if d.incumbent else None
-    inc_text = (f"the incumbent `{d.incumbent}` (the shipped world; score "
-                f"{inc.summary.score:.3f})" if inc is not None and inc.summary.score is not None
-                else "the incumbent (not scored)")
-    if d.best is None:
-        return f"Decision: keep {inc_text}: no candidate was scored."
-    if d.best == d.incumbent:
-        return f"Decision: keep {inc_text}: it is the best candidate."
-    if d.difference is None:
-        return f"Decision: replace {inc_text} by `{d.best}`."
-    verb = "replace" if d.replace else "keep"
-    how = "more" if d.replace else "less"
-    return (f"Decision: {verb} {inc_text}: `{d.best}` scores {d.difference:+.3f} better "
-            f"(± {d.se:.3f} s.e.), {how} than {REPLACE_Z:g} standard errors.")
+    return decision_text(d.to_json(), inc.summary.score if inc is not None else None)
 
 
 def markdown(result, command: str, info: dict, stage_wall: dict) -> str:

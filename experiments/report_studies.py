@@ -11,7 +11,7 @@ from grop_drake.evaluation.methods import METHODS
 
 from .markdown import ci, fmt, markdown_table
 
-__all__ = ["calibration_section", "sensitivity_section"]
+__all__ = ["calibration_section", "decision_text", "sensitivity_section"]
 
 #: The experiment names (``results.json["experiment"]``) these sections render.
 SENSITIVITY = "sensitivity"
@@ -84,18 +84,25 @@ def calibration_section(d: dict) -> list[str]:
     elif best:
         lines += [f"Best candidate: `{best['id']}` = `--scenario_name {best['scenario_name']} "
                   f"--scenario_text \"{best['scenario_text']}\"`.", "",
-                  _decision_text(decision), ""]
+                  decision_text(decision), ""]
     return lines
 
 
-def _decision_text(decision: dict) -> str:
-    """The calibration's decision about the shipped world (the incumbent), in one line."""
+def decision_text(decision: dict, incumbent_score: float | None = None) -> str:
+    """The calibration's decision about the shipped world (the incumbent), in one line, from
+    ``results.json``'s ``decision`` (``Decision.to_json()``)."""
+    from grop_drake.evaluation.calibration import REPLACE_Z
+
     inc, best = decision.get("incumbent"), decision.get("best")
+    shown = f"the shipped world `{inc}`" + (f" (score {incumbent_score:.3f})"
+                                              if incumbent_score is not None else "")
+    if best is None:
+        return f"Decision: keep {shown}: no candidate was scored."
     if best == inc:
-        return f"Decision: keep the shipped world `{inc}`: it is the best candidate."
+        return f"Decision: keep {shown}: it is the best candidate."
     if decision.get("difference") is None:
-        return f"Decision: replace the shipped world `{inc}` by `{best}`."
+        return f"Decision: replace {shown} by `{best}`."
     verb = "replace" if decision["replace"] else "keep"
-    return (f"Decision: {verb} the shipped world `{inc}`: the best candidate scores "
-            f"{decision['difference']:+.3f} better (± {decision['se']:.3f} s.e.; it replaces "
-            f"the shipped world only beyond 2 standard errors).")
+    how = "more" if decision["replace"] else "less"
+    return (f"Decision: {verb} {shown}: `{best}` scores {decision['difference']:+.3f} better "
+            f"(± {decision['se']:.3f} s.e.), {how} than {REPLACE_Z:g} standard errors.")

@@ -127,14 +127,15 @@ class CalibrationResult:
         ranked: Candidate ids, scored ones by score first, then the others by bound.
         selection: What the branch and bound scored and skipped (the incumbent is scored
             in full in any case, after it).
-        decision: Whether the best candidate replaces the incumbent.
+        incumbent: The incumbent's candidate id (the shipped world at the shipped reach
+            radius), or None if it is not among the candidates.
     """
 
     settings: dict[str, Any]
     candidates: tuple[CandidateResult, ...]
     ranked: tuple[str, ...]
     selection: Selection
-    decision: Decision
+    incumbent: str | None = None
 
     @property
     def best(self) -> CandidateResult | None:
@@ -144,6 +145,12 @@ class CalibrationResult:
 
     def candidate(self, candidate_id: str) -> CandidateResult | None:
         return next((c for c in self.candidates if c.id == candidate_id), None)
+
+    @property
+    def decision(self) -> Decision:
+        """Whether the best candidate replaces the incumbent (:func:`~.calibration.decide`)."""
+        inc = self.candidate(self.incumbent) if self.incumbent is not None else None
+        return decide(inc, self.best)
 
     def to_json(self) -> dict[str, Any]:
         best = self.best
@@ -164,7 +171,7 @@ class CalibrationResult:
                         data["best_score"] if data["best_score"] is not None else float("inf"))
         return cls(data["settings"], tuple(CandidateResult.from_json(c)
                                            for c in data["candidates"]),
-                   tuple(data["ranked"]), sel, Decision.from_json(data["decision"]))
+                   tuple(data["ranked"]), sel, data["decision"]["incumbent"])
 
 
 @dataclass
@@ -306,14 +313,10 @@ def calibrate(settings: CalibrationSettings, store: ResultStore, executor: Execu
                 summary = CandidateSummary(summary.petlon, summary.bound)
             candidates.append(CandidateResult(worlds.stage[wid], w, r, summary, status[wid]))
     ranked = tuple(c.id for c in sorted(candidates, key=lambda c: c.rank_key))
-    ranked_candidates = [next(c for c in candidates if c.id == cid) for cid in ranked]
-    best = ranked_candidates[0] if ranked_candidates and \
-        ranked_candidates[0].summary.score is not None else None
     shipped_radius = LoadScenario().baselines.reach_radius
-    inc = next((c for c in candidates if c.world == incumbent
+    inc = next((c.id for c in candidates if c.world == incumbent
                 and math.isclose(c.radius, shipped_radius)), None)
-    result = CalibrationResult(settings.to_json(), tuple(candidates), ranked, selection,
-                               decide(inc, best))
+    result = CalibrationResult(settings.to_json(), tuple(candidates), ranked, selection, inc)
     return CalibrationRun(result, walls, computed)
 
 
