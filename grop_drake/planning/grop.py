@@ -146,7 +146,7 @@ def score_plan(pair_feasibilities: Sequence[float], pair_costs: Sequence[float],
     else:
         raise ValueError(f"combination must be one of {FEASIBILITY_COMBINATIONS}, got "
                          f"{combination!r}")
-    C = math.fsum(c) if all(math.isfinite(v) for v in c) else float(sum(c))
+    C = math.fsum(c)  # inf if any pair is unreachable (costs are >= 0)
     U = R * F - C if math.isfinite(C) else -math.inf
     return PlanScore(F, C, U)
 
