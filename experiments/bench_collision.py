@@ -2,7 +2,7 @@
 
     python -m experiments.bench_collision [--envs 2 --targets 2 --trials 3 --repeats 2] [--json]
 
-Builds both kinds of :class:`~grop_drake.trial.TrialWorld` for the first ``--envs`` Fig. 3
+Builds both kinds of :class:`~grop_drake.trials.trial.TrialWorld` for the first ``--envs`` Fig. 3
 environments (seed 0), then computes the Monte-Carlo heatmaps of ``--targets`` targets per
 environment with each, alternating the two ``--repeats`` times in this one process (so both see
 the same machine load), and checks that the outcomes are identical. Prints the seconds of each
@@ -20,10 +20,10 @@ import numpy as np
 
 from grop_drake.cli import ArgumentParser, positive_int, quiet_drake_logging, run_main
 from grop_drake.evaluation.tasks import make_tasks
-from grop_drake.ground_truth import compute_heatmap
-from grop_drake.image_geometry import geometry_from_scenario
-from grop_drake.scenario import add_scenario_arguments, scenario_from_args
-from grop_drake.trial import TrialWorld
+from grop_drake.feasibility.image_geometry import geometry_from_scenario
+from grop_drake.trials.monte_carlo import compute_heatmap
+from grop_drake.trials.trial import TrialWorld
+from grop_drake.world.scenario import add_scenario_arguments, scenario_from_args
 
 
 def main(argv: list[str] | None = None) -> int:

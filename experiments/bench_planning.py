@@ -31,7 +31,7 @@ from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
 from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
-from grop_drake.scenario import add_scenario_arguments, scenario_from_args
+from grop_drake.world.scenario import add_scenario_arguments, scenario_from_args
 
 #: The open-loop methods whose planning time is measured.
 BENCH_METHODS = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]
@@ -62,10 +62,10 @@ def _run(args) -> int:
     from grop_drake.cli import quiet_drake_logging
     from grop_drake.demo import parse_targets
     from grop_drake.learning.checkpoint import CheckpointRef
-    from grop_drake.navigation import Navigator
-    from grop_drake.scene import make_environment
     from grop_drake.task_planning import TaskDescription
-    from grop_drake.trial import TrialWorld
+    from grop_drake.trials.trial import TrialWorld
+    from grop_drake.world.navigation import Navigator
+    from grop_drake.world.scene import make_environment
 
     quiet_drake_logging()
     scenario = scenario_from_args(args)

@@ -29,12 +29,12 @@ from grop_drake.cli import (
     run_main,
 )
 from grop_drake.dataset.collect import dataset_environment, dataset_target, task_seed_key
-from grop_drake.ground_truth import WorkUnit, run_unit, scenario_label_grid
-from grop_drake.image_geometry import LabelGrid
+from grop_drake.feasibility.image_geometry import LabelGrid
 from grop_drake.parallel import make_executor
-from grop_drake.scenario import add_scenario_arguments, dump_scenario, scenario_from_args
-from grop_drake.trial import FailureReason, facing_heading, run_trial
-from grop_drake.worlds import cached_trial_world, warm_worlds
+from grop_drake.trials.cache import cached_trial_world, warm_worlds
+from grop_drake.trials.monte_carlo import WorkUnit, run_unit, scenario_label_grid
+from grop_drake.trials.trial import FailureReason, facing_heading, run_trial
+from grop_drake.world.scenario import add_scenario_arguments, dump_scenario, scenario_from_args
 
 #: Outcomes of trials that reached the arm (where the IK modes can differ).
 _ARM_STAGE = (FailureReason.NONE, FailureReason.UNREACHABLE, FailureReason.NO_MOTION)

@@ -14,7 +14,7 @@ best) run PETLON only, every world at the reach radii --radii; then worlds are s
 m) in order of their bound |PETLON - 0.63| until --dvh_worlds are done or the next bound cannot
 beat the best score |PETLON - 0.63| + |DVH - 0.73| (branch and bound). Every candidate world
 is written out in full on top of the scenario banquet_original (the world before the
-calibration; so there are no scenario flags). Library: grop_drake.evaluation.calibration
+calibration; so there are no scenario flags). Library: grop_drake.studies.calibration.candidates
 (model), .calibration_truth (oracle Psi, work unit), .calibration_run (procedure).
 
 Writes DIR/results.json (strict JSON, a function of the records only), DIR/results.md (the
@@ -86,7 +86,7 @@ def make_parser() -> ArgumentParser:
 
 
 def _settings(args: argparse.Namespace):
-    from grop_drake.evaluation.calibration_run import CalibrationSettings
+    from grop_drake.studies.calibration.procedure import CalibrationSettings
 
     return CalibrationSettings(seed=args.seed, num_envs=args.num_envs,
                                tasks_per_env=args.tasks_per_env, gt_trials=args.gt_trials,
@@ -145,8 +145,8 @@ def decision_line(result) -> str:
 
 
 def markdown(result, command: str, info: dict, stage_wall: dict) -> str:
-    from grop_drake.evaluation.calibration import BASE_SCENARIO, PAPER_TARGETS
-    from grop_drake.scenario import LoadScenario, dump_scenario
+    from grop_drake.studies.calibration.candidates import BASE_SCENARIO, PAPER_TARGETS
+    from grop_drake.world.scenario import LoadScenario, dump_scenario
 
     st = result.settings
     lines = ["# World calibration on the baselines (never GROP)", "",
@@ -183,7 +183,6 @@ def markdown(result, command: str, info: dict, stage_wall: dict) -> str:
 
 # ------------------------------------------------------------------------------ commands
 def _calibrate(args: argparse.Namespace, command: str, start: float) -> int:
-    from grop_drake.evaluation.calibration_run import calibrate
     from grop_drake.evaluation.store import (
         ResultStore,
         read_run_info,
@@ -191,6 +190,7 @@ def _calibrate(args: argparse.Namespace, command: str, start: float) -> int:
         write_json,
         write_text,
     )
+    from grop_drake.studies.calibration.procedure import calibrate
     # Everything is validated before the folder is claimed (the settings, and the base
     # scenario by settings.identity()). The static world is always the shipped
     # banquet_original (there are no scenario flags), so its plant-level check
@@ -219,8 +219,6 @@ def _calibrate(args: argparse.Namespace, command: str, start: float) -> int:
 
 
 def _rerun(args: argparse.Namespace, command: str, start: float) -> int:
-    from grop_drake.evaluation.calibration import CalibrationError
-    from grop_drake.evaluation.calibration_run import CalibrationResult, rerun_fcn
     from grop_drake.evaluation.store import (
         ResultStore,
         StudyError,
@@ -228,8 +226,10 @@ def _rerun(args: argparse.Namespace, command: str, start: float) -> int:
         write_json,
         write_text,
     )
-    from grop_drake.image_geometry import geometry_from_scenario
+    from grop_drake.feasibility.image_geometry import geometry_from_scenario
     from grop_drake.learning.checkpoint import CheckpointRef
+    from grop_drake.studies.calibration.candidates import CalibrationError
+    from grop_drake.studies.calibration.procedure import CalibrationResult, rerun_fcn
 
     out = Path(args.out)
     path = out / "results.json"

@@ -38,7 +38,7 @@ from grop_drake.dataset.collect import (
 )
 from grop_drake.fileio import FolderLock
 from grop_drake.parallel import make_executor
-from grop_drake.scenario import add_scenario_arguments, scenario_from_args
+from grop_drake.world.scenario import add_scenario_arguments, scenario_from_args
 
 
 def parse_grid(text: str) -> tuple[int, int]:

@@ -38,7 +38,7 @@ from grop_drake.evaluation import (
 )
 from grop_drake.evaluation.context import Context
 from grop_drake.evaluation.run import plan_and_execute, record_of
-from grop_drake.image_geometry import geometry_from_scenario
+from grop_drake.feasibility.image_geometry import geometry_from_scenario
 
 from .markdown import markdown_table
 
@@ -64,7 +64,7 @@ def choose_task(records: dict[str, list[RunRecord]], ids: list[int]) -> tuple[in
 def draw_panel(ax, environment, occupancy, execution, grop_result, grid, targets, title: str,
                footer: str) -> None:
     """One panel of Fig. 4 (see the module docstring)."""
-    from grop_drake.planning.episode import draw_scene, draw_unloads
+    from grop_drake.visualization.episode import draw_scene, draw_unloads
 
     draw_scene(ax, environment, occupancy)
     (cx, cy), (lx, ly) = environment.table.center, environment.table.size

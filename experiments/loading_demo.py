@@ -12,9 +12,9 @@ in the south-west, and *east*, behind two walls (a long detour). In T1 a box
 the same scene without it. Deviation from the paper: there the arm robot on the table
 placed the object onto the mobile base; here the mobile manipulator itself reaches the object
 from its base pose, so "loading from a side" is the same navigate-and-manipulate trial as an
-unload (:func:`grop_drake.trial.run_trial` at the object).
+unload (:func:`grop_drake.trials.trial.run_trial` at the object).
 
-The decision itself is library code (:mod:`grop_drake.evaluation.loading`): the side's
+The decision itself is library code (:mod:`grop_drake.studies.loading`): the side's
 candidate poses, Fea^t from the FCN (out of distribution here) or Monte-Carlo ground truth
 (``--trials`` per cell), U = R F - C through the planner's ``score_plan``, and ``--executions``
 noisy executions of the decided goal. ``--decide`` picks the heatmap that decides (default
@@ -49,13 +49,6 @@ from grop_drake.cli import (
     quiet_drake_logging,
     run_main,
 )
-from grop_drake.evaluation.loading import (
-    SIDES,
-    LoadingUnit,
-    demo_environment,
-    paper_values,
-    run_loading_unit,
-)
 from grop_drake.evaluation.paper import PAPER_FIG5, PAPER_FIG5_DECISION, PAPER_FIG5_UTILITY
 from grop_drake.evaluation.run import ExecutorSettings, run_units
 from grop_drake.evaluation.store import (
@@ -65,10 +58,17 @@ from grop_drake.evaluation.store import (
     write_json,
     write_text,
 )
-from grop_drake.image_geometry import geometry_from_scenario
+from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.config import PAPER_R
-from grop_drake.scenario import (
+from grop_drake.studies.loading import (
+    SIDES,
+    LoadingUnit,
+    demo_environment,
+    paper_values,
+    run_loading_unit,
+)
+from grop_drake.world.scenario import (
     LoadScenario,
     add_scenario_arguments,
     dump_scenario,
@@ -113,8 +113,8 @@ def plot(results: dict, scenarios: dict, path) -> None:
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
 
-    from grop_drake.world import table_geometry
-    from grop_drake.worlds import cached_trial_world
+    from grop_drake.trials.cache import cached_trial_world
+    from grop_drake.world.tables import table_geometry
 
     fig = Figure(figsize=(13, 5.5), dpi=110)
     axes = fig.subplots(1, 2)
@@ -220,7 +220,7 @@ def _run(args, argv) -> int:
                 print(f"{trial} decision: {v['decision']} (paper: {v['paper_decision']})")
         return 0
     start = time.perf_counter()
-    from grop_drake.trial import check_scenario_world
+    from grop_drake.trials.trial import check_scenario_world
 
     names = {"T1": args.scenario_name or "loading_demo_t1", "T2": args.t2_scenario_name}
     scenarios = {t: LoadScenario(filename=args.scenario_file, scenario_name=n,

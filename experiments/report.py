@@ -205,7 +205,7 @@ def fig4_section(d: dict) -> list[str]:
 
 def loading_section(d: dict) -> list[str]:
     """Section lines."""
-    from grop_drake.evaluation.loading import SIDES
+    from grop_drake.studies.loading import SIDES
 
     rows = []
     for t, r in d["trials"].items():

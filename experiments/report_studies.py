@@ -2,7 +2,7 @@
 calibration (``python -m experiments.sensitivity``, ``python -m experiments.calibrate_world``).
 
 Each takes that run's ``results.json`` and returns markdown lines; the text is computed from the
-results (the verdicts are :func:`grop_drake.evaluation.sensitivity_results.verdict`'s).
+results (the verdicts are :func:`grop_drake.studies.sensitivity.results.verdict`'s).
 """
 
 from __future__ import annotations
@@ -91,7 +91,7 @@ def calibration_section(d: dict) -> list[str]:
 def decision_text(decision: dict, incumbent_score: float | None = None) -> str:
     """The calibration's decision about the shipped world (the incumbent), in one line, from
     ``results.json``'s ``decision`` (``Decision.to_json()``)."""
-    from grop_drake.evaluation.calibration import REPLACE_Z
+    from grop_drake.studies.calibration.candidates import REPLACE_Z
 
     inc, best = decision.get("incumbent"), decision.get("best")
     shown = f"the shipped world `{inc}`" + (f" (score {incumbent_score:.3f})"

@@ -9,7 +9,7 @@ For every (target, side) of the world calibration's tasks (its environment names
 name and root seeds >= 7000) in one world (default: the shipped, calibrated banquet), each
 goal selector turns the FCN heatmap over the side's obstacle-free cells into a distribution;
 the probe reports its mean true success (Monte-Carlo truth, --trials per cell) and
-|Fea^t - truth|. Library: grop_drake.evaluation.selector_probe.
+|Fea^t - truth|. Library: grop_drake.studies.selector_probe.
 
 Writes DIR/results.json (strict JSON), DIR/results.md, DIR/run_info.json; DIR/records.jsonl
 holds one record per task (--resume computes only what is missing).
@@ -32,7 +32,7 @@ from grop_drake.cli import (
     run_main,
 )
 from grop_drake.evaluation.tasks import MIN_ROOT_SEED
-from grop_drake.scenario import add_scenario_arguments
+from grop_drake.world.scenario import add_scenario_arguments
 
 from .markdown import fmt, markdown_table
 
@@ -42,7 +42,7 @@ MODULE = "experiments.selector_probe"
 def _trials(text: str) -> int:
     # The library's bound, imported when a value is parsed (the module loads Drake and torch,
     # which --help should not).
-    from grop_drake.evaluation.selector_probe import MIN_TRIALS
+    from grop_drake.studies.selector_probe import MIN_TRIALS
 
     return int_at_least(MIN_TRIALS, "ground-truth trials per cell")(text)
 
@@ -85,15 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
 
     def body() -> int:
-        from grop_drake.evaluation.calibration import STUDY, calibration_environment_seed
         from grop_drake.evaluation.disjoint import check_eval_train_disjoint
         from grop_drake.evaluation.run import ExecutorSettings, run_units
-        from grop_drake.evaluation.selector_probe import (
-            ProbeUnit,
-            evaluate_selectors,
-            probe_key,
-            run_probe_unit,
-        )
         from grop_drake.evaluation.store import (
             ResultStore,
             command_line,
@@ -102,10 +95,21 @@ def main(argv: list[str] | None = None) -> int:
             write_text,
         )
         from grop_drake.evaluation.tasks import make_tasks
-        from grop_drake.image_geometry import geometry_from_scenario
+        from grop_drake.feasibility.image_geometry import geometry_from_scenario
         from grop_drake.learning.checkpoint import CheckpointRef
-        from grop_drake.scenario import dump_scenario, scenario_fingerprint, scenario_from_args
-        from grop_drake.trial import check_scenario_world
+        from grop_drake.studies.calibration.candidates import STUDY, calibration_environment_seed
+        from grop_drake.studies.selector_probe import (
+            ProbeUnit,
+            evaluate_selectors,
+            probe_key,
+            run_probe_unit,
+        )
+        from grop_drake.trials.trial import check_scenario_world
+        from grop_drake.world.scenario import (
+            dump_scenario,
+            scenario_fingerprint,
+            scenario_from_args,
+        )
 
         quiet_drake_logging(args.verbose)
         command = command_line(MODULE, argv)

@@ -26,7 +26,7 @@ best baseline (highest mean completion there). Choosing the best after the fact 
 difference *downwards* (the maximum of noisy means is optimistic for the baseline side): the
 interval is conservative for "the advantage holds" and slightly liberal for "it vanishes".
 The calibrated setting, shared by the three axes, is computed once (records are keyed by the
-setting's effective scenario and checkpoint; see grop_drake/evaluation/sensitivity.py).
+setting's effective scenario and checkpoint; see grop_drake/studies/sensitivity/axes.py).
 
 Cost: 7 distinct configurations x --num_tasks task units of 6 methods (4 in the two
 non-calibrated reach settings, where GROP's records are shared), i.e. 1,260 units with the
@@ -47,7 +47,8 @@ import numpy as np
 
 from grop_drake.cli import UserError, float_list, name_list, non_negative_float, positive_int
 from grop_drake.evaluation import METHODS, Study, study_main
-from grop_drake.evaluation.sensitivity import (
+from grop_drake.planning.config import PAPER_R
+from grop_drake.studies.sensitivity.axes import (
     AXIS_NAMES,
     NOISE_SIGMAS,
     REACH_RADII,
@@ -56,8 +57,7 @@ from grop_drake.evaluation.sensitivity import (
     run_sensitivity,
     split_methods,
 )
-from grop_drake.evaluation.sensitivity_results import sensitivity_results
-from grop_drake.planning.config import PAPER_R
+from grop_drake.studies.sensitivity.results import sensitivity_results
 
 from .markdown import ci, disjointness_line, markdown_table
 

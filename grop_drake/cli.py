@@ -55,9 +55,9 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from grop_drake.fileio import FolderLockedError
     from grop_drake.learning.errors import CheckpointError, TrainingError
     from grop_drake.parallel import ExecutorError
-    from grop_drake.scenario import ScenarioError
     from grop_drake.task_planning import TaskDescriptionError
-    from grop_drake.world import ModelError
+    from grop_drake.world.scenario import ScenarioError
+    from grop_drake.world.tables import ModelError
 
     return (UserError, ScenarioError, CheckpointError, DatasetError, StudyError, TaskError,
             FolderLockedError, ExecutorError, ModelError, TrainingError, TaskDescriptionError)

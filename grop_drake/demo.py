@@ -32,7 +32,7 @@ from grop_drake.cli import (
     quiet_drake_logging,
     run_main,
 )
-from grop_drake.scenario import add_scenario_arguments
+from grop_drake.world.scenario import add_scenario_arguments
 
 __all__ = ["DEFAULT_ENV_SEED", "DEFAULT_TARGETS", "MAX_TARGETS", "build_parser", "main",
            "parse_targets"]
@@ -112,10 +112,9 @@ def main(argv=None) -> int:
 def _run(args) -> int:
     quiet_drake_logging(args.verbose)
     from grop_drake.evaluation.methods import Psi, get_method
-    from grop_drake.image_geometry import geometry_from_scenario
+    from grop_drake.feasibility.image_geometry import geometry_from_scenario
     from grop_drake.learning.checkpoint import CheckpointRef
     from grop_drake.planning.costs import CostModel
-    from grop_drake.planning.episode import replay_episode, save_top_down_png
     from grop_drake.planning.evaluators import (
         FcnEvaluator,
         GroundTruthEvaluator,
@@ -124,10 +123,11 @@ def _run(args) -> int:
     from grop_drake.planning.execution import execute_plan
     from grop_drake.planning.grop import Grop
     from grop_drake.planning.locations import LocationGeometry
-    from grop_drake.scenario import scenario_from_args
-    from grop_drake.scene import make_environment
     from grop_drake.task_planning import TaskDescription
-    from grop_drake.trial import TrialWorld, check_scenario_world
+    from grop_drake.trials.trial import TrialWorld, check_scenario_world
+    from grop_drake.visualization.episode import replay_episode, save_top_down_png
+    from grop_drake.world.scenario import scenario_from_args
+    from grop_drake.world.scene import make_environment
 
     scenario = scenario_from_args(args)
     check_scenario_world(scenario)

@@ -23,7 +23,7 @@ from grop_drake.cli import (
     quiet_drake_logging,
     run_main,
 )
-from grop_drake.scenario import add_scenario_arguments
+from grop_drake.world.scenario import add_scenario_arguments
 
 
 def _parse_vec(text: str | None, sizes: tuple[int, ...], flag: str):
@@ -62,12 +62,17 @@ def main(argv=None) -> int:
 def _run(args) -> int:
     from pydrake.geometry import StartMeshcat
 
-    from grop_drake.image_geometry import geometry_from_scenario
-    from grop_drake.replay import mark_point, publish_timeline, save_static_html, trial_timeline
-    from grop_drake.scenario import scenario_from_args
-    from grop_drake.scene import make_environment, sample_targets, validate_target
-    from grop_drake.station import MakeGropStation
-    from grop_drake.trial import TrialWorld, facing_heading, run_trial
+    from grop_drake.feasibility.image_geometry import geometry_from_scenario
+    from grop_drake.trials.trial import TrialWorld, facing_heading, run_trial
+    from grop_drake.visualization.replay import (
+        mark_point,
+        publish_timeline,
+        save_static_html,
+        trial_timeline,
+    )
+    from grop_drake.world.scenario import scenario_from_args
+    from grop_drake.world.scene import make_environment, sample_targets, validate_target
+    from grop_drake.world.station import MakeGropStation
 
     quiet_drake_logging(args.verbose)
     scenario = scenario_from_args(args)

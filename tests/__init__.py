@@ -1,1 +1,1 @@
-"""The test suite (a package so that ``python -m tests.golden`` works)."""
+"""The test suite; its folders mirror the package (tests/world/ tests grop_drake/world/, ...)."""

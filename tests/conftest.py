@@ -6,7 +6,8 @@ We therefore allow Meshcat plus lazy package fetching, and prove that nothing is
 (tests/test_offline.py: an empty XDG_CACHE_HOME stays empty; no file names drake_models).
 
 The tiny studies (Fig. 3, Table I, the R sweep) run once per session here, with the command
-lines of :mod:`tests.helpers`; tests/test_golden.py pins their numbers, tests/test_experiments.py
+lines of :mod:`tests.helpers`; tests/experiments/test_golden.py pins their numbers,
+tests/experiments/test_studies.py
 checks their files and the report built from them.
 """
 
@@ -40,7 +41,7 @@ def closed_form_checkpoint(tmp_path_factory):
 
 
 def _tiny_study(name, tmp_path_factory, checkpoint):
-    from tests.golden import run_study
+    from tools.golden import run_study
 
     out = tmp_path_factory.mktemp(name) / "run"
     return out, run_study(name, out, checkpoint)

@@ -1,4 +1,4 @@
-"""Helpers shared by the tests and by ``python -m tests.golden``: the tiny checkpoint, the tiny
+"""Helpers shared by the tests and by ``python -m tools.golden``: the tiny checkpoint, the tiny
 studies' command lines, and networks whose output is known in closed form.
 
 Nothing here is a test; pytest collects only ``test_*.py``.
@@ -22,7 +22,7 @@ def make_tiny_checkpoint(folder: Path, dataset_sha256: str | None = None) -> Pat
 
     Deterministic: the same weights on every call on one machine (no mocked network).
     """
-    from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
+    from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometry
     from grop_drake.learning.checkpoint import save_checkpoint
     from grop_drake.learning.config import ModelConfig, TrainConfig
     from grop_drake.learning.synthetic import SyntheticConfig, make_synthetic_dataset
@@ -53,7 +53,7 @@ def make_closed_form_checkpoint(folder: Path) -> Path:
     heatmaps are nearly flat) then rank differently: the same checkpoint gave another DVH
     plan on another CPU.
     """
-    from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
+    from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometry
     from grop_drake.learning.checkpoint import save_checkpoint
     from grop_drake.learning.config import ModelConfig
 

@@ -18,23 +18,30 @@ PACKAGE = ROOT / "grop_drake"
 #: Floors, bottom first (README, "Contributing"). A module may import from its own floor and
 #: those below, at module level or inside a function.
 FLOORS = [
-    ["fileio", "lifecycle", "resources", "image_geometry", "feasibility", "learning.errors",
-     "dataset.store", "manipulation.ur5e_dh", "manipulation.ur5e_ik", "models"],
-    ["scenario"],
-    ["world", "robot"],
-    ["scene", "camera"],
-    ["station", "navigation", "manipulation", "replay"],
-    ["trial"],
-    ["parallel", "worlds", "ground_truth"],
+    ["errors", "fileio", "lifecycle", "resources", "parallel", "models"],
+    ["feasibility.image_geometry"],
+    ["feasibility"],
+    ["world.scenario", "world.ur5e_dh"],
+    ["world.tables", "world.robot"],
+    ["world.scene", "world.camera"],
+    ["world.station", "world.navigation"],
+    ["world"],
+    ["manipulation"],
+    ["trials.trial"],
+    ["trials.cache"],
+    ["trials"],
+    ["dataset.store"],
     ["dataset"],
     ["learning"],
     ["task_planning"],
     ["planning"],
     ["systems"],
-    ["evaluation", "cli"],
+    ["visualization"],
+    ["evaluation"],
+    ["studies"],
+    ["cli"],
     ["demo", "view", "experiments", ""],
 ]
-
 
 def _floor(module: str) -> int:
     """The floor of ``grop_drake.<module>`` (the longest matching prefix decides)."""
@@ -88,12 +95,13 @@ def test_no_import_cycles_and_no_upward_imports():
     graph = collections.defaultdict(set)
     upward = []
     for module, path in modules.items():
-        for target, line, top in _imports(module, path):
+        for target, line, _top in _imports(module, path):
             if target not in modules or target == "":
-                # A name imported from a module (grop_drake.scene.Environment), or
+                # A name imported from a module (grop_drake.world.scene.Environment), or
                 # ``from grop_drake import <submodule>`` (the submodule is listed itself).
                 continue
-            if target != module and top:
+            if target != module:
+                # Function-level imports count: a loop closed inside a function is a loop.
                 graph[module].add(target)
             if _floor(target) > _floor(module):
                 upward.append(f"{module}:{line} imports {target}")
@@ -117,8 +125,9 @@ def test_no_import_cycles_and_no_upward_imports():
 def test_the_check_sees_a_planted_upward_import(tmp_path):
     """The floor check is not vacuous: an upward import in a copy of a module is found."""
     path = tmp_path / "scene.py"
-    path.write_text("from grop_drake.planning.grop import Grop\n")
-    found = [(t, _floor(t) > _floor("scene")) for t, _, _ in _imports("scene", path)]
+    path.write_text("def f():\n    from grop_drake.planning.grop import Grop\n")
+    found = [(t, _floor(t) > _floor("world.scene"))
+             for t, _, _ in _imports("world.scene", path)]
     assert ("planning.grop", True) in found
 
 
@@ -139,7 +148,7 @@ def test_every_package_is_in_the_wheel():
                                      "grop_drake.experiments": "experiments"}
 
 
-@pytest.mark.parametrize("module", ["grop_drake", "grop_drake.scenario", "grop_drake.cli",
+@pytest.mark.parametrize("module", ["grop_drake", "grop_drake.world.scenario", "grop_drake.cli",
                                     "grop_drake.dataset", "grop_drake.evaluation",
                                     "grop_drake.learning.synthetic"])
 def test_light_imports(module):

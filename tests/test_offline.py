@@ -21,11 +21,11 @@ def test_scene_trial_and_render_leave_an_empty_cache_empty(tmp_path):
     cache.mkdir()
     code = (
         "import numpy as np\n"
-        "from grop_drake.scenario import LoadScenario\n"
-        "from grop_drake.scene import make_environment\n"
-        "from grop_drake.trial import TrialWorld, run_trial\n"
-        "from grop_drake.camera import TopDownRenderer\n"
-        "from grop_drake.station import MakeGropStation\n"
+        "from grop_drake.world.scenario import LoadScenario\n"
+        "from grop_drake.world.scene import make_environment\n"
+        "from grop_drake.trials.trial import TrialWorld, run_trial\n"
+        "from grop_drake.world.camera import TopDownRenderer\n"
+        "from grop_drake.world.station import MakeGropStation\n"
         "s = LoadScenario(); e = make_environment(s, 0)\n"
         "w = TrialWorld(s, e); run_trial(w, [0.3, -0.2], [0.3, -0.95, 1.57], 0)\n"
         "TopDownRenderer(s, e).render([0.3, -0.2, 0.75]); MakeGropStation(s, e)\n"

@@ -7,14 +7,14 @@ from concurrent import futures
 import pytest
 
 from grop_drake.parallel import SerialExecutor, make_executor, map_grouped
-from grop_drake.scenario import (
+from grop_drake.trials.cache import cached_renderer, cached_scenario, cached_trial_world
+from grop_drake.world.scenario import (
     LoadScenario,
     ScenarioError,
     dump_scenario,
     scenario_fingerprint,
 )
-from grop_drake.scene import make_environment
-from grop_drake.worlds import cached_renderer, cached_scenario, cached_trial_world
+from grop_drake.world.scene import make_environment
 
 
 def test_serial_executor_delivers_results_and_errors():

@@ -34,18 +34,18 @@ import numpy as np
 
 import grop_drake
 from grop_drake.dataset import store
+from grop_drake.feasibility.image_geometry import LabelGrid, geometry_from_scenario
 from grop_drake.fileio import FolderLock, FolderLockedError
-from grop_drake.ground_truth import (
+from grop_drake.parallel import map_grouped
+from grop_drake.trials.monte_carlo import (
     UnitResult,
     WorkUnit,
     run_unit,
     scenario_label_grid,
 )
-from grop_drake.image_geometry import LabelGrid, geometry_from_scenario
-from grop_drake.parallel import map_grouped
-from grop_drake.scenario import Scenario, dump_scenario
-from grop_drake.scene import Environment, make_environment, sample_targets
-from grop_drake.trial import FailureReason
+from grop_drake.trials.trial import FailureReason
+from grop_drake.world.scenario import Scenario, dump_scenario
+from grop_drake.world.scene import Environment, make_environment, sample_targets
 
 # Domain tags keep the environment and target seed streams apart (SeedSequence ignores
 # trailing zero words, so (seed, e) alone would equal (seed, e, 0)).

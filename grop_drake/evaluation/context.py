@@ -10,13 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from grop_drake.image_geometry import geometry_from_scenario
+from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
-from grop_drake.scenario import Scenario
-from grop_drake.scene import Environment
-from grop_drake.trial import TrialWorld
-from grop_drake.worlds import cached_renderer, cached_scenario, cached_trial_world
+from grop_drake.trials.cache import cached_renderer, cached_scenario, cached_trial_world
+from grop_drake.trials.trial import TrialWorld
+from grop_drake.world.scenario import Scenario
+from grop_drake.world.scene import Environment
 
 __all__ = ["Context"]
 
@@ -28,7 +28,7 @@ class Context:
     Attributes:
         scenario: The scenario.
         environment: The chair configuration.
-        world: Its :class:`~grop_drake.trial.TrialWorld` (from the per-process cache).
+        world: Its :class:`~grop_drake.trials.trial.TrialWorld` (from the per-process cache).
         checkpoint: The FCN checkpoint (None: no FCN; FCN methods then fail).
         scenario_yaml: The scenario's YAML (the cache key).
         environment_json: The environment's JSON (the cache key).

@@ -146,7 +146,7 @@ def run_task(method: Method, task: TaskSpec, velocity: float, context: Context, 
         context: The environment's context (world, FCN).
         R: Success bonus.
         evaluator: Psi to plan with (see :func:`plan_and_execute`).
-        gt: Target -> ground-truth :class:`~grop_drake.feasibility.Heatmap`; fills the
+        gt: Target -> ground-truth :class:`~grop_drake.feasibility.heatmap.Heatmap`; fills the
             ``gt_*`` fields (:func:`~.truth.ground_truth_scores`).
         task_planner: Plnr^t to share (see :func:`make_planner`).
     """
@@ -240,7 +240,7 @@ def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
 
     Shared by every method of the task: the FCN heatmaps (and ground-truth heatmaps) of its
     targets, its task plans (one :class:`~grop_drake.task_planning.TaskPlanner`), and, through
-    the world's memo (:func:`grop_drake.trial.cached_trial`), every trial two methods both run
+    the world's memo (:func:`~grop_drake.trials.cached_trial`), every trial two methods both run
     (the same goal with the same seed) -- so sharing changes no record.
     """
     context = Context.get(unit.scenario_yaml, unit.task.environment_json, unit.checkpoint)

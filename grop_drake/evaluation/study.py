@@ -6,7 +6,7 @@ aggregate the records, and how to plot and describe the results. :func:`study_ma
 rest, in this order, for all of them:
 
 1. parse the flags (:mod:`grop_drake.cli` conventions);
-2. validate everything -- scenario (and its world: :func:`grop_drake.trial.
+2. validate everything -- scenario (and its world: :func:`grop_drake.trials.trial.
    check_scenario_world`), checkpoint (against the scenario's image geometry), the tasks, the
    evaluation/training disjointness -- *before* the output folder is claimed, so a mistake
    leaves nothing behind and the corrected command is not refused as "another run";
@@ -46,9 +46,9 @@ from grop_drake.evaluation.store import (
     write_text,
 )
 from grop_drake.evaluation.tasks import TaskSpec
-from grop_drake.image_geometry import geometry_from_scenario
+from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointRef
-from grop_drake.scenario import (
+from grop_drake.world.scenario import (
     Scenario,
     add_scenario_arguments,
     dump_scenario,
@@ -112,7 +112,7 @@ class StudySetup:
         Raises:
             ScenarioError, CheckpointError: naming the problem.
         """
-        from grop_drake.trial import check_scenario_world
+        from grop_drake.trials.trial import check_scenario_world
 
         scenario = scenario_from_args(args)
         check_scenario_world(scenario)

@@ -33,8 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grop_drake.scenario import Scenario
-from grop_drake.scene import Environment, make_environment, sample_targets
+from grop_drake.world.scenario import Scenario
+from grop_drake.world.scene import Environment, make_environment, sample_targets
 
 __all__ = ["DIFFICULTY_TAG", "EVAL_ENV_TAG", "EVAL_TARGET_TAG", "EXEC_TAG", "MIN_ROOT_SEED",
            "PLAN_TAG",
@@ -116,7 +116,7 @@ class TaskSpec:
                                                               strict=True)}
 
     def environment(self) -> Environment:
-        """The :class:`~grop_drake.scene.Environment`."""
+        """The :class:`~grop_drake.world.scene.Environment`."""
         return Environment.from_dict(json.loads(self.environment_json))
 
 

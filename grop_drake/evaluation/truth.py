@@ -1,7 +1,7 @@
 """Monte-Carlo ground truth of evaluation tasks: difficulty, oracle Psi, goal-quality.
 
 Every label-grid cell around each target of a task gets ``trials`` trials
-(:func:`grop_drake.ground_truth.compute_heatmap`, navigating from the loading pose), seeded
+(:func:`grop_drake.trials.monte_carlo.compute_heatmap`, navigating from the loading pose), seeded
 ``(DIFFICULTY_TAG, *task.seed_key, j, r, c, trial)`` for target ``j``: disjoint from the
 training labels and from the execution noise.
 """
@@ -16,14 +16,14 @@ from grop_drake.evaluation.context import Context
 from grop_drake.evaluation.methods import METHODS, Psi
 from grop_drake.evaluation.records import DifficultyRecord, RunRecord, rounded
 from grop_drake.evaluation.tasks import DIFFICULTY_TAG, TaskSpec
-from grop_drake.feasibility import Heatmap, fea_t_expected, selection_probabilities
-from grop_drake.ground_truth import TrialHeatmap, compute_heatmap
-from grop_drake.image_geometry import geometry_from_scenario
+from grop_drake.feasibility.heatmap import Heatmap, fea_t_expected, selection_probabilities
+from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.planning.config import HeatmapGoals
 from grop_drake.planning.evaluators import FeasibilityEvaluator
 from grop_drake.planning.execution import ExecutionResult
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.task_planning import Location
+from grop_drake.trials.monte_carlo import TrialHeatmap, compute_heatmap
 
 __all__ = ["ground_truth_feasibility", "ground_truth_heatmaps", "ground_truth_scores",
            "task_difficulty"]

@@ -22,7 +22,7 @@ from typing import Any
 
 import torch
 
-from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
+from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometry
 from grop_drake.learning.config import ModelConfig, TrainConfig
 from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import MODELS, FeasibilityNet, build_model

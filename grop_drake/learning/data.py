@@ -12,7 +12,7 @@ import torch
 from torch.nn import functional as F
 
 from grop_drake.dataset.store import DatasetError
-from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
+from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometry
 
 __all__ = [
     "dense_targets",
@@ -135,7 +135,7 @@ def flip_batch(image: torch.Tensor, label: torch.Tensor, label_uv: torch.Tensor,
 def sample_at_uv(dense: torch.Tensor, uv: torch.Tensor) -> torch.Tensor:
     """Bilinear samples of a dense map at continuous pixel coordinates.
 
-    Matches :func:`grop_drake.image_geometry.bilinear_sample` (pixel centres at ``i + 0.5``,
+    Matches :func:`~grop_drake.feasibility.bilinear_sample` (pixel centres at ``i + 0.5``,
     border-clamped) via ``grid_sample(align_corners=False, padding_mode="border")`` with
     ``u / W * 2 - 1`` and ``v / H * 2 - 1``.
 
@@ -158,7 +158,7 @@ def dense_targets(label: torch.Tensor, label_uv: torch.Tensor, height: int,
     """The label grid interpolated to every pixel centre, the grid's extent and the footprints.
 
     The value at a pixel is the label grid sampled bilinearly *in grid space* (clamped to the
-    border cells), i.e. exactly what :meth:`grop_drake.feasibility.Heatmap.from_label_grid`
+    border cells), i.e. exactly what :meth:`grop_drake.feasibility.heatmap.Heatmap.from_label_grid`
     returns there. The pixel -> grid map is the affine map fitted by the (regular) cell
     coordinates ``label_uv`` of each sample, so flipped samples are handled too.
 

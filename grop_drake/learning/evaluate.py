@@ -32,8 +32,8 @@ import torch
 from tqdm import tqdm
 
 from grop_drake.dataset.store import TRAINING_KEYS, load_dataset
-from grop_drake.feasibility import Heatmap, fea_t, fea_t_expected, side_candidates
-from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
+from grop_drake.feasibility.heatmap import Heatmap, fea_t, fea_t_expected, side_candidates
+from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometry
 from grop_drake.learning.checkpoint import load_checkpoint
 from grop_drake.learning.data import infer_geometry, select
 from grop_drake.learning.models import FeasibilityNet

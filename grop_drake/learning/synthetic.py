@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from grop_drake.dataset import store
-from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry
+from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometry
 
 __all__ = ["SyntheticConfig", "make_synthetic_dataset", "render_task", "success_probability"]
 

@@ -3,7 +3,7 @@
 The loss is the binary cross-entropy between the predicted success probability at every
 labelled cell and the cell's success rate (a soft label in [0, 1]). The prediction at a cell is
 the dense *probability* map ``sigmoid(logits)`` sampled bilinearly at the cell's continuous
-pixel coordinates ``label_uv`` -- the same lookup :meth:`grop_drake.feasibility.Heatmap.fea_m`
+pixel coordinates ``label_uv`` -- the same lookup :meth:`~grop_drake.feasibility.Heatmap.fea_m`
 does at run time -- so pixels away from cell centres are not supervised by it. With the default
 ``TrainConfig.dense_weight`` a second term asks the pixels inside the grid that no cell sample
 reads to match the label grid's bilinear interpolation (the value that

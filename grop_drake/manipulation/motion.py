@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
 from grop_drake.manipulation.collision import CollisionQueries
-from grop_drake.manipulation.ur5e_dh import Q_LOWER, Q_UPPER, V_MAX
+from grop_drake.world.ur5e_dh import Q_LOWER, Q_UPPER, V_MAX
 
 
 class ArmMotionPlanner:

@@ -1,6 +1,6 @@
 """Closed-form forward and inverse kinematics of the UR5e arm (standard DH chain).
 
-The chain is the one of :mod:`grop_drake.manipulation.ur5e_dh`:
+The chain is the one of :mod:`grop_drake.world.ur5e_dh`:
 ``X_{i-1,i}(q_i) = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``, frame 0 is the arm base and frame 6 is
 the tool flange. The gripper's tool centre point (TCP) is at ``flange * Tz(TCP_OFFSET)``.
 
@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from grop_drake.manipulation.ur5e_dh import ALPHA, Q_LOWER, Q_UPPER, A, D
+from grop_drake.world.ur5e_dh import ALPHA, Q_LOWER, Q_UPPER, A, D
 
 #: Distance (m) from the flange to the gripper's tool centre point along flange z.
 TCP_OFFSET = 0.19

@@ -11,5 +11,4 @@ Modules, by concern:
   with other values, its baselines (the presets are ``grop_drake.evaluation.METHODS``);
 * :mod:`~grop_drake.planning.execution`: runs a plan with noisy landings and real unloads;
 * :mod:`~grop_drake.planning.replanning`: closed-loop GROP (re-plan after every attempt);
-* :mod:`~grop_drake.planning.episode`: Meshcat replay and top-down figure of an episode.
 """

@@ -13,14 +13,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
-from grop_drake.robot import MAX_REACH
+from grop_drake.world.robot import MAX_REACH
 
 __all__ = ["DEFAULT_REACH_RADIUS", "FEASIBILITY_COMBINATIONS", "OBJECTIVES", "PAPER_R",
            "TIE_BREAKS", "HeatmapGoals", "PlannerConfig", "RandomCloseGoals"]
 
 #: The paper's success bonus R (Sec. V: "Reward R has a value of 40").
 PAPER_R = 40.0
-#: The arm's measured maximum reach (:data:`grop_drake.robot.MAX_REACH`): the largest
+#: The arm's measured maximum reach (:data:`grop_drake.world.robot.MAX_REACH`): the largest
 #: "close to the unloading position" that can matter (the scenarios set the baselines' own,
 #: ``baselines.reach_radius``).
 DEFAULT_REACH_RADIUS = MAX_REACH

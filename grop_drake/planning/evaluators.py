@@ -1,6 +1,6 @@
 """Feasibility evaluators Psi: target y -> heatmap h^y (GROP Eq. 3 and its stand-ins).
 
-* :class:`FcnEvaluator`: renders IM^y with :class:`~grop_drake.camera.TopDownRenderer` and
+* :class:`FcnEvaluator`: renders IM^y with :class:`~grop_drake.world.camera.TopDownRenderer` and
   runs the trained FCN (Eq. 3); the dense heatmap is cached per target.
 * :class:`GroundTruthEvaluator`: Monte-Carlo success rates of ``trials`` trials per label-grid
   cell (:func:`grop_drake.dataset.collect.compute_heatmap`), for oracle experiments.
@@ -20,8 +20,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from grop_drake.feasibility import Heatmap
-from grop_drake.image_geometry import TopDownImageGeometry, geometry_from_scenario
+from grop_drake.feasibility.heatmap import Heatmap
+from grop_drake.feasibility.image_geometry import TopDownImageGeometry, geometry_from_scenario
 
 __all__ = ["FcnEvaluator", "FeasibilityEvaluator", "FixedEvaluator", "GroundTruthEvaluator",
            "UniformEvaluator", "target_key"]
@@ -132,7 +132,7 @@ class FcnEvaluator(_Cached):
     Args:
         model: A :class:`~grop_drake.learning.models.FeasibilityNet` (eval mode).
         renderer: Anything with ``Render(target) -> (H, W, 3) uint8`` (normally a
-            :class:`~grop_drake.camera.TopDownRenderer` of the environment).
+            :class:`~grop_drake.world.camera.TopDownRenderer` of the environment).
         image_geometry: The image geometry (must match the model's training geometry).
         num_threads: torch intra-op threads for the forward pass (the caller's setting is
             restored afterwards); None keeps the caller's. Default 1: for this small input a
@@ -160,8 +160,8 @@ class FcnEvaluator(_Cached):
             grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint, or
                 one trained for another image geometry than the scenario renders.
         """
-        from grop_drake.camera import TopDownRenderer
         from grop_drake.learning.checkpoint import CheckpointRef
+        from grop_drake.world.camera import TopDownRenderer
 
         ref = checkpoint if isinstance(checkpoint, CheckpointRef) else \
             CheckpointRef.from_path(checkpoint)
@@ -195,7 +195,7 @@ class GroundTruthEvaluator(_Cached):
     seeded ``(seed, kx, ky, r, c, k)``.
 
     Args:
-        world: The environment's :class:`~grop_drake.trial.TrialWorld`.
+        world: The environment's :class:`~grop_drake.trials.trial.TrialWorld`.
         trials: Trials per cell (N).
         seed: Root seed of the trials.
     """
@@ -213,7 +213,7 @@ class GroundTruthEvaluator(_Cached):
         return f"GroundTruthEvaluator(trials={self.trials}, seed={self.seed})"
 
     def _compute(self, target: np.ndarray) -> Heatmap:
-        from grop_drake.ground_truth import compute_heatmap
+        from grop_drake.trials.monte_carlo import compute_heatmap
 
         t = target if target.shape == (3,) else np.append(target[:2],
                                                            self.world.environment.table.top_z)

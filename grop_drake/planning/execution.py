@@ -5,7 +5,7 @@ For each action pair, in order:
 * **Load** (at the loading table): the robot drives from its current pose to the loading
   pose and lands there exactly; the load itself is assumed to succeed (the paper evaluates
   unloading only; the loading table's arm is not simulated). It takes the plan's load cost.
-* **Unload**: :func:`~grop_drake.trial.run_trial` from the current pose (``start`` = the
+* **Unload**: :func:`~grop_drake.trials.trial.run_trial` from the current pose (``start`` = the
   previous landing) to the planned goal x' with the scenario's Gaussian landing noise, then
   IK + collision-free arm motion. The seat is set iff the trial succeeds (object released
   within ``unload_tolerance`` of the target). A failed unload leaves the object unplaced and
@@ -28,10 +28,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grop_drake.navigation import NavigationError
 from grop_drake.planning.grop import GropResult, PairScore, ScoredPlan, TaskMotionPlan
 from grop_drake.task_planning import ActionPair, Load
-from grop_drake.trial import FailureReason, TrialWorld, cached_trial
+from grop_drake.trials.trial import FailureReason, TrialWorld, cached_trial
+from grop_drake.world.navigation import NavigationError
 
 __all__ = ["ExecutedAction", "ExecutionResult", "execute_load", "execute_plan", "execute_unload"]
 

@@ -59,8 +59,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from grop_drake.feasibility import Heatmap, fea_t, smp
-from grop_drake.navigation import Navigator, Path2D
+from grop_drake.feasibility.heatmap import Heatmap, fea_t, smp
 from grop_drake.planning.config import (
     FEASIBILITY_COMBINATIONS,
     OBJECTIVES,
@@ -82,7 +81,8 @@ from grop_drake.task_planning import (
     TaskPlanner,
     Unload,
 )
-from grop_drake.trial import TrialOutcome, facing_heading
+from grop_drake.trials.trial import TrialOutcome, facing_heading
+from grop_drake.world.navigation import Navigator, Path2D
 
 __all__ = [
     "Grop",

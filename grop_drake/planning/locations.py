@@ -9,7 +9,7 @@ candidate base poses:
   of that side (``Scenario.loading_poses``);
 * ``near(t, side)`` -> :meth:`LocationGeometry.banquet_side_region`: the label-grid cells around
   target ``t`` on that side of the banquet table (south: world y below the table's centre
-  line) whose pose, facing ``t`` (:func:`~grop_drake.trial.facing_heading`), is obstacle-free
+  line) whose pose, facing ``t`` (:func:`~grop_drake.trials.trial.facing_heading`), is obstacle-free
   for the exact base footprint with the arm in its carry pose — the paper's "a location is a
   set of obstacle-free 2D poses". The baselines' random goals pass the same check, so every
   method samples from the same set.
@@ -28,11 +28,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grop_drake.image_geometry import LabelGrid, TopDownImageGeometry, geometry_from_scenario
-from grop_drake.navigation import Navigator
+from grop_drake.feasibility.image_geometry import (
+    LabelGrid,
+    TopDownImageGeometry,
+    geometry_from_scenario,
+)
 from grop_drake.planning.evaluators import target_key
 from grop_drake.task_planning import Location, geometry_function_name
-from grop_drake.trial import TrialWorld, facing_heading
+from grop_drake.trials.trial import TrialWorld, facing_heading
+from grop_drake.world.navigation import Navigator
 
 __all__ = ["LocationGeometry", "Region"]
 

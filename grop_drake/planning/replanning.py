@@ -47,7 +47,7 @@ from grop_drake.planning.execution import (
 from grop_drake.planning.grop import Grop, GropResult
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.task_planning import IN_HAND, Load, TaskDescription
-from grop_drake.trial import TrialWorld
+from grop_drake.trials.trial import TrialWorld
 
 __all__ = ["REPLAN_TAG", "ClosedLoopGrop", "ClosedLoopResult", "ReplanRound"]
 

@@ -9,7 +9,7 @@
     GropPlanner.plan / .base_goals --> exported outputs ``plan`` / ``base_goals``
 
 The scene holds the static world and the environment's chairs (obstacles only, like the
-dataset's images); each camera is :func:`~grop_drake.camera.AddTopDownCamera` with its
+dataset's images); each camera is :func:`~grop_drake.world.camera.AddTopDownCamera` with its
 default ``X_PB`` set above its target.
 """
 
@@ -24,17 +24,17 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from grop_drake.camera import AddTopDownCamera, X_WCamera
-from grop_drake.image_geometry import TopDownImageGeometry
+from grop_drake.feasibility.image_geometry import TopDownImageGeometry
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.config import PlannerConfig
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.locations import LocationGeometry
-from grop_drake.scenario import Scenario
-from grop_drake.scene import Environment
 from grop_drake.systems.grop_planner import GropPlanner
 from grop_drake.task_planning import TaskDescription
-from grop_drake.trial import TrialWorld
+from grop_drake.trials.trial import TrialWorld
+from grop_drake.world.camera import AddTopDownCamera, X_WCamera
+from grop_drake.world.scenario import Scenario
+from grop_drake.world.scene import Environment
 
 __all__ = ["GropPlanningDiagram", "MakeGropPlanningDiagram"]
 
@@ -99,8 +99,8 @@ def MakeGropPlanningDiagram(scenario: Scenario, environment: Environment,
         grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint, or one
             trained for another image geometry than the scenario renders.
     """
-    from grop_drake.image_geometry import geometry_from_scenario
-    from grop_drake.world import AddWorld
+    from grop_drake.feasibility.image_geometry import geometry_from_scenario
+    from grop_drake.world.tables import AddWorld
 
     if checkpoint is None:
         checkpoint = CheckpointRef.shipped()

@@ -6,7 +6,7 @@ Ports:
   ``RgbdSensor.color_image_output_port()`` provides), the top-down image IM^y centred above
   the target;
 * input ``target``: vector (3,), the world target y the image is centred on;
-* output ``feasibility_map``: abstract :class:`grop_drake.feasibility.Heatmap` (dense, in
+* output ``feasibility_map``: abstract :class:`grop_drake.feasibility.heatmap.Heatmap` (dense, in
   [0, 1]).
 
 The network runs in a cache entry that depends on ``rgb_image`` only, so it is evaluated once
@@ -24,8 +24,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 from pydrake.systems.sensors import ImageRgba8U
 
-from grop_drake.feasibility import Heatmap
-from grop_drake.image_geometry import TopDownImageGeometry
+from grop_drake.feasibility.heatmap import Heatmap
+from grop_drake.feasibility.image_geometry import TopDownImageGeometry
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.learning.models import FeasibilityNet
 

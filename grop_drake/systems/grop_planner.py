@@ -3,7 +3,7 @@
 Ports:
 
 * inputs ``feasibility_map_0 .. feasibility_map_{n-1}`` (abstract
-  :class:`~grop_drake.feasibility.Heatmap`, one per target in ``target_names`` order, e.g.
+  :class:`~grop_drake.feasibility.heatmap.Heatmap`, one per target in ``target_names`` order, e.g.
   from :class:`~grop_drake.systems.feasibility_predictor.FeasibilityPredictor`) and
   ``robot_pose`` (3-vector x^init = [x, y, theta]; when unconnected the geometry's start
   pose is used);
@@ -22,7 +22,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from grop_drake.feasibility import Heatmap
+from grop_drake.feasibility.heatmap import Heatmap
 from grop_drake.planning.config import PlannerConfig
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FixedEvaluator, target_key

@@ -1,4 +1,4 @@
-# Named GROP scenarios. Each entry is a grop_drake.scenario.Scenario; unspecified fields keep
+# Named GROP scenarios. Each entry is a grop_drake.world.scenario.Scenario; unspecified fields keep
 # their defaults. Select one with --scenario_name, override with --scenario_text.
 
 # The default world: the banquet hall, with the defaults calibrated on the paper's baselines

@@ -1,5 +1,5 @@
 # Mobile manipulator: Segway RMP 110 base + UR5e arm + lumped Robotiq 2F-140.
-# The base is NOT welded to the world: grop_drake.robot.AddMobileManipulator adds a planar
+# The base is NOT welded to the world: grop_drake.world.robot.AddMobileManipulator adds a planar
 # joint (x, y, theta) between the world and rmp110::base_link.
 directives:
 - add_model:

@@ -1,0 +1,37 @@
+"""Trials: one navigation-and-unload attempt as a pure function, and many of them.
+
+* :mod:`~grop_drake.trials.trial`: ``(world, y, x, seed) -> TrialOutcome``
+  (:class:`TrialWorld`, :func:`run_trial`), the kinematic model of one trial;
+* :mod:`~grop_drake.trials.cache`: the per-process cache of worlds that workers rebuild from
+  plain data;
+* :mod:`~grop_drake.trials.monte_carlo`: Monte-Carlo heatmaps (N trials at every label
+  cell), the building block of the dataset and of every ground truth.
+"""
+
+from grop_drake.trials.cache import (
+    cached_renderer,
+    cached_scenario,
+    cached_trial_world,
+    warm_worlds,
+)
+from grop_drake.trials.monte_carlo import (
+    TrialHeatmap,
+    compute_heatmap,
+    ground_truth_heatmap,
+    scenario_label_grid,
+)
+from grop_drake.trials.trial import (
+    FailureReason,
+    TrialOutcome,
+    TrialWorld,
+    X_WBase,
+    cached_trial,
+    check_scenario_world,
+    facing_heading,
+    run_trial,
+)
+
+__all__ = ["FailureReason", "TrialHeatmap", "TrialOutcome", "TrialWorld", "X_WBase",
+           "cached_renderer", "cached_scenario", "cached_trial", "cached_trial_world",
+           "check_scenario_world", "compute_heatmap", "facing_heading", "ground_truth_heatmap",
+           "run_trial", "scenario_label_grid", "warm_worlds"]

@@ -1,0 +1,52 @@
+"""The world model: the typed scenario, the hall and its tables, the robot, the environment
+generator, the top-down camera, the Drake station and the navigation map.
+
+Floors inside the package (each imports only from those above it in this list):
+
+* :mod:`~grop_drake.world.scenario`: the typed :class:`Scenario`, the single source of truth;
+* :mod:`~grop_drake.world.ur5e_dh`: the UR5e's DH table (the model and the closed-form IK
+  both read it);
+* :mod:`~grop_drake.world.tables`: the scenario's directives into a plant, the tables read
+  back from the plant (:class:`TableGeometry`);
+* :mod:`~grop_drake.world.robot`: the UR5e on the RMP 110 base (:func:`AddMobileManipulator`);
+* :mod:`~grop_drake.world.scene`: chairs, people and targets relative to the actual tables;
+* :mod:`~grop_drake.world.camera`: the top-down camera (``CameraConfig``) and its renderer;
+* :mod:`~grop_drake.world.station`: :func:`MakeGropStation`, the planning diagram, the
+  collision checker;
+* :mod:`~grop_drake.world.navigation`: the occupancy map, shortest paths and travel time.
+"""
+
+from grop_drake.world.camera import (
+    AddTopDownCamera,
+    MakeTopDownCameraConfig,
+    TopDownRenderer,
+    X_WCamera,
+)
+from grop_drake.world.navigation import GridSpec, NavigationError, Navigator, OccupancyMap, Path2D
+from grop_drake.world.robot import MAX_REACH, Q_CARRY, AddMobileManipulator, RobotModels
+from grop_drake.world.scenario import (
+    DEFAULT_SCENARIO_NAME,
+    LoadScenario,
+    NoiseModel,
+    Scenario,
+    ScenarioError,
+    dump_scenario,
+    scenario_from_yaml,
+    scenario_names,
+)
+from grop_drake.world.scene import Environment, make_environment, sample_targets
+from grop_drake.world.station import (
+    GropStation,
+    MakeCollisionChecker,
+    MakeGropStation,
+    MakePlanningDiagram,
+)
+from grop_drake.world.tables import AddWorld, TableGeometry, table_geometry
+
+__all__ = ["DEFAULT_SCENARIO_NAME", "MAX_REACH", "Q_CARRY", "AddMobileManipulator",
+           "AddTopDownCamera", "AddWorld", "Environment", "GridSpec", "GropStation",
+           "LoadScenario", "MakeCollisionChecker", "MakeGropStation", "MakePlanningDiagram",
+           "MakeTopDownCameraConfig", "NavigationError", "Navigator", "NoiseModel",
+           "OccupancyMap", "Path2D", "RobotModels", "Scenario", "ScenarioError",
+           "TableGeometry", "TopDownRenderer", "X_WCamera", "dump_scenario", "make_environment",
+           "sample_targets", "scenario_from_yaml", "scenario_names", "table_geometry"]

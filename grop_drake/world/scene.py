@@ -1,0 +1,210 @@
+"""Seeded environment generator: chairs (and seated people) around the banquet table.
+
+An *environment* is the scenario's static world plus a random chair configuration. It is plain
+data (picklable, hashable), so it crosses process boundaries and keys caches; the Drake models
+are added from it by :func:`grop_drake.world.tables.AddWorld`. Same ``(scenario, seed)`` gives the
+same environment, always. Chairs and targets are generated relative to the scenario's actual
+banquet table (:func:`~grop_drake.world.table_geometry` reads it from the plant), so moving the
+table in the scenario moves everything with it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.schema import Transform
+from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
+
+from grop_drake.world.scenario import Scenario
+from grop_drake.world.tables import TableGeometry, table_geometry
+
+CHAIR_URI = "package://grop_drake/chair.sdf"
+PERSON_URI = "package://grop_drake/person.sdf"
+CHAIR_HALF_DEPTH = 0.225
+
+
+@dataclass(frozen=True)
+class ChairPose:
+    """A chair on the floor: seat centre (x, y), yaw (facing direction), and whether occupied."""
+
+    x: float
+    y: float
+    yaw: float
+    occupied: bool = False
+
+    def __repr__(self) -> str:
+        who = "+person" if self.occupied else ""
+        return f"Chair({self.x:.2f},{self.y:.2f},{math.degrees(self.yaw):.0f}deg{who})"
+
+
+@dataclass(frozen=True)
+class Environment:
+    """One random obstacle configuration (the paper's "environment")."""
+
+    seed: int
+    chairs: tuple[ChairPose, ...]
+    table: TableGeometry
+
+    def __repr__(self) -> str:
+        people = sum(c.occupied for c in self.chairs)
+        return f"Environment(seed={self.seed}, chairs={len(self.chairs)}, people={people})"
+
+    def directives(self) -> list[ModelDirective]:
+        """Model directives that add this environment's chairs and people (welded)."""
+        out = []
+        for i, chair in enumerate(self.chairs):
+            X_WC = Transform()
+            X_WC.translation = [chair.x, chair.y, 0.0]
+            X_WC.set_rotation_rpy_deg([0.0, 0.0, math.degrees(chair.yaw)])
+            out.append(ModelDirective(add_model=AddModel(name=f"chair_{i}", file=CHAIR_URI)))
+            out.append(ModelDirective(add_weld=AddWeld(
+                parent="world", child=f"chair_{i}::chair_link", X_PC=X_WC)))
+            if chair.occupied:
+                out.append(ModelDirective(add_model=AddModel(name=f"person_{i}",
+                                                             file=PERSON_URI)))
+                out.append(ModelDirective(add_weld=AddWeld(
+                    parent=f"chair_{i}::chair_link", child=f"person_{i}::person_link")))
+        return out
+
+    def to_json(self) -> str:
+        """Canonical JSON of :meth:`to_dict` (sorted keys): a cache key and shard field."""
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    def to_dict(self) -> dict:
+        """Plain-JSON description (stored in dataset shards)."""
+        return {"seed": self.seed, "table": self.table.to_dict(),
+                "chairs": [[c.x, c.y, c.yaw, bool(c.occupied)] for c in self.chairs]}
+
+    @staticmethod
+    def from_dict(d: dict) -> Environment:
+        return Environment(
+            seed=int(d["seed"]),
+            chairs=tuple(ChairPose(float(x), float(y), float(w), bool(o))
+                         for x, y, w, o in d["chairs"]),
+            table=TableGeometry.from_dict(d["table"]))
+
+
+def _side_slot_xs(table: TableGeometry, pitch: float) -> np.ndarray:
+    """World x of the seat slots along each long side (centred on the table)."""
+    n = max(1, int(math.floor(table.size[0] / pitch)))
+    return table.center[0] + (np.arange(n) - (n - 1) / 2) * pitch
+
+
+def _seat_slots(table: TableGeometry, pitch: float, end_chairs: bool):
+    """Nominal (x, y, outward normal angle) of every seat slot around the table."""
+    cx, cy = table.center
+    hx, hy = table.half
+    xs = _side_slot_xs(table, pitch)
+    slots = [(x, cy - hy, -math.pi / 2) for x in xs] + [(x, cy + hy, math.pi / 2) for x in xs]
+    if end_chairs:
+        slots += [(cx - hx, cy, math.pi), (cx + hx, cy, 0.0)]
+    return slots
+
+
+def seat_slot_count(scenario: Scenario) -> int:
+    """How many chairs the scenario's banquet table seats (its seat slots): the most chairs an
+    environment can have (:func:`make_environment` draws at most this many)."""
+    params = scenario.environment
+    return len(_seat_slots(table_geometry(scenario), params.seat_pitch, params.end_chairs))
+
+
+def make_environment(scenario: Scenario, seed: int) -> Environment:
+    """Draws a chair configuration around the scenario's banquet table.
+
+    Args:
+        scenario: Supplies the table (read from its directives) and ``scenario.environment``
+            (counts, gaps, jitter, people).
+        seed: Environment seed; the only source of randomness.
+
+    Raises:
+        ScenarioError: the scenario's banquet table cannot be found or is not a box table.
+    """
+    table = table_geometry(scenario)
+    params = scenario.environment
+    rng = np.random.default_rng(np.random.SeedSequence([0x5CE7E, int(seed)]))
+    slots = _seat_slots(table, params.seat_pitch, params.end_chairs)
+    count = int(rng.integers(params.min_chairs, min(params.max_chairs, len(slots)) + 1))
+    chosen = np.sort(rng.choice(len(slots), size=count, replace=False))
+    lo, hi = params.edge_gap_range
+    chairs = []
+    for k in chosen:
+        sx, sy, normal = slots[k]
+        gap = rng.uniform(lo, hi)
+        along = rng.uniform(-params.along_jitter, params.along_jitter)
+        nx, ny = math.cos(normal), math.sin(normal)
+        # Seat centre: out along the side normal by the gap, jittered along the edge.
+        x = sx + nx * gap - ny * along
+        y = sy + ny * gap + nx * along
+        # A chair faces the table (opposite its slot's outward normal), with some yaw jitter.
+        yaw = normal + math.pi + rng.uniform(-params.yaw_jitter, params.yaw_jitter)
+        occupied = bool(rng.random() < params.people_probability)
+        chairs.append(ChairPose(float(x), float(y), float(_wrap(yaw)), occupied))
+    return Environment(seed=int(seed), chairs=tuple(chairs), table=table)
+
+
+def sample_targets(scenario: Scenario, env: Environment, count: int, seed: int) -> np.ndarray:
+    """Random unloading positions on the environment's table top.
+
+    ``params.placement == "uniform"``: uniform on the table top, ``edge_margin`` from every
+    edge. ``"seats"``: place settings, each in front of a different seat slot of a random long
+    side (as many as the table has, at most), ``edge_offset_range`` in from that side's edge,
+    jittered by ``along_jitter`` along it. Independent of the chairs: a chair may stand at the
+    seat, which is what makes some place settings hard to reach from their own side.
+
+    Args:
+        scenario: Its ``targets`` parameters (and ``environment.seat_pitch``: the slots).
+        env: The environment (its table).
+        count: Number of targets.
+        seed: Seed (with ``env.seed``) of the draw.
+
+    Returns:
+        (count, 3) world positions [x, y, z] on the table top.
+    """
+    params = scenario.targets
+    rng = np.random.default_rng(np.random.SeedSequence([0x7A6E7, int(env.seed), int(seed)]))
+    table = env.table
+    if params.placement == "uniform":
+        half = table.half - params.edge_margin
+        xy = np.asarray(table.center) + rng.uniform(-half, half, size=(count, 2))
+        return np.column_stack([xy, np.full(count, table.top_z)])
+    if params.placement != "seats":
+        raise ValueError(f"unknown target placement {params.placement!r}")
+    xs = _side_slot_xs(table, scenario.environment.seat_pitch)
+    slots = [(x, side) for side in (-1.0, 1.0) for x in xs]
+    pick = rng.choice(len(slots), size=min(count, len(slots)), replace=False)
+    lo, hi = params.edge_offset_range
+    hx, hy = table.half
+    out = []
+    for k in pick:
+        x, side = slots[int(k)]
+        offset = min(rng.uniform(lo, hi), 2 * hy)
+        x = float(np.clip(x + rng.uniform(-params.along_jitter, params.along_jitter),
+                          table.center[0] - hx, table.center[0] + hx))
+        out.append([x, table.center[1] + side * (hy - offset), table.top_z])
+    return np.array(out, dtype=float).reshape(-1, 3)
+
+
+def validate_target(env: Environment, target: np.ndarray, margin: float = 0.0) -> np.ndarray:
+    """Checks a target is finite and on the table top; returns it as a (3,) array.
+
+    Raises:
+        ValueError: naming the problem (non-finite, wrong shape, off the table).
+    """
+    t = np.asarray(target, dtype=float).reshape(-1)
+    if t.shape[0] == 2:
+        t = np.append(t, env.table.top_z)
+    if t.shape != (3,):
+        raise ValueError(f"target must be [x, y] or [x, y, z], got shape {t.shape}")
+    if not np.all(np.isfinite(t)):
+        raise ValueError(f"target has NaN/inf: {t}")
+    if not env.table.contains_xy(t, margin):
+        raise ValueError(f"target {t[:2]} is off the table (centre {env.table.center}, "
+                         f"size {env.table.size}, margin {margin})")
+    return t
+
+
+def _wrap(a: float) -> float:
+    return (a + math.pi) % (2 * math.pi) - math.pi
