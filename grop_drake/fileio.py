@@ -19,6 +19,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from grop_drake.errors import UserError
+
 __all__ = ["FolderLock", "FolderLockedError", "write_atomic", "write_json", "write_text"]
 
 
@@ -62,7 +64,7 @@ def write_json(path: str | Path, data: Any) -> Path:
     return write_text(path, json.dumps(data, indent=1, sort_keys=True, allow_nan=False) + "\n")
 
 
-class FolderLockedError(RuntimeError):
+class FolderLockedError(UserError, RuntimeError):
     """Another process is writing to the folder."""
 
 

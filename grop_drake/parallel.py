@@ -49,13 +49,14 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent import futures
 
 from grop_drake import lifecycle
+from grop_drake.errors import UserError
 
 EXECUTOR_KINDS = ("process", "dask", "serial")
 #: Seconds to wait for a Dask scheduler to accept a connection before giving up.
 SCHEDULER_CONNECT_TIMEOUT = 5.0
 
 
-class ExecutorError(RuntimeError):
+class ExecutorError(UserError, RuntimeError):
     """An executor that cannot be made (a missing package, an unreachable scheduler)."""
 
 

@@ -34,6 +34,7 @@ import numpy as np
 
 import grop_drake
 from grop_drake.dataset import store
+from grop_drake.errors import UserError
 from grop_drake.feasibility.image_geometry import LabelGrid, geometry_from_scenario
 from grop_drake.fileio import FolderLock, FolderLockedError
 from grop_drake.parallel import map_grouped
@@ -55,7 +56,7 @@ _TARGET_TAG = 0x7A26
 MAX_TRIALS = 32767
 
 
-class CollectionError(RuntimeError):
+class CollectionError(UserError, RuntimeError):
     """Collection stopped; the message says what happened and that a rerun resumes."""
 
 

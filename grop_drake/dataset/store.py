@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from grop_drake.errors import UserError
 from grop_drake.fileio import write_atomic
 
 FORMAT = "grop_drake.dataset/1"
@@ -55,7 +56,7 @@ SHARD_KEYS: dict[str, tuple[np.dtype | str, int]] = {
 }
 
 
-class DatasetError(ValueError):
+class DatasetError(UserError, ValueError):
     """A dataset that cannot be read, written or extended; the message names the file."""
 
 

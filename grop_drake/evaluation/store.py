@@ -28,6 +28,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Literal
 
+from grop_drake.errors import UserError
 from grop_drake.fileio import FolderLock, FolderLockedError, write_json, write_text
 
 __all__ = ["OutputMode", "ResultStore", "StudyError", "command_line", "prepare_output",
@@ -37,7 +38,7 @@ OutputMode = Literal["new", "resume", "overwrite"]
 OUTPUT_MODES = ("new", "resume", "overwrite")
 
 
-class StudyError(RuntimeError):
+class StudyError(UserError, RuntimeError):
     """A study cannot run or resume; the message says why and what to do."""
 
 

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from grop_drake.errors import UserError
 from grop_drake.world.scenario import Scenario
 from grop_drake.world.scene import Environment, make_environment, sample_targets
 
@@ -55,7 +56,7 @@ MIN_ROOT_SEED = 7000
 TARGETS_PER_TASK = 3
 
 
-class TaskError(ValueError):
+class TaskError(UserError, ValueError):
     """Tasks that cannot be made (e.g. targets that cannot be separated on the table)."""
 
 

@@ -15,6 +15,8 @@ from typing import Final, Literal, Protocol, TypeVar
 
 import clingo
 
+from grop_drake.errors import UserError
+
 __all__ = [
     "GEOMETRY_FUNCTIONS",
     "IN_HAND",
@@ -46,7 +48,7 @@ _KIND_ORDER: Final[Mapping[str, int]] = MappingProxyType({"start": 0, "loading":
 _NAME_RE: Final = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*$")
 
 
-class TaskDescriptionError(ValueError):
+class TaskDescriptionError(UserError, ValueError):
     """A task description is malformed, contradictory or unsolvable."""
 
 

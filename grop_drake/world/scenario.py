@@ -25,6 +25,8 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.parsing import ModelDirective
 
+from grop_drake.errors import UserError
+
 __all__ = ["BaselineParams", "CameraParams", "EnvironmentParams", "LabelGridParams", "LoadScenario",
            "ManipulationParams", "NavigationParams", "NoiseModel", "Scenario", "ScenarioError",
            "TargetParams", "DEFAULT_SCENARIO_NAME", "add_scenario_arguments", "dump_scenario",
@@ -34,7 +36,7 @@ __all__ = ["BaselineParams", "CameraParams", "EnvironmentParams", "LabelGridPara
 DEFAULT_SCENARIO_NAME = "banquet"
 
 
-class ScenarioError(ValueError):
+class ScenarioError(UserError, ValueError):
     """A scenario that cannot be loaded or is inconsistent (the message names the field)."""
 
 

@@ -28,6 +28,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import DiagramBuilder
 
+from grop_drake.errors import UserError
 from grop_drake.resources import AddGropPackage, MakeParser, resolve_model_uri
 from grop_drake.world.scenario import Scenario, ScenarioError
 
@@ -38,7 +39,7 @@ __all__ = ["MAX_INCLUDE_DEPTH", "AddWorld", "ModelError", "TableGeometry", "chec
 MAX_INCLUDE_DEPTH = 16
 
 
-class ModelError(RuntimeError):
+class ModelError(UserError, RuntimeError):
     """A model file or directive that Drake cannot load (names the file)."""
 
 
