@@ -73,8 +73,7 @@ def _run(args) -> int:
     targets = parse_targets(args.targets, env.table)
     world = TrialWorld(scenario, env)
     start = time.perf_counter()
-    checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
-                  else CheckpointRef.shipped())
+    checkpoint = CheckpointRef.resolve(args.checkpoint)
     evaluator = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
     uniform = UniformEvaluator(1.0, evaluator.image_geometry)
     renderer_build = time.perf_counter() - start

@@ -78,7 +78,8 @@ def make_parser() -> ArgumentParser:
     add_executor_arguments(p)
     p.add_argument("--rerun_fcn", default=None, metavar="CANDIDATE_ID",
                    help="replan a scored candidate's tasks with --checkpoint as DVH's Psi")
-    p.add_argument("--checkpoint", default=None, help="FCN checkpoint (with --rerun_fcn)")
+    p.add_argument("--checkpoint", default=None,
+                   help="FCN checkpoint (with --rerun_fcn; default: the shipped fcn_small.pt)")
     p.add_argument("--train_data", default=None,
                    help="the checkpoint's dataset (checks calibration/training disjointness)")
     add_quiet_argument(p)
@@ -226,7 +227,6 @@ def _rerun(args: argparse.Namespace, command: str, start: float) -> int:
         write_json,
         write_text,
     )
-    from grop_drake.feasibility.image_geometry import geometry_from_scenario
     from grop_drake.learning.checkpoint import CheckpointRef
     from grop_drake.studies.calibration.candidates import CalibrationError
     from grop_drake.studies.calibration.procedure import CalibrationResult, rerun_fcn
@@ -242,8 +242,8 @@ def _rerun(args: argparse.Namespace, command: str, start: float) -> int:
     if candidate is None:
         raise UserError(f"no candidate {args.rerun_fcn!r} in {path}; the best ones: "
                         f"{', '.join(result.ranked[:5])}")
-    checkpoint = CheckpointRef.from_path(args.checkpoint)
-    checkpoint.load(geometry_from_scenario(candidate.world.scenario())[0])
+    checkpoint = CheckpointRef.resolve(args.checkpoint)
+    checkpoint.load_for(candidate.world.scenario())
     settings = _settings(args)
     fcn_dir = out / f"fcn_{checkpoint.sha256[:10]}"
     oracle = ResultStore(out, settings.identity(), "resume")

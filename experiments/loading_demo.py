@@ -227,9 +227,8 @@ def _run(args, argv) -> int:
                                  scenario_text=args.scenario_text) for t, n in names.items()}
     for scenario in scenarios.values():
         check_scenario_world(scenario)
-    checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
-                  else CheckpointRef.shipped())
-    checkpoint.load(geometry_from_scenario(scenarios["T1"])[0])
+    checkpoint = CheckpointRef.resolve(args.checkpoint)
+    checkpoint.load_for(scenarios["T1"])
     yamls = {t: dump_scenario(s) for t, s in scenarios.items()}
     identity = {"experiment": STUDY, "checkpoint_sha256": checkpoint.sha256,
                 "seed": args.seed, "trials": args.trials, "executions": args.executions,

@@ -95,7 +95,6 @@ def main(argv: list[str] | None = None) -> int:
             write_text,
         )
         from grop_drake.evaluation.tasks import make_tasks
-        from grop_drake.feasibility.image_geometry import geometry_from_scenario
         from grop_drake.learning.checkpoint import CheckpointRef
         from grop_drake.studies.calibration.candidates import STUDY, calibration_environment_seed
         from grop_drake.studies.selector_probe import (
@@ -116,9 +115,8 @@ def main(argv: list[str] | None = None) -> int:
         start = time.perf_counter()
         scenario = scenario_from_args(args)
         check_scenario_world(scenario)
-        checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
-                      else CheckpointRef.shipped())
-        checkpoint.load(geometry_from_scenario(scenario)[0])
+        checkpoint = CheckpointRef.resolve(args.checkpoint)
+        checkpoint.load_for(scenario)
         tasks = make_tasks(scenario, args.num_tasks, args.num_envs, args.seed, STUDY,
                            env_seed=calibration_environment_seed)
         disjoint = check_eval_train_disjoint(checkpoint, {t.env_seed for t in tasks},

@@ -141,8 +141,7 @@ def _run(args) -> int:
     elif args.ground_truth_trials > 0:
         evaluator = GroundTruthEvaluator(world, args.ground_truth_trials, seed=args.seed)
     else:
-        checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
-                      else CheckpointRef.shipped())
+        checkpoint = CheckpointRef.resolve(args.checkpoint)
         evaluator = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
     out = claim_output(args.out, args)
     geometry = LocationGeometry(world, targets)

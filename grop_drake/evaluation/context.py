@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
 from grop_drake.trials.cache import cached_renderer, cached_scenario, cached_trial_world
@@ -61,10 +60,9 @@ class Context:
 
         if self.checkpoint is None:
             raise CheckpointError("this method needs an FCN checkpoint")
-        geometry = geometry_from_scenario(self.scenario)[0]
-        model, _ = self.checkpoint.load(geometry)
+        model, meta = self.checkpoint.load_for(self.scenario)
         renderer = cached_renderer(self.scenario_yaml, self.environment_json)
-        return FcnEvaluator(model, renderer, geometry, num_threads=1)
+        return FcnEvaluator(model, renderer, meta["image_geometry"], num_threads=1)
 
     def uniform_evaluator(self) -> UniformEvaluator:
         """Feasibility 1 everywhere (the baselines without Psi)."""

@@ -46,7 +46,6 @@ from grop_drake.evaluation.store import (
     write_text,
 )
 from grop_drake.evaluation.tasks import TaskSpec
-from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.world.scenario import (
     Scenario,
@@ -118,9 +117,8 @@ class StudySetup:
         check_scenario_world(scenario)
         checkpoint = None
         if hasattr(args, "checkpoint"):
-            checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
-                          else CheckpointRef.shipped())
-            checkpoint.load(geometry_from_scenario(scenario)[0])
+            checkpoint = CheckpointRef.resolve(args.checkpoint)
+            checkpoint.load_for(scenario)
         return cls(scenario, dump_scenario(scenario), checkpoint, int(args.seed), Path(args.out),
                    output_mode(args),
                    ExecutorSettings(args.executor, args.workers, args.scheduler, not args.quiet),

@@ -22,7 +22,11 @@ from typing import Any
 
 import torch
 
-from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometry
+from grop_drake.feasibility.image_geometry import (
+    LabelGrid,
+    TopDownImageGeometry,
+    geometry_from_scenario,
+)
 from grop_drake.learning.config import ModelConfig, TrainConfig
 from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import MODELS, FeasibilityNet, build_model
@@ -188,6 +192,33 @@ class CheckpointRef:
         from grop_drake.resources import shipped_checkpoint
 
         return cls.from_path(shipped_checkpoint())
+
+    @classmethod
+    def resolve(cls, checkpoint: CheckpointRef | str | Path | None) -> CheckpointRef:
+        """The one rule for a checkpoint argument: None is the shipped checkpoint, a
+        CheckpointRef is itself, a path is :meth:`from_path` of it.
+
+        Raises:
+            CheckpointError: the path (or the shipped file) does not exist.
+            TypeError: anything else (a bug in the caller, not a user error).
+        """
+        if checkpoint is None:
+            return cls.shipped()
+        if isinstance(checkpoint, CheckpointRef):
+            return checkpoint
+        if isinstance(checkpoint, str | Path):
+            return cls.from_path(checkpoint)
+        raise TypeError(f"a checkpoint is a CheckpointRef, a path or None; got "
+                        f"{type(checkpoint).__name__}")
+
+    def load_for(self, scenario) -> tuple[FeasibilityNet, dict[str, Any]]:
+        """:meth:`load`, checked against the image geometry the scenario renders.
+
+        Raises:
+            CheckpointError: as :meth:`load`; notably a checkpoint trained for another image
+                geometry than ``geometry_from_scenario(scenario)[0]``.
+        """
+        return self.load(geometry_from_scenario(scenario)[0])
 
     def load(self, image_geometry: TopDownImageGeometry | None = None
              ) -> tuple[FeasibilityNet, dict[str, Any]]:

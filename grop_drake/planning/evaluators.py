@@ -153,8 +153,8 @@ class FcnEvaluator(_Cached):
     @classmethod
     def from_checkpoint(cls, checkpoint, scenario, environment,
                         num_threads: int | None = 1) -> FcnEvaluator:
-        """Loads a checkpoint (a path or a ``CheckpointRef``) and builds the environment's
-        renderer.
+        """Loads a checkpoint (``CheckpointRef.resolve``: a ref, a path, or None for the shipped
+        one) and builds the environment's renderer.
 
         Raises:
             grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint, or
@@ -163,11 +163,9 @@ class FcnEvaluator(_Cached):
         from grop_drake.learning.checkpoint import CheckpointRef
         from grop_drake.world.camera import TopDownRenderer
 
-        ref = checkpoint if isinstance(checkpoint, CheckpointRef) else \
-            CheckpointRef.from_path(checkpoint)
-        geometry = geometry_from_scenario(scenario)[0]
-        model, _ = ref.load(geometry)
-        return cls(model, TopDownRenderer(scenario, environment), geometry, num_threads)
+        model, meta = CheckpointRef.resolve(checkpoint).load_for(scenario)
+        return cls(model, TopDownRenderer(scenario, environment), meta["image_geometry"],
+                   num_threads)
 
     def __repr__(self) -> str:
         name = getattr(getattr(self.model, "config", None), "name", type(self.model).__name__)

@@ -99,14 +99,9 @@ def MakeGropPlanningDiagram(scenario: Scenario, environment: Environment,
         grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint, or one
             trained for another image geometry than the scenario renders.
     """
-    from grop_drake.feasibility.image_geometry import geometry_from_scenario
     from grop_drake.world.tables import AddWorld
 
-    if checkpoint is None:
-        checkpoint = CheckpointRef.shipped()
-    elif not isinstance(checkpoint, CheckpointRef):
-        checkpoint = CheckpointRef.from_path(checkpoint)
-    model, meta = checkpoint.load(geometry_from_scenario(scenario)[0])
+    model, meta = CheckpointRef.resolve(checkpoint).load_for(scenario)
     world = world if world is not None else TrialWorld(scenario, environment)
     geometry = LocationGeometry(world, targets)
     names = tuple(geometry.targets)

@@ -48,10 +48,8 @@ class FeasibilityPredictor(LeafSystem):
             ValueError: If the geometry's size does not match the model's input size.
         """
         super().__init__()
-        if isinstance(model, str | Path):
-            model = CheckpointRef.from_path(model)
-        if isinstance(model, CheckpointRef):
-            model, meta = model.load(image_geometry)
+        if isinstance(model, CheckpointRef | str | Path):
+            model, meta = CheckpointRef.resolve(model).load(image_geometry)
             if image_geometry is None:
                 image_geometry = meta.get("image_geometry")
         cfg = model.config

@@ -61,7 +61,6 @@ from grop_drake.evaluation.run import RunSpec, TaskUnit, run_key, run_units
 from grop_drake.evaluation.store import ResultStore
 from grop_drake.evaluation.study import StudyPlan, StudyRun, StudySetup
 from grop_drake.evaluation.tasks import TaskSpec, make_tasks
-from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
 from grop_drake.planning.config import PAPER_R, RandomCloseGoals
 from grop_drake.world.scenario import (
@@ -297,7 +296,7 @@ def resolve_axes(axes: Sequence[Axis], scenario: Scenario, checkpoint: Checkpoin
                     raise CheckpointError(f"{where}: {e}") from e
             if ck is not None:
                 try:
-                    ck.load(geometry_from_scenario(sc)[0])
+                    ck.load_for(sc)
                 except CheckpointError as e:
                     raise CheckpointError(f"{where}: {e}") from e
             same_ck = (ck is None and checkpoint is None) or (

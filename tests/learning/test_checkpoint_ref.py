@@ -1,0 +1,53 @@
+"""Tests of the one checkpoint rule: ``CheckpointRef.resolve`` and ``CheckpointRef.load_for``."""
+
+from pathlib import Path
+
+import pytest
+
+from grop_drake.feasibility.image_geometry import geometry_from_scenario
+from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
+from grop_drake.resources import shipped_checkpoint
+from grop_drake.world.scenario import LoadScenario
+from tests.test_cli_faults import one_line_error
+
+# A camera with another pixel size than the shipped one (the checkpoints are trained on 0.025).
+_COARSE_CAMERA = "{camera: {meters_per_pixel: 0.05}}"
+
+
+def test_resolve_each_input_kind(tiny_checkpoint, tmp_path):
+    shipped = CheckpointRef.resolve(None)
+    assert shipped == CheckpointRef.shipped()
+    assert shipped.path == shipped_checkpoint().resolve()
+    ref = CheckpointRef.from_path(tiny_checkpoint)
+    assert CheckpointRef.resolve(ref) is ref
+    assert CheckpointRef.resolve(str(tiny_checkpoint)) == ref
+    assert CheckpointRef.resolve(Path(tiny_checkpoint)) == ref
+    assert ref != shipped  # the path is honoured, not replaced by the shipped file
+    with pytest.raises(CheckpointError, match="checkpoint not found"):
+        CheckpointRef.resolve(tmp_path / "missing.pt")
+    with pytest.raises(TypeError, match="got int"):
+        CheckpointRef.resolve(3)
+
+
+def test_load_for_checks_the_scenario_image_geometry(tiny_checkpoint):
+    ref = CheckpointRef.resolve(tiny_checkpoint)
+    scenario = LoadScenario()
+    model, meta = ref.load_for(scenario)
+    assert meta["image_geometry"] == geometry_from_scenario(scenario)[0]
+    assert model.config.input_width == geometry_from_scenario(scenario)[0].width
+    coarse = LoadScenario(scenario_text=_COARSE_CAMERA)
+    with pytest.raises(CheckpointError, match="trained on images") as e:
+        ref.load_for(coarse)
+    assert "\n" not in str(e.value)
+
+
+def test_a_checkpoint_of_another_geometry_is_one_cli_line(capsys, tmp_path, tiny_checkpoint):
+    from experiments import fig3_methods
+
+    out = tmp_path / "run"
+    rc = fig3_methods.main(["--out", str(out), "--num_tasks", "1", "--num_envs", "1",
+                            "--trials", "1", "--methods", "grop", "--executor", "serial",
+                            "--quiet", "--checkpoint", str(tiny_checkpoint),
+                            "--scenario_text", _COARSE_CAMERA])
+    one_line_error(capsys, rc, "trained on images")
+    assert not out.exists()
