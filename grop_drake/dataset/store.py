@@ -273,10 +273,6 @@ class Dataset:
         return np.array([e["env_index"] for e in self.manifest["shards"]], dtype=np.int64)
 
     @property
-    def task_indices(self) -> np.ndarray:
-        return np.array([e["task_index"] for e in self.manifest["shards"]], dtype=np.int64)
-
-    @property
     def complete(self) -> bool:
         """True when every (env, task) of the params has a shard."""
         p = self.params

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 from grop_drake.evaluation.context import Context
 from grop_drake.evaluation.methods import Method, Psi, get_method
-from grop_drake.evaluation.records import DifficultyRecord, RunRecord, rounded
+from grop_drake.evaluation.records import RunRecord, rounded
 from grop_drake.evaluation.store import ResultStore
 from grop_drake.evaluation.tasks import TaskSpec
 from grop_drake.evaluation.truth import (
@@ -313,11 +313,6 @@ def run_units(store: ResultStore, units: Sequence[TaskUnit], settings: ExecutorS
                 store.append(key, data)
             bar.update(1)
     return time.perf_counter() - start
-
-
-def difficulty_of(store: ResultStore, task_index: int) -> DifficultyRecord:
-    """The stored difficulty record of a task."""
-    return DifficultyRecord.from_json(store.get(difficulty_key(task_index)))
 
 
 def record_of(store: ResultStore, task_index: int, label: str) -> RunRecord:

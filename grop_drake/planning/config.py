@@ -51,10 +51,6 @@ class HeatmapGoals:
         if not (math.isfinite(self.smooth_sigma) and self.smooth_sigma >= 0):
             raise ValueError(f"HeatmapGoals.smooth_sigma must be >= 0, got {self.smooth_sigma}")
 
-    @property
-    def is_paper_smp(self) -> bool:
-        return self.power == 1.0 and self.smooth_sigma == 0.0
-
 
 @dataclass(frozen=True)
 class RandomCloseGoals:

@@ -309,10 +309,6 @@ class TaskMotionPlan:
         return tuple(paths)
 
     @property
-    def task_plan(self) -> TaskPlan:
-        return self.scored.plan
-
-    @property
     def goals(self) -> tuple[np.ndarray | None, ...]:
         return tuple(p.goal for p in self.scored.pairs)
 

@@ -124,9 +124,3 @@ class TopDownRenderer:
         self._sensor.SetX_PB(self._sensor_context, X_WCamera(t, self._params))
         image = self._sensor.color_image_output_port().Eval(self._sensor_context)
         return np.array(image.data[:, :, :3], dtype=np.uint8, copy=True)
-
-    def render_depth(self, target: np.ndarray) -> np.ndarray:
-        """Depth image (m from the camera), shape (height, width)."""
-        self._sensor.SetX_PB(self._sensor_context, X_WCamera(target, self._params))
-        image = self._sensor.depth_image_32F_output_port().Eval(self._sensor_context)
-        return np.array(image.data[:, :, 0], dtype=np.float32, copy=True)

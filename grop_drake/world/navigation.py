@@ -93,11 +93,6 @@ class OccupancyMap:
         i, j = self.grid.to_index(self.check_pose(xy)[:2])
         return not bool((self.inflated if inflated else self.occupied)[i, j])
 
-    def free_cells_world(self, inflated: bool = True) -> np.ndarray:
-        """World [x, y] of every free cell, shape (n, 2)."""
-        ij = np.argwhere(~(self.inflated if inflated else self.occupied))
-        return self.grid.to_world(ij)
-
 
 def _shape_points(shape) -> np.ndarray | None:
     """Points (in the geometry frame) whose convex hull bounds the shape."""
@@ -246,14 +241,6 @@ class Navigator:
         gi = grid.to_index(g_free)
         d = float(cum[gi[0], gi[1]]) * grid.resolution
         return d + hop + legs if math.isfinite(d) else math.inf
-
-    def distance_field(self, start: np.ndarray) -> np.ndarray:
-        """Geodesic distance (m) from ``start`` to every cell (inf where unreachable)."""
-        s_free = self._snap_free(self.map.check_pose(start)[:2])
-        if s_free is None:
-            return np.full(self.map.occupied.shape, np.inf)
-        _, (cum, _) = self._field(s_free)
-        return cum * self.map.grid.resolution
 
     def reachable(self, start: np.ndarray, goal: np.ndarray) -> bool:
         return math.isfinite(self.distance(start, goal))
