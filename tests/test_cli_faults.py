@@ -1,7 +1,7 @@
 """Hostile and careless input, as a suite: each case is one clear line and exit status 2 (or
 a documented behaviour), nothing half-written is left behind, nothing unverified is used.
 
-Worker processes dying with their parent (kill -9 / -TERM) are in test_faults_workers.py.
+Worker processes dying with their parent (kill -9 / -TERM) are in test_worker_faults.py.
 """
 
 from __future__ import annotations

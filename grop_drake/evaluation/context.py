@@ -2,7 +2,7 @@
 
 Work units travel as plain data (the scenario as YAML, the environment as JSON, a
 :class:`~grop_drake.learning.checkpoint.CheckpointRef`); :meth:`Context.get` rebuilds the
-TrialWorld and the renderer through :mod:`grop_drake.parallel`'s per-process cache and loads
+TrialWorld and the renderer through :mod:`grop_drake.trials.cache` (per process) and loads
 the FCN once per process (cached by path and digest).
 """
 
@@ -43,7 +43,7 @@ class Context:
     @classmethod
     def get(cls, scenario_yaml: str, environment_json: str,
             checkpoint: CheckpointRef | None) -> Context:
-        """This process's context (world and renderer come from grop_drake.parallel's cache)."""
+        """This process's context (world and renderer come from grop_drake.trials.cache)."""
         world = cached_trial_world(scenario_yaml, environment_json)
         return cls(cached_scenario(scenario_yaml), world.environment, world, checkpoint,
                    scenario_yaml, environment_json)

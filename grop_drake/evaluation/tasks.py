@@ -151,7 +151,8 @@ def make_tasks(scenario: Scenario, num_tasks: int, num_envs: int, seed: int, stu
         env_indices: Explicit evaluation environment indices (e.g. ``[0]`` for one env).
         env_seed: ``(seed, env_index) -> make_environment seed``: the environments' seed
             namespace (default the evaluation's, :func:`eval_environment_seed`; the world
-            calibration has its own, :func:`~.calibration.calibration_environment_seed`).
+            calibration has its own,
+            :func:`~grop_drake.studies.calibration.candidates.calibration_environment_seed`).
 
     Returns:
         The tasks, in index order.

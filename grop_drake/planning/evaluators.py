@@ -3,7 +3,7 @@
 * :class:`FcnEvaluator`: renders IM^y with :class:`~grop_drake.world.camera.TopDownRenderer` and
   runs the trained FCN (Eq. 3); the dense heatmap is cached per target.
 * :class:`GroundTruthEvaluator`: Monte-Carlo success rates of ``trials`` trials per label-grid
-  cell (:func:`grop_drake.dataset.collect.compute_heatmap`), for oracle experiments.
+  cell (:func:`grop_drake.trials.monte_carlo.compute_heatmap`), for oracle experiments.
 * :class:`UniformEvaluator`: one value everywhere ("all actions share the same feasibility",
   the Satisficing / PETLON baselines).
 * :class:`FixedEvaluator`: heatmaps computed elsewhere (e.g. arriving on a Drake input port).

@@ -3,7 +3,7 @@ the branch-and-bound that decides which worlds get the expensive part (never GRO
 
 The paper leaves open where targets lie, how many chairs stand where, the landing noise and
 what the baselines' "close to the unloading position" means. The procedure
-(:func:`~.calibration_run.calibrate`; command ``experiments.calibrate_world``) picks them so
+(:func:`~.procedure.calibrate`; command ``experiments.calibrate_world``) picks them so
 that PETLON and DVH land near the paper's Table I completion (:data:`PAPER_TARGETS`, the same
 at every velocity). GROP is never run and its numbers never enter the score.
 
@@ -26,7 +26,7 @@ at every velocity). GROP is never run and its numbers never enter the score.
   (:func:`calibration_environment_seed`; neither the dataset's 0xE7A1 nor the evaluation's
   ``EVAL_ENV_TAG``), tasks under the study name :data:`STUDY` with root seeds >=
   :data:`MIN_ROOT_SEED`, ground-truth trials under ``CALIB_GT_TAG``
-  (:mod:`~.calibration_truth`).
+  (:mod:`~.oracle`).
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ has succeeded from beyond 1.01 m, and with sigma_xy <= 0.1 m a landing 0.2 m clo
 
 One :class:`CalibrationUnit` is one task of one world: Psi (none, oracle or the FCN), then
 PETLON and (with Psi) DVH at every reach radius, planned and executed by
-:func:`~.run.run_task`. The task's methods and radii share one
+:func:`~grop_drake.evaluation.run.run_task`. The task's methods and radii share one
 :class:`~grop_drake.task_planning.TaskPlanner` (its memo of the task's plans) and, through
 the world's memo (:func:`~grop_drake.trials.cached_trial`), every trial two of them both run, so
 sharing changes no record. The reach radius is the planner's explicit
@@ -174,7 +174,7 @@ class CalibrationUnit:
     """Plain-data work unit: one task of one world, every reach radius.
 
     Attributes:
-        world_id: :attr:`~.calibration.CandidateWorld.id`.
+        world_id: :attr:`~.candidates.CandidateWorld.id`.
         scenario_yaml: ``dump_scenario`` of the world (its radius is never read: each radius
             is the planners' own, :func:`baseline_at_radius`).
         task: The task.

@@ -1,11 +1,12 @@
 """The world-calibration procedure (:func:`calibrate`) and its FCN rerun (:func:`rerun_fcn`),
-resumable through a :class:`~.store.ResultStore` (the model: :mod:`~.calibration`).
+resumable through a :class:`~grop_drake.evaluation.store.ResultStore` (the model:
+:mod:`~.candidates`).
 
 Sequential, coarse to fine. Screens A then B run PETLON only (cheap: it never reads Psi), every
 world at every reach radius; after each screen the best PETLON match (smallest bound) seeds
 the next. Then worlds are taken in order of their bound and scored in full -- region ground
 truth (the expensive part), oracle-Psi DVH, PETLON -- until ``dvh_worlds`` are done or the
-next bound cannot beat the best score (:func:`~.calibration.branch_and_bound`: a skipped
+next bound cannot beat the best score (:func:`~.candidates.branch_and_bound`: a skipped
 world provably loses). Everything is a function of the stored records, so an interrupted run
 resumes to the same result.
 """
@@ -148,7 +149,7 @@ class CalibrationResult:
 
     @property
     def decision(self) -> Decision:
-        """Whether the best candidate replaces the incumbent (:func:`~.calibration.decide`)."""
+        """Whether the best candidate replaces the incumbent (:func:`~.candidates.decide`)."""
         inc = self.candidate(self.incumbent) if self.incumbent is not None else None
         return decide(inc, self.best)
 

@@ -17,25 +17,26 @@ A sensitivity study varies one scenario parameter at a time (an :class:`Axis` of
 * ``reach``: the baselines' "close" radius ``baselines.reach_radius`` (0.65 / 0.85 / 1.05 m).
   Only the RandomCloseGoals baselines read it; GROP's records are identical across it.
 
-Seeds and pairing. Every setting builds its tasks with :func:`~.tasks.make_tasks` from the same
-study name and root seed, so task ``k`` has the same planning and execution seeds in every
-setting, and the same targets (they depend on the table, not on the chairs); the landing noise
-draws the same standard normals, scaled by the setting's sigma (common random numbers). Along
-``noise`` and ``reach`` the environments are identical too; along ``chairs`` they are redrawn
-from the same environment seeds with the setting's chair counts. Within a setting every
-method sees the same tasks and noise, so method differences are paired (paired t interval,
-:func:`~.stats.paired_difference`); differences *between* settings are not paired along
-``chairs``.
+Seeds and pairing. Every setting builds its tasks with
+:func:`~grop_drake.evaluation.tasks.make_tasks` from the same study name and root seed, so task
+``k`` has the same planning and execution seeds in every setting, and the same targets (they
+depend on the table, not on the chairs); the landing noise draws the same standard normals,
+scaled by the setting's sigma (common random numbers). Along ``noise`` and ``reach`` the
+environments are identical too; along ``chairs`` they are redrawn from the same environment
+seeds with the setting's chair counts. Within a setting every method sees the same tasks and
+noise, so method differences are paired (paired t interval,
+:func:`~grop_drake.evaluation.stats.paired_difference`); differences *between* settings are not
+paired along ``chairs``.
 
-Records. One :class:`~.store.ResultStore`; a run's record key is ``run/<task>/<method>@<id>``
-where ``<id>`` is the first 12 hex digits of the sha256 of the setting's scenario *as the
-method reads it*, plus ``+`` and the checkpoint's for the methods that use the FCN. A method
-reads ``baselines`` only if its goals are the scenario's RandomCloseGoals
-(:func:`reads_baselines`); for the others that section is fingerprinted at its defaults.
-Settings with the same effective configuration (the calibrated world appears on all three
-axes) therefore share their records, GROP is computed once for all reach settings, methods that
-do not read Psi are not rerun per checkpoint, and ``--resume`` (also with more axes, settings,
-methods or tasks) computes only what is missing.
+Records. One :class:`~grop_drake.evaluation.store.ResultStore`; a run's record key is
+``run/<task>/<method>@<id>`` where ``<id>`` is the first 12 hex digits of the sha256 of the
+setting's scenario *as the method reads it*, plus ``+`` and the checkpoint's for the methods
+that use the FCN. A method reads ``baselines`` only if its goals are the scenario's
+RandomCloseGoals (:func:`reads_baselines`); for the others that section is fingerprinted at its
+defaults. Settings with the same effective configuration (the calibrated world appears on all
+three axes) therefore share their records, GROP is computed once for all reach settings,
+methods that do not read Psi are not rerun per checkpoint, and ``--resume`` (also with more
+axes, settings, methods or tasks) computes only what is missing.
 
 The best baseline of a setting is the one with the highest mean completion in that setting,
 chosen after the fact on the same tasks. Picking the maximum of several noisy means favours
@@ -342,7 +343,7 @@ def split_methods(methods: Sequence[str]) -> tuple[list[str], list[str]]:
 
 @dataclass(frozen=True)
 class SensitivityPlan(StudyPlan):
-    """A :class:`~.study.StudyPlan` whose tasks and runs are per setting.
+    """A :class:`~grop_drake.evaluation.study.StudyPlan` whose tasks and runs are per setting.
 
     Attributes:
         axes: The axes.
@@ -411,7 +412,7 @@ def run_sensitivity(setup: StudySetup, plan: SensitivityPlan) -> StudyRun:
 
     The study's checkpoint is checked against ``--train_data`` when given; a setting's own
     checkpoint against its recorded split (the fallback of
-    :func:`~.disjoint.check_eval_train_disjoint`).
+    :func:`~grop_drake.evaluation.disjoint.check_eval_train_disjoint`).
 
     Raises:
         StudyError: overlapping training/evaluation environments, or an output folder that

@@ -2,9 +2,9 @@
 paired difference of every GROP variant against every baseline and the best one, with a
 verdict (:func:`verdict`) and one sentence per axis (:func:`describe_axis`).
 
-A function of the records only (:class:`~.store.ResultStore`), so ``results.json`` can be
-rebuilt from ``records.jsonl`` at any time. The plan and the records' keys are
-:mod:`~.sensitivity`'s.
+A function of the records only (:class:`~grop_drake.evaluation.store.ResultStore`), so
+``results.json`` can be rebuilt from ``records.jsonl`` at any time. The plan and the records'
+keys are :mod:`~.axes`'s.
 """
 
 from __future__ import annotations
