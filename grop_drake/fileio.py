@@ -4,7 +4,8 @@
   ``os.replace``: a crash never exposes a half-written file, and a failed write leaves nothing
   behind (the temporary file is removed).
 * :func:`write_json` writes strict JSON (``allow_nan=False``): a non-finite number is a bug
-  to report, not a value to store.
+  to report, not a value to store. Where a non-finite number is a legitimate "undefined"
+  (a metric over an empty set), :func:`json_safe` maps it to None first.
 * :class:`FolderLock` is an advisory lock (``fcntl.flock``) on a folder: a second writer gets
   a clear error instead of duplicating (or interleaving) the first one's work.
 """
@@ -14,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -21,7 +23,8 @@ from typing import Any
 
 from grop_drake.errors import UserError
 
-__all__ = ["FolderLock", "FolderLockedError", "write_atomic", "write_json", "write_text"]
+__all__ = ["FolderLock", "FolderLockedError", "json_safe", "write_atomic", "write_json",
+           "write_text"]
 
 
 def write_atomic(path: str | Path, data: bytes) -> Path:
@@ -62,6 +65,17 @@ def write_json(path: str | Path, data: Any) -> Path:
         ValueError: the data holds NaN or infinity.
     """
     return write_text(path, json.dumps(data, indent=1, sort_keys=True, allow_nan=False) + "\n")
+
+
+def json_safe(obj: Any) -> Any:
+    """NaN/inf -> None, recursively through dicts, lists and tuples (strict JSON)."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    return obj
 
 
 class FolderLockedError(UserError, RuntimeError):

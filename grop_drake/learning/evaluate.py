@@ -34,10 +34,11 @@ from tqdm import tqdm
 from grop_drake.dataset.store import TRAINING_KEYS, load_dataset
 from grop_drake.feasibility.heatmap import Heatmap, fea_t, fea_t_expected, side_candidates
 from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometry
+from grop_drake.fileio import json_safe
 from grop_drake.learning.checkpoint import load_checkpoint
 from grop_drake.learning.data import infer_geometry, select
 from grop_drake.learning.models import FeasibilityNet
-from grop_drake.learning.train import _json_safe, predict_cells
+from grop_drake.learning.train import predict_cells
 
 __all__ = ["benchmark_inference", "evaluate", "expected_calibration_error",
            "reliability_bins"]
@@ -327,7 +328,7 @@ def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
     metrics["inference_threads"] = torch.get_num_threads()
     bar.update()
     bar.set_postfix(step="figures")
-    metrics = _json_safe(metrics)
+    metrics = json_safe(metrics)
     if out_dir is not None:
         out = Path(out_dir)
         (out / "examples").mkdir(parents=True, exist_ok=True)
@@ -342,8 +343,8 @@ def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
             _plot_example(test["image"][i], dense[i], truths, geometry, grid,
                           f"env {int(test['env_index'][i])} task {int(test['task_index'][i])}",
                           out / "examples" / f"task_{int(test['task_index'][i]):05d}.png")
-        (out / "fea_t.json").write_text(json.dumps(_json_safe(rows), indent=1))
-        (out / "reliability.json").write_text(json.dumps(_json_safe(rel), indent=1))
+        (out / "fea_t.json").write_text(json.dumps(json_safe(rows), indent=1))
+        (out / "reliability.json").write_text(json.dumps(json_safe(rel), indent=1))
         (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
     bar.update()
     bar.close()

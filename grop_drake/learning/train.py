@@ -31,6 +31,7 @@ from torch.nn import functional as F
 from tqdm import tqdm
 
 from grop_drake.dataset.store import Dataset, load_dataset
+from grop_drake.fileio import json_safe
 from grop_drake.learning.checkpoint import save_checkpoint
 from grop_drake.learning.config import ModelConfig, TrainConfig
 from grop_drake.learning.data import (
@@ -313,20 +314,9 @@ def train(data: str | Path | Dataset | dict[str, np.ndarray], out_dir: str | Pat
     if out is not None:
         metrics = {k: log[k] for k in ("best_epoch", "best_val_loss", "test_loss", "test_mae",
                                        "elapsed_s", "stopped")}
-        save_checkpoint(ckpt, model, model_config, cfg, dataset_sha256, _json_safe(metrics),
+        save_checkpoint(ckpt, model, model_config, cfg, dataset_sha256, json_safe(metrics),
                         split=split, image_geometry=geometry, label_grid=grid)
-        (out / "train_log.json").write_text(json.dumps(_json_safe(log), indent=1))
+        (out / "train_log.json").write_text(json.dumps(json_safe(log), indent=1))
         _plot_curve(history, best_epoch, out / "learning_curve.png")
     return TrainResult(model, model_config, history, best_epoch, best_loss, split, log, ckpt)
-
-
-def _json_safe(obj: Any) -> Any:
-    """NaN/inf -> None, recursively (strict JSON)."""
-    if isinstance(obj, float):
-        return obj if np.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: _json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_safe(v) for v in obj]
-    return obj
 
