@@ -121,7 +121,7 @@ def replay_episode(scenario, environment, execution: ExecutionResult,
     from grop_drake.feasibility.image_geometry import geometry_from_scenario
     from grop_drake.world.station import MakeGropStation
 
-    diagram, plant, robot = MakeGropStation(scenario, environment, meshcat=meshcat)
+    station = MakeGropStation(scenario, environment, meshcat=meshcat)
     _, grid = geometry_from_scenario(scenario)
     top = environment.table.top_z
     if result is not None:
@@ -136,7 +136,8 @@ def replay_episode(scenario, environment, execution: ExecutionResult,
             mark_point(meshcat, f"/grop/landed/{a.target_name}", a.landed[:2],
                       rgba=SUCCESS_RGBA if a.success else FAILURE_RGBA, radius=0.05)
     start = np.asarray(scenario.robot_start if x_init is None else x_init, dtype=float)
-    publish_timeline(diagram, plant, robot, episode_timeline(execution, start), meshcat)
+    publish_timeline(station.diagram, station.plant, station.robot,
+                     episode_timeline(execution, start), meshcat)
     return save_static_html(meshcat, html_path) if html_path is not None else None
 
 

@@ -78,7 +78,7 @@ def MakeCollisionChecker(model: PlanningModel, edge_step_size: float = 0.05):
     )
 
 
-@dataclass
+@dataclass(frozen=True)
 class GropStation:
     """What :func:`MakeGropStation` built.
 
@@ -101,10 +101,6 @@ class GropStation:
     scene_graph: object
     robot: RobotModels
     camera: object
-
-    def __iter__(self):
-        """``diagram, plant, robot = MakeGropStation(...)`` keeps working."""
-        return iter((self.diagram, self.plant, self.robot))
 
 
 def MakeGropStation(scenario: Scenario, environment: Environment | None = None, meshcat=None,

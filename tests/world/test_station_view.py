@@ -10,7 +10,9 @@ from grop_drake.world.station import MakeGropStation, MakePlanningDiagram, Model
 def test_station_exports_named_ports_and_renders():
     s = LoadScenario()
     env = make_environment(s, 2)
-    diagram, plant, robot = MakeGropStation(s, env)
+    station = MakeGropStation(s, env)
+    diagram, plant = station.diagram, station.plant
+    assert not hasattr(station, "__iter__")  # attribute access only: no partial unpacking
     for name in ("rgb_image", "depth_image", "query_object", "body_poses", "state"):
         assert diagram.HasOutputPort(name)
     context = diagram.CreateDefaultContext()
