@@ -55,7 +55,7 @@ from .markdown import fmt, markdown_table
 MODULE = "experiments.calibrate_world"
 
 
-def make_parser() -> ArgumentParser:
+def build_parser() -> ArgumentParser:
     p = ArgumentParser(prog=f"python -m {MODULE}", description=__doc__)
     add_output_arguments(p, help_out="output folder (a new or empty one; see --resume and "
                                      "--overwrite)")
@@ -278,7 +278,7 @@ def _rerun(args: argparse.Namespace, command: str, start: float) -> int:
 
 def main(argv: list[str] | None = None) -> int:
     """Runs (or resumes) the calibration, or its FCN rerun; returns the exit status."""
-    parser = make_parser()
+    parser = build_parser()
     args = parser.parse_args(argv)
     if args.rerun_fcn and not args.checkpoint:
         parser.error("--rerun_fcn needs --checkpoint")

@@ -47,7 +47,7 @@ def _trials(text: str) -> int:
     return int_at_least(MIN_TRIALS, "ground-truth trials per cell")(text)
 
 
-def make_parser() -> ArgumentParser:
+def build_parser() -> ArgumentParser:
     p = ArgumentParser(prog=f"python -m {MODULE}", description=__doc__)
     add_output_arguments(p, help_out="output folder (a new or empty one; see --resume and "
                                      "--overwrite)")
@@ -82,7 +82,7 @@ def markdown(result: dict, command: str, wall_s: float) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Runs (or resumes) the probe; returns the exit status."""
-    args = make_parser().parse_args(argv)
+    args = build_parser().parse_args(argv)
 
     def body() -> int:
         from grop_drake.evaluation.disjoint import check_eval_train_disjoint
