@@ -4,8 +4,46 @@ The public API is importable from the package itself, e.g.::
 
     from grop_drake import LoadScenario, MakeGropStation, FeasibilityPredictor, GropPlanner
 
-Names are resolved on first use (importing ``grop_drake`` alone loads neither Drake nor
-torch). Every name listed in ``__all__`` is re-exported from the module that defines it.
+Those names are resolved on first use (importing ``grop_drake`` alone loads neither Drake nor
+torch), each from the module below, which documents it:
+
+* the world: `grop_drake.world.scenario.Scenario`, `grop_drake.world.scenario.ScenarioError`,
+  `grop_drake.world.scenario.LoadScenario`, `grop_drake.world.scenario.dump_scenario`,
+  `grop_drake.world.scene.Environment`, `grop_drake.world.scene.make_environment`,
+  `grop_drake.world.scene.sample_targets`, `grop_drake.world.tables.TableGeometry`,
+  `grop_drake.world.tables.AddWorld`, `grop_drake.world.tables.table_geometry`,
+  `grop_drake.world.station.MakeGropStation`, `grop_drake.world.station.GropStation`,
+  `grop_drake.world.station.MakePlanningDiagram`,
+  `grop_drake.world.station.MakeCollisionChecker`,
+  `grop_drake.world.robot.AddMobileManipulator`, `grop_drake.world.camera.AddTopDownCamera`,
+  `grop_drake.world.camera.MakeTopDownCameraConfig`, `grop_drake.world.camera.TopDownRenderer`,
+  `grop_drake.world.camera.X_WCamera`;
+* the package's files: `grop_drake.resources.MakeParser`, `grop_drake.resources.AddGropPackage`,
+  `grop_drake.resources.shipped_checkpoint`, `grop_drake.resources.models_dir`;
+* the Drake systems: `grop_drake.systems.FeasibilityPredictor`, `grop_drake.systems.GropPlanner`,
+  `grop_drake.systems.MakeGropPlanningDiagram`, `grop_drake.systems.GropPlanningDiagram`;
+* trials and feasibility: `grop_drake.trials.trial.TrialWorld`,
+  `grop_drake.trials.trial.run_trial`, `grop_drake.feasibility.heatmap.Heatmap`,
+  `grop_drake.manipulation.collision.CollisionQueries`;
+* planning: `grop_drake.planning.grop.Grop`, `grop_drake.planning.grop.GropResult`,
+  `grop_drake.planning.config.PlannerConfig`, `grop_drake.planning.config.HeatmapGoals`,
+  `grop_drake.planning.config.RandomCloseGoals`, `grop_drake.planning.config.PAPER_R`,
+  `grop_drake.planning.costs.CostModel`, `grop_drake.planning.locations.LocationGeometry`,
+  `grop_drake.planning.evaluators.FcnEvaluator`, `grop_drake.planning.evaluators.FixedEvaluator`,
+  `grop_drake.planning.evaluators.GroundTruthEvaluator`,
+  `grop_drake.planning.evaluators.UniformEvaluator`,
+  `grop_drake.planning.execution.execute_plan`, `grop_drake.planning.replanning.ClosedLoopGrop`,
+  `grop_drake.task_planning.TaskDescription`, `grop_drake.task_planning.TaskPlanner`;
+* Psi's checkpoints: `grop_drake.learning.checkpoint.CheckpointRef`,
+  `grop_drake.learning.errors.CheckpointError`;
+* the evaluated methods: `grop_drake.evaluation.methods.METHODS`,
+  `grop_drake.evaluation.methods.Method`.
+
+``__all__`` lists the package's public modules, not those names: pdoc documents a package's
+submodules only when its ``__all__`` names them, and it resolves ``__all__`` entries in the
+module's namespace, where lazy names are not until first use (so listing them gave "does not
+resolve" warnings and no submodule pages). ``python -m tools.check_api_docs`` keeps both lists
+honest.
 """
 
 import importlib
@@ -46,7 +84,11 @@ _EXPORTS = {
     "METHODS": "evaluation.methods", "Method": "evaluation.methods",
 }
 
-__all__ = sorted(_EXPORTS)
+#: The public modules (``grop_drake.experiments`` and ``grop_drake.models``, the CLIs and the
+#: SDF files installed into the wheel, are not API).
+__all__ = ["cli", "dataset", "demo", "errors", "evaluation", "feasibility", "fileio", "learning",
+           "lifecycle", "manipulation", "parallel", "planning", "resources", "studies",
+           "systems", "task_planning", "trials", "view", "visualization", "world"]
 
 
 def __getattr__(name: str):

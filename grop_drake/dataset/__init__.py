@@ -2,7 +2,9 @@
 (:mod:`.collect`, Drake).
 
 Importing this package imports only the numpy-only store, so :mod:`grop_drake.learning` can
-read datasets without loading Drake; the collection names are resolved on first use.
+read datasets without loading Drake; the collection names (``collect_dataset``,
+``CollectParams``, ...: those of ``_COLLECT``, documented in :mod:`.collect`) are resolved on
+first use and so are not in ``__all__``, whose entries pdoc resolves in the namespace.
 """
 
 from grop_drake.dataset.store import (
@@ -22,7 +24,9 @@ _COLLECT = ("CollectParams", "CollectSummary", "CollectionError", "CollectionPla
             "prepare_collection", "run_collection", "target_seed", "task_seed_key")
 
 __all__ = ["FORMAT", "MANIFEST", "SHARD_KEYS", "TRAINING_KEYS", "Dataset", "DatasetError",
-           "load_dataset", "read_shard", "shard_name", *_COLLECT]
+           "load_dataset", "read_shard", "shard_name"]
+#: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
+__all__ += ["collect", "store"]
 
 
 def __getattr__(name: str):

@@ -29,3 +29,6 @@ from grop_drake.evaluation.tasks import TaskSpec, make_tasks
 __all__ = ["METHODS", "DifficultyRecord", "ExecutorSettings", "Method", "Psi", "ResultStore",
            "RunRecord", "RunSpec", "Study", "StudyError", "StudyPlan", "StudySetup", "TaskSpec",
            "get_method", "make_tasks", "method_names", "run_study", "run_task", "study_main"]
+#: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
+__all__ += ["aggregate", "context", "disjoint", "methods", "paper", "records", "run", "stats",
+            "store", "study", "tasks", "truth"]

@@ -26,3 +26,5 @@ from grop_drake.feasibility.image_geometry import (
 __all__ = ["Heatmap", "LabelGrid", "TopDownImageGeometry", "bilinear_sample", "cell_candidates",
            "fea_t", "fea_t_expected", "geometry_from_scenario", "noise_aware",
            "selection_probabilities", "side_candidates", "smp"]
+#: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
+__all__ += ["heatmap", "image_geometry"]

@@ -13,3 +13,5 @@ from grop_drake.systems.grop_planner import GropPlanner
 
 __all__ = ["FeasibilityPredictor", "GropPlanner", "GropPlanningDiagram",
            "MakeGropPlanningDiagram"]
+#: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
+__all__ += ["diagrams", "feasibility_predictor", "grop_planner"]

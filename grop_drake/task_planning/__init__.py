@@ -29,3 +29,5 @@ __all__ = ["GEOMETRY_FUNCTIONS", "IN_HAND", "LOADING_TABLE", "ActionPair", "Geom
            "Load", "Location", "LocationKind", "Manipulation", "Navigate", "TaskDescription",
            "TaskDescriptionError", "TaskPlan", "TaskPlanner", "Unload", "UnsatisfiableTaskError",
            "geometry_function_name"]
+#: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
+__all__ += ["planner", "symbols"]

@@ -35,3 +35,5 @@ __all__ = ["FailureReason", "TrialHeatmap", "TrialOutcome", "TrialWorld", "X_WBa
            "cached_renderer", "cached_scenario", "cached_trial", "cached_trial_world",
            "check_scenario_world", "compute_heatmap", "facing_heading", "ground_truth_heatmap",
            "run_trial", "scenario_label_grid", "warm_worlds"]
+#: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
+__all__ += ["cache", "monte_carlo", "trial"]

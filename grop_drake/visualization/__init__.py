@@ -24,3 +24,5 @@ from grop_drake.visualization.replay import (
 __all__ = ["RobotTimeline", "draw_heatmap", "episode_timeline", "heatmap_rgba", "mark_point",
            "publish_timeline", "replay_episode", "save_static_html", "save_top_down_png",
            "trial_timeline"]
+#: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
+__all__ += ["episode", "replay"]

@@ -50,3 +50,5 @@ __all__ = ["DEFAULT_SCENARIO_NAME", "MAX_REACH", "Q_CARRY", "AddMobileManipulato
            "OccupancyMap", "Path2D", "RobotModels", "Scenario", "ScenarioError",
            "TableGeometry", "TopDownRenderer", "X_WCamera", "dump_scenario", "make_environment",
            "sample_targets", "scenario_from_yaml", "scenario_names", "table_geometry"]
+#: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
+__all__ += ["camera", "navigation", "robot", "scenario", "scene", "station", "tables", "ur5e_dh"]

@@ -22,3 +22,5 @@ from grop_drake.studies.calibration.procedure import (
 
 __all__ = ["INCUMBENT", "MIN_ROOT_SEED", "CalibrationResult", "CalibrationSettings",
            "CandidateWorld", "Decision", "calibrate", "decide", "rerun_fcn"]
+#: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
+__all__ += ["candidates", "oracle", "procedure"]

@@ -14,3 +14,5 @@ from grop_drake.studies.sensitivity.results import VERDICTS, sensitivity_results
 
 __all__ = ["VERDICTS", "Axis", "Setting", "make_axes", "run_sensitivity", "sensitivity_results",
            "verdict"]
+#: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
+__all__ += ["axes", "results"]
