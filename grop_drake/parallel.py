@@ -1,4 +1,4 @@
-"""Executors for trial batches, and the per-process cache of Drake worlds that workers use.
+"""Executors for trial batches (the workers' per-process world cache is grop_drake.trials.cache).
 
 Every parallel entry point takes a plain :class:`concurrent.futures.Executor`, made by
 :func:`make_executor`:
@@ -26,8 +26,9 @@ Every parallel entry point takes a plain :class:`concurrent.futures.Executor`, m
 
   (or, in one script, ``with Client(cluster) as c: collect_dataset(..., c.get_executor(),
   lanes=64)``). Every worker needs the same grop_drake and Drake installed.
-  Use one thread per worker process: a Drake world is not thread-safe, so the cache below
-  keeps one world per thread and a multi-threaded worker would hold several.
+  Use one thread per worker process: a Drake world is not thread-safe, so the world cache
+  (:mod:`grop_drake.trials.cache`) keeps one world per thread and a multi-threaded worker
+  would hold several.
 
 Worker processes die with the process that made the executor, however it ends (``kill -9``
 included; :func:`grop_drake.lifecycle.tie_to_parent`), and a :class:`KeyboardInterrupt` (Ctrl-C,
@@ -36,7 +37,7 @@ workers instead of waiting for their running calls.
 
 Drake diagrams do not pickle, so work units carry plain data (the scenario as YAML text from
 :func:`grop_drake.world.scenario.dump_scenario`, the environment as ``Environment.to_json()``) and
-workers rebuild the world through :mod:`grop_drake.trials.cache`' per-process cache, once per
+workers rebuild the world through :mod:`grop_drake.trials.cache`'s per-process cache, once per
 process (per thread) and environment.
 """
 

@@ -12,7 +12,7 @@ Randomness derives from ``seed`` and indices only:
 So results never depend on which worker ran what, and any subset (a resumed run) is
 reproducible. The work unit is one task (render IM^y + rows x cols x N trials), or a block of
 grid rows for ground truth; workers receive plain data and build the Drake world once per
-environment (:mod:`grop_drake.parallel`); the parent alone writes shards.
+environment (:mod:`grop_drake.trials.cache`); the parent alone writes shards.
 """
 
 from __future__ import annotations
