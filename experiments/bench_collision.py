@@ -18,12 +18,18 @@ import time
 
 import numpy as np
 
-from grop_drake.cli import ArgumentParser, positive_int, quiet_drake_logging, run_main
+from grop_drake.cli import (
+    ArgumentParser,
+    add_scenario_arguments,
+    positive_int,
+    quiet_drake_logging,
+    run_main,
+    scenario_from_args,
+)
 from grop_drake.evaluation.tasks import make_tasks
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.trials.monte_carlo import compute_heatmap
 from grop_drake.trials.trial import TrialWorld
-from grop_drake.world.scenario import add_scenario_arguments, scenario_from_args
 
 
 def main(argv: list[str] | None = None) -> int:

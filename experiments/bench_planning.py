@@ -25,13 +25,19 @@ import pstats
 import statistics
 import time
 
-from grop_drake.cli import ArgumentParser, non_negative_int, positive_int, run_main
+from grop_drake.cli import (
+    ArgumentParser,
+    add_scenario_arguments,
+    non_negative_int,
+    positive_int,
+    run_main,
+    scenario_from_args,
+)
 from grop_drake.evaluation.methods import METHODS, Psi
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
 from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
-from grop_drake.world.scenario import add_scenario_arguments, scenario_from_args
 
 #: The open-loop methods whose planning time is measured.
 BENCH_METHODS = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]

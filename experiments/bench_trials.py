@@ -23,10 +23,12 @@ import numpy as np
 
 from grop_drake.cli import (
     ArgumentParser,
+    add_scenario_arguments,
     non_negative_int,
     positive_int,
     quiet_drake_logging,
     run_main,
+    scenario_from_args,
 )
 from grop_drake.dataset.collect import dataset_environment, dataset_target, task_seed_key
 from grop_drake.feasibility.image_geometry import LabelGrid
@@ -34,7 +36,7 @@ from grop_drake.parallel import make_executor
 from grop_drake.trials.cache import cached_trial_world, warm_worlds
 from grop_drake.trials.monte_carlo import WorkUnit, run_unit, scenario_label_grid
 from grop_drake.trials.trial import FailureReason, facing_heading, run_trial
-from grop_drake.world.scenario import add_scenario_arguments, dump_scenario, scenario_from_args
+from grop_drake.world.scenario import dump_scenario
 
 #: Outcomes of trials that reached the arm (where the IK modes can differ).
 _ARM_STAGE = (FailureReason.NONE, FailureReason.UNREACHABLE, FailureReason.NO_MOTION)

@@ -24,11 +24,13 @@ from grop_drake.cli import (
     add_executor_arguments,
     add_output_arguments,
     add_quiet_argument,
+    add_scenario_arguments,
     non_negative_int,
     output_mode,
     positive_int,
     quiet_drake_logging,
     run_main,
+    scenario_from_args,
 )
 from grop_drake.dataset.collect import (
     CollectionError,
@@ -38,7 +40,6 @@ from grop_drake.dataset.collect import (
 )
 from grop_drake.fileio import FolderLock
 from grop_drake.parallel import make_executor
-from grop_drake.world.scenario import add_scenario_arguments, scenario_from_args
 
 
 def parse_grid(text: str) -> tuple[int, int]:

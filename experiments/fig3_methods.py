@@ -29,7 +29,8 @@ from __future__ import annotations
 import numpy as np
 
 from grop_drake.cli import UserError, name_list, non_negative_float, positive_int
-from grop_drake.evaluation import METHODS, RunSpec, Study, StudyPlan, make_tasks, study_main
+from grop_drake.cli.study import Study, study_main
+from grop_drake.evaluation import METHODS, RunSpec, StudyPlan, make_tasks
 from grop_drake.evaluation.aggregate import GROUPS, fig3_results
 from grop_drake.planning.config import PAPER_R
 

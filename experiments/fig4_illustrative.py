@@ -26,16 +26,8 @@ from __future__ import annotations
 import numpy as np
 
 from grop_drake.cli import positive_int
-from grop_drake.evaluation import (
-    METHODS,
-    RunRecord,
-    RunSpec,
-    Study,
-    StudyError,
-    StudyPlan,
-    make_tasks,
-    study_main,
-)
+from grop_drake.cli.study import Study, study_main
+from grop_drake.evaluation import METHODS, RunRecord, RunSpec, StudyError, StudyPlan, make_tasks
 from grop_drake.evaluation.context import Context
 from grop_drake.evaluation.run import plan_and_execute, record_of
 from grop_drake.feasibility.image_geometry import geometry_from_scenario

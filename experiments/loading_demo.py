@@ -42,6 +42,7 @@ from grop_drake.cli import (
     add_executor_arguments,
     add_output_arguments,
     add_quiet_argument,
+    add_scenario_arguments,
     non_negative_float,
     non_negative_int,
     output_mode,
@@ -68,12 +69,7 @@ from grop_drake.studies.loading import (
     paper_values,
     run_loading_unit,
 )
-from grop_drake.world.scenario import (
-    LoadScenario,
-    add_scenario_arguments,
-    dump_scenario,
-    scenario_fingerprint,
-)
+from grop_drake.world.scenario import LoadScenario, dump_scenario, scenario_fingerprint
 
 from .markdown import markdown_table
 

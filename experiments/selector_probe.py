@@ -25,6 +25,7 @@ from grop_drake.cli import (
     add_executor_arguments,
     add_output_arguments,
     add_quiet_argument,
+    add_scenario_arguments,
     int_at_least,
     output_mode,
     positive_int,
@@ -32,7 +33,6 @@ from grop_drake.cli import (
     run_main,
 )
 from grop_drake.evaluation.tasks import MIN_ROOT_SEED
-from grop_drake.world.scenario import add_scenario_arguments
 
 from .markdown import fmt, markdown_table
 
@@ -85,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
 
     def body() -> int:
+        from grop_drake.cli import scenario_from_args
         from grop_drake.evaluation.disjoint import check_eval_train_disjoint
         from grop_drake.evaluation.run import ExecutorSettings, run_units
         from grop_drake.evaluation.store import (
@@ -105,11 +106,7 @@ def main(argv: list[str] | None = None) -> int:
             run_probe_unit,
         )
         from grop_drake.trials.trial import check_scenario_world
-        from grop_drake.world.scenario import (
-            dump_scenario,
-            scenario_fingerprint,
-            scenario_from_args,
-        )
+        from grop_drake.world.scenario import dump_scenario, scenario_fingerprint
 
         quiet_drake_logging(args.verbose)
         command = command_line(MODULE, argv)

@@ -46,7 +46,8 @@ import argparse
 import numpy as np
 
 from grop_drake.cli import UserError, float_list, name_list, non_negative_float, positive_int
-from grop_drake.evaluation import METHODS, Study, study_main
+from grop_drake.cli.study import Study, study_main
+from grop_drake.evaluation import METHODS
 from grop_drake.planning.config import PAPER_R
 from grop_drake.studies.sensitivity.axes import (
     AXIS_NAMES,

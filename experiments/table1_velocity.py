@@ -26,7 +26,8 @@ from __future__ import annotations
 import numpy as np
 
 from grop_drake.cli import float_list, name_list, non_negative_float, non_negative_int, positive_int
-from grop_drake.evaluation import METHODS, RunSpec, Study, StudyPlan, make_tasks, study_main
+from grop_drake.cli.study import Study, study_main
+from grop_drake.evaluation import METHODS, RunSpec, StudyPlan, make_tasks
 from grop_drake.evaluation.aggregate import table1_results, velocity_label
 from grop_drake.evaluation.paper import PAPER_VELOCITY_NAMES
 from grop_drake.planning.config import PAPER_R

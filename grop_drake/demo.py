@@ -26,13 +26,26 @@ from grop_drake.cli import (
     UserError,
     add_output_arguments,
     add_quiet_argument,
+    add_scenario_arguments,
     claim_output,
     non_negative_int,
     positive_int,
     quiet_drake_logging,
     run_main,
+    scenario_from_args,
 )
-from grop_drake.world.scenario import add_scenario_arguments
+from grop_drake.evaluation.methods import METHODS, Psi, get_method
+from grop_drake.feasibility.image_geometry import geometry_from_scenario
+from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.planning.costs import CostModel
+from grop_drake.planning.evaluators import FcnEvaluator, GroundTruthEvaluator, UniformEvaluator
+from grop_drake.planning.execution import execute_plan
+from grop_drake.planning.grop import Grop
+from grop_drake.planning.locations import LocationGeometry
+from grop_drake.task_planning import TaskDescription
+from grop_drake.trials.trial import TrialWorld, check_scenario_world
+from grop_drake.visualization.episode import replay_episode, save_top_down_png
+from grop_drake.world.scene import make_environment
 
 __all__ = ["DEFAULT_ENV_SEED", "DEFAULT_TARGETS", "MAX_TARGETS", "build_parser", "main",
            "parse_targets"]
@@ -73,7 +86,6 @@ def parse_targets(text: str, table) -> dict[str, np.ndarray]:
 
 
 def _open_loop_methods() -> list[str]:
-    from grop_drake.evaluation.methods import METHODS, Psi
 
     return [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]
 
@@ -111,23 +123,6 @@ def main(argv=None) -> int:
 
 def _run(args) -> int:
     quiet_drake_logging(args.verbose)
-    from grop_drake.evaluation.methods import Psi, get_method
-    from grop_drake.feasibility.image_geometry import geometry_from_scenario
-    from grop_drake.learning.checkpoint import CheckpointRef
-    from grop_drake.planning.costs import CostModel
-    from grop_drake.planning.evaluators import (
-        FcnEvaluator,
-        GroundTruthEvaluator,
-        UniformEvaluator,
-    )
-    from grop_drake.planning.execution import execute_plan
-    from grop_drake.planning.grop import Grop
-    from grop_drake.planning.locations import LocationGeometry
-    from grop_drake.task_planning import TaskDescription
-    from grop_drake.trials.trial import TrialWorld, check_scenario_world
-    from grop_drake.visualization.episode import replay_episode, save_top_down_png
-    from grop_drake.world.scenario import scenario_from_args
-    from grop_drake.world.scene import make_environment
 
     scenario = scenario_from_args(args)
     check_scenario_world(scenario)

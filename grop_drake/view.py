@@ -19,11 +19,22 @@ from grop_drake.cli import (
     ArgumentParser,
     UserError,
     add_quiet_argument,
+    add_scenario_arguments,
     non_negative_int,
     quiet_drake_logging,
     run_main,
+    scenario_from_args,
 )
-from grop_drake.world.scenario import add_scenario_arguments
+from grop_drake.feasibility.image_geometry import geometry_from_scenario
+from grop_drake.trials.trial import TrialWorld, facing_heading, run_trial
+from grop_drake.visualization.replay import (
+    mark_point,
+    publish_timeline,
+    save_static_html,
+    trial_timeline,
+)
+from grop_drake.world.scene import make_environment, sample_targets, validate_target
+from grop_drake.world.station import MakeGropStation
 
 
 def _parse_vec(text: str | None, sizes: tuple[int, ...], flag: str):
@@ -62,17 +73,6 @@ def main(argv=None) -> int:
 def _run(args) -> int:
     from pydrake.geometry import StartMeshcat
 
-    from grop_drake.feasibility.image_geometry import geometry_from_scenario
-    from grop_drake.trials.trial import TrialWorld, facing_heading, run_trial
-    from grop_drake.visualization.replay import (
-        mark_point,
-        publish_timeline,
-        save_static_html,
-        trial_timeline,
-    )
-    from grop_drake.world.scenario import scenario_from_args
-    from grop_drake.world.scene import make_environment, sample_targets, validate_target
-    from grop_drake.world.station import MakeGropStation
 
     quiet_drake_logging(args.verbose)
     scenario = scenario_from_args(args)

@@ -40,16 +40,17 @@ FLOORS = [
     ["evaluation"],
     ["studies"],
     ["cli"],
-    ["demo", "view", "experiments", ""],
+    ["demo", "view", "experiments", "grop_drake"],
 ]
 
 def _floor(module: str) -> int:
-    """The floor of ``grop_drake.<module>`` (the longest matching prefix decides)."""
+    """The floor of ``grop_drake.<module>`` (the longest matching prefix decides; ``""``, the
+    package's own ``__init__``, is ``grop_drake``)."""
+    module = module or "grop_drake"
     best, best_len = None, -1
     for i, names in enumerate(FLOORS):
         for name in names:
-            if (module == name or module.startswith(name + ".") or name == "") and \
-                    len(name) > best_len:
+            if (module == name or module.startswith(name + ".")) and len(name) > best_len:
                 best, best_len = i, len(name)
     assert best is not None, module
     return best
@@ -148,16 +149,50 @@ def test_every_package_is_in_the_wheel():
                                      "grop_drake.experiments": "experiments"}
 
 
-@pytest.mark.parametrize("module", ["grop_drake", "grop_drake.world.scenario", "grop_drake.cli",
-                                    "grop_drake.dataset", "grop_drake.evaluation",
-                                    "grop_drake.learning.synthetic"])
+#: The imports kept light on purpose, and what it buys (measured on the 2-core machine):
+#: ``import grop_drake`` resolves its public names on first use (the whole API loads Drake,
+#: torch, clingo and OMPL: ~2 s, torch alone 1.5 s); the CLI package loads no torch, so
+#: ``--help`` and argument errors answer without it; the dataset format and the synthetic
+#: dataset read shards without Drake (``grop_drake.dataset`` 0.14 s, with the collection
+#: 1.0 s). Everything else imports at module top (:data:`FUNCTION_LEVEL_IMPORTS` lists the
+#: few imports of the project's own modules made inside a function, and why).
+LIGHT = {"grop_drake": ("torch", "pydrake"), "grop_drake.world.scenario": ("torch",),
+         "grop_drake.cli": ("torch",), "grop_drake.feasibility": ("torch", "pydrake"),
+         "grop_drake.dataset": ("torch", "pydrake"),
+         "grop_drake.learning.synthetic": ("torch", "pydrake")}
+
+
+@pytest.mark.parametrize("module", sorted(LIGHT))
 def test_light_imports(module):
-    """Importing the package, the scenario, the CLI helpers, the dataset format or the
-    evaluation package loads no torch; the package and the dataset format load no Drake."""
+    """The imports of :data:`LIGHT` stay light."""
     code = (f"import sys, {module}; print('torch' in sys.modules, "
             f"'pydrake' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=ROOT).stdout.split()
-    assert out[0] == "False", f"{module} imports torch"
-    if module in ("grop_drake", "grop_drake.dataset", "grop_drake.learning.synthetic"):
+    if "torch" in LIGHT[module]:
+        assert out[0] == "False", f"{module} imports torch"
+    if "pydrake" in LIGHT[module]:
         assert out[1] == "False", f"{module} imports Drake"
+
+
+#: Imports of the project's own modules made inside a function, and why (module: reason).
+#: Everything else imports at module top.
+FUNCTION_LEVEL_IMPORTS: dict[str, str] = {}
+
+
+def test_no_function_level_imports():
+    """Library modules import the project's own modules at module top (so the structure the
+    floors describe is the structure that runs), except :data:`FUNCTION_LEVEL_IMPORTS`."""
+    found = sorted({f"{m}:{line} imports {t}" for m, p in _modules().items()
+                    for t, line, top in _imports(m, p) if not top and m not in
+                    FUNCTION_LEVEL_IMPORTS})
+    assert not found, "function-level imports:\n" + "\n".join(found)
+
+
+def test_the_readme_quotes_the_floors():
+    """The README's floors are :data:`FLOORS` (this file is their single source)."""
+    readme = (ROOT / "README.md").read_text()
+    block = readme.split("<!-- floors -->")[1].split("<!-- /floors -->")[0]
+    quoted = [line.strip()[2:].split(", ") for line in block.strip().splitlines()
+              if line.strip().startswith("- ")]
+    assert quoted == FLOORS, "README.md's floors differ from tests/test_architecture.py FLOORS"

@@ -1,8 +1,9 @@
 """Feasibility datasets: the on-disk format (:mod:`.store`, numpy only) and collection
 (:mod:`.collect`, Drake).
 
-Importing this package imports only the numpy-only store, so :mod:`grop_drake.learning` can
-read datasets without loading Drake; the collection names are resolved on first use.
+The package re-exports the numpy-only store, so :mod:`grop_drake.learning` reads datasets
+without loading Drake (0.14 s against 1.0 s with the collection, which loads Drake, OMPL and
+the trial model); import the collection's names from :mod:`grop_drake.dataset.collect`.
 """
 
 from grop_drake.dataset.store import (
@@ -17,17 +18,5 @@ from grop_drake.dataset.store import (
     shard_name,
 )
 
-_COLLECT = ("CollectParams", "CollectSummary", "CollectionError", "CollectionPlan",
-            "collect_dataset", "dataset_environment", "dataset_target", "environment_seed",
-            "prepare_collection", "run_collection", "target_seed", "task_seed_key")
-
 __all__ = ["FORMAT", "MANIFEST", "SHARD_KEYS", "TRAINING_KEYS", "Dataset", "DatasetError",
-           "load_dataset", "read_shard", "shard_name", *_COLLECT]
-
-
-def __getattr__(name: str):
-    if name in _COLLECT:
-        from grop_drake.dataset import collect
-
-        return getattr(collect, name)
-    raise AttributeError(f"module 'grop_drake.dataset' has no attribute {name!r}")
+           "load_dataset", "read_shard", "shard_name"]

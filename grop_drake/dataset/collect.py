@@ -37,7 +37,7 @@ from grop_drake.dataset import store
 from grop_drake.errors import UserError
 from grop_drake.feasibility.image_geometry import LabelGrid, geometry_from_scenario
 from grop_drake.fileio import FolderLock, FolderLockedError
-from grop_drake.parallel import map_grouped
+from grop_drake.parallel import SerialExecutor, map_grouped
 from grop_drake.trials.monte_carlo import (
     UnitResult,
     WorkUnit,
@@ -390,7 +390,6 @@ def run_collection(plan: CollectionPlan, scenario: Scenario,
     with contextlib.ExitStack() as stack:
         stack.callback(bar.close)
         if executor is None:
-            from grop_drake.parallel import SerialExecutor
 
             executor = SerialExecutor()
         results = map_grouped(executor, run_unit, units, lanes=lanes)

@@ -12,7 +12,9 @@ Modules, by concern:
 * :mod:`~.disjoint`: evaluation environments are not training environments;
 * :mod:`~.stats`: summaries, Fig. 3's ellipses, paired intervals (scipy);
 * :mod:`~.aggregate`: the studies' aggregates (Fig. 3, Table I, trade-off);
-* :mod:`~.study`: one runner for every study (:class:`Study`, :func:`study_main`);
+* :mod:`~.study`: a study's validated inputs, plan and resumable run (:class:`StudySetup`,
+  :class:`StudyPlan`, :func:`run_study`; the command-line runner is
+  :mod:`grop_drake.cli.study`);
 * :mod:`~.paper`: the paper's published numbers.
 
 The particular studies built on it (calibration, sensitivity, selector probe, loading) are
@@ -23,9 +25,9 @@ from grop_drake.evaluation.methods import METHODS, Method, Psi, get_method, meth
 from grop_drake.evaluation.records import DifficultyRecord, RunRecord
 from grop_drake.evaluation.run import ExecutorSettings, RunSpec, run_task
 from grop_drake.evaluation.store import ResultStore, StudyError
-from grop_drake.evaluation.study import Study, StudyPlan, StudySetup, run_study, study_main
+from grop_drake.evaluation.study import StudyPlan, StudyRun, StudySetup, run_study
 from grop_drake.evaluation.tasks import TaskSpec, make_tasks
 
 __all__ = ["METHODS", "DifficultyRecord", "ExecutorSettings", "Method", "Psi", "ResultStore",
-           "RunRecord", "RunSpec", "Study", "StudyError", "StudyPlan", "StudySetup", "TaskSpec",
-           "get_method", "make_tasks", "method_names", "run_study", "run_task", "study_main"]
+           "RunRecord", "RunSpec", "StudyError", "StudyPlan", "StudyRun", "StudySetup", "TaskSpec",
+           "get_method", "make_tasks", "method_names", "run_study", "run_task"]

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
-from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
 from grop_drake.trials.cache import cached_renderer, cached_scenario, cached_trial_world
 from grop_drake.trials.trial import TrialWorld
@@ -57,7 +57,6 @@ class Context:
             CheckpointError: no checkpoint, a changed file, or one trained for another image
                 geometry than the scenario renders.
         """
-        from grop_drake.learning.checkpoint import CheckpointError
 
         if self.checkpoint is None:
             raise CheckpointError("this method needs an FCN checkpoint")

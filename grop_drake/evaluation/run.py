@@ -29,6 +29,7 @@ from grop_drake.evaluation.truth import (
     task_difficulty,
 )
 from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.parallel import make_executor, map_grouped
 from grop_drake.planning.config import PAPER_R
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FeasibilityEvaluator, FixedEvaluator
@@ -297,7 +298,6 @@ def run_units(store: ResultStore, units: Sequence[TaskUnit], settings: ExecutorS
     """
     from tqdm import tqdm
 
-    from grop_drake.parallel import make_executor, map_grouped
 
     start = time.perf_counter()
     if not units:

@@ -26,6 +26,7 @@ from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometr
 from grop_drake.learning.config import ModelConfig, TrainConfig
 from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import MODELS, FeasibilityNet, build_model
+from grop_drake.resources import shipped_checkpoint
 
 __all__ = ["FORMAT", "CheckpointError", "CheckpointRef", "load_checkpoint", "save_checkpoint"]
 
@@ -185,7 +186,6 @@ class CheckpointRef:
     @classmethod
     def shipped(cls) -> CheckpointRef:
         """The checkpoint shipped with the package (``fcn_small``)."""
-        from grop_drake.resources import shipped_checkpoint
 
         return cls.from_path(shipped_checkpoint())
 

@@ -22,6 +22,9 @@ import numpy as np
 
 from grop_drake.feasibility.heatmap import Heatmap
 from grop_drake.feasibility.image_geometry import TopDownImageGeometry, geometry_from_scenario
+from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.trials.monte_carlo import compute_heatmap
+from grop_drake.world.camera import TopDownRenderer
 
 __all__ = ["FcnEvaluator", "FeasibilityEvaluator", "FixedEvaluator", "GroundTruthEvaluator",
            "UniformEvaluator", "target_key"]
@@ -160,8 +163,6 @@ class FcnEvaluator(_Cached):
             grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint, or
                 one trained for another image geometry than the scenario renders.
         """
-        from grop_drake.learning.checkpoint import CheckpointRef
-        from grop_drake.world.camera import TopDownRenderer
 
         ref = checkpoint if isinstance(checkpoint, CheckpointRef) else \
             CheckpointRef.from_path(checkpoint)
@@ -213,7 +214,6 @@ class GroundTruthEvaluator(_Cached):
         return f"GroundTruthEvaluator(trials={self.trials}, seed={self.seed})"
 
     def _compute(self, target: np.ndarray) -> Heatmap:
-        from grop_drake.trials.monte_carlo import compute_heatmap
 
         t = target if target.shape == (3,) else np.append(target[:2],
                                                            self.world.environment.table.top_z)

@@ -38,6 +38,7 @@ from grop_drake.planning.config import PAPER_R
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.grop import rank_plans, score_plan
 from grop_drake.task_planning import IN_HAND, TaskDescription, TaskPlanner
+from grop_drake.trials.cache import cached_scenario
 from grop_drake.trials.monte_carlo import compute_heatmap
 from grop_drake.trials.trial import TrialWorld, facing_heading, run_trial
 from grop_drake.world.scenario import Scenario
@@ -145,7 +146,6 @@ class LoadingUnit:
 
 def run_loading_unit(unit: LoadingUnit) -> list[tuple[str, dict]]:
     """Worker entry point: evaluates, decides and executes one demo trial."""
-    from grop_drake.trials.cache import cached_scenario
 
     scenario = cached_scenario(unit.scenario_yaml)
     environment = demo_environment(scenario)

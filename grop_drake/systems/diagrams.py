@@ -24,17 +24,19 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from grop_drake.feasibility.image_geometry import TopDownImageGeometry
+from grop_drake.feasibility.image_geometry import TopDownImageGeometry, geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.config import PlannerConfig
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.locations import LocationGeometry
+from grop_drake.systems.feasibility_predictor import FeasibilityPredictor
 from grop_drake.systems.grop_planner import GropPlanner
 from grop_drake.task_planning import TaskDescription
 from grop_drake.trials.trial import TrialWorld
 from grop_drake.world.camera import AddTopDownCamera, X_WCamera
 from grop_drake.world.scenario import Scenario
 from grop_drake.world.scene import Environment
+from grop_drake.world.tables import AddWorld
 
 __all__ = ["GropPlanningDiagram", "MakeGropPlanningDiagram"]
 
@@ -44,7 +46,6 @@ PredictorFactory = Callable[[object, dict, TopDownImageGeometry], object]
 
 
 def _MakeDefaultPredictor(model, meta: dict, image_geometry: TopDownImageGeometry):
-    from grop_drake.systems.feasibility_predictor import FeasibilityPredictor
 
     return FeasibilityPredictor(model, image_geometry)
 
@@ -99,8 +100,6 @@ def MakeGropPlanningDiagram(scenario: Scenario, environment: Environment,
         grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint, or one
             trained for another image geometry than the scenario renders.
     """
-    from grop_drake.feasibility.image_geometry import geometry_from_scenario
-    from grop_drake.world.tables import AddWorld
 
     if checkpoint is None:
         checkpoint = CheckpointRef.shipped()

@@ -26,6 +26,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from grop_drake.manipulation import ur5e_ik
 from grop_drake.manipulation.collision import CollisionQueries
+from grop_drake.manipulation.drake_ik import solve_top_down_ik_drake
 from grop_drake.manipulation.motion import ArmMotionPlanner, MakeArmTrajectory
 from grop_drake.world.navigation import NavigationError, Navigator, occupancy_map_from_plant
 from grop_drake.world.robot import (
@@ -35,9 +36,10 @@ from grop_drake.world.robot import (
     arm_joint_indices,
     base_joint_indices,
 )
-from grop_drake.world.scenario import Scenario
+from grop_drake.world.scenario import Scenario, ScenarioError, dump_scenario, scenario_from_yaml
 from grop_drake.world.scene import Environment, validate_target
 from grop_drake.world.station import MakeCollisionChecker, MakePlanningDiagram
+from grop_drake.world.tables import table_geometry
 
 
 class FailureReason(enum.IntEnum):
@@ -371,7 +373,6 @@ def _reference_placement(world: TrialWorld, target, landed, X_W0, rng):
     Each seed is solved separately, so several IK branches can be found (the fast path
     enumerates all 8 in closed form); the motion stage is the same as the fast path's.
     """
-    from grop_drake.manipulation.drake_ik import solve_top_down_ik_drake
 
     man = world.scenario.manipulation
     q_base = world.q_full(landed)
@@ -428,15 +429,12 @@ def check_scenario_world(scenario: Scenario) -> None:
     Raises:
         ScenarioError: naming the pose or table.
     """
-    from grop_drake.world.scenario import dump_scenario
 
     _check_scenario_world(dump_scenario(scenario))
 
 
 @functools.lru_cache(maxsize=8)
 def _check_scenario_world(scenario_yaml: str) -> None:
-    from grop_drake.world.scenario import ScenarioError, scenario_from_yaml
-    from grop_drake.world.tables import table_geometry
 
     scenario = scenario_from_yaml(scenario_yaml)
     banquet = table_geometry(scenario)

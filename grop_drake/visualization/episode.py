@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from grop_drake.feasibility.heatmap import Heatmap
-from grop_drake.feasibility.image_geometry import LabelGrid
+from grop_drake.feasibility.image_geometry import LabelGrid, geometry_from_scenario
 from grop_drake.planning.execution import ExecutionResult
 from grop_drake.planning.grop import GropResult
 from grop_drake.visualization.replay import (
@@ -29,6 +29,7 @@ from grop_drake.visualization.replay import (
     save_static_html,
 )
 from grop_drake.world.robot import Q_CARRY
+from grop_drake.world.station import MakeGropStation
 
 __all__ = ["draw_heatmap", "episode_timeline", "replay_episode", "save_top_down_png",
            "heatmap_rgba"]
@@ -118,8 +119,6 @@ def replay_episode(scenario, environment, execution: ExecutionResult,
     Returns:
         The HTML path, or None.
     """
-    from grop_drake.feasibility.image_geometry import geometry_from_scenario
-    from grop_drake.world.station import MakeGropStation
 
     diagram, plant, robot = MakeGropStation(scenario, environment, meshcat=meshcat)
     _, grid = geometry_from_scenario(scenario)

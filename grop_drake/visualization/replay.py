@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from grop_drake.fileio import write_text
 from grop_drake.world.robot import Q_CARRY, arm_joint_indices, base_joint_indices
 
 
@@ -130,6 +131,5 @@ def mark_point(meshcat, path: str, p_W: np.ndarray, rgba=(0.1, 0.3, 1.0, 1.0),
 def save_static_html(meshcat, path: str | Path) -> Path:
     """Writes ``meshcat.StaticHtml()`` atomically (a uniquely named temporary file in the same
     folder, removed if anything fails); returns the path."""
-    from grop_drake.fileio import write_text
 
     return write_text(path, meshcat.StaticHtml())

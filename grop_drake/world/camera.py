@@ -28,6 +28,7 @@ from pydrake.systems.sensors import CameraConfig, RgbdSensor
 
 from grop_drake.feasibility.image_geometry import TopDownImageGeometry
 from grop_drake.world.scenario import CameraParams
+from grop_drake.world.tables import AddWorld
 
 RENDERER_NAME = "grop_vtk"
 
@@ -102,7 +103,6 @@ class TopDownRenderer:
         from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
         from pydrake.systems.framework import DiagramBuilder
 
-        from grop_drake.world.tables import AddWorld
 
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)

@@ -14,7 +14,6 @@ Named variants live in ``models/sdf/*.scenarios.yaml``; every entry point layers
 """
 
 # No ``from __future__ import annotations``: yaml_load_typed reads the dataclass field types.
-import argparse
 import dataclasses
 import hashlib
 import math
@@ -26,11 +25,12 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.multibody.parsing import ModelDirective
 
 from grop_drake.errors import UserError
+from grop_drake.resources import default_scenario_file
 
 __all__ = ["BaselineParams", "CameraParams", "EnvironmentParams", "LabelGridParams", "LoadScenario",
            "ManipulationParams", "NavigationParams", "NoiseModel", "Scenario", "ScenarioError",
-           "TargetParams", "DEFAULT_SCENARIO_NAME", "add_scenario_arguments", "dump_scenario",
-           "scenario_fingerprint", "scenario_from_args", "scenario_from_yaml",
+           "TargetParams", "DEFAULT_SCENARIO_NAME", "dump_scenario",
+           "scenario_fingerprint", "scenario_from_yaml",
            "scenario_names"]
 
 DEFAULT_SCENARIO_NAME = "banquet"
@@ -332,7 +332,6 @@ def scenario_names(filename: str | Path | None = None) -> list[str]:
 
 
 def _scenario_file(filename: str | Path | None) -> Path:
-    from grop_drake.resources import default_scenario_file
 
     path = Path(filename) if filename is not None else default_scenario_file()
     if not path.is_file():
@@ -410,21 +409,3 @@ def scenario_fingerprint(scenario: Scenario) -> str:
 def replace(scenario: Scenario, **changes) -> Scenario:
     """``dataclasses.replace`` that returns a validated copy."""
     return dataclasses.replace(scenario, **changes).validate()
-
-
-# ------------------------------------------------------------------------------ CLI flags
-def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
-    """Adds the layered ``--scenario_file/--scenario_name/--scenario_text`` flags."""
-    parser.add_argument("--scenario_file", default=None,
-                        help="a *.scenarios.yaml file (default: the shipped grop.scenarios.yaml)")
-    parser.add_argument("--scenario_name", default=None,
-                        help=f"entry in the scenario file (default: {DEFAULT_SCENARIO_NAME})")
-    parser.add_argument("--scenario_text", default="{}",
-                        help="YAML overrides applied last, e.g. '{noise: {sigma_xy: 0.05}}' "
-                             "(default: {})")
-
-
-def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    """Loads the scenario named by the flags of :func:`add_scenario_arguments`."""
-    return LoadScenario(filename=args.scenario_file, scenario_name=args.scenario_name,
-                        scenario_text=args.scenario_text)

@@ -30,7 +30,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from grop_drake.errors import UserError
 from grop_drake.resources import AddGropPackage, MakeParser, resolve_model_uri
-from grop_drake.world.scenario import Scenario, ScenarioError
+from grop_drake.world.scenario import Scenario, ScenarioError, dump_scenario, scenario_from_yaml
 
 __all__ = ["MAX_INCLUDE_DEPTH", "AddWorld", "ModelError", "TableGeometry", "check_directives",
            "table_geometry"]
@@ -174,14 +174,12 @@ def table_geometry(scenario: Scenario, model: str | None = None) -> TableGeometr
         ScenarioError: no such model instance, a table without collision boxes, or one that is
             not axis-aligned (the sides of the table are world south/north).
     """
-    from grop_drake.world.scenario import dump_scenario
 
     return _table_geometry(dump_scenario(scenario), model or scenario.banquet_table)
 
 
 @functools.lru_cache(maxsize=16)
 def _table_geometry(scenario_yaml: str, model: str) -> TableGeometry:
-    from grop_drake.world.scenario import scenario_from_yaml
 
     scenario = scenario_from_yaml(scenario_yaml)
     builder = DiagramBuilder()

@@ -15,19 +15,15 @@ import pytest
 
 from experiments import collect_dataset as collect_cli
 from experiments import show_dataset
-from grop_drake.dataset import (
-    SHARD_KEYS,
+from grop_drake.dataset import SHARD_KEYS, DatasetError, load_dataset, read_shard, shard_name
+from grop_drake.dataset.collect import (
     CollectionError,
     CollectParams,
-    DatasetError,
     collect_dataset,
     dataset_environment,
     dataset_target,
     environment_seed,
-    load_dataset,
     prepare_collection,
-    read_shard,
-    shard_name,
     task_seed_key,
 )
 from grop_drake.dataset.store import encode_shard
@@ -96,7 +92,7 @@ def test_seeds_derive_from_indices_only(scenario):
     assert dataset_environment(scenario, 3, 1).to_json() == env.to_json()
     assert dataset_environment(scenario, 3, 2).to_json() != env.to_json()
     assert task_seed_key(3, 1, 0) == (3, 1, 0)
-    code = ("import json, sys; from grop_drake.dataset import dataset_environment, "
+    code = ("import json, sys; from grop_drake.dataset.collect import dataset_environment, "
             "dataset_target, environment_seed; from grop_drake.world.scenario import LoadScenario; "
             "sc = LoadScenario(scenario_text=sys.argv[1]); env = dataset_environment(sc, 3, 1); "
             "print(json.dumps({'seeds': [environment_seed(s, e) for s in range(3) "

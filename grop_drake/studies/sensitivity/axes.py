@@ -64,6 +64,7 @@ from grop_drake.evaluation.tasks import TaskSpec, make_tasks
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
 from grop_drake.planning.config import PAPER_R, RandomCloseGoals
+from grop_drake.trials.trial import check_scenario_world
 from grop_drake.world.scenario import (
     BaselineParams,
     Scenario,
@@ -71,6 +72,7 @@ from grop_drake.world.scenario import (
     dump_scenario,
     scenario_fingerprint,
 )
+from grop_drake.world.scene import seat_slot_count
 
 __all__ = ["AXIS_NAMES", "CHAIR_NAMES", "CHAIR_RANGES", "NOISE_SIGMAS", "REACH_RADII", "Axis",
            "Condition", "SensitivityPlan", "Setting", "apply_override", "chairs_axis",
@@ -264,8 +266,6 @@ def resolve_axes(axes: Sequence[Axis], scenario: Scenario, checkpoint: Checkpoin
     Raises:
         ScenarioError, CheckpointError, TaskError: naming the axis and setting.
     """
-    from grop_drake.trials.trial import check_scenario_world
-    from grop_drake.world.scene import seat_slot_count
 
     base_sha = scenario_fingerprint(scenario)
     tasks_memo: dict[str, tuple[TaskSpec, ...]] = {}

@@ -1,67 +1,25 @@
-"""One convention for every command line of grop_drake, and the ``grop-drake`` dispatcher.
-
-Every entry point (``python -m grop_drake.demo``, ``python -m experiments.<study>``, or
-``grop-drake <command>`` from an installed wheel):
-
-* builds its parser with :class:`ArgumentParser`: defaults shown in ``--help``, a bad flag is
-  one line ``PROG: error: ... (see --help)`` and exit status 2;
-* runs its body through :func:`run_main`: a user mistake (an unknown scenario name, a missing
-  checkpoint, a damaged dataset, a folder that holds another run, ...) is one line
-  ``error: ...`` naming the problem and the fix, exit status 2, never a traceback; SIGINT
-  stops with 130 and SIGTERM (what ``timeout``, SLURM and Kubernetes send) with 143, after
-  the finished work is stored;
-* takes ``--quiet`` (no progress bars; Drake's INFO logging is off unless ``--verbose``);
-* never silently resumes, refuses or overwrites a non-empty ``--out``: ``--resume`` and
-  ``--overwrite`` say which (:func:`grop_drake.evaluation.store.prepare_output`).
-"""
+"""Parsing the command lines: the parser, argument types, and the flags every command shares
+(output folder, executor, --quiet, the scenario). The library below takes typed values; only
+this package (and the commands above it) sees an ``argparse.Namespace``."""
 
 from __future__ import annotations
 
 import argparse
-import importlib
+import logging
 import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from grop_drake.lifecycle import describe, exit_status, sigterm_raises
+from grop_drake.errors import UserError
+from grop_drake.parallel import EXECUTOR_KINDS, set_drake_log_level
+from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME, LoadScenario, Scenario
 
-__all__ = ["COMMANDS", "ArgumentParser", "UserError", "add_executor_arguments",
-           "add_output_arguments", "add_quiet_argument", "claim_output", "finite_float",
-           "float_list", "int_at_least", "main", "name_list", "non_negative_float",
-           "non_negative_int", "output_mode", "positive_float", "positive_int",
-           "quiet_drake_logging", "run_main"]
-
-#: ``grop-drake <command>`` -> the module whose ``main(argv)`` runs it.
-COMMANDS = {
-    "demo": "grop_drake.demo",
-    "view": "grop_drake.view",
-    **{name: f"grop_drake.experiments.{name}" for name in (
-        "collect_dataset", "show_dataset", "train_fcn", "evaluate_fcn", "fcn_data_scaling",
-        "bench_trials", "bench_fcn", "bench_planning", "fig3_methods", "table1_velocity",
-        "fig4_illustrative", "loading_demo", "tradeoff_sweep", "sensitivity",
-        "calibrate_world", "selector_probe", "report")},
-}
-
-
-class UserError(Exception):
-    """A mistake in what the user asked for; the message names it and the fix."""
-
-
-def _user_errors() -> tuple[type[BaseException], ...]:
-    from grop_drake.dataset.store import DatasetError
-    from grop_drake.evaluation.store import StudyError
-    from grop_drake.evaluation.tasks import TaskError
-    from grop_drake.fileio import FolderLockedError
-    from grop_drake.learning.errors import CheckpointError, TrainingError
-    from grop_drake.parallel import ExecutorError
-    from grop_drake.task_planning import TaskDescriptionError
-    from grop_drake.world.scenario import ScenarioError
-    from grop_drake.world.tables import ModelError
-
-    return (UserError, ScenarioError, CheckpointError, DatasetError, StudyError, TaskError,
-            FolderLockedError, ExecutorError, ModelError, TrainingError, TaskDescriptionError)
-
+__all__ = ["ArgumentParser", "add_executor_arguments", "add_output_arguments",
+           "add_quiet_argument", "add_scenario_arguments", "claim_output", "finite_float",
+           "float_list", "int_at_least", "name_list", "non_negative_float", "non_negative_int",
+           "output_mode", "positive_float", "positive_int", "quiet_drake_logging",
+           "scenario_from_args"]
 
 # ------------------------------------------------------------------------------ parsing
 class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
@@ -218,8 +176,6 @@ def claim_output(path: str | Path, args: argparse.Namespace, *, folder: bool = T
 
 def add_executor_arguments(parser: argparse.ArgumentParser, workers: int = 2) -> None:
     """``--workers``, ``--executor`` and ``--scheduler``."""
-    from grop_drake.parallel import EXECUTOR_KINDS
-
     parser.add_argument("--workers", type=positive_int, default=workers,
                         help="worker processes (with --scheduler: tasks kept in flight)")
     parser.add_argument("--executor", choices=EXECUTOR_KINDS, default="process",
@@ -232,53 +188,21 @@ def add_executor_arguments(parser: argparse.ArgumentParser, workers: int = 2) ->
 def quiet_drake_logging(verbose: bool = False) -> None:
     """Drake logs INFO lines (e.g. for every collision checker) that break progress bars:
     keep warnings only, unless ``verbose``."""
-    import logging
-
-    from grop_drake.parallel import set_drake_log_level
-
     set_drake_log_level(logging.INFO if verbose else logging.WARNING)
 
 
-# ------------------------------------------------------------------------------ running
-def run_main(body: Callable[[], int | None], *, interrupted: str | None = None) -> int:
-    """Runs a command's body with the convention of the module docstring.
-
-    SIGTERM raises :class:`grop_drake.lifecycle.Terminated` (a ``KeyboardInterrupt``) in the
-    main thread while the body runs (:func:`grop_drake.lifecycle.sigterm_raises`), so the
-    executors abandon their running calls and kill their workers exactly as after Ctrl-C.
-
-    Args:
-        body: The command (returns its exit status; None means 0).
-        interrupted: What to say after SIGINT/SIGTERM, after "interrupted (SIGINT): "
-            (default: that finished work is kept).
-
-    Returns:
-        The exit status (130 SIGINT, 143 SIGTERM, 2 a user mistake).
-    """
-    user_errors = _user_errors()
-    try:
-        with sigterm_raises():
-            status = body()
-    except KeyboardInterrupt as e:
-        print(f"{describe(e)}: {interrupted or 'finished work is kept'}", file=sys.stderr,
-              flush=True)
-        return exit_status(e)
-    except user_errors as e:
-        print(f"error: {' '.join(str(e).split())}", file=sys.stderr)
-        return 2
-    return 0 if status is None else int(status)
+def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
+    """Adds the layered ``--scenario_file/--scenario_name/--scenario_text`` flags."""
+    parser.add_argument("--scenario_file", default=None,
+                        help="a *.scenarios.yaml file (default: the shipped grop.scenarios.yaml)")
+    parser.add_argument("--scenario_name", default=None,
+                        help=f"entry in the scenario file (default: {DEFAULT_SCENARIO_NAME})")
+    parser.add_argument("--scenario_text", default="{}",
+                        help="YAML overrides applied last, e.g. '{noise: {sigma_xy: 0.05}}' "
+                             "(default: {})")
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """``grop-drake <command> [args]``: runs one of :data:`COMMANDS`."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    if not args or args[0] in ("-h", "--help"):
-        print("usage: grop-drake COMMAND [ARGS]   (grop-drake COMMAND --help for its flags)\n"
-              "commands: " + ", ".join(COMMANDS))
-        return 0 if args else 2
-    name, rest = args[0], args[1:]
-    if name not in COMMANDS:
-        print(f"grop-drake: error: unknown command {name!r}; commands: {', '.join(COMMANDS)}",
-              file=sys.stderr)
-        return 2
-    return int(importlib.import_module(COMMANDS[name]).main(rest) or 0)
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    """Loads the scenario named by the flags of :func:`add_scenario_arguments`."""
+    return LoadScenario(filename=args.scenario_file, scenario_name=args.scenario_name,
+                        scenario_text=args.scenario_text)
