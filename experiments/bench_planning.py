@@ -95,7 +95,7 @@ def _run(args) -> int:
         geometry = LocationGeometry(world, targets, navigator=Navigator(world.occupancy))
         world.region_cache.clear()  # a whole planning call, regions included
         m = METHODS[method]
-        planner = Grop(evaluator if m.uses_fcn else uniform, cost_model, m.planner_config(),
+        planner = Grop(evaluator if m.uses_fcn else uniform, cost_model, m.planner,
                        args.seed)
         t0 = time.perf_counter()
         result = planner.plan(task, geometry)

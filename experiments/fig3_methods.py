@@ -64,7 +64,7 @@ class Fig3(Study):
             raise UserError(f"--num_tasks must be >= {len(GROUPS)} (one per difficulty group)")
         velocity = float(setup.scenario.navigation.velocity)
         tasks = make_tasks(setup.scenario, args.num_tasks, args.num_envs, setup.seed, self.name)
-        runs = [RunSpec(m, velocity, args.R) for m in args.methods]
+        runs = [RunSpec.with_success_bonus(m, velocity, args.R) for m in args.methods]
         return StudyPlan(self.name, tasks, runs, {"num_envs": args.num_envs,
                                                   "trials": args.trials, "velocity": velocity,
                                                   "R": args.R}, gt_trials=args.trials,

@@ -125,11 +125,11 @@ class Fig4(Study):
         context = Context.get(setup.scenario_yaml, task.environment_json, setup.checkpoint)
         evaluator = context.fcn_evaluator()
         self._replays = {}
-        for m in METHODS_SHOWN:
-            method = METHODS[m]
+        for spec in run.plan.runs:
+            m, method = spec.method, METHODS[spec.method]
             result, execution, _ = plan_and_execute(
-                method, task, run.plan.runs[0].velocity, context,
-                evaluator=evaluator if method.uses_fcn else None, record_paths=True)
+                spec, task, context, evaluator=evaluator if method.uses_fcn else None,
+                record_paths=True)
             if abs(execution.completion_rate - records[m][chosen].completion_rate) > 1e-6:
                 raise StudyError(f"the replay of task {chosen} ({m}) differs from its record")
             self._replays[m] = (result, execution)

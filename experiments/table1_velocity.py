@@ -60,7 +60,8 @@ class Table1(Study):
         envs = list(range(args.env_index, args.env_index + args.num_envs))
         tasks = make_tasks(setup.scenario, args.num_tasks, len(envs), setup.seed, self.name,
                            env_indices=envs)
-        runs = [RunSpec(m, v, args.R, velocity_label(m, v)) for v in args.velocities
+        runs = [RunSpec.with_success_bonus(m, v, args.R, velocity_label(m, v))
+                for v in args.velocities
                 for m in args.methods]
         return StudyPlan(self.name, tasks, runs, {"env_index": args.env_index,
                                                   "num_envs": args.num_envs, "R": args.R})

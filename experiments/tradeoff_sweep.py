@@ -23,7 +23,6 @@ from grop_drake.cli import float_list, name_list, positive_int
 from grop_drake.cli.study import Study, study_main
 from grop_drake.evaluation import METHODS, RunSpec, StudyPlan, make_tasks
 from grop_drake.evaluation.aggregate import tradeoff_label, tradeoff_results
-from grop_drake.planning.config import PAPER_R
 
 from .markdown import fmt, markdown_table
 
@@ -50,9 +49,10 @@ class Tradeoff(Study):
 
     def plan(self, setup, args) -> StudyPlan:
         tasks = make_tasks(setup.scenario, args.num_tasks, args.num_envs, setup.seed, self.name)
-        runs = [RunSpec(m, v, R, tradeoff_label(m, v, R)) for v in args.velocities
+        runs = [RunSpec.with_success_bonus(m, v, R, tradeoff_label(m, v, R))
+                for v in args.velocities
                 for m in args.variants for R in args.R]
-        runs += [RunSpec(b, v, PAPER_R, tradeoff_label(b, v)) for v in args.velocities
+        runs += [RunSpec(b, v, label=tradeoff_label(b, v)) for v in args.velocities
                  for b in BASELINES]
         return StudyPlan(self.name, tasks, runs, {"num_envs": args.num_envs})
 

@@ -142,7 +142,7 @@ def _run(args) -> int:
     out = claim_output(args.out, args)
     geometry = LocationGeometry(world, targets)
     task = TaskDescription.for_targets(tuple(targets))
-    planner = Grop(evaluator, CostModel.from_scenario(scenario), method.planner_config(),
+    planner = Grop(evaluator, CostModel.from_scenario(scenario), method.planner,
                    args.seed)
     print(env, "| targets:", {k: np.round(v[:2], 2).tolist() for k, v in targets.items()})
     print(planner)

@@ -59,7 +59,7 @@ class Method:
         name: Registry key and record label.
         label: Display name.
         color: Matplotlib colour.
-        planner: The planner configuration (a study's R replaces ``planner.R``).
+        planner: The planner configuration (a study's R: :meth:`~.run.RunSpec.with_success_bonus`).
         psi: Where the heatmaps come from.
         closed_loop: Re-plan after every unload attempt (:class:`~grop_drake.planning.
             replanning.ClosedLoopGrop`) instead of executing p* open loop.
@@ -77,10 +77,6 @@ class Method:
     baseline: bool = False
     grop_variant: bool = False
     diagnostic: bool = False
-
-    def planner_config(self, R: float | None = None) -> PlannerConfig:
-        """The planner configuration, with the study's success bonus ``R`` if given."""
-        return self.planner if R is None else self.planner.replace(R=float(R))
 
     @property
     def uses_fcn(self) -> bool:

@@ -18,7 +18,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 from grop_drake.evaluation.context import Context
-from grop_drake.evaluation.methods import Method, Psi, get_method
+from grop_drake.evaluation.methods import Psi, get_method
 from grop_drake.evaluation.records import DifficultyRecord, RunRecord, rounded
 from grop_drake.evaluation.store import ResultStore
 from grop_drake.evaluation.tasks import TaskSpec
@@ -30,7 +30,7 @@ from grop_drake.evaluation.truth import (
 )
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.parallel import make_executor, map_grouped
-from grop_drake.planning.config import PAPER_R
+from grop_drake.planning.config import PlannerConfig
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FeasibilityEvaluator, FixedEvaluator
 from grop_drake.planning.execution import ExecutionResult, execute_plan
@@ -39,37 +39,51 @@ from grop_drake.planning.locations import LocationGeometry
 from grop_drake.planning.replanning import ClosedLoopGrop, ClosedLoopResult
 from grop_drake.task_planning import TaskDescription, TaskPlanner
 
-__all__ = ["ExecutorSettings", "RunSpec", "TaskUnit", "difficulty_key", "make_planner",
+__all__ = ["ExecutorSettings", "RunSpec", "TaskUnit", "difficulty_key",
            "pending_units", "plan_and_execute", "run_key", "run_task", "run_task_unit",
            "run_units"]
 
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One method configuration to run on a task.
+    """One method configuration to run on a task: the planner configuration is resolved here,
+    once, and everything below takes it (nothing below has a default of its own).
 
     Attributes:
-        method: A name of :data:`~grop_drake.evaluation.methods.METHODS`.
+        method: A name of :data:`~grop_drake.evaluation.methods.METHODS` (its Psi, its loop,
+            its record name).
         velocity: Base speed (m/s): the cost model's and the execution time's.
-        R: Success bonus.
+        config: The planner configuration (default: the method's own,
+            ``METHODS[method].planner``; a study's R is ``config.replace(R=...)``).
         label: Record key (default ``method``).
     """
 
     method: str
     velocity: float
-    R: float = PAPER_R
+    config: PlannerConfig | None = None
     label: str = ""
 
     def __post_init__(self) -> None:
-        get_method(self.method)  # raises KeyError naming the known methods
+        method = get_method(self.method)  # raises KeyError naming the known methods
         if not (math.isfinite(self.velocity) and self.velocity > 0):
             raise ValueError(f"velocity must be a finite number > 0, got {self.velocity}")
-        if not (math.isfinite(self.R) and self.R >= 0):
-            raise ValueError(f"R must be a finite number >= 0, got {self.R}")
+        if self.config is None:
+            object.__setattr__(self, "config", method.planner)
+        elif not isinstance(self.config, PlannerConfig):
+            raise TypeError(f"config must be a PlannerConfig, got {type(self.config).__name__}")
+
+    @classmethod
+    def with_success_bonus(cls, method: str, velocity: float, R: float, label: str = "") -> RunSpec:
+        """``method``'s own configuration with the success bonus ``R``."""
+        return cls(method, velocity, get_method(method).planner.replace(R=float(R)), label)
 
     @property
     def key(self) -> str:
         return self.label or self.method
+
+    @property
+    def R(self) -> float:
+        return self.config.R
 
 
 @dataclass(frozen=True)
@@ -82,36 +96,29 @@ class ExecutorSettings:
     progress: bool = True
 
 
-def make_planner(method: Method, evaluator: FeasibilityEvaluator, velocity: float, seed: int,
-                 R: float = PAPER_R, task_planner: TaskPlanner | None = None) -> Grop:
-    """The open-loop planner of ``method`` for one task (``task_planner``: share one, and its
-    memo of the task's plans, between the methods of a task)."""
-    return Grop(evaluator, CostModel(velocity=float(velocity)), method.planner_config(R), seed,
-                task_planner=task_planner)
-
-
-def plan_and_execute(method: Method, task: TaskSpec, velocity: float, context: Context, *,
-                     R: float = PAPER_R, evaluator: FeasibilityEvaluator | None = None,
+def plan_and_execute(run: RunSpec, task: TaskSpec, context: Context, *,
+                     evaluator: FeasibilityEvaluator | None = None,
                      record_paths: bool = False, task_planner: TaskPlanner | None = None
                      ) -> tuple[GropResult | ClosedLoopResult, ExecutionResult, float]:
-    """Plans ``task`` with ``method`` and executes p* in the true world.
+    """Plans ``task`` with ``run``'s method and configuration and executes p* in the true world.
 
     Args:
-        method: The method.
+        run: The method, its planner configuration and the base speed (m/s).
         task: The task.
-        velocity: Base speed (m/s).
         context: The environment's context.
-        R: Success bonus.
         evaluator: Psi to plan with (default: the method's own: the context's FCN, or the
             uniform one); oracle methods must be given theirs.
         record_paths: Record driven paths (figures).
-        task_planner: Plnr^t to share (see :func:`make_planner`).
+        task_planner: Plnr^t to share between the methods of a task (and its memo of the
+            task's plans).
 
     Returns:
         ``(result, execution, planning_seconds)``; for closed-loop methods ``result`` is the
         :class:`~grop_drake.planning.replanning.ClosedLoopResult` and ``execution`` its
         ExecutionResult view.
     """
+    method, velocity = get_method(run.method), run.velocity
+    cost_model = CostModel(velocity=float(velocity))
     if evaluator is None:
         if method.psi is Psi.ORACLE:
             raise ValueError(f"method {method.name!r} plans with ground-truth heatmaps: pass "
@@ -121,38 +128,36 @@ def plan_and_execute(method: Method, task: TaskSpec, velocity: float, context: C
     description = TaskDescription.for_targets(task.names)
     start = time.perf_counter()
     if method.closed_loop:
-        loop = ClosedLoopGrop(lambda seed, ev: make_planner(method, ev, velocity, seed, R,
-                                                            task_planner),
-                              task.plan_seed, name=method.name)
+        loop = ClosedLoopGrop(run.config, cost_model, task.plan_seed, task_planner=task_planner,
+                              name=method.name)
         closed = loop.run(context.world, evaluator, description, geometry.targets,
                           task.exec_seed, velocity=velocity, record_paths=record_paths)
         return closed, closed.execution(), time.perf_counter() - start
-    planner = make_planner(method, evaluator, velocity, task.plan_seed, R, task_planner)
+    planner = Grop(evaluator, cost_model, run.config, task.plan_seed, task_planner=task_planner)
     result = planner.plan(description, geometry)
     seconds = time.perf_counter() - start
     execution = execute_plan(context.world, result, task.exec_seed, record_paths=record_paths)
     return result, dataclasses.replace(execution, velocity=float(velocity)), seconds
 
 
-def run_task(method: Method, task: TaskSpec, velocity: float, context: Context, *,
-             R: float = PAPER_R, evaluator: FeasibilityEvaluator | None = None,
+def run_task(run: RunSpec, task: TaskSpec, context: Context, *,
+             evaluator: FeasibilityEvaluator | None = None,
              gt: Mapping | None = None, task_planner: TaskPlanner | None = None
              ) -> RunRecord:
     """Plans and executes one task; returns its :class:`RunRecord`.
 
     Args:
-        method: The method.
+        run: The method, its planner configuration and the base speed (m/s).
         task: The task.
-        velocity: Base speed (m/s) of the cost model and of the execution time.
         context: The environment's context (world, FCN).
-        R: Success bonus.
         evaluator: Psi to plan with (see :func:`plan_and_execute`).
         gt: Target -> ground-truth :class:`~grop_drake.feasibility.heatmap.Heatmap`; fills the
             ``gt_*`` fields (:func:`~.truth.ground_truth_scores`).
-        task_planner: Plnr^t to share (see :func:`make_planner`).
+        task_planner: Plnr^t to share (see :func:`plan_and_execute`).
     """
-    result, execution, seconds = plan_and_execute(method, task, velocity, context, R=R,
-                                                  evaluator=evaluator, task_planner=task_planner)
+    method, velocity = get_method(run.method), run.velocity
+    result, execution, seconds = plan_and_execute(run, task, context, evaluator=evaluator,
+                                                  task_planner=task_planner)
     if isinstance(result, ClosedLoopResult):
         first = result.rounds[0].result
         seats = result.seats
@@ -190,7 +195,7 @@ def run_task(method: Method, task: TaskSpec, velocity: float, context: Context, 
             side_fea.setdefault(t, {})[s] = rounded(f)
     record = RunRecord(
         task=task.index, env_index=task.env_index, method=method.name,
-        velocity=float(velocity), R=float(R), completion_rate=rounded(completion),
+        velocity=float(velocity), R=float(run.R), completion_rate=rounded(completion),
         seats_set=int(sum(seats.values())), time_s=rounded(execution.total_time),
         nav_distance_m=rounded(execution.nav_distance), arm_time_s=rounded(execution.arm_time),
         sides=sides, order=order, F=rounded(best.F), C=rounded(best.C), U=rounded(best.U),
@@ -269,8 +274,8 @@ def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
             evaluator = fcn
         else:
             evaluator = uniform
-        record = run_task(method, unit.task, run.velocity, context, R=run.R,
-                          evaluator=evaluator, gt=gt, task_planner=task_planner)
+        record = run_task(run, unit.task, context, evaluator=evaluator, gt=gt,
+                          task_planner=task_planner)
         out.append((run_key(unit.task.index, run.key), record.to_json()))
     return out
 

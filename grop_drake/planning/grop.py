@@ -63,7 +63,6 @@ from grop_drake.feasibility.heatmap import Heatmap, fea_t, smp
 from grop_drake.planning.config import (
     FEASIBILITY_COMBINATIONS,
     OBJECTIVES,
-    PAPER_R,
     TIE_BREAKS,
     HeatmapGoals,
     PlannerConfig,
@@ -118,7 +117,7 @@ class PlanScore:
 
 
 def score_plan(pair_feasibilities: Sequence[float], pair_costs: Sequence[float],
-               R: float = PAPER_R, combination: str = "sum") -> PlanScore:
+               R: float, combination: str = "sum") -> PlanScore:
     """Eq. 1 over a plan's action pairs (Algorithm 1, lines 10, 12, 19-20).
 
     Args:

@@ -32,11 +32,13 @@ run's.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
+from grop_drake.planning.config import PlannerConfig
+from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FeasibilityEvaluator
 from grop_drake.planning.execution import (
     ExecutedAction,
@@ -46,15 +48,13 @@ from grop_drake.planning.execution import (
 )
 from grop_drake.planning.grop import Grop, GropResult
 from grop_drake.planning.locations import LocationGeometry
-from grop_drake.task_planning import IN_HAND, Load, TaskDescription
+from grop_drake.task_planning import IN_HAND, Load, TaskDescription, TaskPlanner
 from grop_drake.trials.trial import TrialWorld
 
 __all__ = ["REPLAN_TAG", "ClosedLoopGrop", "ClosedLoopResult", "ReplanRound"]
 
 REPLAN_TAG = 0x2E91A
 
-#: ``(seed, evaluator) -> Grop``: the planner of one round.
-PlannerFactory = Callable[[int, FeasibilityEvaluator], Grop]
 
 
 @dataclass(frozen=True, eq=False)
@@ -141,24 +141,32 @@ class ClosedLoopGrop:
     """GROP in a sense-plan-act loop (see the module docstring).
 
     Args:
-        make_planner: ``(seed, evaluator) -> Grop``, the planner of one round (e.g.
-            ``lambda s, ev: make_planner("grop", ev, cost_model, s)``).
+        config: The planner configuration of every round.
+        cost_model: Cst.
         seed: Round 0's planner seed (use the open-loop planner's seed to share its p*).
+        task_planner: Plnr^t shared by the rounds (and with other methods of the task).
         max_retries: Extra attempts per failed object.
         name: Reported method name.
     """
 
-    def __init__(self, make_planner: PlannerFactory, seed: int, *, max_retries: int = 1,
+    def __init__(self, config: PlannerConfig, cost_model: CostModel, seed: int, *,
+                 task_planner: TaskPlanner | None = None, max_retries: int = 1,
                  name: str = "grop_replan"):
         if int(max_retries) < 0:
             raise ValueError(f"max_retries must be >= 0, got {max_retries}")
-        self.make_planner = make_planner
+        self.config = config
+        self.cost_model = cost_model
+        self.task_planner = task_planner
         self.seed = int(seed)
         self.max_retries = int(max_retries)
         self.name = name
 
     def __repr__(self) -> str:
         return f"ClosedLoopGrop({self.name}, seed={self.seed}, max_retries={self.max_retries})"
+
+    def planner(self, seed: int, evaluator: FeasibilityEvaluator) -> Grop:
+        """The planner of one round (a subclass may wrap it, e.g. to perturb a round)."""
+        return Grop(evaluator, self.cost_model, self.config, seed, task_planner=self.task_planner)
 
     def round_seed(self, index: int) -> int:
         """The planner seed of round ``index``."""
@@ -223,7 +231,7 @@ class ClosedLoopGrop:
                     forbidden=task.forbidden)
             seed = self.round_seed(index)
             geometry = LocationGeometry(world, targets, x_init=pose)
-            result = self.make_planner(seed, evaluator).plan(description, geometry)
+            result = self.planner(seed, evaluator).plan(description, geometry)
             start_pose = pose.copy()
             if not result.is_feasible:  # no goal reachable for some pending object: stop
                 rounds.append(ReplanRound(index, seed, result, (), start_pose))

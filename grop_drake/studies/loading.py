@@ -34,7 +34,6 @@ from grop_drake.evaluation.paper import (
 from grop_drake.feasibility.heatmap import Heatmap, fea_t, fea_t_expected, smp
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointRef
-from grop_drake.planning.config import PAPER_R
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.grop import rank_plans, score_plan
 from grop_drake.task_planning import IN_HAND, TaskDescription, TaskPlanner
@@ -73,7 +72,7 @@ def loading_task() -> TaskDescription:
                            loading_sides=SIDES)
 
 
-def score_sides(side_values: Mapping[str, tuple[float, float]], R: float = PAPER_R) -> dict:
+def score_sides(side_values: Mapping[str, tuple[float, float]], R: float) -> dict:
     """Scores the task planner's plans with ``score_plan`` and ranks them.
 
     Args:
@@ -99,7 +98,7 @@ def score_sides(side_values: Mapping[str, tuple[float, float]], R: float = PAPER
             "decision": sides[order[0]], "plans": [sides[i] for i in order]}
 
 
-def paper_values(R: float = PAPER_R, velocity: float = 0.6) -> dict:
+def paper_values(R: float, velocity: float = 0.6) -> dict:
     """The published arithmetic of Fig. 5 through the planner's ``score_plan``."""
     out = {}
     for trial, sides in PAPER_FIG5.items():

@@ -19,10 +19,11 @@ from grop_drake.evaluation.aggregate import GROUPS
 from grop_drake.evaluation.context import Context
 from grop_drake.evaluation.disjoint import check_eval_train_disjoint
 from grop_drake.evaluation.methods import get_method
-from grop_drake.evaluation.run import plan_and_execute, run_task
+from grop_drake.evaluation.run import RunSpec, plan_and_execute, run_task
 from grop_drake.evaluation.store import StudyError
 from grop_drake.evaluation.tasks import eval_environment_seed, make_tasks
 from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.planning.config import PAPER_R
 from grop_drake.world.robot import Q_CARRY
 from grop_drake.world.ur5e_dh import V_MAX
 from tests.helpers import SCENARIO_TEXT
@@ -253,12 +254,11 @@ def test_run_task_record_is_paired_across_methods(checkpoint):
     ctx = Context.get(dump_scenario(sc), task.environment_json,
                       CheckpointRef.from_path(checkpoint))
     ev = ctx.fcn_evaluator()
-    grop = get_method("grop")
-    a = run_task(grop, task, 0.6, ctx, evaluator=ev).to_json()
-    b = run_task(grop, task, 0.6, ctx, evaluator=ctx.fcn_evaluator()).to_json()
+    a = run_task(RunSpec("grop", 0.6), task, ctx, evaluator=ev).to_json()
+    b = run_task(RunSpec("grop", 0.6), task, ctx, evaluator=ctx.fcn_evaluator()).to_json()
     assert {k: v for k, v in a.items() if k != "planning_s"} == \
         {k: v for k, v in b.items() if k != "planning_s"}
-    slow = run_task(grop, task, 0.2, ctx, evaluator=ev).to_json()
+    slow = run_task(RunSpec("grop", 0.2), task, ctx, evaluator=ev).to_json()
     assert slow["time_s"] > a["time_s"]
     for r in (a, slow):
         assert set(r["seats"]) == {"t1", "t2", "t3"}
@@ -266,7 +266,7 @@ def test_run_task_record_is_paired_across_methods(checkpoint):
         assert set(r["sides"].values()) <= {"south", "north"}
     # Paired noise: every method's first unload (pair 3) draws the same landing error, and
     # closed-loop GROP's first round is open-loop GROP's plan, so its first unload is identical.
-    first = {m: plan_and_execute(get_method(m), task, 0.6, ctx,
+    first = {m: plan_and_execute(RunSpec(m, 0.6), task, ctx,
                                  evaluator=ev if get_method(m).uses_fcn else None)[1].unloads[0]
              for m in ("grop", "petlon", "dvh", "grop_replan")}
     assert np.allclose(first["grop"].landed, first["grop_replan"].landed)
@@ -281,7 +281,6 @@ def test_run_task_record_is_paired_across_methods(checkpoint):
 def test_closed_loop_retries_once_and_follows_scene_changes():
     from grop_drake.planning.costs import CostModel
     from grop_drake.planning.evaluators import UniformEvaluator
-    from grop_drake.planning.grop import Grop
     from grop_drake.planning.replanning import ClosedLoopGrop
     from grop_drake.task_planning import TaskDescription
     from grop_drake.trials.trial import TrialWorld
@@ -296,14 +295,15 @@ def test_closed_loop_retries_once_and_follows_scene_changes():
     ev = UniformEvaluator.from_scenario(0.5, sc)
     made = []
 
-    def make(seed, evaluator):
-        made.append(evaluator)
-        return Grop(evaluator, CostModel(0.6), get_method("grop").planner, seed)
+    class Recording(ClosedLoopGrop):
+        def planner(self, seed, evaluator):
+            made.append(evaluator)
+            return super().planner(seed, evaluator)
 
     moved = Environment(env.seed, (*env.chairs, ChairPose(0.0, 1.0, -np.pi / 2)), env.table)
     world2 = TrialWorld(sc, moved)
     ev2 = UniformEvaluator.from_scenario(0.4, sc)
-    loop = ClosedLoopGrop(make, seed=3, max_retries=1)
+    loop = Recording(get_method("grop").planner, CostModel(0.6), seed=3, max_retries=1)
     res = loop.run(world, ev, TaskDescription.for_targets(tuple(targets)), targets, 11,
                    changes={0: (world2, ev2)}, record_paths=True)
     attempts = res.unload_attempts
@@ -459,7 +459,7 @@ def test_fig4_tiny(fig4_run):
 def test_loading_demo_paper_arithmetic(tmp_path, capsys):
     from grop_drake.studies.loading import paper_values
 
-    v = paper_values()
+    v = paper_values(PAPER_R)
     assert v["T1"]["sides"]["south"]["utility"] == pytest.approx(7.6, abs=0.05)
     assert v["T1"]["sides"]["east"]["utility"] == pytest.approx(9.5, abs=0.05)
     assert v["T1"]["sides"]["south"]["cost"] == pytest.approx(7.5, abs=0.05)
@@ -572,7 +572,7 @@ def test_report_sections_by_hand():
     east = {"feasibility": 0.25, "distance_m": 12.0, "cost": 20.0, "utility": -10.0}
     from grop_drake.studies.loading import paper_values
 
-    ld = {"decide": "mc", "paper": paper_values(),
+    ld = {"decide": "mc", "paper": paper_values(PAPER_R),
           "trials": {"T1": {"estimators": {"mc": {"sides": {"south": side, "east": east},
                                                   "decision": "south",
                                                   "executed": {"success_rate": 0.5}}}}}}

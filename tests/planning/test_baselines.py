@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from grop_drake.evaluation.methods import METHODS, Psi, get_method
+from grop_drake.evaluation.run import RunSpec
 from grop_drake.planning.config import HeatmapGoals, PlannerConfig
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
@@ -37,7 +38,7 @@ def make_planner(name, fcn, cost, seed=0):
     """The planner of a registry method, with the Psi its entry names."""
     method = get_method(name)
     evaluator = fcn if method.uses_fcn else UniformEvaluator(1.0, fcn.image_geometry)
-    return Grop(evaluator, cost, method.planner_config(), seed)
+    return Grop(evaluator, cost, method.planner, seed)
 
 
 @pytest.fixture(scope="module")
@@ -58,8 +59,9 @@ def test_registry():
     # feasibility" ones.
     assert {n for n, m in METHODS.items() if m.psi is Psi.UNIFORM} == {"petlon", "satisficing"}
     # R is the study's, the rest is the entry's.
-    assert get_method("dvh").planner_config(R=7.0).R == 7.0
-    assert get_method("dvh").planner_config(R=7.0).objective == "feasibility"
+    assert RunSpec.with_success_bonus("dvh", 0.6, 7.0).config.R == 7.0
+    assert RunSpec.with_success_bonus("dvh", 0.6, 7.0).config.objective == "feasibility"
+    assert RunSpec("dvh", 0.6).config is get_method("dvh").planner
 
 
 def test_each_method_optimises_its_objective(results):

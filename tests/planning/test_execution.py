@@ -7,6 +7,7 @@ import pytest
 
 from grop_drake.feasibility.heatmap import Heatmap
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
+from grop_drake.planning.config import PlannerConfig
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FixedEvaluator, GroundTruthEvaluator
 from grop_drake.planning.execution import execute_plan
@@ -196,8 +197,8 @@ def test_closed_loop_replans_from_where_a_navigation_error_left_the_robot(setup)
     class FirstUnloadOffTheMap:
         """The round's planner, except that round 0's first unload goal is off the map."""
 
-        def __init__(self, seed, evaluator):
-            self.grop = Grop(evaluator, CostModel.from_scenario(scenario), seed=seed)
+        def __init__(self, grop):
+            self.grop = grop
 
         def plan(self, task, geometry):
             result = self.grop.plan(task, geometry)
@@ -209,7 +210,11 @@ def test_closed_loop_replans_from_where_a_navigation_error_left_the_robot(setup)
             return dataclasses.replace(result, ranked=(_with_goal(best, i, OFF_MAP),
                                                        *result.ranked[1:]))
 
-    loop = ClosedLoopGrop(FirstUnloadOffTheMap, seed=0, max_retries=1)
+    class Loop(ClosedLoopGrop):
+        def planner(self, seed, evaluator):
+            return FirstUnloadOffTheMap(super().planner(seed, evaluator))
+
+    loop = Loop(PlannerConfig(), CostModel.from_scenario(scenario), seed=0, max_retries=1)
     res = loop.run(world, UniformEvaluator.from_scenario(0.6, scenario),
                    TaskDescription.for_targets(tuple(TARGETS)), TARGETS, 5)
     (target,) = blocked

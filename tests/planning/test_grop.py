@@ -170,9 +170,9 @@ def test_score_plan_sum_and_product():
     assert pytest.approx((1.75, 10.0, 60.0)) == (s.F, s.C, s.U)
     p = score_plan([1.0, 0.5, 0.25], [2.0, 3.0, 5.0], R=40, combination="product")
     assert pytest.approx((0.125, -5.0)) == (p.F, p.U)
-    assert -math.inf == score_plan([1.0], [math.inf]).U
+    assert -math.inf == score_plan([1.0], [math.inf], R=40.0).U
     with pytest.raises(ValueError, match="combination"):
-        score_plan([1.0], [1.0], combination="max")
+        score_plan([1.0], [1.0], R=40.0, combination="max")
 
 
 def test_plan_totals_do_not_depend_on_the_order_of_the_pairs():
@@ -181,20 +181,22 @@ def test_plan_totals_do_not_depend_on_the_order_of_the_pairs():
 
     fea, cost = [0.1, 0.2, 0.3, 0.7], [1.1, 2.2, 3.3, 0.4]
     assert 0.1 + 0.2 + 0.3 != 0.3 + 0.2 + 0.1  # plain sums round differently
-    scores = {score_plan([fea[i] for i in p], [cost[i] for i in p], combination=comb)
+    scores = {score_plan([fea[i] for i in p], [cost[i] for i in p], R=40.0, combination=comb)
               for p in itertools.permutations(range(4)) for comb in ("sum",)}
     assert len({(s.F, s.C, s.U) for s in scores}) == 1
-    products = {score_plan([fea[i] for i in p], [1.0] * 4, combination="product").F
+    products = {score_plan([fea[i] for i in p], [1.0] * 4, R=40.0, combination="product").F
                 for p in itertools.permutations(range(4))}
     assert len(products) == 1
     # ... so the feasibility objective's random tie break picks among all of them.
-    ties = [score_plan([fea[i] for i in p], [1.0] * 4) for p in itertools.permutations(range(4))]
+    ties = [score_plan([fea[i] for i in p], [1.0] * 4, R=40.0)
+            for p in itertools.permutations(range(4))]
     firsts = {rank_plans(ties, "feasibility", "random", seed)[0] for seed in range(60)}
     assert len(firsts) > 12
 
 
 def test_rank_plans_orders_by_objective_and_breaks_ties():
-    scores = [score_plan([f], [c]) for f, c in ((0.5, 1.0), (0.9, 30.0), (0.5, 1.0), (0.1, 0.0))]
+    scores = [score_plan([f], [c], R=40.0)
+              for f, c in ((0.5, 1.0), (0.9, 30.0), (0.5, 1.0), (0.1, 0.0))]
     assert rank_plans(scores, "utility") == [0, 2, 1, 3]  # U: 19, 6, 19, 4
     assert rank_plans(scores, "cost")[0] == 3
     assert rank_plans(scores, "feasibility")[0] == 1

@@ -14,7 +14,7 @@ import pytest
 
 from grop_drake.evaluation.context import Context
 from grop_drake.evaluation.methods import get_method
-from grop_drake.evaluation.run import run_task
+from grop_drake.evaluation.run import RunSpec, run_task
 from grop_drake.evaluation.tasks import TaskSpec, study_tag
 from grop_drake.planning.evaluators import GroundTruthEvaluator
 from grop_drake.planning.locations import LocationGeometry
@@ -73,7 +73,7 @@ def test_the_world_makes_the_south_side_infeasible_and_cheaper(side_world):
 def _run(method, task, context, oracle):
     m = get_method(method)
     evaluator = oracle if m.psi.value != "uniform" else None
-    return run_task(m, task, 0.6, context, evaluator=evaluator)
+    return run_task(RunSpec(method, 0.6), task, context, evaluator=evaluator)
 
 
 def test_feasibility_aware_methods_set_clearly_more_seats_than_petlon(side_world):

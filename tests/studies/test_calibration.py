@@ -289,8 +289,7 @@ def test_tiny_run_records_are_the_harness_runs(tiny):
     """PETLON reads no Psi (screen and full records agree), and a radius is exactly the
     candidate scenario's ``baselines.reach_radius`` (run_task on that world agrees)."""
     from grop_drake.evaluation.context import Context
-    from grop_drake.evaluation.methods import get_method
-    from grop_drake.evaluation.run import run_task
+    from grop_drake.evaluation.run import RunSpec, run_task
     from grop_drake.evaluation.tasks import make_tasks
 
     res = _strict(tiny / "results.json")
@@ -311,7 +310,7 @@ def test_tiny_run_records_are_the_harness_runs(tiny):
     task = make_tasks(scenario, 2, 2, 7000, "calibrate_world",
                       env_seed=calibration_environment_seed)[1]
     context = Context.get(dump_scenario(scenario), task.environment_json, None)
-    ref = run_task(get_method("petlon"), task, 0.6, context)
+    ref = run_task(RunSpec("petlon", 0.6), task, context)
     got = records[f"{wid}/petlon/1/0.850"].petlon
     assert (ref.completion_rate, ref.sides, ref.time_s, ref.reasons) == \
         (got.completion_rate, got.sides, got.time_s, got.reasons)

@@ -11,6 +11,7 @@ from scipy import stats
 from experiments import sensitivity
 from grop_drake.evaluation.study import StudySetup
 from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.planning.config import PAPER_R
 from grop_drake.studies.sensitivity.axes import make_axes, plan_sensitivity
 from grop_drake.studies.sensitivity.results import VERDICTS, verdict
 from grop_drake.world.scenario import LoadScenario, scenario_fingerprint
@@ -130,7 +131,7 @@ def test_shared_settings_share_records(study):
     ref = CheckpointRef.from_path(ck)
     setup = StudySetup(scenario, "", ref, 0, out, "resume", None, None, "")
     plan = plan_sensitivity(setup, make_axes(["reach"], reach_radii=[0.85, 1.05]), METHODS,
-                            2, 1)
+                            2, 1, R=PAPER_R)
     at85, at105 = plan.conditions
     assert at85.base and not at105.base
     assert {m: at85.run_label(m) for m in METHODS} == base

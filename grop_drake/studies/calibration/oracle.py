@@ -30,9 +30,9 @@ from typing import Any
 import numpy as np
 
 from grop_drake.evaluation.context import Context
-from grop_drake.evaluation.methods import Method, get_method
+from grop_drake.evaluation.methods import get_method
 from grop_drake.evaluation.records import RunRecord, rounded
-from grop_drake.evaluation.run import run_task
+from grop_drake.evaluation.run import RunSpec, run_task
 from grop_drake.evaluation.tasks import TaskSpec
 from grop_drake.feasibility.heatmap import Heatmap, fea_t_expected
 from grop_drake.learning.checkpoint import CheckpointRef
@@ -112,13 +112,12 @@ def side_feasibility(task: TaskSpec, geometry: LocationGeometry,
     return out
 
 
-def baseline_at_radius(name: str, radius: float) -> Method:
-    """The registry's baseline ``name`` with its "close" set to ``radius`` (m)."""
+def baseline_at_radius(name: str, radius: float, velocity: float) -> RunSpec:
+    """The run of the registry's baseline ``name`` with its "close" set to ``radius`` (m)."""
     method = get_method(name)
     if not isinstance(method.planner.goals, RandomCloseGoals):
         raise ValueError(f"{name} does not choose random close goals")
-    return dataclasses.replace(method, planner=method.planner.replace(
-        goals=RandomCloseGoals(float(radius))))
+    return RunSpec(name, velocity, method.planner.replace(goals=RandomCloseGoals(float(radius))))
 
 
 def record_key(world_id: str, psi: str, task_index: int, radius: float) -> str:
@@ -223,9 +222,9 @@ def run_calibration_unit(unit: CalibrationUnit) -> list[tuple[str, dict]]:
     task_planner = TaskPlanner()
     runs = []
     for radius in unit.radii:
-        petlon = run_task(baseline_at_radius("petlon", radius), task, unit.velocity, context,
+        petlon = run_task(baseline_at_radius("petlon", radius, unit.velocity), task, context,
                           evaluator=uniform, task_planner=task_planner)
-        dvh = (run_task(baseline_at_radius("dvh", radius), task, unit.velocity, context,
+        dvh = (run_task(baseline_at_radius("dvh", radius, unit.velocity), task, context,
                         evaluator=evaluator, task_planner=task_planner)
                if evaluator is not None else None)
         runs.append((float(radius), petlon, dvh))

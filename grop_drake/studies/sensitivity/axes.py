@@ -52,7 +52,7 @@ import dataclasses
 import hashlib
 import json
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from grop_drake.evaluation.disjoint import check_eval_train_disjoint
@@ -63,7 +63,7 @@ from grop_drake.evaluation.study import StudyPlan, StudyRun, StudySetup
 from grop_drake.evaluation.tasks import TaskSpec, make_tasks
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
-from grop_drake.planning.config import PAPER_R, RandomCloseGoals
+from grop_drake.planning.config import RandomCloseGoals
 from grop_drake.trials.trial import check_scenario_world
 from grop_drake.world.scenario import (
     BaselineParams,
@@ -355,16 +355,17 @@ class SensitivityPlan(StudyPlan):
     axes: tuple[Axis, ...] = ()
     conditions: tuple[Condition, ...] = ()
     methods: tuple[str, ...] = ()
-    R: float = PAPER_R
+    R: float = field(kw_only=True)
 
     def run_specs(self, condition: Condition) -> list[RunSpec]:
         """The runs of ``condition`` (their labels are the setting's record labels)."""
-        return [RunSpec(m, condition.velocity, self.R, condition.run_label(m))
+        return [RunSpec.with_success_bonus(m, condition.velocity, self.R,
+                                           condition.run_label(m))
                 for m in self.methods]
 
 
 def plan_sensitivity(setup: StudySetup, axes: Sequence[Axis], methods: Sequence[str],
-                     num_tasks: int, num_envs: int, *, R: float = PAPER_R,
+                     num_tasks: int, num_envs: int, *, R: float,
                      name: str = "sensitivity") -> SensitivityPlan:
     """Resolves the axes against the study's scenario and checkpoint (nothing is written).
 
