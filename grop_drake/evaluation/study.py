@@ -27,7 +27,13 @@ from grop_drake.evaluation.tasks import TaskSpec
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.trials.trial import check_scenario_world
-from grop_drake.world.scenario import Scenario, dump_scenario, scenario_fingerprint
+from grop_drake.world.scenario import (
+    WORLD_PARAMETERS,
+    Scenario,
+    dump_scenario,
+    scenario_fingerprint,
+    scenario_values,
+)
 
 __all__ = ["StudyPlan", "StudyRun", "StudySetup", "run_study", "world_summary"]
 
@@ -135,14 +141,15 @@ def run_study(setup: StudySetup, plan: StudyPlan) -> StudyRun:
     return StudyRun(setup, plan, store, disjoint, wall, len(units))
 
 
+#: The world parameters a results summary gives beside the calibrated ones.
+SUMMARY_PARAMETERS = {"people_probability": "environment.people_probability",
+                      "sigma_theta": "noise.sigma_theta",
+                      "reach_radius": "baselines.reach_radius",
+                      "velocity": "navigation.velocity"}
+
+
 def world_summary(scenario: Scenario) -> dict[str, Any]:
     """The world parameters a reader of the results needs (the scenario's fingerprint and the
     calibrated fields: target placement, chairs, landing noise, the baselines' reach)."""
-    t, e = scenario.targets, scenario.environment
-    return {"fingerprint": scenario_fingerprint(scenario), "placement": t.placement,
-            "edge_offset_range": list(t.edge_offset_range), "edge_margin": t.edge_margin,
-            "chairs": [e.min_chairs, e.max_chairs], "edge_gap_range": list(e.edge_gap_range),
-            "people_probability": e.people_probability, "sigma_xy": scenario.noise.sigma_xy,
-            "sigma_theta": scenario.noise.sigma_theta,
-            "reach_radius": scenario.baselines.reach_radius,
-            "velocity": scenario.navigation.velocity}
+    return {"fingerprint": scenario_fingerprint(scenario),
+            **scenario_values(scenario, {**WORLD_PARAMETERS, **SUMMARY_PARAMETERS})}

@@ -33,6 +33,7 @@ from grop_drake.world.scenario import (
     dump_scenario,
     scenario_from_yaml,
     scenario_names,
+    with_overrides,
 )
 from grop_drake.world.scene import Environment, make_environment, sample_targets
 from grop_drake.world.station import (
@@ -49,4 +50,5 @@ __all__ = ["DEFAULT_SCENARIO_NAME", "MAX_REACH", "Q_CARRY", "AddMobileManipulato
            "MakeTopDownCameraConfig", "NavigationError", "Navigator", "NoiseModel",
            "OccupancyMap", "Path2D", "RobotModels", "Scenario", "ScenarioError",
            "TableGeometry", "TopDownRenderer", "X_WCamera", "dump_scenario", "make_environment",
-           "sample_targets", "scenario_from_yaml", "scenario_names", "table_geometry"]
+           "sample_targets", "scenario_from_yaml", "scenario_names", "table_geometry",
+           "with_overrides"]

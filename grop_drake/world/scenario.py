@@ -14,11 +14,13 @@ Named variants live in ``models/sdf/*.scenarios.yaml``; every entry point layers
 """
 
 # No ``from __future__ import annotations``: yaml_load_typed reads the dataclass field types.
-import dataclasses
 import hashlib
+import json
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
@@ -29,7 +31,8 @@ from grop_drake.resources import default_scenario_file
 
 __all__ = ["BaselineParams", "CameraParams", "EnvironmentParams", "LabelGridParams", "LoadScenario",
            "ManipulationParams", "NavigationParams", "NoiseModel", "Scenario", "ScenarioError",
-           "TargetParams", "DEFAULT_SCENARIO_NAME", "dump_scenario",
+           "TargetParams", "DEFAULT_SCENARIO_NAME", "WORLD_PARAMETERS", "dump_scenario",
+           "parameter_overrides", "scenario_values", "with_overrides",
            "scenario_fingerprint", "scenario_from_yaml",
            "scenario_names"]
 
@@ -366,16 +369,10 @@ def LoadScenario(
     if scenario_name not in names:
         raise ScenarioError(f"unknown scenario name {scenario_name!r} in {path.name}; valid "
                             f"names: {', '.join(names)}")
-    try:
-        scenario = yaml_load_typed(schema=Scenario, filename=str(path),
-                                   child_name=scenario_name, defaults=Scenario())
-    except (RuntimeError, KeyError, TypeError, ValueError, yaml.YAMLError) as e:
-        raise ScenarioError(f"{path.name} [{scenario_name}]: {_one_line(e)}") from e
+    scenario = _load_typed(f"{path.name} [{scenario_name}]", filename=str(path),
+                           child_name=scenario_name, defaults=Scenario())
     if scenario_text.strip():
-        try:
-            scenario = yaml_load_typed(schema=Scenario, data=scenario_text, defaults=scenario)
-        except (RuntimeError, KeyError, TypeError, ValueError, yaml.YAMLError) as e:
-            raise ScenarioError(f"--scenario_text: {_one_line(e)}") from e
+        scenario = _load_typed("--scenario_text", data=scenario_text, defaults=scenario)
     scenario.package_xmls = [str((path.parent / p).resolve()) if not Path(p).is_absolute()
                              else p for p in scenario.package_xmls]
     return scenario.validate()
@@ -393,12 +390,7 @@ def scenario_from_yaml(text: str) -> Scenario:
     Raises:
         ScenarioError: on YAML that does not parse as a Scenario or is inconsistent.
     """
-    try:
-        return yaml_load_typed(schema=Scenario, data=text).validate()
-    except (RuntimeError, KeyError, TypeError, ValueError, yaml.YAMLError) as e:
-        if isinstance(e, ScenarioError):
-            raise
-        raise ScenarioError(f"scenario YAML: {_one_line(e)}") from e
+    return _load_typed("scenario YAML", data=text).validate()
 
 
 def scenario_fingerprint(scenario: Scenario) -> str:
@@ -406,6 +398,92 @@ def scenario_fingerprint(scenario: Scenario) -> str:
     return hashlib.sha256(dump_scenario(scenario).encode()).hexdigest()
 
 
-def replace(scenario: Scenario, **changes) -> Scenario:
-    """``dataclasses.replace`` that returns a validated copy."""
-    return dataclasses.replace(scenario, **changes).validate()
+def with_overrides(scenario: Scenario, overrides: Mapping[str, Any] | str, *,
+                   where: str = "scenario overrides") -> Scenario:
+    """``scenario`` with ``overrides`` layered on top, validated: the one way to vary a
+    scenario (the sensitivity study's settings, the calibration's candidate worlds,
+    ``--scenario_text``).
+
+    Nested fields merge (``{"noise": {"sigma_xy": 0.1}}`` changes one field of ``noise`` and
+    keeps the others). ``overrides`` is a nested mapping of plain values, or YAML text (which
+    may use Drake's tags, e.g. ``!Rpy``); either way Drake's ``yaml_load_typed`` reads it
+    against the schema, so an unknown key or a wrong type is refused.
+
+    Raises:
+        ScenarioError: ``where: <the problem>`` for unknown keys, wrong types or bad values.
+    """
+    text = overrides if isinstance(overrides, str) else json.dumps(_plain(overrides))
+    out = _load_typed(where, data=text, defaults=scenario)
+    try:
+        return out.validate()
+    except ScenarioError as e:
+        raise ScenarioError(f"{where}: {e}") from e
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with tuples as lists and mappings as dicts (JSON is YAML flow syntax)."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    return value
+
+
+#: The world's calibrated parameters (BUILD-notes.md, "World calibration"): name -> the
+#: scenario field it is, or the two fields of a ``[low, high]`` pair held apart in the schema.
+#: The calibration's candidate worlds and every study's ``world`` summary read them here.
+WORLD_PARAMETERS: dict[str, str | tuple[str, str]] = {
+    "placement": "targets.placement", "edge_margin": "targets.edge_margin",
+    "edge_offset_range": "targets.edge_offset_range",
+    "chairs": ("environment.min_chairs", "environment.max_chairs"),
+    "gap": "environment.edge_gap_range", "sigma_xy": "noise.sigma_xy"}
+
+
+def _field(scenario: Scenario, path: str) -> Any:
+    value: Any = scenario
+    for name in path.split("."):
+        value = getattr(value, name)
+    return list(value) if isinstance(value, list | tuple) else value
+
+
+def scenario_values(scenario: Scenario,
+                    parameters: Mapping[str, str | tuple[str, str]] = WORLD_PARAMETERS
+                    ) -> dict[str, Any]:
+    """Parameter name -> the scenario's value (a pair of fields as ``[low, high]``)."""
+    return {name: ([_field(scenario, p) for p in path] if isinstance(path, tuple)
+                   else _field(scenario, path)) for name, path in parameters.items()}
+
+
+def parameter_overrides(values: Mapping[str, Any],
+                        parameters: Mapping[str, str | tuple[str, str]] = WORLD_PARAMETERS
+                        ) -> dict[str, Any]:
+    """The nested overrides (for :func:`with_overrides`) that set the named parameters,
+    in ``parameters``' order."""
+    out: dict[str, Any] = {}
+    for name, path in parameters.items():
+        if name not in values:
+            continue
+        pairs = (zip(path, values[name], strict=True) if isinstance(path, tuple)
+                 else [(path, values[name])])
+        for field_path, value in pairs:
+            *parents, leaf = field_path.split(".")
+            node = out
+            for parent in parents:
+                node = node.setdefault(parent, {})
+            node[leaf] = _plain(value)
+    return out
+
+
+#: What Drake's typed YAML loader raises for text that is not a Scenario.
+_YAML_ERRORS = (RuntimeError, KeyError, TypeError, ValueError, yaml.YAMLError)
+
+
+def _load_typed(where: str, **kwargs) -> Scenario:
+    """``yaml_load_typed(schema=Scenario, **kwargs)`` with every failure as one
+    :class:`ScenarioError` naming ``where`` (the one error wrapping of scenario text)."""
+    try:
+        return yaml_load_typed(schema=Scenario, **kwargs)
+    except ScenarioError:
+        raise
+    except _YAML_ERRORS as e:
+        raise ScenarioError(f"{where}: {_one_line(e)}") from e

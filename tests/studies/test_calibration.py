@@ -24,7 +24,7 @@ from grop_drake.studies.calibration.candidates import (
 )
 from grop_drake.studies.calibration.oracle import CalibrationRecord
 from grop_drake.studies.selector_probe import evaluate_selectors, selectors
-from grop_drake.world.scenario import LoadScenario, dump_scenario
+from grop_drake.world.scenario import LoadScenario, ScenarioError, dump_scenario
 
 SEAT_05 = BASELINE_WORLD.replace(placement="seats", sigma_xy=0.05)
 #: The world the research run chose (the shipped ``banquet`` at r = 0.85 m).
@@ -65,10 +65,13 @@ def test_candidate_scenarios_load_validate_and_are_explicit():
     assert dump_scenario(CHOSEN.scenario(0.85)) == dump_scenario(LoadScenario())
     assert CandidateWorld.from_json(json.loads(json.dumps(CHOSEN.to_json()))) == CHOSEN
     assert CHOSEN.scenario().baselines.reach_radius == original.baselines.reach_radius
+    # A candidate is valid exactly when its scenario is (one validation, the Scenario's).
     for bad in ({"placement": "seat"}, {"chairs": (6, 2)}, {"sigma_xy": math.nan},
-                {"gap": (0.3,)}):
-        with pytest.raises(CalibrationError):
+                {"edge_margin": "wide"}):
+        with pytest.raises(ScenarioError, match="candidate world"):
             BASELINE_WORLD.replace(**bad)
+    with pytest.raises(CalibrationError, match=r"gap must be \[low, high\]"):
+        BASELINE_WORLD.replace(gap=(0.3,))
 
 
 def test_stage_worlds_change_one_thing_around_the_best():

@@ -45,7 +45,14 @@ from grop_drake.evaluation.paper import PAPER_TABLE1
 from grop_drake.evaluation.store import StudyError
 from grop_drake.evaluation.tasks import MIN_ROOT_SEED, seed_of
 from grop_drake.studies.calibration.oracle import CalibrationRecord
-from grop_drake.world.scenario import LoadScenario, Scenario
+from grop_drake.world.scenario import (
+    WORLD_PARAMETERS,
+    LoadScenario,
+    Scenario,
+    parameter_overrides,
+    scenario_values,
+    with_overrides,
+)
 
 __all__ = ["BASELINE_WORLD", "BASE_SCENARIO", "CALIBRATION_METHODS", "CALIB_ENV_TAG",
            "DEFAULT_RADII", "INCUMBENT", "MIN_ROOT_SEED", "PAPER_TARGETS", "PLACEMENTS",
@@ -97,8 +104,8 @@ def _pair(name: str, value, kind: type) -> tuple:
         out = tuple(kind(v) for v in value)
     except (TypeError, ValueError):
         raise CalibrationError(f"{name} must be two numbers, got {value!r}") from None
-    if len(out) != 2 or not all(math.isfinite(v) for v in out) or out[0] > out[1]:
-        raise CalibrationError(f"{name} must be [low, high] with low <= high, got {value!r}")
+    if len(out) != 2:
+        raise CalibrationError(f"{name} must be [low, high], got {value!r}")
     return out
 
 
@@ -124,19 +131,17 @@ class CandidateWorld:
     sigma_xy: float
 
     def __post_init__(self) -> None:
-        if self.placement not in PLACEMENTS:
-            raise CalibrationError(f"placement must be one of {PLACEMENTS}, got "
-                                   f"{self.placement!r}")
+        # Normalised types (ids are hashes of the values), then the scenario's own checks:
+        # a candidate is valid exactly when its scenario is.
         for name in ("edge_margin", "sigma_xy"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) \
-                    or not math.isfinite(value):
-                raise CalibrationError(f"{name} must be a finite number, got {value!r}")
-            object.__setattr__(self, name, float(value))
+            if isinstance(value, int | float) and not isinstance(value, bool):
+                object.__setattr__(self, name, float(value))
         object.__setattr__(self, "edge_offset_range",
                            _pair("edge_offset_range", self.edge_offset_range, float))
         object.__setattr__(self, "chairs", _pair("chairs", self.chairs, int))
         object.__setattr__(self, "gap", _pair("gap", self.gap, float))
+        self.scenario()
 
     def replace(self, **changes) -> CandidateWorld:
         """A copy with ``changes`` (validated)."""
@@ -153,12 +158,7 @@ class CandidateWorld:
     def overrides(self, reach_radius: float | None = None) -> dict[str, Any]:
         """Every field of the world (and ``baselines.reach_radius`` if given), as the nested
         scenario overrides on top of :data:`BASE_SCENARIO`."""
-        out: dict[str, Any] = {
-            "targets": {"placement": self.placement, "edge_margin": self.edge_margin,
-                        "edge_offset_range": list(self.edge_offset_range)},
-            "environment": {"min_chairs": self.chairs[0], "max_chairs": self.chairs[1],
-                            "edge_gap_range": list(self.gap)},
-            "noise": {"sigma_xy": self.sigma_xy}}
+        out = parameter_overrides(self.to_json())
         if reach_radius is not None:
             out["baselines"] = {"reach_radius": float(reach_radius)}
         return out
@@ -170,8 +170,9 @@ class CandidateWorld:
 
     def scenario(self, reach_radius: float | None = None) -> Scenario:
         """The validated scenario (without ``reach_radius``: the base scenario's radius)."""
-        return LoadScenario(scenario_name=BASE_SCENARIO,
-                            scenario_text=self.scenario_text(reach_radius))
+        return with_overrides(LoadScenario(scenario_name=BASE_SCENARIO),
+                              self.overrides(reach_radius),
+                              where=f"candidate world {json.dumps(self.to_json())}")
 
     @property
     def id(self) -> str:
@@ -179,17 +180,15 @@ class CandidateWorld:
         return hashlib.sha256(self.scenario_text().encode()).hexdigest()[:10]
 
     def to_json(self) -> dict[str, Any]:
-        return {"placement": self.placement, "edge_margin": self.edge_margin,
-                "edge_offset_range": list(self.edge_offset_range), "chairs": list(self.chairs),
-                "gap": list(self.gap), "sigma_xy": self.sigma_xy}
+        """The world's :data:`~grop_drake.world.scenario.WORLD_PARAMETERS` (the fields are
+        named after them)."""
+        return {name: (list(v) if isinstance(v := getattr(self, name), tuple) else v)
+                for name in WORLD_PARAMETERS}
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> CandidateWorld:
         """The world of a scenario (what a candidate would replace), e.g. the shipped default."""
-        t, e = scenario.targets, scenario.environment
-        return cls(t.placement, t.edge_margin, tuple(t.edge_offset_range),
-                   (e.min_chairs, e.max_chairs), tuple(e.edge_gap_range),
-                   scenario.noise.sigma_xy)
+        return cls(**scenario_values(scenario))
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> CandidateWorld:

@@ -51,9 +51,10 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from grop_drake.evaluation.disjoint import check_eval_train_disjoint
 from grop_drake.evaluation.methods import Psi, get_method
@@ -71,11 +72,12 @@ from grop_drake.world.scenario import (
     ScenarioError,
     dump_scenario,
     scenario_fingerprint,
+    with_overrides,
 )
 from grop_drake.world.scene import seat_slot_count
 
 __all__ = ["AXIS_NAMES", "CHAIR_NAMES", "CHAIR_RANGES", "NOISE_SIGMAS", "REACH_RADII", "Axis",
-           "Condition", "SensitivityPlan", "Setting", "apply_override", "chairs_axis",
+           "Condition", "SensitivityPlan", "Setting", "chairs_axis",
            "make_axes", "noise_axis", "pending_condition_units", "plan_sensitivity",
            "reach_axis", "reads_baselines", "resolve_axes", "run_sensitivity", "split_methods"]
 
@@ -95,12 +97,13 @@ class Setting:
 
     Attributes:
         label: Display name (``0.10``, ``high 6-14``); unique within its axis.
-        override: Scenario YAML layered on the study's scenario (``{noise: {sigma_xy: 0.1}}``).
+        overrides: Scenario overrides layered on the study's scenario
+            (``{"noise": {"sigma_xy": 0.1}}``, :func:`~grop_drake.world.scenario.with_overrides`).
         checkpoint: The FCN checkpoint of this setting (None: the study's ``--checkpoint``).
     """
 
     label: str
-    override: str
+    overrides: Mapping[str, Any]
     checkpoint: str | Path | None = None
 
 
@@ -143,7 +146,7 @@ def noise_axis(sigmas: Sequence[float] = NOISE_SIGMAS,
                          f"{len(checkpoints)}")
     ckpts = list(checkpoints) if checkpoints is not None else [None] * len(sigmas)
     return Axis("noise", "landing noise sigma_xy (m)", "noise.sigma_xy", tuple(
-        Setting(_metres(s), f"{{noise: {{sigma_xy: {float(s)!r}}}}}", c)
+        Setting(_metres(s), {"noise": {"sigma_xy": float(s)}}, c)
         for s, c in zip(sigmas, ckpts, strict=True)),
         note="Psi is learned under one landing noise: "
              + ("one checkpoint per sigma." if checkpoints is not None else
@@ -158,7 +161,7 @@ def chairs_axis(ranges: Sequence[tuple[int, int]] = CHAIR_RANGES,
         names = None
     return Axis("chairs", "chairs per environment", "environment.min_chairs/max_chairs", tuple(
         Setting(f"{names[i]} {lo}-{hi}" if names else f"{lo}-{hi}",
-                f"{{environment: {{min_chairs: {int(lo)}, max_chairs: {int(hi)}}}}}")
+                {"environment": {"min_chairs": int(lo), "max_chairs": int(hi)}})
         for i, (lo, hi) in enumerate(ranges)),
         note="environments redrawn from the same seeds with the setting's chair counts (the "
              "targets stay the same)")
@@ -167,7 +170,7 @@ def chairs_axis(ranges: Sequence[tuple[int, int]] = CHAIR_RANGES,
 def reach_axis(radii: Sequence[float] = REACH_RADII) -> Axis:
     """The baselines' "close" radius ``baselines.reach_radius`` (m)."""
     return Axis("reach", "baselines' reach radius (m)", "baselines.reach_radius", tuple(
-        Setting(_metres(r), f"{{baselines: {{reach_radius: {float(r)!r}}}}}") for r in radii),
+        Setting(_metres(r), {"baselines": {"reach_radius": float(r)}}) for r in radii),
         note="only the baselines' random close goals read it; GROP's records are the same "
              "in every setting")
 
@@ -195,21 +198,6 @@ def make_axes(names: Sequence[str] = AXIS_NAMES, *, noise_sigmas: Sequence[float
 
 
 # ------------------------------------------------------------------------------ resolving
-def apply_override(scenario: Scenario, text: str) -> Scenario:
-    """``scenario`` with the YAML ``text`` layered on top (nested fields merge), validated.
-
-    Raises:
-        ScenarioError: on YAML that does not parse as scenario fields, or bad values.
-    """
-    from pydrake.common.yaml import yaml_load_typed
-
-    try:
-        out = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
-    except (RuntimeError, KeyError, TypeError, ValueError) as e:
-        raise ScenarioError(f"override {text!r}: {' '.join(str(e).split())}") from e
-    return out.validate()
-
-
 @dataclass(frozen=True)
 class Condition:
     """A setting resolved against the study: its scenario, Psi and tasks.
@@ -217,7 +205,7 @@ class Condition:
     Attributes:
         axis: The axis name.
         label: The setting's label.
-        override: The setting's scenario YAML.
+        overrides: The setting's scenario overrides.
         scenario_yaml: ``dump_scenario`` of the effective scenario (sent to workers).
         scenario_sha256: Its fingerprint.
         planner_sha256: The fingerprint with ``baselines`` at its defaults: the scenario as
@@ -231,7 +219,7 @@ class Condition:
 
     axis: str
     label: str
-    override: str
+    overrides: Mapping[str, Any]
     scenario_yaml: str
     scenario_sha256: str
     planner_sha256: str
@@ -273,10 +261,7 @@ def resolve_axes(axes: Sequence[Axis], scenario: Scenario, checkpoint: Checkpoin
     for axis in axes:
         for s in axis.settings:
             where = f"axis {axis.name!r}, setting {s.label!r}"
-            try:
-                sc = apply_override(scenario, s.override)
-            except ScenarioError as e:
-                raise ScenarioError(f"{where}: {e}") from e
+            sc = with_overrides(scenario, s.overrides, where=where)
             sha = scenario_fingerprint(sc)
             if sha not in tasks_memo:
                 try:
@@ -303,7 +288,7 @@ def resolve_axes(axes: Sequence[Axis], scenario: Scenario, checkpoint: Checkpoin
             same_ck = (ck is None and checkpoint is None) or (
                 ck is not None and checkpoint is not None and ck.sha256 == checkpoint.sha256)
             planner_sha = scenario_fingerprint(dataclasses.replace(sc, baselines=BaselineParams()))
-            out.append(Condition(axis.name, s.label, s.override, dump_scenario(sc), sha,
+            out.append(Condition(axis.name, s.label, s.overrides, dump_scenario(sc), sha,
                                  planner_sha, ck,
                                  s.checkpoint is not None, tasks_memo[sha],
                                  sha == base_sha and same_ck, float(sc.navigation.velocity)))

@@ -68,7 +68,7 @@ def _setting_result(store: ResultStore, c: Condition, variants: Sequence[str],
                          "verdict": verdict(vs[top]["completion_rate"])}
     chairs = c.chair_counts()
     ck = c.checkpoint
-    return {"label": c.label, "override": c.override, "base": c.base,
+    return {"label": c.label, "override": c.overrides, "base": c.base,
             "scenario_sha256": c.scenario_sha256,
             "checkpoint": None if ck is None else {"path": ck.path.name, "sha256": ck.sha256,
                                                    "own": c.own_checkpoint},
