@@ -26,7 +26,8 @@ from __future__ import annotations
 import numpy as np
 
 from grop_drake.cli import float_list, name_list, non_negative_float, non_negative_int, positive_int
-from grop_drake.evaluation import METHODS, RunSpec, Study, StudyPlan, make_tasks, study_main
+from grop_drake.cli.study import Study, study_main
+from grop_drake.evaluation import METHODS, RunSpec, StudyPlan, make_tasks
 from grop_drake.evaluation.aggregate import table1_results, velocity_label
 from grop_drake.evaluation.paper import PAPER_VELOCITY_NAMES
 from grop_drake.planning.config import PAPER_R
@@ -59,7 +60,8 @@ class Table1(Study):
         envs = list(range(args.env_index, args.env_index + args.num_envs))
         tasks = make_tasks(setup.scenario, args.num_tasks, len(envs), setup.seed, self.name,
                            env_indices=envs)
-        runs = [RunSpec(m, v, args.R, velocity_label(m, v)) for v in args.velocities
+        runs = [RunSpec.with_success_bonus(m, v, args.R, velocity_label(m, v))
+                for v in args.velocities
                 for m in args.methods]
         return StudyPlan(self.name, tasks, runs, {"env_index": args.env_index,
                                                   "num_envs": args.num_envs, "R": args.R})
