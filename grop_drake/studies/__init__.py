@@ -7,5 +7,5 @@
 * :mod:`~grop_drake.studies.loading`: the paper's real-robot loading demonstration, simulated.
 
 Fig. 3, Table I, Fig. 4 and the trade-off sweep need nothing beyond the harness: they are
-:class:`~grop_drake.evaluation.study.Study` subclasses in ``experiments/``.
+:class:`~grop_drake.cli.study.Study` subclasses in ``experiments/``.
 """
