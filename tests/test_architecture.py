@@ -196,3 +196,14 @@ def test_the_readme_quotes_the_floors():
     quoted = [line.strip()[2:].split(", ") for line in block.strip().splitlines()
               if line.strip().startswith("- ")]
     assert quoted == FLOORS, "README.md's floors differ from tests/test_architecture.py FLOORS"
+
+
+def test_the_root_holds_the_face_and_the_infrastructure_only():
+    """At most 10 modules at the package root; every package under ~2,500 lines, or divided
+    into subpackages a newcomer can read from their names."""
+    root = sorted(p.stem for p in PACKAGE.glob("*.py"))
+    assert len(root) <= 10, f"the root of grop_drake holds {len(root)} modules: {root}"
+    for pkg in (p for p in PACKAGE.iterdir() if (p / "__init__.py").exists()):
+        lines = sum(len(f.read_text().splitlines()) for f in pkg.rglob("*.py"))
+        divided = any((sub / "__init__.py").exists() for sub in pkg.iterdir() if sub.is_dir())
+        assert lines <= 2500 or divided, f"grop_drake/{pkg.name}: {lines} lines, one folder"
