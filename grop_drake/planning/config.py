@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, replace
 from grop_drake.world.robot import MAX_REACH
 
 __all__ = ["DEFAULT_REACH_RADIUS", "FEASIBILITY_COMBINATIONS", "OBJECTIVES", "PAPER_R",
-           "TIE_BREAKS", "HeatmapGoals", "PlannerConfig", "RandomCloseGoals"]
+           "SEARCHES", "TIE_BREAKS", "HeatmapGoals", "PlannerConfig", "RandomCloseGoals"]
 
 #: The paper's success bonus R (Sec. V: "Reward R has a value of 40").
 PAPER_R = 40.0
@@ -28,6 +28,9 @@ DEFAULT_REACH_RADIUS = MAX_REACH
 FEASIBILITY_COMBINATIONS = ("sum", "product")
 OBJECTIVES = ("utility", "cost", "feasibility", "none")
 TIE_BREAKS = ("first", "random")
+#: How p* is found: score every enumerated plan (Algorithm 1 as written) or let clingo
+#: optimise the same sum of per-pair terms (grop_drake.planning.optimize).
+SEARCHES = ("enumerate", "optimize")
 
 
 @dataclass(frozen=True)
@@ -91,6 +94,11 @@ class PlannerConfig:
         load_feasibility: Fea^t of a load pair.
         max_plans: Most satisficing task plans a call may enumerate (n objects have
             n! 2^n plans: 5 give 3,840, 8 about 10 million); more is an error, not a hang.
+        search: ``enumerate`` (score every plan; the reference) or ``optimize`` (clingo
+            optimises the objective's per-pair terms over the same plans; needs the ``sum``
+            combination, whose F is a sum of per-pair terms).
+        plan_time_limit: ``optimize``'s anytime budget in seconds (the best plan so far when
+            it ends, with a bound); None: until proven optimal.
     """
 
     name: str = "grop"
@@ -102,6 +110,8 @@ class PlannerConfig:
     feasibility_combination: str = "sum"
     load_feasibility: float = 1.0
     max_plans: int = 100_000
+    search: str = "enumerate"
+    plan_time_limit: float | None = 2.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.R, int | float) and math.isfinite(self.R) and self.R >= 0):
@@ -120,6 +130,16 @@ class PlannerConfig:
                              f"{FEASIBILITY_COMBINATIONS}, got {self.feasibility_combination!r}")
         if not (isinstance(self.max_plans, int) and self.max_plans >= 1):
             raise ValueError(f"max_plans must be an integer >= 1, got {self.max_plans!r}")
+        if self.search not in SEARCHES:
+            raise ValueError(f"search must be one of {SEARCHES}, got {self.search!r}")
+        if self.search == "optimize" and self.feasibility_combination != "sum":
+            raise ValueError("search='optimize' needs feasibility_combination='sum' (a product "
+                             "of feasibilities is not a sum of per-pair terms)")
+        if self.plan_time_limit is not None and not (
+                isinstance(self.plan_time_limit, int | float)
+                and math.isfinite(self.plan_time_limit) and self.plan_time_limit >= 0):
+            raise ValueError(f"plan_time_limit must be a number >= 0 or None, got "
+                             f"{self.plan_time_limit!r}")
         if not 0.0 <= self.load_feasibility <= 1.0:
             raise ValueError(f"load_feasibility must be in [0, 1], got {self.load_feasibility}")
 
@@ -136,4 +156,8 @@ class PlannerConfig:
         return {"name": self.name, "R": self.R, "objective": self.objective, "goals": goals,
                 "tie_break": self.tie_break, "n_samples": self.n_samples,
                 "feasibility_combination": self.feasibility_combination,
-                "load_feasibility": self.load_feasibility, "max_plans": self.max_plans}
+                "load_feasibility": self.load_feasibility, "max_plans": self.max_plans,
+                # Only when optimising, so that the enumerating configurations (and the
+                # stores keyed by them) describe themselves as before.
+                **({"search": self.search, "plan_time_limit": self.plan_time_limit}
+                   if self.search != "enumerate" else {})}

@@ -14,6 +14,8 @@ Line by line (``Grop.plan``)::
     14-17 p^m <- Plnr^m(x_i, x_{i+1})          plan_motions(): for p* only (see below)
     19-20 F, C, U                               score_plan(...)
     22    p* <- argmax U                        rank_plans(...)
+    3-21  with config.search="optimize": computed without enumeration, clingo optimises the
+          same per-pair terms (planning/optimize.py); 4-21 then score its improving plans
 
 Design decisions (also in BUILD-notes.md):
 
@@ -71,6 +73,7 @@ from grop_drake.planning.config import (
 from grop_drake.planning.costs import CostModel, NominalUnloads, pose_key
 from grop_drake.planning.evaluators import FeasibilityEvaluator, target_key
 from grop_drake.planning.locations import LocationGeometry, Region
+from grop_drake.planning.optimize import SearchSummary, optimized_plans
 from grop_drake.task_planning import (
     ActionPair,
     Load,
@@ -81,6 +84,7 @@ from grop_drake.task_planning import (
     TaskPlanner,
     Unload,
 )
+from grop_drake.task_planning.optimizer import OptimizingTaskPlanner
 from grop_drake.trials.trial import TrialOutcome, facing_heading
 from grop_drake.world.navigation import Navigator, Path2D
 
@@ -339,6 +343,8 @@ class GropResult:
             work: render + network, or trials), ``evaluation`` (Fea^t, goals, costs),
             ``scoring``, ``motion`` (p*'s arm motions; base paths are lazy), ``total``,
             ``total_excl_feasibility``.
+        search: How the optimising search ended (``config.search == "optimize"``; its
+            ``ranked`` holds only the improving plans the search found), else None.
     """
 
     method: str
@@ -349,6 +355,7 @@ class GropResult:
     side_feasibility: Mapping[tuple[str, str], float]
     side_goals: Mapping[tuple[str, str], np.ndarray | None]
     timings: Mapping[str, float] = field(default_factory=dict)
+    search: SearchSummary | None = None
 
     @property
     def best_plan(self) -> ScoredPlan:
@@ -434,6 +441,13 @@ class Grop:
                 f"objects: n! 2^n plans); plan fewer objects at once or raise max_plans")
         return sorted(plans, key=TaskPlan.sort_key)
 
+    def _optimizer(self) -> OptimizingTaskPlanner:
+        """Plnr^t as an optimiser, with the same pruning options as the enumerating one."""
+        tp = self.task_planner
+        return OptimizingTaskPlanner(self.config.plan_time_limit,
+                                     canonical_visit_order=tp.canonical_visit_order,
+                                     greedy_loading=tp.greedy_loading)
+
     def nominal_unloads(self, geometry: LocationGeometry) -> NominalUnloads:
         """The (cached) noise-free unload planner of the geometry's world."""
         key = id(geometry.world)
@@ -468,9 +482,17 @@ class Grop:
         if x_init is not None:
             geometry = geometry.with_start(x_init)
         feas0 = float(getattr(evaluator, "seconds", 0.0))
-        plans = self._task_plans(task)  # line 3
-        t_tp = time.perf_counter()
         session = _Session(self, geometry, evaluator)
+        search = None
+        if self.config.search == "optimize":
+            # Lines 3-21 computed without enumeration: clingo optimises the sum of the same
+            # per-pair terms (planning/optimize.py); lines 4-21 below then score only the
+            # improving plans it found, so U, F and C are exact, not the integer weights.
+            plans, search = optimized_plans(task, session, self._optimizer(), geometry.x_init)
+            tp_seconds = search.search_s
+        else:
+            plans = self._task_plans(task)  # line 3
+            tp_seconds = time.perf_counter() - t0
         pair_scores = []
         for p in plans:  # line 4
             x_prev = geometry.x_init  # line 5: X^seq = [x^init]
@@ -494,14 +516,16 @@ class Grop:
         t_end = time.perf_counter()
         feasibility = float(getattr(evaluator, "seconds", 0.0)) - feas0
         total = t_end - t0
-        timings = {"task_planning": t_tp - t0, "feasibility": feasibility,
-                   "evaluation": t_eval - t_tp - feasibility, "scoring": t_score - t_eval,
+        timings = {"task_planning": tp_seconds, "feasibility": feasibility,
+                   "evaluation": t_eval - t0 - tp_seconds - feasibility,
+                   "scoring": t_score - t_eval,
                    "motion": t_end - t_score, "total": total,
                    "total_excl_feasibility": total - feasibility}
         return GropResult(self.name, ranked, best, MappingProxyType(dict(session.heatmaps)),
                           MappingProxyType(dict(session.regions)),
                           MappingProxyType(dict(session.fea)),
-                          MappingProxyType(dict(session.goals)), MappingProxyType(timings))
+                          MappingProxyType(dict(session.goals)), MappingProxyType(timings),
+                          search)
 
 
 def plan_motions(geometry: LocationGeometry, scored: ScoredPlan,

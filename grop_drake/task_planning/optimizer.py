@@ -1,0 +1,322 @@
+"""The optimising task planner: the best plan under a sum of per-pair weights, without enumeration.
+
+:class:`TaskPlanner` enumerates every satisficing plan (``n! 2^n`` for ``n`` objects: 16
+objects give 1.4e18). But the objective of every GROP method is a *sum over action pairs*
+(Algorithm 1 lines 10 and 12: ``tmp_f += Fea^t``, ``tmp_c += Cst(a^n) + Cst(a^m)``), and each
+pair's term depends only on the pair's location (the (target, side) unload) and on the
+location it drives from. So the objective is a set of clingo weak constraints over the very
+program the enumerator solves (``domain.lp`` + ``pruning.lp`` + ``optimize.lp``): the plans
+are the same plans, clingo's branch-and-bound search returns them in order of improving cost,
+and when the search space is exhausted the last one is proven optimal.
+
+Weights are integers (clingo optimises integer sums); :class:`PlanWeights` holds them, the
+caller scales and rounds its real-valued terms. With every term rounded to the nearest
+multiple of ``1/scale`` the error of one term is at most ``0.5/scale``, a plan has at most
+``terms`` weighted terms (:attr:`PlanWeights.terms_per_plan`), so the plan that is optimal for
+the integer weights is within ``terms/scale`` of the real optimum (twice the per-plan error:
+once for the returned plan, once for the true optimum).
+
+Anytime: :meth:`OptimizingTaskPlanner.optimize` stops after ``time_limit`` seconds (the first
+model is always awaited) and reports every improving plan, whether the last one is proven
+optimal, and a lower bound on the cost of any plan (:func:`relaxation_bound`: each unload at
+its cheapest side plus its cheapest incoming drive, each necessary trip to the loading table
+at its cheapest incoming drive), so an unproven answer still carries a certificate of how far
+from optimal it can be.
+
+The search heuristic (``hpref``, clingo's domain heuristic) only orders the search: next, the
+unload whose drive plus unload weight from the current location is cheapest, or for a seeded
+random tie break the unloads of a seeded random permutation of the targets and sides. It never
+changes which plans exist or what they cost.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Final
+
+import clingo
+import numpy as np
+
+from grop_drake.task_planning.planner import (
+    _PROGRAM_DIR,
+    _PROGRAM_FILES,
+    TaskPlanner,
+    _Decoder,
+    _log_clingo,
+)
+from grop_drake.task_planning.symbols import (
+    Location,
+    TaskDescription,
+    TaskPlan,
+    UnsatisfiableTaskError,
+)
+
+__all__ = ["FoundPlan", "OptimizationResult", "OptimizingTaskPlanner", "PlanWeights",
+           "relaxation_bound"]
+
+_OPTIMIZE_FILE: Final = "optimize.lp"
+#: Heuristic levels span 1.._HEURISTIC_LEVELS (rank 0 = highest level).
+_HEURISTIC_LEVELS: Final = 1000
+
+
+@dataclass(frozen=True)
+class PlanWeights:
+    """Integer weights of the per-pair terms of the cost to minimise.
+
+    Attributes:
+        unload: Near location -> weight of unloading there (absent: 0).
+        first_nav: Location -> weight of the first pair's drive from the initial pose there.
+        nav: (from, to) -> weight of a later drive (absent: 0).
+        blocked: Locations that have no goal pose (never used).
+        blocked_first: Locations the initial pose cannot reach.
+        blocked_edges: (from, to) drives that are impossible.
+        terms_per_plan: Most weighted terms one plan sums (for the rounding bound).
+    """
+
+    unload: Mapping[Location, int] = field(default_factory=dict, hash=False)
+    first_nav: Mapping[Location, int] = field(default_factory=dict, hash=False)
+    nav: Mapping[tuple[Location, Location], int] = field(default_factory=dict, hash=False)
+    blocked: frozenset[Location] = frozenset()
+    blocked_first: frozenset[Location] = frozenset()
+    blocked_edges: frozenset[tuple[Location, Location]] = frozenset()
+    terms_per_plan: int = 0
+
+    def __post_init__(self) -> None:
+        for name in ("unload", "first_nav", "nav"):
+            values = dict(getattr(self, name))
+            for key, w in values.items():
+                if isinstance(w, bool) or not isinstance(w, int | np.integer):
+                    raise TypeError(f"PlanWeights.{name}[{key!r}] must be an int, got {w!r}")
+            object.__setattr__(self, name, MappingProxyType({k: int(w)
+                                                             for k, w in values.items()}))
+        for name in ("blocked", "blocked_first", "blocked_edges"):
+            object.__setattr__(self, name, frozenset(getattr(self, name)))
+        if any(w < 0 for w in (*self.first_nav.values(), *self.nav.values())):
+            raise ValueError("drive weights must be >= 0 (the relaxation bound needs it)")
+
+    def facts(self) -> str:
+        """The weights as ``optimize.lp`` facts."""
+        lines = [f"unload_w({loc.to_symbol()},{w})." for loc, w in self.unload.items() if w]
+        lines += [f"first_nav_w({loc.to_symbol()},{w})." for loc, w in self.first_nav.items()
+                  if w]
+        lines += [f"nav_w({a.to_symbol()},{b.to_symbol()},{w})."
+                  for (a, b), w in self.nav.items() if w and a != b]
+        lines += [f"blocked({loc.to_symbol()})." for loc in self.blocked]
+        lines += [f"blocked_first({loc.to_symbol()})." for loc in self.blocked_first]
+        lines += [f"blocked_edge({a.to_symbol()},{b.to_symbol()})."
+                  for a, b in self.blocked_edges]
+        return "\n".join(lines) + "\n"
+
+    def without_blocks(self) -> PlanWeights:
+        """The same weights with no location or drive blocked."""
+        return PlanWeights(self.unload, self.first_nav, self.nav,
+                           terms_per_plan=self.terms_per_plan)
+
+
+@dataclass(frozen=True)
+class FoundPlan:
+    """One improving model of the search.
+
+    Attributes:
+        plan: The task plan.
+        cost: Its integer cost under the weights.
+        seconds: When it was found (since the call began, grounding included).
+    """
+
+    plan: TaskPlan
+    cost: int
+    seconds: float
+
+
+@dataclass(frozen=True)
+class OptimizationResult:
+    """What one :meth:`OptimizingTaskPlanner.optimize` call found.
+
+    Attributes:
+        found: The improving plans, in the order found (the last is the best).
+        proved: The best plan is proven optimal (search exhausted or cost = bound).
+        bound: A lower bound on the integer cost of every plan (equal to the best cost when
+            proved).
+        ground_seconds: Grounding time.
+        seconds: Total time of the call.
+        relaxed: Blocked locations had to be lifted (no plan avoids them: every plan has an
+            infinite cost).
+    """
+
+    found: tuple[FoundPlan, ...]
+    proved: bool
+    bound: int
+    ground_seconds: float
+    seconds: float
+    relaxed: bool = False
+
+    @property
+    def best(self) -> FoundPlan:
+        return self.found[-1]
+
+    @property
+    def first_seconds(self) -> float:
+        """Time to the first plan."""
+        return self.found[0].seconds
+
+
+def relaxation_bound(task: TaskDescription, weights: PlanWeights) -> int:
+    """A lower bound on the integer cost of every plan of ``task`` (valid since drives >= 0).
+
+    Each object still to be unloaded has its own target, so its unload happens at a location
+    no other unload uses and needs a real drive into it (unless the robot starts there): at
+    least its cheapest side's unload weight plus that side's cheapest incoming drive. Loading
+    ``n`` objects with capacity ``K`` needs ``ceil(n / K)`` arrivals at the loading table (one
+    fewer when the robot starts there), each at least the cheapest drive into a loading side.
+    """
+    start = task.robot_start
+    locations = {b for _, b in weights.nav} | set(weights.first_nav) | set(weights.unload)
+
+    def incoming(b: Location) -> int:
+        if b == start:
+            return 0
+        first = [] if b in weights.blocked_first else [weights.first_nav.get(b, 0)]
+        later = [weights.nav.get((a, b), 0) for a in locations | {start}
+                 if a != b and (a, b) not in weights.blocked_edges and a not in weights.blocked]
+        return min(first + later, default=0)
+
+    total = 0
+    for obj in task.objects_to_unload():
+        target = task.goals[obj]
+        sides = [Location.near(target, s) for s in task.free_sides(target)]
+        options = [weights.unload.get(b, 0) + incoming(b) for b in sides
+                   if b not in weights.blocked] or [weights.unload.get(b, 0) for b in sides]
+        total += min(options)
+    n_load = len(task.objects_to_load())
+    if n_load:
+        trips = 1 if task.capacity is None else math.ceil(n_load / task.capacity)
+        if start.kind == "loading":
+            trips -= 1
+        total += trips * min(incoming(b) for b in task.loading_locations())
+    return int(total)
+
+
+class OptimizingTaskPlanner:
+    """The best plan of a task under :class:`PlanWeights`, by clingo's optimisation.
+
+    The plans considered are exactly those of :class:`TaskPlanner` with the same options
+    (the same ``domain.lp`` and ``pruning.lp``; ``optimize.lp`` adds only weak constraints,
+    the blocks of locations without goals, and a search heuristic).
+
+    Args:
+        time_limit: Seconds per call, grounding included (the first plan is always
+            awaited); ``None``: until proven optimal.
+        canonical_visit_order: As :class:`TaskPlanner`.
+        greedy_loading: As :class:`TaskPlanner`.
+    """
+
+    def __init__(self, time_limit: float | None = 2.0, *, canonical_visit_order: bool = True,
+                 greedy_loading: bool = True) -> None:
+        if time_limit is not None and not (math.isfinite(time_limit) and time_limit >= 0):
+            raise ValueError(f"time_limit must be a finite number >= 0 or None, got "
+                             f"{time_limit!r}")
+        self.time_limit = time_limit
+        self._planner = TaskPlanner(canonical_visit_order=canonical_visit_order,
+                                    greedy_loading=greedy_loading)
+
+    def __repr__(self) -> str:
+        return f"OptimizingTaskPlanner(time_limit={self.time_limit})"
+
+    def optimize(self, task: TaskDescription, weights: PlanWeights,
+                 random_seed: int | None = None) -> OptimizationResult:
+        """The best plan found within the time limit, with every improving plan before it.
+
+        Args:
+            task: The task.
+            weights: The per-pair integer weights (the cost to minimise).
+            random_seed: ``None``: the search tries the cheapest next unload first; an int:
+                a seeded random order of targets and sides (a random choice among equally
+                good plans, e.g. for a baseline that ignores cost).
+
+        Raises:
+            UnsatisfiableTaskError: the task has no plan at all.
+        """
+        t0 = time.perf_counter()
+        result = self._solve(task, weights, random_seed, t0)
+        if result is None:  # no plan avoids the blocked locations: every plan has cost inf
+            result = self._solve(task, weights.without_blocks(), random_seed, t0, relaxed=True)
+        if result is None:
+            raise UnsatisfiableTaskError(f"unsatisfiable: no task plan within horizon "
+                                         f"{TaskPlanner.minimal_horizon(task)}")
+        return result
+
+    def _solve(self, task: TaskDescription, weights: PlanWeights, random_seed: int | None,
+               t0: float, relaxed: bool = False) -> OptimizationResult | None:
+        ctl = clingo.Control(["--parallel-mode=1", "--heuristic=Domain", "--opt-mode=opt"],
+                             logger=_log_clingo)
+        for name in (*_PROGRAM_FILES, _OPTIMIZE_FILE):
+            ctl.load(str(_PROGRAM_DIR / name))
+        ctl.add("base", [], self._planner.facts(task) + weights.facts()
+                + _heuristic_facts(task, weights, random_seed))
+        ctl.ground([("base", [])])
+        ground_seconds = time.perf_counter() - t0
+        bound = relaxation_bound(task, weights)
+        decode = _Decoder(task)
+        found: list[FoundPlan] = []
+        proved_by_bound = False
+
+        def on_model(model: clingo.Model) -> bool:
+            nonlocal proved_by_bound
+            cost = int(model.cost[0]) if model.cost else 0
+            found.append(FoundPlan(decode(model.symbols(shown=True)), cost,
+                                   time.perf_counter() - t0))
+            proved_by_bound = cost <= bound
+            return not proved_by_bound  # the bound is reached: nothing can be better
+
+        with ctl.solve(on_model=on_model, async_=True) as handle:
+            remaining = (math.inf if self.time_limit is None
+                         else self.time_limit - (time.perf_counter() - t0))
+            done = handle.wait(remaining if math.isfinite(remaining) else None) \
+                if remaining > 0 else handle.wait(0.0)
+            while not done and not found:  # anytime, but always with a plan
+                done = handle.wait(0.01)
+            if not done:
+                handle.cancel()
+            outcome = handle.get()
+        if not found:
+            return None
+        exhausted = bool(outcome.exhausted) and done
+        proved = proved_by_bound or exhausted
+        best = found[-1].cost
+        return OptimizationResult(tuple(found), proved, best if proved else min(bound, best),
+                                  ground_seconds, time.perf_counter() - t0, relaxed)
+
+
+def _heuristic_facts(task: TaskDescription, weights: PlanWeights,
+                     random_seed: int | None) -> str:
+    """``hpref(A,B,V)``: from location A, prefer unloading at B next (higher V first)."""
+    near = [Location.near(task.goals[o], s) for o in task.objects_to_unload()
+            for s in task.free_sides(task.goals[o])]
+    near = [b for b in near if b not in weights.blocked]
+    if not near:
+        return ""
+    sources = {task.robot_start, *task.loading_locations(), *near}
+    lines = []
+    if random_seed is not None:
+        # One seeded random order for every source: a random sequence of (target, side).
+        order = np.random.default_rng(np.random.SeedSequence((0x0B7A, int(random_seed)))) \
+            .permutation(len(near))
+        value = {near[int(k)]: _HEURISTIC_LEVELS - r for r, k in enumerate(order)}
+        for a in sources:
+            lines += [f"hpref({a.to_symbol()},{b.to_symbol()},{v})." for b, v in value.items()
+                      if b != a]
+        return "\n".join(lines) + "\n"
+    for a in sources:
+        def drive(b: Location, a: Location = a) -> int:
+            if a == task.robot_start:
+                return weights.first_nav.get(b, 0)
+            return weights.nav.get((a, b), 0)
+        ranked = sorted((b for b in near if b != a),
+                        key=lambda b: (drive(b) + weights.unload.get(b, 0), b.sort_key()))
+        lines += [f"hpref({a.to_symbol()},{b.to_symbol()},{max(1, _HEURISTIC_LEVELS - r)})."
+                  for r, b in enumerate(ranked)]
+    return "\n".join(lines) + "\n"
