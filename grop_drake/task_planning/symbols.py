@@ -415,13 +415,14 @@ class TaskDescription:
     connections: tuple[tuple[Location, Location], ...] | None = None
 
     @classmethod
-    def for_targets(cls, target_names: Iterable[str]) -> TaskDescription:
+    def for_targets(cls, target_names: Iterable[str],
+                    capacity: int | None = None) -> TaskDescription:
         """The paper's task: objects ``o1..on`` on the loading table, ``oi`` to the i-th
-        target."""
+        target; the robot carries at most ``capacity`` at a time (None: all of them)."""
         names = tuple(target_names)
         objects = tuple(f"o{i + 1}" for i in range(len(names)))
         return cls(objects=objects, goals=dict(zip(objects, names, strict=True)),
-                   targets=names)
+                   targets=names, capacity=capacity)
 
     def __post_init__(self) -> None:
         setattr_ = object.__setattr__
