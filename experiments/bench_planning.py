@@ -1,6 +1,11 @@
 """Planning time of GROP and each baseline on a three-object task (48 task plans).
 
     python -m experiments.bench_planning [--json] [--repeats N] [--checkpoint PATH]
+    python -m experiments.bench_planning --num_objects N [--capacity K] [--tasks T]
+        [--plan_time_limit S] [--reference_time_limit S] [--json]
+
+With ``--num_objects`` it benchmarks the optimising search on whole-table tasks instead
+(:mod:`experiments.bench_scale`: per method ``median_s``, ``p95_s``, ``optimal``, ``gap``).
 
 Each repeat builds a fresh planner and a fresh Navigator (no cached distance fields, no cached
 nominal unloads), so it measures a whole planning call. Two medians per method:
@@ -25,7 +30,14 @@ import pstats
 import statistics
 import time
 
-from grop_drake.cli import ArgumentParser, non_negative_int, positive_int, run_main
+from grop_drake.cli import (
+    ArgumentParser,
+    non_negative_float,
+    non_negative_int,
+    positive_float,
+    positive_int,
+    run_main,
+)
 from grop_drake.evaluation.methods import METHODS, Psi
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
@@ -50,6 +62,16 @@ def build_parser() -> ArgumentParser:
                         help="'x,y;x,y;x,y' offsets from the table's centre")
     parser.add_argument("--repeats", type=positive_int, default=10)
     parser.add_argument("--json", action="store_true", help="print only the JSON summary")
+    scale = parser.add_argument_group("whole-table tasks (the optimising search)")
+    scale.add_argument("--num_objects", type=positive_int, default=None,
+                       help="place settings per task (1..16); selects the whole-table bench")
+    scale.add_argument("--capacity", type=positive_int, default=None,
+                       help="objects the robot carries at a time (default: unlimited)")
+    scale.add_argument("--tasks", type=positive_int, default=5, help="whole-table tasks")
+    scale.add_argument("--plan_time_limit", type=non_negative_float, default=2.0,
+                       help="the optimiser's anytime budget (s)")
+    scale.add_argument("--reference_time_limit", type=positive_float, default=60.0,
+                       help="budget of the reference run where enumeration is not run (s)")
     return parser
 
 
@@ -69,12 +91,21 @@ def _run(args) -> int:
 
     quiet_drake_logging()
     scenario = scenario_from_args(args)
+    checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
+                  else CheckpointRef.shipped())
+    if args.num_objects is not None:
+        from experiments.bench_scale import print_summary, run_scale_bench
+
+        summary = run_scale_bench(scenario, checkpoint, args.num_objects, args.capacity,
+                                  args.tasks, args.seed, args.plan_time_limit,
+                                  args.reference_time_limit,
+                                  log=(lambda *_: None) if args.json else print)
+        print_summary(summary, args.json)
+        return 0
     env = make_environment(scenario, args.env_seed)
     targets = parse_targets(args.targets, env.table)
     world = TrialWorld(scenario, env)
     start = time.perf_counter()
-    checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
-                  else CheckpointRef.shipped())
     evaluator = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
     uniform = UniformEvaluator(1.0, evaluator.image_geometry)
     renderer_build = time.perf_counter() - start

@@ -69,6 +69,22 @@ class _Cached:
             self._cache[key] = hit
         return hit
 
+    def heatmaps(self, targets: Iterable[np.ndarray]) -> list[Heatmap]:
+        """The (cached) heatmaps of many targets; the uncached ones computed in one batch."""
+        targets = [np.asarray(t, dtype=float).reshape(-1) for t in targets]
+        missing = {target_key(t): t for t in targets if target_key(t) not in self._cache}
+        if missing:
+            start = time.perf_counter()
+            for key, h in zip(missing, self._compute_batch(list(missing.values())),
+                              strict=True):
+                self._cache[key] = h
+            self.seconds += time.perf_counter() - start
+            self.computed += len(missing)
+        return [self._cache[target_key(t)] for t in targets]
+
+    def _compute_batch(self, targets: list[np.ndarray]) -> list[Heatmap]:
+        return [self._compute(t) for t in targets]
+
     def clear(self) -> None:
         """Forgets every cached heatmap (and resets the timers)."""
         self._cache.clear()
@@ -186,6 +202,15 @@ class FcnEvaluator(_Cached):
 
     def _compute(self, target: np.ndarray) -> Heatmap:
         return Heatmap(self.predict(self.image(target)), self.image_geometry, target)
+
+    def _compute_batch(self, targets: list[np.ndarray]) -> list[Heatmap]:
+        # One forward pass for every target (a whole table: 16 images in one batch). The
+        # values equal the one-image passes to ~1e-6 (other kernels), not bit for bit, so
+        # Algorithm 1's enumeration keeps its per-target calls (goldens unchanged).
+        images = np.stack([self.image(t) for t in targets])
+        values = self.model.predict(images, self.num_threads)[:, 0].numpy().astype(float)
+        return [Heatmap(v, self.image_geometry, t) for v, t in zip(values, targets,
+                                                                   strict=True)]
 
 
 class GroundTruthEvaluator(_Cached):

@@ -107,6 +107,13 @@ def plan_weights(task: TaskDescription, session, objective: str, R: float,
     grop, geometry = session.grop, session.geometry
     scale = _scale(objective)
     locations = _locations(task)
+    # Every target's heatmap in one batch (one render each, one FCN forward for all).
+    batch = getattr(session.evaluator, "heatmaps", None)
+    if batch is not None:
+        names = sorted({loc.target for loc in locations if loc.kind == "near"})
+        for name, h in zip(names, batch([geometry.target_position(t) for t in names]),
+                           strict=True):
+            session.heatmaps.setdefault(name, h)
     goals: dict[Location, np.ndarray | None] = {}
     unload: dict[Location, int] = {}
     for loc in locations:

@@ -1,0 +1,144 @@
+"""Planning at the scale of a whole table: ``bench_planning --num_objects N --capacity K``.
+
+For ``--tasks`` whole-table tasks (:mod:`grop_drake.evaluation.table_tasks`, bench seed
+namespace ``--seed``) every open-loop method plans with ``search="optimize"`` and the anytime
+budget ``--plan_time_limit``; per method it reports
+
+* ``median_s``, ``p95_s``: wall time of the planning call (heatmaps already computed:
+  ``heatmaps_s`` reports them, all targets of a task in one batch);
+* ``first_plan_median_s``, ``first_plan_p95_s``: seconds from the start of the search
+  (grounding included) to its first plan;
+* ``optimal``: the fraction of tasks whose plan is the enumerated optimum (same objective
+  within the scaling error) where enumeration is run (``n <= 5`` unlimited, ``n <= 4`` with a
+  capacity), else the fraction proven optimal within the budget;
+* ``gap``, ``gap_median``: the largest and the median relative shortfall of the objective
+  (U, -C or F) against the reference: enumeration where it is run, else the best of the
+  budgeted run and one of ``--reference_time_limit`` seconds (60 by default);
+  ``reference_proved``: the fraction of references proven optimal.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+import time
+
+import numpy as np
+
+from grop_drake.evaluation.methods import METHODS, Psi
+
+#: The open-loop methods.
+SCALE_METHODS = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]
+
+
+def enumeration_is_run(n: int, capacity: int | None) -> bool:
+    """Whether the reference is enumeration (5 objects: 3,840 plans; with capacity 4: 2,688)."""
+    return n <= 5 if capacity is None else n <= 4
+
+
+def _p95(values) -> float:
+    return float(np.percentile(np.asarray(values, dtype=float), 95))
+
+
+def _gap(value: float, reference: float) -> float:
+    if value >= reference:
+        return 0.0
+    return (reference - value) / max(abs(reference), 1e-9)
+
+
+def run_scale_bench(scenario, checkpoint, n: int, capacity: int | None, tasks: int, seed: int,
+                    plan_time_limit: float, reference_time_limit: float,
+                    methods=SCALE_METHODS, log=print) -> dict:
+    """The per-method summary (see the module docstring)."""
+    from grop_drake.evaluation.table_tasks import make_table_task
+    from grop_drake.planning.costs import CostModel
+    from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
+    from grop_drake.planning.grop import Grop
+    from grop_drake.planning.locations import LocationGeometry
+    from grop_drake.task_planning import TaskDescription
+    from grop_drake.trials.trial import TrialWorld
+
+    cost_model = CostModel.from_scenario(scenario)
+    enumerate_ = enumeration_is_run(n, capacity)
+    rows = {m: {"times": [], "first": [], "optimal": [], "gap": [], "ref_proved": [],
+                "proved": []} for m in methods}
+    heatmap_s = []
+    for k in range(tasks):
+        tt = make_table_task(scenario, n, seed, k)
+        world = TrialWorld(scenario, tt.environment)
+        fcn = FcnEvaluator.from_checkpoint(checkpoint, scenario, tt.environment)
+        uniform = UniformEvaluator(1.0, fcn.image_geometry)
+        points = list(tt.targets.values())
+        fcn.heatmaps(points[:1])  # warm-up: VTK's first render, torch's first forward
+        fcn.clear()
+        t0 = time.perf_counter()
+        fcn.heatmaps(points)
+        heatmap_s.append(time.perf_counter() - t0)
+        task = TaskDescription.for_targets(tuple(tt.targets), capacity)
+        geometry = LocationGeometry(world, tt.targets)
+        for name in methods:
+            m = METHODS[name]
+            evaluator = fcn if m.uses_fcn else uniform
+            config = m.planner_config().replace(search="optimize",
+                                                plan_time_limit=plan_time_limit)
+            t0 = time.perf_counter()
+            result = Grop(evaluator, cost_model, config, tt.plan_seed).plan(task, geometry)
+            row = rows[name]
+            row["times"].append(time.perf_counter() - t0)
+            row["first"].append(result.search.first_plan_s)
+            row["proved"].append(result.search.proved)
+            value = result.ranked[0].objective
+            if enumerate_:
+                ref = Grop(evaluator, cost_model, m.planner_config(),
+                           tt.plan_seed).plan(task, geometry).ranked[0].objective
+                row["optimal"].append(value >= ref - result.search.scaling_error)
+                row["ref_proved"].append(True)
+            else:
+                long = Grop(evaluator, cost_model,
+                            config.replace(plan_time_limit=reference_time_limit),
+                            tt.plan_seed).plan(task, geometry)
+                ref = max(value, long.ranked[0].objective)
+                row["optimal"].append(result.search.proved)
+                row["ref_proved"].append(long.search.proved)
+            row["gap"].append(_gap(value, ref))
+            log(f"task {k} {name:<13} {row['times'][-1]:7.3f} s  first "
+                f"{row['first'][-1]:.3f} s  objective {value:10.4f}  reference {ref:10.4f}  "
+                f"proved {result.search.proved}")
+    out = {}
+    for name, row in rows.items():
+        out[name] = {"median_s": statistics.median(row["times"]), "p95_s": _p95(row["times"]),
+                     "first_plan_median_s": statistics.median(row["first"]),
+                     "first_plan_p95_s": _p95(row["first"]),
+                     "optimal": float(np.mean(row["optimal"])),
+                     "proved": float(np.mean(row["proved"])),
+                     "gap": float(max(row["gap"])),
+                     "gap_median": float(statistics.median(row["gap"])),
+                     "reference_proved": float(np.mean(row["ref_proved"]))}
+    return {"num_objects": n, "capacity": capacity, "tasks": tasks,
+            "plan_time_limit": plan_time_limit,
+            "reference": "enumeration" if enumerate_ else
+            f"optimize {reference_time_limit:g} s",
+            "heatmaps_median_s": statistics.median(heatmap_s), "heatmaps_p95_s": _p95(heatmap_s),
+            "methods": out}
+
+
+def format_summary(summary: dict) -> str:
+    """The summary as a text table."""
+    cap = summary["capacity"] if summary["capacity"] is not None else "inf"
+    lines = [f"n = {summary['num_objects']}, K = {cap}, {summary['tasks']} tasks, budget "
+             f"{summary['plan_time_limit']:g} s, reference {summary['reference']}; heatmaps "
+             f"(all targets, one batch) median {summary['heatmaps_median_s']:.3f} s, p95 "
+             f"{summary['heatmaps_p95_s']:.3f} s",
+             f"{'method':<13} {'median_s':>9} {'p95_s':>7} {'first_p95':>9} {'optimal':>8} "
+             f"{'gap':>8}"]
+    for name, r in summary["methods"].items():
+        lines.append(f"{name:<13} {r['median_s']:9.3f} {r['p95_s']:7.3f} "
+                     f"{r['first_plan_p95_s']:9.3f} {r['optimal']:8.2f} {r['gap']:8.4f}")
+    return "\n".join(lines)
+
+
+def print_summary(summary: dict, as_json: bool) -> None:
+    if not as_json:
+        print(format_summary(summary))
+    print(json.dumps(summary, default=lambda v: None if v is None or math.isnan(v) else v))
