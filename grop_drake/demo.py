@@ -3,6 +3,7 @@
     python -m grop_drake.demo --out demo_out
     python -m grop_drake.demo --out run --checkpoint run/model.pt --env_seed 7 --seed 3 \
         --method petlon --targets "-1.2,-0.35;0,0.35;1.2,-0.3" --overwrite
+    python -m grop_drake.demo --out table --targets 16 --capacity 4     # the whole table
 
 Plans with GROP (or another method, ``--method``) on a default scene (environment
 ``--env_seed``; three place settings given relative to the banquet table's centre, so they
@@ -11,6 +12,13 @@ U and the executed outcome, and writes ``episode.html`` (Meshcat replay), ``epis
 (top-down figure) and ``summary.json`` into ``--out`` (a new or empty folder, or
 ``--overwrite``). A plan whose utility is not finite (some unload has no reachable goal) is
 never executed: the demo says so and exits with status 2.
+
+``--targets N`` (a count) sets N place settings at distinct seats (up to the table's 16;
+:func:`grop_drake.evaluation.table_tasks.table_targets` seeded by ``--env_seed``);
+``--capacity K`` makes the robot carry at most K objects per trip from the loading table.
+``--search auto`` (default) scores every task plan (Algorithm 1 as written) for up to
+:data:`MAX_TARGETS` targets without a capacity and lets clingo optimise the same objective
+beyond (``optimize``, anytime within ``--plan_time_limit`` seconds).
 """
 
 from __future__ import annotations
@@ -27,6 +35,7 @@ from grop_drake.cli import (
     add_output_arguments,
     add_quiet_argument,
     claim_output,
+    non_negative_float,
     non_negative_int,
     positive_int,
     quiet_drake_logging,
@@ -45,7 +54,8 @@ DEFAULT_ENV_SEED = 5
 MAX_TARGETS = 5
 
 
-def parse_targets(text: str, table) -> dict[str, np.ndarray]:
+def parse_targets(text: str, table, max_targets: int | None = MAX_TARGETS
+                  ) -> dict[str, np.ndarray]:
     """``"x,y;x,y;..."`` offsets from the table's centre -> target name -> world [x, y, z].
 
     Raises:
@@ -66,10 +76,25 @@ def parse_targets(text: str, table) -> dict[str, np.ndarray]:
         out[f"t{i + 1}"] = t
     if not out:
         raise UserError("--targets: no target given")
-    if len(out) > MAX_TARGETS:
-        raise UserError(f"--targets: at most {MAX_TARGETS} targets ({len(out)} given: "
-                        f"{math.factorial(len(out)) * 2 ** len(out):,} task plans)")
+    if max_targets is not None and len(out) > max_targets:
+        raise UserError(f"--targets: at most {max_targets} targets ({len(out)} given: "
+                        f"{math.factorial(len(out)) * 2 ** len(out):,} task plans to "
+                        f"enumerate; --search optimize plans more)")
     return out
+
+
+def _targets(args, scenario, env) -> dict[str, np.ndarray]:
+    """``--targets``: a count of place settings at distinct seats, or explicit offsets."""
+    text = args.targets.strip()
+    if text.isdigit():
+        from grop_drake.evaluation.table_tasks import table_targets
+        from grop_drake.evaluation.tasks import TaskError
+
+        try:
+            return table_targets(scenario, env, int(text), args.env_seed)
+        except TaskError as err:
+            raise UserError(f"--targets: {err}") from None
+    return parse_targets(text, env.table, max_targets=None)
 
 
 def _open_loop_methods() -> list[str]:
@@ -93,6 +118,13 @@ def build_parser() -> ArgumentParser:
                              "table's centre")
     parser.add_argument("--method", default="grop", choices=_open_loop_methods(),
                         help="planner")
+    parser.add_argument("--capacity", type=positive_int, default=None,
+                        help="objects carried per trip (default: unlimited)")
+    parser.add_argument("--search", default="auto", choices=("auto", "enumerate", "optimize"),
+                        help="score every task plan, or let clingo optimise (auto: enumerate "
+                             f"up to {MAX_TARGETS} targets without a capacity)")
+    parser.add_argument("--plan_time_limit", type=non_negative_float, default=2.0,
+                        help="the optimising search's anytime budget (s)")
     add_output_arguments(parser, help_out="output folder", default="demo_out", resume=False)
     parser.add_argument("--ground_truth_trials", type=non_negative_int, default=0,
                         help="if > 0, use Monte-Carlo ground-truth heatmaps with this many "
@@ -132,7 +164,16 @@ def _run(args) -> int:
     scenario = scenario_from_args(args)
     check_scenario_world(scenario)
     env = make_environment(scenario, args.env_seed)
-    targets = parse_targets(args.targets, env.table)
+    targets = _targets(args, scenario, env)
+    search = args.search
+    if search == "auto":
+        search = ("enumerate" if len(targets) <= MAX_TARGETS and args.capacity is None
+                  else "optimize")
+    if search == "enumerate" and len(targets) > MAX_TARGETS:
+        n = len(targets)
+        raise UserError(f"--targets: at most {MAX_TARGETS} targets ({n} given: "
+                        f"{math.factorial(n) * 2 ** n:,} task plans to enumerate; --search "
+                        f"optimize plans more)")
     method = get_method(args.method)
     image_geometry, grid = geometry_from_scenario(scenario)
     world = TrialWorld(scenario, env)
@@ -146,9 +187,11 @@ def _run(args) -> int:
         evaluator = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
     out = claim_output(args.out, args)
     geometry = LocationGeometry(world, targets)
-    task = TaskDescription.for_targets(tuple(targets))
-    planner = Grop(evaluator, CostModel.from_scenario(scenario), method.planner_config(),
-                   args.seed)
+    task = TaskDescription.for_targets(tuple(targets), args.capacity)
+    config = method.planner_config()
+    if search == "optimize":
+        config = config.replace(search="optimize", plan_time_limit=args.plan_time_limit)
+    planner = Grop(evaluator, CostModel.from_scenario(scenario), config, args.seed)
     print(env, "| targets:", {k: np.round(v[:2], 2).tolist() for k, v in targets.items()})
     print(planner)
 
@@ -159,6 +202,11 @@ def _run(args) -> int:
     t = result.timings
     print(f"planning: {t['total']:.3f} s ({t['feasibility']:.3f} s computing heatmaps, "
           f"{t['total_excl_feasibility']:.3f} s without)")
+    if result.search is not None:
+        r = result.search
+        print(f"optimising search: {r.num_found} improving plans, first after "
+              f"{r.first_plan_s:.3f} s, {'proven optimal' if r.proved else 'not proven'}; "
+              f"objective <= {r.bound:.3f} (scaling error {r.scaling_error:.2g})")
     if not result.is_feasible:
         raise UserError(f"no feasible plan: {', '.join(result.infeasible_pairs())} cannot be "
                         f"reached from the start (move the targets or the robot's start)")
@@ -181,7 +229,8 @@ def _run(args) -> int:
         "method": args.method, "seed": args.seed, "env_seed": args.env_seed,
         "evaluator": repr(evaluator),
         "targets": {k: v.tolist() for k, v in targets.items()},
-        "num_plans": len(result.ranked),
+        "num_plans": len(result.ranked), "capacity": args.capacity, "search": search,
+        "optimizer": result.search.to_json() if result.search is not None else None,
         "best": {"index": result.best_plan.index, "F": result.best_plan.F,
                  "C": result.best_plan.C, "U": result.best_plan.U,
                  "unloads": result.best_plan.summary()},

@@ -144,8 +144,10 @@ def test_missing_dask_names_the_extra(capsys, tmp_path, monkeypatch):
 
 def test_demo_caps_the_target_count(capsys, tmp_path):
     many = ";".join(f"{x:.1f},0.0" for x in np.linspace(-2.0, 2.0, 8))
-    rc = demo.main(["--out", str(tmp_path / "d"), f"--targets={many}"])
+    rc = demo.main(["--out", str(tmp_path / "d"), f"--targets={many}", "--search", "enumerate"])
     one_line_error(capsys, rc, "at most 5 targets")
+    rc = demo.main(["--out", str(tmp_path / "d2"), "--targets", "17"])
+    one_line_error(capsys, rc, "1..16 place settings")
 
 
 def test_view_rejects_a_bad_target(capsys):

@@ -23,10 +23,11 @@ its cheapest side plus its cheapest incoming drive, each necessary trip to the l
 at its cheapest incoming drive), so an unproven answer still carries a certificate of how far
 from optimal it can be.
 
-The search heuristic (``hpref``, clingo's domain heuristic) only orders the search: next, the
-unload whose drive plus unload weight from the current location is cheapest, or for a seeded
-random tie break the unloads of a seeded random permutation of the targets and sides. It never
-changes which plans exist or what they cost.
+The search heuristics (clingo's domain heuristic) only order the search, they never change
+which plans exist or what they cost: first a complete greedy tour (trips of ``capacity``
+objects; from the loading table, repeatedly the unload whose drive plus unload weight is
+cheapest), then the same preferences step by step (``hpref``, ``hload``); for a seeded random
+tie break, a seeded random permutation of the targets and sides instead.
 """
 
 from __future__ import annotations
@@ -251,7 +252,11 @@ class OptimizingTaskPlanner:
 
     def _solve(self, task: TaskDescription, weights: PlanWeights, random_seed: int | None,
                t0: float, relaxed: bool = False) -> OptimizationResult | None:
-        ctl = clingo.Control(["--parallel-mode=1", "--heuristic=Domain", "--opt-mode=opt"],
+        # One thread (the machine's other core belongs to the other worker); the domain
+        # heuristic reads optimize.lp's preferences; restarting after each model keeps the
+        # search near the incumbent (16 objects, K = 4: better plans within 8 s on 3 of 3
+        # synthetic tasks than without, BUILD-notes.md).
+        ctl = clingo.Control(["--parallel-mode=1", "--heuristic=Domain", "--restart-on-model"],
                              logger=_log_clingo)
         for name in (*_PROGRAM_FILES, _OPTIMIZE_FILE):
             ctl.load(str(_PROGRAM_DIR / name))
@@ -302,21 +307,90 @@ def _heuristic_facts(task: TaskDescription, weights: PlanWeights,
     sources = {task.robot_start, *task.loading_locations(), *near}
     lines = []
     if random_seed is not None:
-        # One seeded random order for every source: a random sequence of (target, side).
+        # One seeded random order for every source: a random sequence of (target, side),
+        # and the objects loaded in the order of their targets' first appearance in it.
         order = np.random.default_rng(np.random.SeedSequence((0x0B7A, int(random_seed)))) \
             .permutation(len(near))
         value = {near[int(k)]: _HEURISTIC_LEVELS - r for r, k in enumerate(order)}
         for a in sources:
             lines += [f"hpref({a.to_symbol()},{b.to_symbol()},{v})." for b, v in value.items()
                       if b != a]
-        return "\n".join(lines) + "\n"
-    for a in sources:
-        def drive(b: Location, a: Location = a) -> int:
-            if a == task.robot_start:
-                return weights.first_nav.get(b, 0)
-            return weights.nav.get((a, b), 0)
-        ranked = sorted((b for b in near if b != a),
-                        key=lambda b: (drive(b) + weights.unload.get(b, 0), b.sort_key()))
-        lines += [f"hpref({a.to_symbol()},{b.to_symbol()},{max(1, _HEURISTIC_LEVELS - r)})."
-                  for r, b in enumerate(ranked)]
+        sequence = list(dict.fromkeys(near[int(k)].target for k in order))
+    else:
+        for a in sources:
+            ranked = sorted((b for b in near if b != a),
+                            key=lambda b, a=a: (_drive(task, weights, a, b)
+                                                + weights.unload.get(b, 0), b.sort_key()))
+            lines += [f"hpref({a.to_symbol()},{b.to_symbol()},"
+                      f"{max(1, _HEURISTIC_LEVELS - r)})." for r, b in enumerate(ranked)]
+        sequence = _greedy_trips(task, weights, near)
+    owner = {task.goals[o]: o for o in task.objects_to_load() if o in task.goals}
+    loads = [owner[t] for t in sequence if t in owner]
+    lines += [f"hload({clingo.String(o)},{_HEURISTIC_LEVELS - r})." for r, o in enumerate(loads)]
+    lines += _initial_plan(task, weights, near, sequence)
     return "\n".join(lines) + "\n"
+
+
+def _initial_plan(task: TaskDescription, weights: PlanWeights, near: list[Location],
+                  sequence: list[str]) -> list[str]:
+    """The greedy tour as a complete plan (``hinit_*`` atoms) for the plain task (everything
+    on the loading table, nothing in hand, robot at the start): trips of ``capacity`` objects
+    in ``sequence``, each loaded in name order at the loading side cheapest to reach, each
+    target unloaded at the side the tour chose. Other tasks get none (the preferences above
+    still guide the search)."""
+    movable = task.objects_to_load()
+    if (task.robot_start != Location.start() or set(movable) != set(task.objects_to_unload())
+            or not task.loading_locations() or task.connections is not None):
+        return []
+    owner = {task.goals[o]: o for o in movable}
+    side_of = {}
+    here = task.robot_start
+    capacity = task.capacity if task.capacity is not None else len(sequence)
+    lines, step = [], 1
+    for start in range(0, len(sequence), capacity):
+        trip = sequence[start:start + capacity]
+        here = min(task.loading_locations(),
+                   key=lambda b, a=here: (_drive(task, weights, a, b), b.sort_key()))
+        for obj in sorted(owner[t] for t in trip):
+            lines.append(f"hinit_load({clingo.String(obj)},{here.to_symbol()},{step}).")
+            step += 1
+        for t in trip:
+            options = [b for b in near if b.target == t]
+            if not options:
+                return []
+            side_of[t] = here = min(options, key=lambda b, a=here: (
+                _drive(task, weights, a, b) + weights.unload.get(b, 0), b.sort_key()))
+            lines.append(f"hinit_unload({clingo.String(owner[t])},{here.to_symbol()},{step}).")
+            step += 1
+    return lines
+
+
+def _drive(task: TaskDescription, weights: PlanWeights, a: Location, b: Location) -> int:
+    if a == task.robot_start:
+        return weights.first_nav.get(b, 0)
+    return weights.nav.get((a, b), 0)
+
+
+def _greedy_trips(task: TaskDescription, weights: PlanWeights,
+                  near: list[Location]) -> list[str]:
+    """Targets in the order of a greedy tour: from the loading table, the cheapest next
+    unload (drive + unload weight) until the hand is full, then back (a search heuristic: the
+    objects of trip ``j`` are loaded on the ``j``-th visit, so the first model is this tour)."""
+    capacity = task.capacity if task.capacity is not None else len(near) + 1
+    left = {b.target for b in near}
+    loading = task.loading_locations()
+    here = task.robot_start
+    sequence: list[str] = []
+    while left:
+        if loading:
+            here = min(loading, key=lambda b: (_drive(task, weights, here, b), b.sort_key()))
+        for _ in range(min(capacity, len(left))):
+            options = [b for b in near if b.target in left and b != here]
+            if not options:
+                break
+            here = min(options, key=lambda b, a=here: (_drive(task, weights, a, b)
+                                                       + weights.unload.get(b, 0),
+                                                       b.sort_key()))
+            left.discard(here.target)
+            sequence.append(here.target)
+    return sequence
