@@ -316,6 +316,11 @@ def _heuristic_facts(task: TaskDescription, weights: PlanWeights,
             lines += [f"hpref({a.to_symbol()},{b.to_symbol()},{v})." for b, v in value.items()
                       if b != a]
         sequence = list(dict.fromkeys(near[int(k)].target for k in order))
+        # Each target at the side of its first appearance: a random side, too.
+        first = {}
+        for k in order:
+            first.setdefault(near[int(k)].target, near[int(k)])
+        near_of = list(first.values())
     else:
         for a in sources:
             ranked = sorted((b for b in near if b != a),
@@ -324,10 +329,11 @@ def _heuristic_facts(task: TaskDescription, weights: PlanWeights,
             lines += [f"hpref({a.to_symbol()},{b.to_symbol()},"
                       f"{max(1, _HEURISTIC_LEVELS - r)})." for r, b in enumerate(ranked)]
         sequence = _greedy_trips(task, weights, near)
+        near_of = near
     owner = {task.goals[o]: o for o in task.objects_to_load() if o in task.goals}
     loads = [owner[t] for t in sequence if t in owner]
     lines += [f"hload({clingo.String(o)},{_HEURISTIC_LEVELS - r})." for r, o in enumerate(loads)]
-    lines += _initial_plan(task, weights, near, sequence)
+    lines += _initial_plan(task, weights, near_of, sequence)
     return "\n".join(lines) + "\n"
 
 
