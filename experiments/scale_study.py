@@ -16,6 +16,7 @@ enumerating and the optimising planner).
 
 from __future__ import annotations
 
+import argparse
 import json
 import statistics
 import time
@@ -24,7 +25,6 @@ import numpy as np
 
 from grop_drake.cli import (
     ArgumentParser,
-    UserError,
     add_output_arguments,
     claim_output,
     non_negative_float,
@@ -44,9 +44,9 @@ def _sizes(text: str) -> list[int]:
     try:
         sizes = [int(v) for v in text.split(",") if v.strip()]
     except ValueError:
-        raise UserError(f"--sizes: cannot parse {text!r} (want e.g. 3,5,8)") from None
+        raise argparse.ArgumentTypeError(f"cannot parse {text!r} (want e.g. 3,5,8)") from None
     if not sizes or any(not 1 <= s <= 16 for s in sizes):
-        raise UserError(f"--sizes: every size must be in 1..16, got {text!r}")
+        raise argparse.ArgumentTypeError(f"every size must be in 1..16, got {text!r}")
     return sorted(set(sizes))
 
 
@@ -58,9 +58,9 @@ def _capacities(text: str) -> list[int | None]:
         elif v.isdigit() and int(v) >= 1:
             out.append(int(v))
         else:
-            raise UserError(f"--capacities: {v!r} is neither a positive int nor inf")
+            raise argparse.ArgumentTypeError(f"{v!r} is neither a positive int nor inf")
     if not out:
-        raise UserError("--capacities: none given")
+        raise argparse.ArgumentTypeError("none given")
     return out
 
 
