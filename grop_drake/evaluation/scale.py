@@ -49,7 +49,6 @@ class ScaleUnit:
 
 def run_scale_unit(unit: ScaleUnit) -> list[dict]:
     """Plans and executes task ``unit.index`` for every (n, K, method); one record each."""
-    from grop_drake.cli import quiet_drake_logging
     from grop_drake.evaluation.methods import METHODS
     from grop_drake.evaluation.table_tasks import make_table_task
     from grop_drake.learning.checkpoint import CheckpointRef
@@ -62,7 +61,7 @@ def run_scale_unit(unit: ScaleUnit) -> list[dict]:
     from grop_drake.trials.trial import TrialWorld
     from grop_drake.world.scenario import scenario_from_yaml
 
-    quiet_drake_logging()
+    # (Drake's log level comes from the parent: grop_drake.parallel's worker initializer.)
     scenario = scenario_from_yaml(unit.scenario_yaml)
     cost_model = CostModel.from_scenario(scenario)
     records = []
