@@ -62,6 +62,7 @@ def _run(args) -> int:
     from grop_drake.cli import quiet_drake_logging
     from grop_drake.demo import parse_targets
     from grop_drake.learning.checkpoint import CheckpointRef
+    from grop_drake.planning.reachability import IrmEvaluator
     from grop_drake.task_planning import TaskDescription
     from grop_drake.trials.trial import TrialWorld
     from grop_drake.world.navigation import Navigator
@@ -77,6 +78,7 @@ def _run(args) -> int:
                   else CheckpointRef.shipped())
     evaluator = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
     uniform = UniformEvaluator(1.0, evaluator.image_geometry)
+    irm = IrmEvaluator(world)
     renderer_build = time.perf_counter() - start
     task = TaskDescription.for_targets(tuple(targets))
     cost_model = CostModel.from_scenario(scenario)
@@ -86,10 +88,12 @@ def _run(args) -> int:
     def run(method: str, fresh_heatmaps: bool):
         if fresh_heatmaps:
             evaluator.clear()
+            irm.clear()
         geometry = LocationGeometry(world, targets, navigator=Navigator(world.occupancy))
         world.region_cache.clear()  # a whole planning call, regions included
         m = METHODS[method]
-        planner = Grop(evaluator if m.uses_fcn else uniform, cost_model, m.planner_config(),
+        psi = evaluator if m.uses_fcn else irm if m.psi is Psi.IRM else uniform
+        planner = Grop(psi, cost_model, m.planner_config(),
                        args.seed)
         t0 = time.perf_counter()
         result = planner.plan(task, geometry)

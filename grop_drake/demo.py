@@ -138,6 +138,10 @@ def _run(args) -> int:
     world = TrialWorld(scenario, env)
     if method.psi is Psi.UNIFORM:
         evaluator = UniformEvaluator(1.0, image_geometry)
+    elif method.psi is Psi.IRM:
+        from grop_drake.planning.reachability import IrmEvaluator
+
+        evaluator = IrmEvaluator(world)
     elif args.ground_truth_trials > 0:
         evaluator = GroundTruthEvaluator(world, args.ground_truth_trials, seed=args.seed)
     else:

@@ -66,6 +66,13 @@ class Context:
         renderer = cached_renderer(self.scenario_yaml, self.environment_json)
         return FcnEvaluator(model, renderer, geometry, num_threads=1)
 
+    def irm_evaluator(self):
+        """A fresh inverse-reachability evaluator of this environment (the map's nodes are
+        shared by the process)."""
+        from grop_drake.planning.reachability import IrmEvaluator
+
+        return IrmEvaluator(self.world)
+
     def uniform_evaluator(self) -> UniformEvaluator:
         """Feasibility 1 everywhere (the baselines without Psi)."""
         return UniformEvaluator.from_scenario(1.0, self.scenario)

@@ -12,7 +12,15 @@ satisficing    nothing (arbitrary plan)    uniform 1    random close        seed
 grop_replan    U, re-planned after every   FCN          Smp, p ~ h          planner order
                attempt (ours)
 grop_oracle    U (diagnostic)              Monte Carlo  Smp, p ~ h          planner order
+grop_irm       U = R F - C                 IRM (no      argmax h            planner order
+                                           learning)
+petlon_stand-  -C (ignores feasibility)    uniform 1    standoff (no        planner order
+off                                                     learning)
 =============  ==========================  ===========  ==================  =================
+
+The last two are the no-learning rivals (issue 20): GROP with the inverse-reachability Psi
+(:mod:`grop_drake.planning.reachability`) and PETLON's plan rule with the standoff goal rule
+(:mod:`grop_drake.planning.standoff`).
 
 "All baselines select navigation goals by randomly sampling an obstacle-free position that is
 close to the unloading position": a uniformly random cell of ``near(t, side)``'s region within
@@ -35,9 +43,10 @@ from grop_drake.planning.config import (
     HeatmapGoals,
     PlannerConfig,
     RandomCloseGoals,
+    StandoffGoals,
 )
 
-__all__ = ["METHODS", "Method", "Psi", "get_method", "method_names"]
+__all__ = ["METHODS", "NO_LEARNING_METHODS", "Method", "Psi", "get_method", "method_names"]
 
 
 class Psi(enum.Enum):
@@ -49,6 +58,9 @@ class Psi(enum.Enum):
     UNIFORM = "uniform"
     #: Monte-Carlo ground truth of the study's trials (a diagnostic upper reference).
     ORACLE = "oracle"
+    #: The inverse-reachability map with the environment's known obstacles (no learning,
+    #: :class:`~grop_drake.planning.reachability.IrmEvaluator`).
+    IRM = "irm"
 
 
 @dataclass(frozen=True)
@@ -66,6 +78,8 @@ class Method:
         baseline: One of the paper's four baselines.
         grop_variant: A GROP method whose paired difference to the baselines is reported.
         diagnostic: Not a method one would deploy (drawn dashed, left out of claims).
+        no_learning: A rival that uses no learned model (issue 20: the comparison "does the
+            learning pay?").
     """
 
     name: str
@@ -77,6 +91,7 @@ class Method:
     baseline: bool = False
     grop_variant: bool = False
     diagnostic: bool = False
+    no_learning: bool = False
 
     def planner_config(self, R: float | None = None) -> PlannerConfig:
         """The planner configuration, with the study's success bonus ``R`` if given."""
@@ -111,7 +126,16 @@ METHODS: dict[str, Method] = {m.name: m for m in (
            closed_loop=True, grop_variant=True),
     Method("grop_oracle", "GROP (oracle Psi)", "black", PlannerConfig(name="grop_oracle"),
            psi=Psi.ORACLE, diagnostic=True),
+    Method("grop_irm", "GROP-IRM", "tab:olive",
+           PlannerConfig(name="grop_irm", goals=SHARP_GOALS), psi=Psi.IRM, no_learning=True),
+    Method("petlon_standoff", "PETLON-standoff", "tab:cyan",
+           PlannerConfig(name="petlon_standoff", objective="cost", goals=StandoffGoals()),
+           psi=Psi.UNIFORM, no_learning=True),
 )}
+
+
+#: The no-learning rivals, in registry order.
+NO_LEARNING_METHODS = tuple(n for n, m in METHODS.items() if m.no_learning)
 
 
 def method_names(*, diagnostic: bool = True) -> list[str]:

@@ -115,7 +115,8 @@ def plan_and_execute(method: Method, task: TaskSpec, velocity: float, context: C
         if method.psi is Psi.ORACLE:
             raise ValueError(f"method {method.name!r} plans with ground-truth heatmaps: pass "
                              f"them as the evaluator")
-        evaluator = context.fcn_evaluator() if method.uses_fcn else context.uniform_evaluator()
+        evaluator = (context.fcn_evaluator() if method.uses_fcn else context.irm_evaluator()
+                     if method.psi is Psi.IRM else context.uniform_evaluator())
     geometry = LocationGeometry(context.world, task.target_map())
     description = TaskDescription.for_targets(task.names)
     start = time.perf_counter()
@@ -247,6 +248,7 @@ def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
     out: list[tuple[str, dict]] = []
     fcn = context.fcn_evaluator() if unit.checkpoint is not None else None
     uniform = context.uniform_evaluator()
+    irm = None
     task_planner = TaskPlanner()
     gt = oracle = None
     if unit.gt_trials > 0:
@@ -266,6 +268,9 @@ def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
             if fcn is None:
                 raise ValueError(f"{method.name} needs an FCN checkpoint")
             evaluator = fcn
+        elif method.psi is Psi.IRM:
+            irm = irm if irm is not None else context.irm_evaluator()
+            evaluator = irm
         else:
             evaluator = uniform
         record = run_task(method, unit.task, run.velocity, context, R=run.R,

@@ -16,7 +16,8 @@ from dataclasses import dataclass, field, replace
 from grop_drake.world.robot import MAX_REACH
 
 __all__ = ["DEFAULT_REACH_RADIUS", "FEASIBILITY_COMBINATIONS", "OBJECTIVES", "PAPER_R",
-           "TIE_BREAKS", "HeatmapGoals", "PlannerConfig", "RandomCloseGoals"]
+           "TIE_BREAKS", "GoalRule", "HeatmapGoals", "PlannerConfig", "RandomCloseGoals",
+           "StandoffGoals"]
 
 #: The paper's success bonus R (Sec. V: "Reward R has a value of 40").
 PAPER_R = 40.0
@@ -44,16 +45,34 @@ class HeatmapGoals:
 
     power: float = 1.0
     smooth_sigma: float = 0.0
+    #: Goals off the grid (argmax only): after the best cell, search the points of a lattice
+    #: of pitch ``refine_step`` within ``refine_radius`` (m) of it (the side's half, exact
+    #: footprint free) for the highest value of the (smoothed) map; 0: the cell itself.
+    #: Fea^t is then the map's value at the refined goal (:mod:`~.refine`).
+    refine_radius: float = 0.0
+    refine_step: float = 0.03125
 
     def __post_init__(self) -> None:
         if not (self.power > 0 and not math.isnan(self.power)):
             raise ValueError(f"HeatmapGoals.power must be > 0 (inf: argmax), got {self.power}")
         if not (math.isfinite(self.smooth_sigma) and self.smooth_sigma >= 0):
             raise ValueError(f"HeatmapGoals.smooth_sigma must be >= 0, got {self.smooth_sigma}")
+        if not (math.isfinite(self.refine_radius) and self.refine_radius >= 0):
+            raise ValueError(f"HeatmapGoals.refine_radius must be >= 0, got "
+                             f"{self.refine_radius}")
+        if not (math.isfinite(self.refine_step) and self.refine_step > 0):
+            raise ValueError(f"HeatmapGoals.refine_step must be > 0, got {self.refine_step}")
+        if self.refine_radius > 0 and not math.isinf(self.power):
+            raise ValueError("HeatmapGoals.refine_radius > 0 refines the argmax: it needs "
+                             "power=inf")
 
     @property
     def is_paper_smp(self) -> bool:
         return self.power == 1.0 and self.smooth_sigma == 0.0
+
+    @property
+    def refines(self) -> bool:
+        return self.refine_radius > 0
 
 
 @dataclass(frozen=True)
@@ -74,6 +93,38 @@ class RandomCloseGoals:
 
 
 @dataclass(frozen=True)
+class StandoffGoals:
+    """A no-learning goal rule: stand ``standoff`` clear of the nearest table edge in front of
+    the target (:mod:`grop_drake.planning.standoff`).
+
+    The edges of a side are its long edge and, with ``ends``, the two table ends (at the
+    target's y, kept in the side's half); the nearest one (foot point to target) is tried
+    first. On an edge the foot point is nudged along it by ``nudge_step`` (0, +1, -1, +2, ...
+    steps, at most ``max_nudge``) to the first pose, facing the target, whose exact footprint
+    is collision-free, that navigation reaches from the start and from which the target is
+    within the arm's reach. Fea^t is Psi's value at that goal. The defaults were chosen on
+    calibration seeds (BUILD-notes.md, "Issue 20A").
+    """
+
+    standoff: float = 0.41
+    nudge_step: float = 0.05
+    max_nudge: float = 0.6
+    ends: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("standoff", "nudge_step"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"StandoffGoals.{name} must be > 0, got {v}")
+        if not (math.isfinite(self.max_nudge) and self.max_nudge >= 0):
+            raise ValueError(f"StandoffGoals.max_nudge must be >= 0, got {self.max_nudge}")
+
+
+#: The goal rules a planner may use.
+GoalRule = HeatmapGoals | RandomCloseGoals | StandoffGoals
+
+
+@dataclass(frozen=True)
 class PlannerConfig:
     """How a planner scores, ranks and grounds task plans.
 
@@ -82,8 +133,8 @@ class PlannerConfig:
         R: Success bonus of Eq. 1 (seconds of execution time one expected success is worth).
         objective: What p* maximises: ``utility`` (U, GROP), ``cost`` (-C, PETLON),
             ``feasibility`` (F, DVH) or ``none`` (an arbitrary satisficing plan).
-        goals: How each navigation goal is chosen (:class:`HeatmapGoals` or
-            :class:`RandomCloseGoals`).
+        goals: How each navigation goal is chosen (:class:`HeatmapGoals`,
+            :class:`RandomCloseGoals` or :class:`StandoffGoals`).
         tie_break: Among equal objective values: ``first`` (planner order) or ``random`` (a
             seeded permutation).
         n_samples: N of Eq. 4.
@@ -96,7 +147,8 @@ class PlannerConfig:
     name: str = "grop"
     R: float = PAPER_R
     objective: str = "utility"
-    goals: HeatmapGoals | RandomCloseGoals = field(default_factory=HeatmapGoals)
+    goals: HeatmapGoals | RandomCloseGoals | StandoffGoals = field(
+        default_factory=HeatmapGoals)
     tie_break: str = "first"
     n_samples: int = 100
     feasibility_combination: str = "sum"
@@ -108,9 +160,9 @@ class PlannerConfig:
             raise ValueError(f"R must be a finite number >= 0, got {self.R!r}")
         if self.objective not in OBJECTIVES:
             raise ValueError(f"objective must be one of {OBJECTIVES}, got {self.objective!r}")
-        if not isinstance(self.goals, HeatmapGoals | RandomCloseGoals):
-            raise ValueError(f"goals must be HeatmapGoals(...) or RandomCloseGoals(...), got "
-                             f"{self.goals!r}")
+        if not isinstance(self.goals, HeatmapGoals | RandomCloseGoals | StandoffGoals):
+            raise ValueError(f"goals must be HeatmapGoals(...), RandomCloseGoals(...) or "
+                             f"StandoffGoals(...), got {self.goals!r}")
         if self.tie_break not in TIE_BREAKS:
             raise ValueError(f"tie_break must be one of {TIE_BREAKS}, got {self.tie_break!r}")
         if not (isinstance(self.n_samples, int) and self.n_samples >= 1):
@@ -129,10 +181,18 @@ class PlannerConfig:
 
     def to_json(self) -> dict:
         """A plain-JSON description (for result stores and reports)."""
-        goals = ({"heatmap": {"power": "inf" if math.isinf(self.goals.power) else self.goals.power,
-                              "smooth_sigma": self.goals.smooth_sigma}}
-                 if isinstance(self.goals, HeatmapGoals)
-                 else {"random_close": {"reach_radius": self.goals.reach_radius or "scenario"}})
+        g = self.goals
+        if isinstance(g, HeatmapGoals):
+            goals = {"heatmap": {"power": "inf" if math.isinf(g.power) else g.power,
+                                 "smooth_sigma": g.smooth_sigma}}
+            if g.refines:  # only then: older stores' descriptions stay as they were
+                goals["heatmap"].update(refine_radius=g.refine_radius,
+                                        refine_step=g.refine_step)
+        elif isinstance(g, StandoffGoals):
+            goals = {"standoff": {"standoff": g.standoff, "nudge_step": g.nudge_step,
+                                  "max_nudge": g.max_nudge, "ends": g.ends}}
+        else:
+            goals = {"random_close": {"reach_radius": g.reach_radius or "scenario"}}
         return {"name": self.name, "R": self.R, "objective": self.objective, "goals": goals,
                 "tie_break": self.tie_break, "n_samples": self.n_samples,
                 "feasibility_combination": self.feasibility_combination,

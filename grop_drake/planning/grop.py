@@ -67,10 +67,13 @@ from grop_drake.planning.config import (
     TIE_BREAKS,
     HeatmapGoals,
     PlannerConfig,
+    StandoffGoals,
 )
 from grop_drake.planning.costs import CostModel, NominalUnloads, pose_key
 from grop_drake.planning.evaluators import FeasibilityEvaluator, target_key
 from grop_drake.planning.locations import LocationGeometry, Region
+from grop_drake.planning.refine import refine_goal
+from grop_drake.planning.standoff import standoff_goal
 from grop_drake.task_planning import (
     ActionPair,
     Load,
@@ -583,6 +586,13 @@ class _Session:
             self.manip[key] = grop.cost_model.unload_cost(None)
             return
         goals = grop.config.goals
+        if isinstance(goals, StandoffGoals) or (isinstance(goals, HeatmapGoals)
+                                                and goals.refines):
+            # One deterministic goal off the grid: Fea^t is Psi's value there (the expected
+            # success of the goal actually chosen, as for every selector).
+            goal, self.fea[key] = _off_grid_goal(h, geometry, location, goals)
+            self._finish_side(key, target, h, goal)
+            return
         # Eq. 4 with the sampler that picks the goal (the paper's Smp when goals are random).
         sampler = goals if isinstance(goals, HeatmapGoals) else HeatmapGoals()
         self.fea[key] = fea_t(h, region.xy, grop.config.n_samples,
@@ -597,10 +607,23 @@ class _Session:
             radius = (goals.reach_radius if goals.reach_radius is not None
                       else geometry.scenario.baselines.reach_radius)
             goal = _random_close_goal(geometry, location, radius, rng)
+        self._finish_side(key, target, h, goal)
+
+    def _finish_side(self, key: tuple[str, str], target: np.ndarray, h: Heatmap,
+                     goal: np.ndarray) -> None:
         self.goals[key] = goal
         self.goal_fea[key] = float(h.fea_m(goal[:2]))
         nominal = self._nominal(target, goal) if self._nominal is not None else None
-        self.manip[key] = grop.cost_model.unload_cost(nominal)
+        self.manip[key] = self.grop.cost_model.unload_cost(nominal)
+
+
+def _off_grid_goal(h: Heatmap, geometry: LocationGeometry, location: Location,
+                   goals: HeatmapGoals | StandoffGoals) -> tuple[np.ndarray, float]:
+    """The goal of a standoff or refined-argmax rule for a non-empty region, and its Fea^t."""
+    if isinstance(goals, StandoffGoals):
+        goal = standoff_goal(geometry, location, goals)
+        return goal, float(h.fea_m(goal[:2]))
+    return refine_goal(h, geometry, location, goals)
 
 
 def _random_close_goal(geometry: LocationGeometry, location: Location, reach_radius: float,

@@ -30,7 +30,10 @@ def setup(tiny_checkpoint):
     return scenario, world, geometry, fcn, TaskDescription.for_targets(tuple(TARGETS))
 
 
-OPEN_LOOP = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]
+#: The paper's methods and GROP's (the no-learning rivals have their own tests:
+#: tests/planning/test_standoff.py, test_reachability.py).
+OPEN_LOOP = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE
+             and not m.no_learning]
 
 
 def make_planner(name, fcn, cost, seed=0):
@@ -56,7 +59,11 @@ def test_registry():
         get_method("astar")
     # The baselines without a learned Psi are the paper's "all actions share the same
     # feasibility" ones.
-    assert {n for n, m in METHODS.items() if m.psi is Psi.UNIFORM} == {"petlon", "satisficing"}
+    assert {n for n, m in METHODS.items() if m.psi is Psi.UNIFORM} == {
+        "petlon", "satisficing", "petlon_standoff"}
+    # The no-learning rivals (issue 20) are neither baselines nor GROP variants.
+    assert {n for n, m in METHODS.items() if m.no_learning} == {"grop_irm", "petlon_standoff"}
+    assert get_method("grop_irm").psi is Psi.IRM and not get_method("grop_irm").uses_fcn
     # R is the study's, the rest is the entry's.
     assert get_method("dvh").planner_config(R=7.0).R == 7.0
     assert get_method("dvh").planner_config(R=7.0).objective == "feasibility"
