@@ -40,7 +40,7 @@ COMMANDS = {
         "collect_dataset", "show_dataset", "train_fcn", "evaluate_fcn", "fcn_data_scaling",
         "bench_trials", "bench_fcn", "bench_planning", "fig3_methods", "table1_velocity",
         "fig4_illustrative", "loading_demo", "tradeoff_sweep", "sensitivity",
-        "calibrate_world", "selector_probe", "report")},
+        "calibrate_world", "selector_probe", "goal_rivals", "report")},
 }
 
 

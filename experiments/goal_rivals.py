@@ -1,0 +1,252 @@
+"""Goal rivals (issue 20): the true success of the one goal each selector picks, per class.
+
+    # 1. choose the standoff rule and the refinement radii on calibration seeds (>= 7000):
+    python -m experiments.goal_rivals --mode calibrate --out runs/rivals_calib \\
+        [--num_tasks 30 --num_envs 10 --trials 20 --seed 7000 --workers 2]
+    # 2. score every selector with the decided rules on evaluation seeds (< 7000):
+    python -m experiments.goal_rivals --mode evaluate --out runs/rivals_eval \\
+        --decision runs/rivals_calib/results.json [--num_tasks 40 --num_envs 20 --trials 30
+        --seed 0 --workers 2]
+
+Selectors: the baselines' uniform-close rule, the standoff rule, the FCN's Smp / argmax /
+refined argmax, the IRM's argmax / refined argmax, and the argmax of a Monte-Carlo Psi
+computed at planning time with 1, 3 and 10 trials per cell. Every goal gets --trials fresh
+noisy trials with the same draws for every selector. Reports, per (target, side) class (own-
+side interior, far side, end seat): mean truth and the paired difference to ``standoff``
+(task-clustered 95 % CIs); the error of each Psi selector's own Fea^t; and the speed-quality
+frontier (true success against seconds per target). Library: grop_drake.studies.goal_rivals.
+
+Writes DIR/results.json, DIR/results.md, DIR/run_info.json (and DIR/frontier.png when
+evaluating); DIR/records.jsonl holds one record per task (--resume computes what is missing).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from grop_drake.cli import (
+    ArgumentParser,
+    UserError,
+    add_executor_arguments,
+    add_output_arguments,
+    add_quiet_argument,
+    output_mode,
+    positive_int,
+    quiet_drake_logging,
+    run_main,
+)
+from grop_drake.evaluation.tasks import MIN_ROOT_SEED
+from grop_drake.world.scenario import add_scenario_arguments
+
+from .markdown import fmt, markdown_table
+
+MODULE = "experiments.goal_rivals"
+STUDY = "goal_rivals"
+
+
+def make_parser() -> ArgumentParser:
+    p = ArgumentParser(prog=f"python -m {MODULE}", description=__doc__)
+    add_output_arguments(p, help_out="output folder (a new or empty one; see --resume and "
+                                     "--overwrite)")
+    p.add_argument("--mode", choices=("calibrate", "evaluate"), required=True,
+                   help="calibrate: candidates on calibration seeds; evaluate: every selector")
+    p.add_argument("--decision", default=None,
+                   help="evaluate: the calibration's results.json (its decided rules)")
+    p.add_argument("--checkpoint", default=None,
+                   help="FCN checkpoint (default: the shipped fcn_small.pt)")
+    p.add_argument("--seed", type=int, default=None,
+                   help=f"root seed (calibrate: >= {MIN_ROOT_SEED}, default {MIN_ROOT_SEED}; "
+                        f"evaluate: < {MIN_ROOT_SEED}, default 0)")
+    p.add_argument("--num_envs", type=positive_int, default=10, help="environments")
+    p.add_argument("--num_tasks", type=positive_int, default=30, help="tasks")
+    p.add_argument("--trials", type=positive_int, default=20, help="trials per goal")
+    add_executor_arguments(p)
+    add_quiet_argument(p)
+    add_scenario_arguments(p)
+    return p
+
+
+def _pm(v: dict) -> str:
+    ci = v.get("ci95")
+    return "-" if v["mean"] is None else f"{v['mean']:.3f} [{ci[0]:+.3f}, {ci[1]:+.3f}]"
+
+
+def markdown(result: dict, command: str, wall_s: float) -> str:
+    from grop_drake.studies.goal_rivals import CLASSES
+
+    sel = result["selectors"]
+    classes = [c for c in (*CLASSES, "all")]
+    lines = [f"# Goal rivals ({result['mode']})", "", f"Command: `{command}`", "",
+             f"{result['tasks']} tasks, {result['sides']} (target, side) pairs "
+             f"({', '.join(f'{c}: {n}' for c, n in result['class_counts'].items())}); "
+             f"{result['trials']} trials per goal, the same draws for every selector.", "",
+             "Mean true success (task-clustered 95 % CI):", ""]
+    rows = [[name] + [_pm(v[c]["truth"]) if c in v else "-" for c in classes]
+            for name, v in sel.items()]
+    lines.append(markdown_table(["selector", *classes], rows))
+    ref = result.get("reference")
+    if ref:
+        lines += ["", f"Paired difference to `{ref}`:", ""]
+        rows = [[name] + [_pm(v[c][f"minus_{ref}"]) if c in v else "-" for c in classes]
+                for name, v in sel.items() if name != ref]
+        lines.append(markdown_table(["selector", *classes], rows))
+    psi = result["psi_of"]
+    rows = [[name, fmt(v["all"]["fea_abs_err"], 3), fmt(v["all"]["fea_bias"], 3)]
+            for name, v in sel.items() if psi[name] != "uniform"]
+    lines += ["", "Fea^t (the selector's own expectation of its goal) minus truth:", "",
+              markdown_table(["selector", "mean |Fea^t - truth|", "bias"], rows)]
+    if "seconds" in result:
+        rows = [[name, fmt(s["psi_s"], 4), fmt(s["select_s"], 4), fmt(s["irm_node_s"], 3),
+                 fmt(sel[name]["all"]["truth"]["mean"], 3)]
+                for name, s in result["seconds"].items()]
+        lines += ["", "Speed-quality frontier (seconds per target, both sides):", "",
+                  markdown_table(["selector", "Psi s", "selection s",
+                                  "of Psi: IRM node builds s", "truth (all)"], rows),
+                  "", "![frontier](frontier.png)"]
+    if "decision" in result:
+        lines += ["", f"Decision: `{json.dumps(result['decision'])}`"]
+    lines += ["", f"Wall time: {wall_s:.1f} s this invocation.", ""]
+    return "\n".join(lines)
+
+
+def frontier_figure(result: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for name, s in result["seconds"].items():
+        t = result["selectors"][name]["all"]["truth"]
+        x = s["psi_s"] + s["select_s"]
+        ax.errorbar([x], [t["mean"]], yerr=[[t["mean"] - t["ci95"][0]],
+                                           [t["ci95"][1] - t["mean"]]], fmt="o", capsize=3)
+        ax.annotate(name, (x, t["mean"]), textcoords="offset points", xytext=(4, 4),
+                    fontsize=8)
+    ax.set_xscale("log")
+    ax.set_xlabel("seconds per target (Psi + goal selection, both sides)")
+    ax.set_ylabel("true success of the chosen goal")
+    ax.set_title("Speed-quality frontier (default world)")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Runs (or resumes) the study; returns the exit status."""
+    args = make_parser().parse_args(argv)
+
+    def body() -> int:
+        from grop_drake.evaluation.run import ExecutorSettings, run_units
+        from grop_drake.evaluation.store import (
+            ResultStore,
+            command_line,
+            record_run_info,
+            write_json,
+            write_text,
+        )
+        from grop_drake.evaluation.tasks import make_tasks
+        from grop_drake.feasibility.image_geometry import geometry_from_scenario
+        from grop_drake.learning.checkpoint import CheckpointRef
+        from grop_drake.planning.config import StandoffGoals
+        from grop_drake.studies.calibration.candidates import calibration_environment_seed
+        from grop_drake.studies.goal_rivals import (
+            Decision,
+            RivalsUnit,
+            decide,
+            evaluate_selectors,
+            psi_of_selectors,
+            rivals_key,
+            run_rivals_unit,
+            selector_seconds,
+        )
+        from grop_drake.trials.trial import check_scenario_world
+        from grop_drake.world.scenario import (
+            dump_scenario,
+            scenario_fingerprint,
+            scenario_from_args,
+        )
+
+        calibrate = args.mode == "calibrate"
+        seed = args.seed if args.seed is not None else (MIN_ROOT_SEED if calibrate else 0)
+        if calibrate and seed < MIN_ROOT_SEED:
+            raise UserError(f"--seed: calibration uses root seeds >= {MIN_ROOT_SEED}")
+        if not calibrate and seed >= MIN_ROOT_SEED:
+            raise UserError(f"--seed: evaluation seeds are < {MIN_ROOT_SEED} (the calibration's "
+                            f"are >= {MIN_ROOT_SEED})")
+        decision = None
+        if not calibrate:
+            if args.decision is None:
+                raise UserError("--mode evaluate needs --decision (the calibration's "
+                                "results.json)")
+            try:
+                d = json.loads(Path(args.decision).read_text())["decision"]
+                decision = Decision(StandoffGoals(standoff=d["standoff"],
+                                                  nudge_step=d["nudge_step"],
+                                                  max_nudge=d["max_nudge"]),
+                                    float(d["fcn_refine"]), float(d["irm_refine"]))
+            except (OSError, ValueError, KeyError, TypeError) as e:
+                raise UserError(f"--decision {args.decision}: not a calibration result "
+                                f"({e})") from None
+        quiet_drake_logging(args.verbose)
+        command = command_line(MODULE, argv)
+        start = time.perf_counter()
+        scenario = scenario_from_args(args)
+        check_scenario_world(scenario)
+        checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
+                      else CheckpointRef.shipped())
+        checkpoint.load(geometry_from_scenario(scenario)[0])
+        if calibrate:
+            tasks = make_tasks(scenario, args.num_tasks, args.num_envs, seed, STUDY,
+                               env_seed=calibration_environment_seed)
+        else:
+            tasks = make_tasks(scenario, args.num_tasks, args.num_envs, seed, STUDY)
+        identity = {"experiment": STUDY, "mode": args.mode,
+                    "scenario_sha256": scenario_fingerprint(scenario),
+                    "checkpoint_sha256": checkpoint.sha256, "seed": seed,
+                    "num_envs": args.num_envs, "trials": args.trials,
+                    "decision": decision.to_json() if decision else None}
+        out = Path(args.out)
+        yaml = dump_scenario(scenario)
+        executor = ExecutorSettings(args.executor, args.workers, args.scheduler, not args.quiet)
+        with ResultStore(out, identity, output_mode(args)) as store:
+            units = sorted((RivalsUnit(yaml, checkpoint, t, args.trials, args.mode, decision)
+                            for t in tasks if rivals_key(t.index) not in store),
+                           key=lambda u: (u.task.env_index, u.task.index))
+            run_units(store, units, executor, STUDY, fn=run_rivals_unit)
+            records = [store.get(rivals_key(t.index)) for t in tasks]
+            counts: dict[str, int] = {}
+            for r in records:
+                for s in r["sides"]:
+                    counts[s["class"]] = counts.get(s["class"], 0) + 1
+            psi_of = psi_of_selectors(args.mode, decision)
+            result = {"experiment": STUDY, "mode": args.mode, "tasks": len(tasks),
+                      "seed": seed, "trials": args.trials,
+                      "sides": sum(counts.values()), "class_counts": counts,
+                      "psi_of": psi_of}
+            if calibrate:
+                chosen, means = decide(records)
+                result.update(selectors=evaluate_selectors(records), decision=chosen.to_json(),
+                              candidate_means=means)
+            else:
+                result.update(reference="standoff",
+                              selectors=evaluate_selectors(records, "standoff"),
+                              seconds=selector_seconds(records, psi_of),
+                              decision=decision.to_json())
+                frontier_figure(result, out / "frontier.png")
+            write_json(out / "results.json", result)
+            wall = time.perf_counter() - start
+            write_text(out / "results.md", markdown(result, command, wall))
+            record_run_info(out, command, wall, len(units))
+        print(markdown(result, command, wall))
+        return 0
+
+    return run_main(body, interrupted=f"stopped; the records in {args.out} are kept: rerun "
+                                      f"with --resume to continue")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
