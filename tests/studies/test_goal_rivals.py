@@ -1,0 +1,114 @@
+"""The goal-rivals study (issue 20): classes, clustered intervals, the decision rule, the CLI's
+refusals, and one tiny end-to-end run (slow)."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from experiments import goal_rivals
+from grop_drake.studies.goal_rivals import (
+    REFINE_RADII,
+    STANDOFF_CANDIDATES,
+    clustered_mean,
+    decide,
+    evaluate_selectors,
+    side_class,
+    standoff_name,
+)
+from grop_drake.world.tables import TableGeometry
+
+TABLE = TableGeometry((0.0, 0.0), (4.8, 0.9), 0.75)
+
+
+def test_side_classes():
+    assert side_class(TABLE, np.array([0.3, -0.2]), "south") == "own_interior"
+    assert side_class(TABLE, np.array([0.3, -0.2]), "north") == "far_side"
+    assert side_class(TABLE, np.array([0.3, 0.2]), "north") == "own_interior"
+    for side in ("south", "north"):
+        assert side_class(TABLE, np.array([-2.1, -0.2]), side) == "end_seat"
+    assert side_class(TABLE, np.array([1.9, -0.2]), "south") == "own_interior"
+
+
+def test_clustered_mean_by_hand():
+    v = [1.0, 1.0, 0.0, 0.0]
+    g = [0, 0, 1, 1]
+    out = clustered_mean(v, g)
+    m = 0.5
+    sums = np.array([2.0 - 2 * m, 0.0 - 2 * m])
+    se = math.sqrt(2 / 1 * np.sum(sums ** 2)) / 4
+    assert out["mean"] == 0.5 and out["n"] == 4
+    assert out["ci95"] == [round(m - 1.96 * se, 4), round(m + 1.96 * se, 4)]
+    # Clustering matters: the same values in one cluster each give a narrower interval.
+    assert clustered_mean(v, [0, 1, 2, 3])["ci95"] != out["ci95"]
+
+
+def _record(task, wins: dict, fea: dict, cls="own_interior", trials=10):
+    return {"task": task, "trials": trials,
+            "sides": [{"class": cls, "selectors": {
+                s: {"wins": w, "fea": fea.get(s, 1.0), "goal": [0, 0, 0]}
+                for s, w in wins.items()}}]}
+
+
+def test_evaluate_and_decide_on_records():
+    names = [standoff_name(r) for r in STANDOFF_CANDIDATES]
+    refine = [f"{p}_refine_{r:.4f}" for p in ("fcn", "irm") for r in REFINE_RADII]
+    wins = {n: 5 for n in names + refine}
+    wins[names[3]] = 9  # the best standoff candidate
+    wins["fcn_refine_0.1250"] = 8
+    wins["irm_refine_0.0000"] = 7
+    records = [_record(0, wins, {"fcn_refine_0.1250": 0.6}),
+               _record(1, {**wins, names[3]: 7}, {}, cls="end_seat")]
+    table = evaluate_selectors(records, reference=names[0])
+    assert table[names[3]]["all"]["truth"]["mean"] == pytest.approx(0.8)
+    assert table[names[3]]["end_seat"]["truth"]["mean"] == pytest.approx(0.7)
+    assert table[names[3]]["all"][f"minus_{names[0]}"]["mean"] == pytest.approx(0.3)
+    # Fea^t - truth: 0.6 - 0.8 on task 0, 1.0 - 0.8 on task 1.
+    assert table["fcn_refine_0.1250"]["all"]["fea_abs_err"] == pytest.approx(0.2)
+    assert table["fcn_refine_0.1250"]["all"]["fea_bias"] == pytest.approx(0.0)
+    decision, means = decide(records)
+    assert decision.standoff == STANDOFF_CANDIDATES[3]
+    assert decision.fcn_refine == 0.125 and decision.irm_refine == 0.0
+    assert means[names[3]] == pytest.approx(0.8)
+    # Ties go to the first candidate.
+    flat = {n: 5 for n in names + refine}
+    assert decide([_record(0, flat, {})])[0].standoff == STANDOFF_CANDIDATES[0]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--mode", "calibrate", "--seed", "3"], "calibration uses root seeds"),
+    (["--mode", "evaluate", "--seed", "7001"], "evaluation seeds are"),
+    (["--mode", "evaluate"], "needs --decision"),
+])
+def test_cli_refusals(tmp_path, capsys, argv, message):
+    rc = goal_rivals.main(["--out", str(tmp_path / "o"), *argv])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and err[0].startswith("error: ") and message in err[0]
+
+
+def test_cli_refuses_a_bad_decision(tmp_path, capsys):
+    bad = tmp_path / "r.json"
+    bad.write_text(json.dumps({"decision": {"standoff": -1}}))
+    rc = goal_rivals.main(["--out", str(tmp_path / "o"), "--mode", "evaluate", "--decision",
+                           str(bad)])
+    assert rc == 2 and "not a calibration result" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_tiny_evaluation_end_to_end(tmp_path):
+    decision = tmp_path / "calib.json"
+    decision.write_text(json.dumps({"decision": {"standoff": 0.4, "nudge_step": 0.05,
+                                                 "max_nudge": 0.6, "fcn_refine": 0.125,
+                                                 "irm_refine": 0.0}}))
+    out = tmp_path / "eval"
+    rc = goal_rivals.main(["--out", str(out), "--mode", "evaluate", "--decision",
+                           str(decision), "--num_tasks", "1", "--num_envs", "1", "--trials",
+                           "2", "--executor", "serial", "--quiet"])
+    assert rc == 0
+    result = json.loads((out / "results.json").read_text())
+    assert set(result["selectors"]) >= {"standoff", "irm_argmax", "fcn_refined", "mc1_argmax"}
+    assert (out / "frontier.png").stat().st_size > 0
+    # More planning-time trials cost more.
+    s = result["seconds"]
+    assert s["mc10_argmax"]["psi_s"] > s["mc1_argmax"]["psi_s"]
