@@ -79,11 +79,17 @@ def weights_digest(checkpoint: Path) -> str:
 
 
 # ------------------------------------------------------------------- the tiny studies' argv
+#: The methods of the golden Fig. 3 (Fig. 3's defaults before the no-learning rivals joined
+#: them, issue 20; the rivals have their own tests).
+FIG3_GOLDEN_METHODS = "grop,grop_sharp,satisficing,petlon,dvh,fcn_planning,grop_replan,grop_oracle"
+
+
 def fig3_argv(out: Path, checkpoint: Path, *extra: str) -> list[str]:
     """Fig. 3 on 3 tasks (one per difficulty group) with 1 ground-truth trial per cell."""
+    methods = [] if "--methods" in extra else ["--methods", FIG3_GOLDEN_METHODS]
     return ["--out", str(out), "--num_tasks", "3", "--num_envs", "2", "--trials", "1",
             "--chunk", "1", "--checkpoint", str(checkpoint), "--executor", "serial",
-            "--quiet", "--scenario_text", SCENARIO_TEXT, *extra]
+            "--quiet", "--scenario_text", SCENARIO_TEXT, *methods, *extra]
 
 
 def table1_argv(out: Path, checkpoint: Path, *extra: str) -> list[str]:

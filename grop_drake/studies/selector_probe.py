@@ -13,11 +13,15 @@ Selectors (:func:`selectors`): uniform over the cells within the baselines' reac
 (their rule; the nearest cell when none is that close); Smp proportional to h (the paper);
 to h^k, k in :data:`POWERS`; uniform over the top-k cells by h, k in :data:`TOPK`; argmax h;
 argmax of h convolved with the Gaussian landing kernel, sigma in :data:`BLURS`
-(``feasibility.noise_aware`` on the dense FCN map); and the best cell by ground truth, chosen
-on one half of the trials and scored on the other, both ways (so it is not inflated by its
-own noise; the in-sample value is reported too). Tasks are the world calibration's
-(:mod:`~.calibration`: its environment namespace, study name and root seeds), so they are
-disjoint from the FCN's training data. A measurement only: GROP is not run and not changed.
+(``feasibility.noise_aware`` on the dense FCN map); Smp and argmax of the no-learning
+inverse-reachability Psi (:mod:`grop_drake.planning.reachability`, issue 20; its Fea^t is its
+own map's expectation); and the best cell by ground truth, chosen on one half of the trials
+and scored on the other, both ways (so it is not inflated by its own noise; the in-sample
+value is reported too). Goals off the grid (the standoff rule, refined argmax goals) have no
+cell truth: ``experiments.goal_rivals`` scores them with trials of their own. Tasks are the
+world calibration's (:mod:`~.calibration`: its environment namespace, study name and root
+seeds), so they are disjoint from the FCN's training data. A measurement only: GROP is not
+run and not changed.
 """
 
 from __future__ import annotations
@@ -41,7 +45,7 @@ from grop_drake.trials.trial import run_trial
 from grop_drake.world.navigation import NavigationError
 
 __all__ = ["BLURS", "MIN_TRIALS", "POWERS", "PROBE_GT_TAG", "TOPK", "ProbeUnit",
-           "evaluate_selectors", "probe_key", "run_probe_unit", "selectors"]
+           "evaluate_selectors", "irm_selectors", "probe_key", "run_probe_unit", "selectors"]
 
 PROBE_GT_TAG = 0x5E1EC7
 POWERS = (2, 4, 8)
@@ -74,9 +78,11 @@ def run_probe_unit(unit: ProbeUnit) -> list[tuple[str, dict]]:
     context = Context.get(unit.scenario_yaml, task.environment_json, unit.checkpoint)
     geometry = LocationGeometry(context.world, task.target_map())
     evaluator = context.fcn_evaluator()
+    irm = context.irm_evaluator()
     sides = []
     for j, (name, target) in enumerate(task.target_map().items()):
         h = evaluator.heatmap(target)
+        h_irm = irm.heatmap(target)
         blurred = {s: noise_aware(h, s) for s in BLURS}
         for side in SIDES:
             region = geometry.region(Location.near(name, side))
@@ -94,6 +100,7 @@ def run_probe_unit(unit: ProbeUnit) -> list[tuple[str, dict]]:
                 "target": name, "side": side,
                 "d": np.round(np.linalg.norm(region.xy - target[:2], axis=1), 4).tolist(),
                 "h": np.round(h.fea_m(region.xy), 6).tolist(),
+                "h_irm": np.round(h_irm.fea_m(region.xy), 6).tolist(),
                 **{f"h_blur{s:.2f}": np.round(b.fea_m(region.xy), 6).tolist()
                    for s, b in blurred.items()},
                 "truth": np.round(wins.mean(1), 6).tolist(),
@@ -140,6 +147,17 @@ def selectors(side: Mapping[str, Any], reach_radius: float) -> dict[str, np.ndar
     return out
 
 
+def irm_selectors(side: Mapping[str, Any]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Selector name -> (distribution, its Psi's values) of the IRM selectors (records from
+    before the IRM have none)."""
+    if "h_irm" not in side:
+        return {}
+    h = np.asarray(side["h_irm"], dtype=float)
+    n = len(h)
+    smp = h / h.sum() if h.sum() > 0 else np.full(n, 1.0 / n)
+    return {"irm_smp_h": (smp, h), "irm_argmax_h": (_one_hot(n, int(np.argmax(h))), h)}
+
+
 def _mean(v: Sequence[float]) -> float | None:
     return float(np.mean(v)) if v else None
 
@@ -174,6 +192,8 @@ def evaluate_selectors(records: Sequence[Mapping[str, Any]], reach_radius: float
             n_pos += positive
             for name, p in selectors(side, reach_radius).items():
                 add(name, positive, float(p @ truth), float(p @ h))
+            for name, (p, h_own) in irm_selectors(side).items():
+                add(name, positive, float(p @ truth), float(p @ h_own))
             # The best cell by ground truth, cross-fitted over the two halves.
             ia, ib = int(np.argmax(ta)), int(np.argmax(tb))
             add("best_cell_gt (cross-fit)", positive, float(0.5 * (tb[ia] + ta[ib])),

@@ -25,7 +25,7 @@ from grop_drake.evaluation.tasks import eval_environment_seed, make_tasks
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.world.robot import Q_CARRY
 from grop_drake.world.ur5e_dh import V_MAX
-from tests.helpers import SCENARIO_TEXT
+from tests.helpers import FIG3_GOLDEN_METHODS, SCENARIO_TEXT
 from tools.golden import read_records
 
 
@@ -181,7 +181,7 @@ def test_fig3_outputs_and_resume(fig3_run):
         assert (out / name).is_file(), name
     assert (out / "fig3_methods.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     res = json.loads((out / "results.json").read_text())
-    assert res["methods"] == list(fig3_methods.DEFAULT_METHODS)
+    assert res["methods"] == FIG3_GOLDEN_METHODS.split(",")
     assert [res["groups"][g]["tasks"] for g in GROUPS] == [1, 1, 1]
     assert res["settings"]["trials"] == 1 and res["tasks"] == {"count": 3, "envs": 2}
     assert res["disjointness"]["disjoint"] is True

@@ -112,3 +112,23 @@ def test_tiny_evaluation_end_to_end(tmp_path):
     # More planning-time trials cost more.
     s = result["seconds"]
     assert s["mc10_argmax"]["psi_s"] > s["mc1_argmax"]["psi_s"]
+
+
+def test_selector_probe_scores_the_irm_with_its_own_expectation():
+    from grop_drake.studies.selector_probe import evaluate_selectors as probe
+    from grop_drake.studies.selector_probe import irm_selectors
+
+    side = {"h": [0.9, 0.1, 0.0], "h_irm": [0.0, 0.5, 0.3], "d": [0.5, 0.6, 0.7],
+            "truth": [0.2, 0.7, 0.4], "truth_a": [0.2, 0.7, 0.4], "truth_b": [0.2, 0.7, 0.4],
+            "h_blur0.05": [0.9, 0.1, 0.0], "h_blur0.10": [0.9, 0.1, 0.0]}
+    sel = irm_selectors(side)
+    assert sel["irm_argmax_h"][0].tolist() == [0.0, 1.0, 0.0]
+    assert sel["irm_smp_h"][0] == pytest.approx([0.0, 0.5 / 0.8, 0.3 / 0.8])
+    s = probe([{"sides": [side]}], 0.95)["selectors"]
+    assert s["irm_argmax_h"]["truth_all"] == pytest.approx(0.7)
+    assert s["irm_argmax_h"]["abs_err_all"] == pytest.approx(0.2)  # |0.5 - 0.7|, not the FCN's
+    assert s["argmax_h"]["truth_all"] == pytest.approx(0.2)
+    # Records from before the IRM: no IRM selectors, nothing else changes.
+    old = {k: v for k, v in side.items() if k != "h_irm"}
+    assert irm_selectors(old) == {} and "irm_argmax_h" not in probe([{"sides": [old]}],
+                                                                      0.95)["selectors"]
