@@ -97,13 +97,22 @@ def markdown(result: dict, command: str, wall_s: float) -> str:
             for name, v in sel.items() if psi[name] != "uniform"]
     lines += ["", "Fea^t (the selector's own expectation of its goal) minus truth:", "",
               markdown_table(["selector", "mean |Fea^t - truth|", "bias"], rows)]
+    if result.get("calibrated_fea"):
+        rows = [[name, fmt(v["fea_abs_err"], 3), fmt(v["fea_bias"], 3), v["n"]]
+                for name, v in result["calibrated_fea"].items()]
+        lines += ["", "After the task-level calibration fitted on the calibration seeds "
+                  "(isotonic g(Fea^t) -> truth):", "",
+                  markdown_table(["selector", "mean |g(Fea^t) - truth|", "bias", "pairs"],
+                                 rows)]
     if "seconds" in result:
-        rows = [[name, fmt(s["psi_s"], 4), fmt(s["select_s"], 4), fmt(s["irm_node_s"], 3),
-                 fmt(sel[name]["all"]["truth"]["mean"], 3)]
+        rows = [[name, fmt(s["per_target_s"], 4), fmt(s["psi_s"], 4), fmt(s["select_s"], 4),
+                 fmt(s["irm_node_s"], 3), fmt(sel[name]["all"]["truth"]["mean"], 3)]
                 for name, s in result["seconds"].items()]
-        lines += ["", "Speed-quality frontier (seconds per target, both sides):", "",
-                  markdown_table(["selector", "Psi s", "selection s",
-                                  "of Psi: IRM node builds s", "truth (all)"], rows),
+        lines += ["", "Speed-quality frontier (seconds per target, both sides; the IRM's "
+                  "lattice nodes are a one-off build per process, shown apart):", "",
+                  markdown_table(["selector", "per target s (frontier)", "Psi s",
+                                  "selection s", "of Psi: IRM node builds s", "truth (all)"],
+                                 rows),
                   "", "![frontier](frontier.png)"]
     if "decision" in result:
         lines += ["", f"Decision: `{json.dumps(result['decision'])}`"]
@@ -120,13 +129,13 @@ def frontier_figure(result: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     for name, s in result["seconds"].items():
         t = result["selectors"][name]["all"]["truth"]
-        x = s["psi_s"] + s["select_s"]
+        x = s["per_target_s"]
         ax.errorbar([x], [t["mean"]], yerr=[[t["mean"] - t["ci95"][0]],
                                            [t["ci95"][1] - t["mean"]]], fmt="o", capsize=3)
         ax.annotate(name, (x, t["mean"]), textcoords="offset points", xytext=(4, 4),
                     fontsize=8)
     ax.set_xscale("log")
-    ax.set_xlabel("seconds per target (Psi + goal selection, both sides)")
+    ax.set_xlabel("seconds per target (Psi + goal selection, both sides; IRM map built)")
     ax.set_ylabel("true success of the chosen goal")
     ax.set_title("Speed-quality frontier (default world)")
     ax.grid(alpha=0.3)
@@ -156,8 +165,10 @@ def main(argv: list[str] | None = None) -> int:
         from grop_drake.studies.goal_rivals import (
             Decision,
             RivalsUnit,
+            calibrated_fea_errors,
             decide,
             evaluate_selectors,
+            fit_fea_calibration,
             psi_of_selectors,
             rivals_key,
             run_rivals_unit,
@@ -177,13 +188,15 @@ def main(argv: list[str] | None = None) -> int:
         if not calibrate and seed >= MIN_ROOT_SEED:
             raise UserError(f"--seed: evaluation seeds are < {MIN_ROOT_SEED} (the calibration's "
                             f"are >= {MIN_ROOT_SEED})")
-        decision = None
+        decision, fea_maps = None, {}
         if not calibrate:
             if args.decision is None:
                 raise UserError("--mode evaluate needs --decision (the calibration's "
                                 "results.json)")
             try:
-                d = json.loads(Path(args.decision).read_text())["decision"]
+                calibration = json.loads(Path(args.decision).read_text())
+                d = calibration["decision"]
+                fea_maps = calibration.get("fea_calibration", {})
                 decision = Decision(StandoffGoals(standoff=d["standoff"],
                                                   nudge_step=d["nudge_step"],
                                                   max_nudge=d["max_nudge"]),
@@ -230,12 +243,14 @@ def main(argv: list[str] | None = None) -> int:
             if calibrate:
                 chosen, means = decide(records)
                 result.update(selectors=evaluate_selectors(records), decision=chosen.to_json(),
-                              candidate_means=means)
+                              candidate_means=means,
+                              fea_calibration=fit_fea_calibration(records, chosen))
             else:
                 result.update(reference="standoff",
                               selectors=evaluate_selectors(records, "standoff"),
                               seconds=selector_seconds(records, psi_of),
-                              decision=decision.to_json())
+                              decision=decision.to_json(),
+                              calibrated_fea=calibrated_fea_errors(records, fea_maps))
                 frontier_figure(result, out / "frontier.png")
             write_json(out / "results.json", result)
             wall = time.perf_counter() - start

@@ -43,8 +43,9 @@ from grop_drake.world.navigation import NavigationError
 
 __all__ = ["CLASSES", "END_SEAT_DISTANCE", "MC_TRIALS", "MODES", "REFINE_RADII", "REFINE_STEP",
            "RIVALS_TAG", "STANDOFF_CANDIDATES", "Decision", "RivalsUnit", "clustered_mean",
-           "decide", "evaluate_selectors", "rivals_key", "run_rivals_unit", "side_class",
-           "standoff_name"]
+           "apply_fea_calibration", "calibrated_fea_errors", "calibration_selectors", "decide",
+           "evaluate_selectors", "fit_fea_calibration", "rivals_key", "run_rivals_unit",
+           "side_class", "standoff_name"]
 
 RIVALS_TAG = 0x41FA15
 MC_TAG = 0x3C0A1
@@ -261,23 +262,76 @@ def evaluate_selectors(records: Sequence[Mapping[str, Any]], reference: str | No
 
 def selector_seconds(records: Sequence[Mapping[str, Any]], psi_of: Mapping[str, str]
                      ) -> dict[str, dict[str, float]]:
-    """Per selector: mean seconds per target of its Psi's heatmap (with the IRM's one-off
-    node builds counted separately) and of its goal selection (both sides)."""
+    """Per selector: mean seconds per target of its Psi's heatmap (``psi_s``, including the
+    IRM's one-off node builds, also given alone as ``irm_node_s``), of its goal selection
+    (both sides), and ``per_target_s`` = heatmap without node builds + selection."""
     out = {}
     for sel, psi in psi_of.items():
         psi_s = [t["psi_s"][psi] for r in records for t in r["targets"]]
         sel_s = [t["select_s"][sel] for r in records for t in r["targets"]]
         nodes = [t["irm_node_s"] for r in records for t in r["targets"]] if psi == "irm" \
             else [0.0]
-        out[sel] = {"psi_s": round(float(np.mean(psi_s)), 5),
-                    "select_s": round(float(np.mean(sel_s)), 5),
-                    "irm_node_s": round(float(np.mean(nodes)), 5)}
+        psi_mean, nodes_mean = float(np.mean(psi_s)), float(np.mean(nodes))
+        out[sel] = {"psi_s": round(psi_mean, 5), "select_s": round(float(np.mean(sel_s)), 5),
+                    "irm_node_s": round(nodes_mean, 5),
+                    # What one more target costs once the map is built (the frontier's x).
+                    "per_target_s": round(psi_mean - nodes_mean + float(np.mean(sel_s)), 5)}
     return out
 
 
 def psi_of_selectors(mode: str, decision: Decision | None) -> dict[str, str]:
     """Selector name -> its Psi's name."""
     return {sel: psi for sel, psi, _ in _selectors(mode, decision)}
+
+
+def calibration_selectors(decision: Decision) -> dict[str, str]:
+    """Evaluation selector -> the calibration selector that is the same rule."""
+    return {"fcn_argmax": "fcn_refine_0.0000", "irm_argmax": "irm_refine_0.0000",
+            "fcn_refined": f"fcn_refine_{decision.fcn_refine:.4f}",
+            "irm_refined": f"irm_refine_{decision.irm_refine:.4f}"}
+
+
+def fit_fea_calibration(records: Sequence[Mapping[str, Any]], decision: Decision
+                        ) -> dict[str, dict[str, list[float]]]:
+    """Task-level calibration of Fea^t (item 4), fitted on the calibration's records: per
+    evaluation selector, the isotonic (non-decreasing) regression of the goal's true success
+    on its Fea^t (:func:`scipy.optimize.isotonic_regression`), as knots ``x`` -> ``y``
+    (:func:`apply_fea_calibration` interpolates linearly, constant beyond the ends)."""
+    from scipy.optimize import isotonic_regression
+
+    out = {}
+    for sel, calib in calibration_selectors(decision).items():
+        pairs = sorted((row["fea"], row["wins"] / rec["trials"]) for rec in records
+                       for side in rec["sides"] for name, row in side["selectors"].items()
+                       if name == calib)
+        if not pairs:
+            continue
+        x = np.array([p[0] for p in pairs])
+        y = isotonic_regression(np.array([p[1] for p in pairs])).x
+        ux = np.unique(x)
+        uy = np.array([y[x == v].mean() for v in ux])
+        out[sel] = {"x": np.round(ux, 6).tolist(), "y": np.round(uy, 6).tolist()}
+    return out
+
+
+def apply_fea_calibration(fea: float, knots: Mapping[str, Sequence[float]]) -> float:
+    return float(np.interp(fea, knots["x"], knots["y"]))
+
+
+def calibrated_fea_errors(records: Sequence[Mapping[str, Any]],
+                          maps: Mapping[str, Mapping[str, Sequence[float]]]
+                          ) -> dict[str, dict[str, float]]:
+    """Per calibrated selector: mean |g(Fea^t) - truth| and its bias on ``records``."""
+    out = {}
+    for sel, knots in maps.items():
+        err = [apply_fea_calibration(side["selectors"][sel]["fea"], knots)
+               - side["selectors"][sel]["wins"] / rec["trials"]
+               for rec in records for side in rec["sides"] if sel in side["selectors"]]
+        if err:
+            e = np.asarray(err)
+            out[sel] = {"fea_abs_err": round(float(np.abs(e).mean()), 4),
+                        "fea_bias": round(float(e.mean()), 4), "n": int(e.size)}
+    return out
 
 
 def decide(records: Sequence[Mapping[str, Any]]) -> tuple[Decision, dict[str, float]]:

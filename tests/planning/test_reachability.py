@@ -125,3 +125,32 @@ def test_grop_irm_is_gropp_with_the_irm_psi(scenario, empty):
         assert h.fea_m(goal[:2]) == pytest.approx(values.max())
         assert result.side_feasibility[("t", side)] == pytest.approx(values.max())
     assert irm.seconds > 0 and irm.computed == 1
+
+
+@pytest.mark.slow
+def test_the_rivals_run_as_study_methods(scenario):
+    """grop_irm and petlon_standoff through the studies' work unit (no FCN needed)."""
+    from grop_drake.evaluation.run import RunSpec, TaskUnit, run_task_unit
+    from grop_drake.evaluation.tasks import make_tasks
+    from grop_drake.planning.standoff import standoff_goal
+    from grop_drake.world.scenario import dump_scenario
+
+    task = make_tasks(scenario, 1, 1, 0, "rivals_test")[0]
+    runs = (RunSpec("grop_irm", 0.6), RunSpec("petlon_standoff", 0.6))
+    out = dict(run_task_unit(TaskUnit(dump_scenario(scenario), None, task, runs)))
+    irm, standoff = out["run/0/grop_irm"], out["run/0/petlon_standoff"]
+    assert irm["method"] == "grop_irm" and standoff["method"] == "petlon_standoff"
+    world = TrialWorld(scenario, task.environment())
+    geometry = LocationGeometry(world, task.target_map())
+    ev = IrmEvaluator(world)
+    for name, sides in irm["side_feasibility"].items():
+        h = ev.heatmap(task.target_map()[name])
+        for side, fea in sides.items():
+            region = geometry.region(Location.near(name, side))
+            assert fea == pytest.approx(float(h.fea_m(region.xy).max()), abs=1e-6)
+    # PETLON-standoff's goals are the rule's (the record keeps each side goal's distance).
+    rule = get_method("petlon_standoff").planner.goals
+    for name, sides in standoff["side_distance_m"].items():
+        for side, d in sides.items():
+            goal = standoff_goal(geometry, Location.near(name, side), rule)
+            assert d == pytest.approx(world.navigator.distance(world.start, goal), abs=2e-3)

@@ -132,3 +132,29 @@ def test_selector_probe_scores_the_irm_with_its_own_expectation():
     old = {k: v for k, v in side.items() if k != "h_irm"}
     assert irm_selectors(old) == {} and "irm_argmax_h" not in probe([{"sides": [old]}],
                                                                       0.95)["selectors"]
+
+
+def test_task_level_fea_calibration_is_isotonic_and_fitted_on_its_records():
+    from grop_drake.studies.goal_rivals import (
+        Decision,
+        apply_fea_calibration,
+        calibrated_fea_errors,
+        fit_fea_calibration,
+    )
+
+    decision = Decision(STANDOFF_CANDIDATES[0], 0.125, 0.0)
+    # The FCN's argmax is over-confident: Fea^t 0.9 succeeds 5/10, 0.5 succeeds 2/10.
+    calib = [_record(0, {"fcn_refine_0.0000": 5}, {"fcn_refine_0.0000": 0.9}),
+             _record(1, {"fcn_refine_0.0000": 2}, {"fcn_refine_0.0000": 0.5}),
+             _record(2, {"fcn_refine_0.0000": 3}, {"fcn_refine_0.0000": 0.4})]
+    maps = fit_fea_calibration(calib, decision)
+    knots = maps["fcn_argmax"]
+    assert knots["x"] == [0.4, 0.5, 0.9]
+    assert knots["y"] == pytest.approx([0.25, 0.25, 0.5])  # 0.3 > 0.2 pooled: monotone
+    assert apply_fea_calibration(0.7, knots) == pytest.approx(0.375)
+    assert apply_fea_calibration(1.0, knots) == pytest.approx(0.5)
+    evaluation = [_record(5, {"fcn_argmax": 5}, {"fcn_argmax": 0.9})]
+    err = calibrated_fea_errors(evaluation, maps)
+    assert err == {"fcn_argmax": {"fea_abs_err": 0.0, "fea_bias": 0.0, "n": 1}}
+    raw = evaluate_selectors(evaluation)["fcn_argmax"]["all"]
+    assert raw["fea_abs_err"] == pytest.approx(0.4)
