@@ -38,7 +38,8 @@ from .markdown import ci, disjointness_line, fmt, markdown_table
 #: Methods run by default: the paper's five, our variants, the oracle diagnostic and the
 #: no-learning rivals (issue 20).
 DEFAULT_METHODS = ("grop", "grop_sharp", "satisficing", "petlon", "dvh", "fcn_planning",
-                   "grop_replan", "grop_oracle", "grop_irm", "petlon_standoff")
+                   "grop_replan", "grop_oracle", "grop_refined", "grop_irm",
+                   "petlon_standoff")
 
 
 class Fig3(Study):

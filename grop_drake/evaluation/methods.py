@@ -12,8 +12,10 @@ satisficing    nothing (arbitrary plan)    uniform 1    random close        seed
 grop_replan    U, re-planned after every   FCN          Smp, p ~ h          planner order
                attempt (ours)
 grop_oracle    U (diagnostic)              Monte Carlo  Smp, p ~ h          planner order
-grop_irm       U = R F - C                 IRM (no      argmax h            planner order
-                                           learning)
+grop_refined   U = R F - C                 FCN          argmax h, refined   planner order
+                                                        off the grid
+grop_irm       U = R F - C                 IRM (no      argmax h, refined   planner order
+                                           learning)    off the grid
 petlon_stand-  -C (ignores feasibility)    uniform 1    standoff (no        planner order
 off                                                     learning)
 =============  ==========================  ===========  ==================  =================
@@ -105,6 +107,10 @@ class Method:
 #: The sharper goal selector of ``grop_sharp`` (chosen on calibration seeds, BUILD-notes.md):
 #: the argmax of the FCN heatmap over the side's obstacle-free poses.
 SHARP_GOALS = HeatmapGoals(power=math.inf)
+#: The argmax refined off the label grid (issue 20; radius chosen on calibration seeds,
+#: BUILD-notes.md "Issue 20A": 0.25 m for both the FCN and the IRM, of 0 / 0.0625 / 0.125 /
+#: 0.25 m).
+REFINED_GOALS = HeatmapGoals(power=math.inf, refine_radius=0.25, refine_step=0.03125)
 
 #: Every method, in plotting order.
 METHODS: dict[str, Method] = {m.name: m for m in (
@@ -126,8 +132,10 @@ METHODS: dict[str, Method] = {m.name: m for m in (
            closed_loop=True, grop_variant=True),
     Method("grop_oracle", "GROP (oracle Psi)", "black", PlannerConfig(name="grop_oracle"),
            psi=Psi.ORACLE, diagnostic=True),
+    Method("grop_refined", "GROP-refined", "tab:pink",
+           PlannerConfig(name="grop_refined", goals=REFINED_GOALS), grop_variant=True),
     Method("grop_irm", "GROP-IRM", "tab:olive",
-           PlannerConfig(name="grop_irm", goals=SHARP_GOALS), psi=Psi.IRM, no_learning=True),
+           PlannerConfig(name="grop_irm", goals=REFINED_GOALS), psi=Psi.IRM, no_learning=True),
     Method("petlon_standoff", "PETLON-standoff", "tab:cyan",
            PlannerConfig(name="petlon_standoff", objective="cost", goals=StandoffGoals()),
            psi=Psi.UNIFORM, no_learning=True),

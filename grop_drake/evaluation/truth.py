@@ -50,10 +50,11 @@ def ground_truth_feasibility(task: TaskSpec, context: Context,
 
 
 def _selector_methods() -> dict[str, HeatmapGoals]:
-    """The learned-Psi methods that choose goals from the heatmap, and how."""
+    """The learned-Psi methods that choose goals from the heatmap's cells, and how (refined
+    goals lie off the grid: a cell diagnostic would describe the grid argmax instead)."""
     return {n: m.planner.goals for n, m in METHODS.items()
             if m.psi is Psi.LEARNED and isinstance(m.planner.goals, HeatmapGoals)
-            and not m.closed_loop}
+            and not m.closed_loop and not m.planner.goals.refines}
 
 
 def task_difficulty(task: TaskSpec, context: Context, trials: int,

@@ -103,11 +103,12 @@ class StandoffGoals:
     steps, at most ``max_nudge``) to the first pose, facing the target, whose exact footprint
     is collision-free, that navigation reaches from the start and from which the target is
     within the arm's reach. Fea^t is Psi's value at that goal. The defaults were chosen on
-    calibration seeds (BUILD-notes.md, "Issue 20A").
+    calibration seeds by a written procedure (BUILD-notes.md, "Issue 20A": 0.40 m and 0.10 m
+    of 5 x 2 candidates, mean true success 0.653 over 178 (target, side) pairs).
     """
 
-    standoff: float = 0.41
-    nudge_step: float = 0.05
+    standoff: float = 0.40
+    nudge_step: float = 0.10
     max_nudge: float = 0.6
     ends: bool = True
 

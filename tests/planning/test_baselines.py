@@ -52,7 +52,7 @@ def results(setup):
 
 def test_registry():
     assert set(OPEN_LOOP) == {"grop", "grop_sharp", "satisficing", "petlon", "dvh",
-                              "fcn_planning"}
+                              "fcn_planning", "grop_refined"}
     assert {n for n, m in METHODS.items() if m.baseline} == {"satisficing", "petlon", "dvh",
                                                              "fcn_planning"}
     with pytest.raises(KeyError, match="known"):
@@ -166,3 +166,20 @@ def test_planner_config_validates_its_fields():
             PlannerConfig(**bad)
     with pytest.raises(ValueError, match="power"):
         HeatmapGoals(power=0.0)
+
+
+def test_refined_goals_are_at_least_the_argmax_and_off_the_grid(results, setup):
+    """grop_refined: the argmax cell refined within 0.25 m; never worse under Psi, free, and
+    its Fea^t is Psi's value at the goal."""
+    _, world, _, fcn, _ = setup
+    sharp, refined = results["grop_sharp"], results["grop_refined"]
+    moved = 0
+    for key, goal in refined.side_goals.items():
+        h = fcn.heatmap(refined.regions[key].target)
+        cell = sharp.side_goals[key]
+        assert h.fea_m(goal[:2]) >= h.fea_m(cell[:2]) - 1e-12
+        assert np.linalg.norm(goal[:2] - cell[:2]) <= 0.25 + 1e-9
+        assert world.base_free(goal)
+        assert refined.side_feasibility[key] == pytest.approx(float(h.fea_m(goal[:2])))
+        moved += not np.allclose(goal, cell)
+    assert moved > 0

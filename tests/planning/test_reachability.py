@@ -110,9 +110,11 @@ def test_agrees_with_noisy_trials(empty):
         assert abs(np.mean(wins) - values[i]) < 0.3
 
 
-def test_grop_irm_is_gropp_with_the_irm_psi(scenario, empty):
+def test_grop_irm_is_grop_with_the_irm_psi(scenario, empty):
     method = get_method("grop_irm")
-    assert method.psi is Psi.IRM and method.no_learning and math.isinf(method.planner.goals.power)
+    goals = method.planner.goals
+    assert method.psi is Psi.IRM and method.no_learning and math.isinf(goals.power)
+    assert goals.refine_radius == 0.25  # the calibrated refinement
     irm = IrmEvaluator(empty, LATTICE)
     geometry = LocationGeometry(empty, {"t": SOUTH})
     result = Grop(irm, CostModel.from_scenario(scenario), method.planner_config(), 0).plan(
@@ -122,8 +124,9 @@ def test_grop_irm_is_gropp_with_the_irm_psi(scenario, empty):
         region = geometry.region(Location.near("t", side))
         values = h.fea_m(region.xy)
         goal = result.side_goals[("t", side)]
-        assert h.fea_m(goal[:2]) == pytest.approx(values.max())
-        assert result.side_feasibility[("t", side)] == pytest.approx(values.max())
+        # The refined argmax: at least the best cell's value, Fea^t its own value.
+        assert h.fea_m(goal[:2]) >= values.max() - 1e-12
+        assert result.side_feasibility[("t", side)] == pytest.approx(float(h.fea_m(goal[:2])))
     assert irm.seconds > 0 and irm.computed == 1
 
 
@@ -147,7 +150,8 @@ def test_the_rivals_run_as_study_methods(scenario):
         h = ev.heatmap(task.target_map()[name])
         for side, fea in sides.items():
             region = geometry.region(Location.near(name, side))
-            assert fea == pytest.approx(float(h.fea_m(region.xy).max()), abs=1e-6)
+            best = float(h.fea_m(region.xy).max())  # the refined goal is at least the cell
+            assert best - 1e-6 <= fea <= min(1.0, best + 0.5)
     # PETLON-standoff's goals are the rule's (the record keeps each side goal's distance).
     rule = get_method("petlon_standoff").planner.goals
     for name, sides in standoff["side_distance_m"].items():

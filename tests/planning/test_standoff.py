@@ -117,7 +117,7 @@ def test_validation():
     with pytest.raises(ValueError, match="max_nudge"):
         StandoffGoals(max_nudge=math.nan)
     config = PlannerConfig(goals=StandoffGoals(standoff=0.3))
-    assert config.to_json()["goals"] == {"standoff": {"standoff": 0.3, "nudge_step": 0.05,
+    assert config.to_json()["goals"] == {"standoff": {"standoff": 0.3, "nudge_step": 0.1,
                                                       "max_nudge": 0.6, "ends": True}}
 
 
