@@ -34,6 +34,7 @@ _EXPORTS = {
     "Grop": "planning.grop", "GropResult": "planning.grop",
     "PlannerConfig": "planning.config", "HeatmapGoals": "planning.config",
     "RandomCloseGoals": "planning.config", "PAPER_R": "planning.config",
+    "StandoffGoals": "planning.config", "IrmEvaluator": "planning.reachability",
     "CostModel": "planning.costs",
     "LocationGeometry": "planning.locations",
     "FcnEvaluator": "planning.evaluators", "FixedEvaluator": "planning.evaluators",
