@@ -44,6 +44,9 @@ from .markdown import fmt, markdown_table
 
 MODULE = "experiments.goal_rivals"
 STUDY = "goal_rivals"
+#: The no-learning selector the learned and simulated ones are also compared with (fixed
+#: with the procedure: the refined IRM, GROP-IRM's goal rule).
+BEST_NO_LEARNING = "irm_refined"
 
 
 def make_parser() -> ArgumentParser:
@@ -91,6 +94,13 @@ def markdown(result: dict, command: str, wall_s: float) -> str:
         lines += ["", f"Paired difference to `{ref}`:", ""]
         rows = [[name] + [_pm(v[c][f"minus_{ref}"]) if c in v else "-" for c in classes]
                 for name, v in sel.items() if name != ref]
+        lines.append(markdown_table(["selector", *classes], rows))
+    vs = result.get("vs_best_no_learning")
+    if vs:
+        lines += ["", f"Paired difference to `{vs['reference']}` (the refined IRM, GROP-IRM's "
+                  f"rule):", ""]
+        rows = [[name] + [_pm(v[c]) if c in v else "-" for c in classes]
+                for name, v in vs["selectors"].items()]
         lines.append(markdown_table(["selector", *classes], rows))
     psi = result["psi_of"]
     rows = [[name, fmt(v["all"]["fea_abs_err"], 3), fmt(v["all"]["fea_bias"], 3)]
@@ -246,8 +256,16 @@ def main(argv: list[str] | None = None) -> int:
                               candidate_means=means,
                               fea_calibration=fit_fea_calibration(records, chosen))
             else:
+                best = BEST_NO_LEARNING
+                vs_best = evaluate_selectors(records, best)
                 result.update(reference="standoff",
                               selectors=evaluate_selectors(records, "standoff"),
+                              vs_best_no_learning={
+                                  "reference": best,
+                                  "selectors": {n: {c: v[f"minus_{best}"] for c, v in t.items()}
+                                                for n, t in vs_best.items()
+                                                if psi_of[n] in ("fcn", "mc1", "mc3",
+                                                                 "mc10")}},
                               seconds=selector_seconds(records, psi_of),
                               decision=decision.to_json(),
                               calibrated_fea=calibrated_fea_errors(records, fea_maps))
