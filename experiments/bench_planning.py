@@ -118,10 +118,10 @@ def _run(args) -> int:
         return 0
     print(f"{env}, {len(targets)} targets, {plans['grop']} task plans, "
           f"{args.repeats} repeats; renderer + checkpoint load {renderer_build:.3f} s (once)")
-    print(f"{'method':<13} {'median excl. FCN':>17} {'incl. FCN':>10}   phases (median s)")
+    print(f"{'method':<16} {'median excl. FCN':>17} {'incl. FCN':>10}   phases (median s)")
     for method in BENCH_METHODS:
         ph = phases[method]
-        print(f"{method:<13} {excl[method]:17.4f} {incl[method]:10.4f}   "
+        print(f"{method:<16} {excl[method]:17.4f} {incl[method]:10.4f}   "
               + " ".join(f"{k}={ph[k]:.4f}" for k in ("task_planning", "evaluation", "scoring",
                                                       "motion")))
     profile = cProfile.Profile()

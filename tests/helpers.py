@@ -99,10 +99,12 @@ def table1_argv(out: Path, checkpoint: Path, *extra: str) -> list[str]:
 
 
 def tradeoff_argv(out: Path, checkpoint: Path, *extra: str) -> list[str]:
-    """The R sweep on 2 tasks of one environment, R in {10, 80}, v = 0.4 m/s."""
+    """The R sweep on 2 tasks of one environment, R in {10, 80}, v = 0.4 m/s (the variants
+    pinned: grop_refined, issue 20, joined the default list after the golden file)."""
+    variants = [] if "--variants" in extra else ["--variants", "grop,grop_sharp"]
     return ["--out", str(out), "--num_tasks", "2", "--num_envs", "1", "--R", "10,80",
             "--velocities", "0.4", "--checkpoint", str(checkpoint), "--executor", "serial",
-            "--quiet", "--scenario_text", SCENARIO_TEXT, *extra]
+            "--quiet", "--scenario_text", SCENARIO_TEXT, *variants, *extra]
 
 
 # ------------------------------------------------------------ networks known in closed form

@@ -62,7 +62,8 @@ def test_bench_planning_json(checkpoint, capsys):
                                 "--json"]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert set(summary["median_s"]) == {"grop", "grop_sharp", "petlon", "dvh", "satisficing",
-                                        "fcn_planning"}
+                                        "fcn_planning", "grop_refined", "grop_irm",
+                                        "petlon_standoff"}
     assert set(summary["median_incl_fcn_s"]) == set(summary["median_s"])
     # A planning call takes about 0.3 s; 5 s means something broke (e.g. regions rebuilt for
     # every plan instead of once per (target, side)).
