@@ -85,6 +85,7 @@ def _run(args) -> int:
     from grop_drake.cli import quiet_drake_logging
     from grop_drake.demo import parse_targets
     from grop_drake.learning.checkpoint import CheckpointRef
+    from grop_drake.planning.reachability import IrmEvaluator
     from grop_drake.task_planning import TaskDescription
     from grop_drake.trials.trial import TrialWorld
     from grop_drake.world.navigation import Navigator
@@ -108,6 +109,7 @@ def _run(args) -> int:
     start = time.perf_counter()
     evaluator = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
     uniform = UniformEvaluator(1.0, evaluator.image_geometry)
+    irm = IrmEvaluator(world)
     renderer_build = time.perf_counter() - start
     task = TaskDescription.for_targets(tuple(targets))
     cost_model = CostModel.from_scenario(scenario)
@@ -117,10 +119,12 @@ def _run(args) -> int:
     def run(method: str, fresh_heatmaps: bool):
         if fresh_heatmaps:
             evaluator.clear()
+            irm.clear()
         geometry = LocationGeometry(world, targets, navigator=Navigator(world.occupancy))
         world.region_cache.clear()  # a whole planning call, regions included
         m = METHODS[method]
-        planner = Grop(evaluator if m.uses_fcn else uniform, cost_model, m.planner,
+        psi = evaluator if m.uses_fcn else irm if m.psi is Psi.IRM else uniform
+        planner = Grop(psi, cost_model, m.planner,
                        args.seed)
         t0 = time.perf_counter()
         result = planner.plan(task, geometry)
@@ -145,10 +149,10 @@ def _run(args) -> int:
         return 0
     print(f"{env}, {len(targets)} targets, {plans['grop']} task plans, "
           f"{args.repeats} repeats; renderer + checkpoint load {renderer_build:.3f} s (once)")
-    print(f"{'method':<13} {'median excl. FCN':>17} {'incl. FCN':>10}   phases (median s)")
+    print(f"{'method':<16} {'median excl. FCN':>17} {'incl. FCN':>10}   phases (median s)")
     for method in BENCH_METHODS:
         ph = phases[method]
-        print(f"{method:<13} {excl[method]:17.4f} {incl[method]:10.4f}   "
+        print(f"{method:<16} {excl[method]:17.4f} {incl[method]:10.4f}   "
               + " ".join(f"{k}={ph[k]:.4f}" for k in ("task_planning", "evaluation", "scoring",
                                                       "motion")))
     profile = cProfile.Profile()

@@ -27,7 +27,8 @@ torch), each from the module below, which documents it:
   `grop_drake.manipulation.collision.CollisionQueries`;
 * planning: `grop_drake.planning.grop.Grop`, `grop_drake.planning.grop.GropResult`,
   `grop_drake.planning.config.PlannerConfig`, `grop_drake.planning.config.HeatmapGoals`,
-  `grop_drake.planning.config.RandomCloseGoals`, `grop_drake.planning.config.PAPER_R`,
+  `grop_drake.planning.config.RandomCloseGoals`, `grop_drake.planning.config.StandoffGoals`,
+  `grop_drake.planning.config.PAPER_R`, `grop_drake.planning.reachability.IrmEvaluator`,
   `grop_drake.planning.costs.CostModel`, `grop_drake.planning.locations.LocationGeometry`,
   `grop_drake.planning.evaluators.FcnEvaluator`, `grop_drake.planning.evaluators.FixedEvaluator`,
   `grop_drake.planning.evaluators.GroundTruthEvaluator`,
@@ -72,6 +73,7 @@ _EXPORTS = {
     "Grop": "planning.grop", "GropResult": "planning.grop",
     "PlannerConfig": "planning.config", "HeatmapGoals": "planning.config",
     "RandomCloseGoals": "planning.config", "PAPER_R": "planning.config",
+    "StandoffGoals": "planning.config", "IrmEvaluator": "planning.reachability",
     "CostModel": "planning.costs",
     "LocationGeometry": "planning.locations",
     "FcnEvaluator": "planning.evaluators", "FixedEvaluator": "planning.evaluators",

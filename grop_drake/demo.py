@@ -53,6 +53,7 @@ from grop_drake.planning.evaluators import FcnEvaluator, GroundTruthEvaluator, U
 from grop_drake.planning.execution import execute_plan
 from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
+from grop_drake.planning.reachability import IrmEvaluator
 from grop_drake.task_planning import TaskDescription
 from grop_drake.trials.trial import TrialWorld, check_scenario_world
 from grop_drake.visualization.episode import replay_episode, save_top_down_png
@@ -174,6 +175,9 @@ def _run(args) -> int:
     world = TrialWorld(scenario, env)
     if method.psi is Psi.UNIFORM:
         evaluator = UniformEvaluator(1.0, image_geometry)
+    elif method.psi is Psi.IRM:
+
+        evaluator = IrmEvaluator(world)
     elif args.ground_truth_trials > 0:
         evaluator = GroundTruthEvaluator(world, args.ground_truth_trials, seed=args.seed)
     else:

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
+from grop_drake.planning.reachability import IrmEvaluator
 from grop_drake.trials.cache import cached_renderer, cached_scenario, cached_trial_world
 from grop_drake.trials.trial import TrialWorld
 from grop_drake.world.scenario import Scenario
@@ -62,6 +63,12 @@ class Context:
         model, meta = self.checkpoint.load_for(self.scenario)
         renderer = cached_renderer(self.scenario_yaml, self.environment_json)
         return FcnEvaluator(model, renderer, meta["image_geometry"], num_threads=1)
+
+    def irm_evaluator(self):
+        """A fresh inverse-reachability evaluator of this environment (the map's nodes are
+        shared by the process)."""
+
+        return IrmEvaluator(self.world)
 
     def uniform_evaluator(self) -> UniformEvaluator:
         """Feasibility 1 everywhere (the baselines without Psi)."""

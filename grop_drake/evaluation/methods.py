@@ -12,7 +12,17 @@ satisficing    nothing (arbitrary plan)    uniform 1    random close        seed
 grop_replan    U, re-planned after every   FCN          Smp, p ~ h          planner order
                attempt (ours)
 grop_oracle    U (diagnostic)              Monte Carlo  Smp, p ~ h          planner order
+grop_refined   U = R F - C                 FCN          argmax h, refined   planner order
+                                                        off the grid
+grop_irm       U = R F - C                 IRM (no      argmax h, refined   planner order
+                                           learning)    off the grid
+petlon_stand-  -C (ignores feasibility)    uniform 1    standoff (no        planner order
+off                                                     learning)
 =============  ==========================  ===========  ==================  =================
+
+The last two are the no-learning rivals (issue 20): GROP with the inverse-reachability Psi
+(:mod:`grop_drake.planning.reachability`) and PETLON's plan rule with the standoff goal rule
+(:mod:`grop_drake.planning.goals.standoff`).
 
 "All baselines select navigation goals by randomly sampling an obstacle-free position that is
 close to the unloading position": a uniformly random cell of ``near(t, side)``'s region within
@@ -35,9 +45,10 @@ from grop_drake.planning.config import (
     HeatmapGoals,
     PlannerConfig,
     RandomCloseGoals,
+    StandoffGoals,
 )
 
-__all__ = ["METHODS", "Method", "Psi", "get_method", "method_names"]
+__all__ = ["METHODS", "NO_LEARNING_METHODS", "Method", "Psi", "get_method", "method_names"]
 
 
 class Psi(enum.Enum):
@@ -49,6 +60,9 @@ class Psi(enum.Enum):
     UNIFORM = "uniform"
     #: Monte-Carlo ground truth of the study's trials (a diagnostic upper reference).
     ORACLE = "oracle"
+    #: The inverse-reachability map with the environment's known obstacles (no learning,
+    #: :class:`~grop_drake.planning.reachability.IrmEvaluator`).
+    IRM = "irm"
 
 
 @dataclass(frozen=True)
@@ -66,6 +80,8 @@ class Method:
         baseline: One of the paper's four baselines.
         grop_variant: A GROP method whose paired difference to the baselines is reported.
         diagnostic: Not a method one would deploy (drawn dashed, left out of claims).
+        no_learning: A rival that uses no learned model (issue 20: the comparison "does the
+            learning pay?").
     """
 
     name: str
@@ -77,6 +93,7 @@ class Method:
     baseline: bool = False
     grop_variant: bool = False
     diagnostic: bool = False
+    no_learning: bool = False
 
     @property
     def uses_fcn(self) -> bool:
@@ -86,6 +103,10 @@ class Method:
 #: The sharper goal selector of ``grop_sharp`` (chosen on calibration seeds, BUILD-notes.md):
 #: the argmax of the FCN heatmap over the side's obstacle-free poses.
 SHARP_GOALS = HeatmapGoals(power=math.inf)
+#: The argmax refined off the label grid (issue 20; radius chosen on calibration seeds,
+#: BUILD-notes.md "Issue 20A": 0.25 m for both the FCN and the IRM, of 0 / 0.0625 / 0.125 /
+#: 0.25 m).
+REFINED_GOALS = HeatmapGoals(power=math.inf, refine_radius=0.25, refine_step=0.03125)
 
 #: Every method, in plotting order.
 METHODS: dict[str, Method] = {m.name: m for m in (
@@ -107,7 +128,18 @@ METHODS: dict[str, Method] = {m.name: m for m in (
            closed_loop=True, grop_variant=True),
     Method("grop_oracle", "GROP (oracle Psi)", "black", PlannerConfig(name="grop_oracle"),
            psi=Psi.ORACLE, diagnostic=True),
+    Method("grop_refined", "GROP-refined", "tab:pink",
+           PlannerConfig(name="grop_refined", goals=REFINED_GOALS), grop_variant=True),
+    Method("grop_irm", "GROP-IRM", "tab:olive",
+           PlannerConfig(name="grop_irm", goals=REFINED_GOALS), psi=Psi.IRM, no_learning=True),
+    Method("petlon_standoff", "PETLON-standoff", "tab:cyan",
+           PlannerConfig(name="petlon_standoff", objective="cost", goals=StandoffGoals()),
+           psi=Psi.UNIFORM, no_learning=True),
 )}
+
+
+#: The no-learning rivals, in registry order.
+NO_LEARNING_METHODS = tuple(n for n, m in METHODS.items() if m.no_learning)
 
 
 def method_names(*, diagnostic: bool = True) -> list[str]:

@@ -31,7 +31,10 @@ def setup(tiny_checkpoint):
     return scenario, world, geometry, fcn, TaskDescription.for_targets(tuple(TARGETS))
 
 
-OPEN_LOOP = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]
+#: The paper's methods and GROP's (the no-learning rivals have their own tests:
+#: tests/planning/test_standoff.py, test_reachability.py).
+OPEN_LOOP = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE
+             and not m.no_learning]
 
 
 def make_planner(name, fcn, cost, seed=0):
@@ -50,14 +53,18 @@ def results(setup):
 
 def test_registry():
     assert set(OPEN_LOOP) == {"grop", "grop_sharp", "satisficing", "petlon", "dvh",
-                              "fcn_planning"}
+                              "fcn_planning", "grop_refined"}
     assert {n for n, m in METHODS.items() if m.baseline} == {"satisficing", "petlon", "dvh",
                                                              "fcn_planning"}
     with pytest.raises(KeyError, match="known"):
         get_method("astar")
     # The baselines without a learned Psi are the paper's "all actions share the same
     # feasibility" ones.
-    assert {n for n, m in METHODS.items() if m.psi is Psi.UNIFORM} == {"petlon", "satisficing"}
+    assert {n for n, m in METHODS.items() if m.psi is Psi.UNIFORM} == {
+        "petlon", "satisficing", "petlon_standoff"}
+    # The no-learning rivals (issue 20) are neither baselines nor GROP variants.
+    assert {n for n, m in METHODS.items() if m.no_learning} == {"grop_irm", "petlon_standoff"}
+    assert get_method("grop_irm").psi is Psi.IRM and not get_method("grop_irm").uses_fcn
     # R is the study's, the rest is the entry's.
     assert RunSpec.with_success_bonus("dvh", 0.6, 7.0).config.R == 7.0
     assert RunSpec.with_success_bonus("dvh", 0.6, 7.0).config.objective == "feasibility"
@@ -161,3 +168,20 @@ def test_planner_config_validates_its_fields():
             PlannerConfig(**bad)
     with pytest.raises(ValueError, match="power"):
         HeatmapGoals(power=0.0)
+
+
+def test_refined_goals_are_at_least_the_argmax_and_off_the_grid(results, setup):
+    """grop_refined: the argmax cell refined within 0.25 m; never worse under Psi, free, and
+    its Fea^t is Psi's value at the goal."""
+    _, world, _, fcn, _ = setup
+    sharp, refined = results["grop_sharp"], results["grop_refined"]
+    moved = 0
+    for key, goal in refined.side_goals.items():
+        h = fcn.heatmap(refined.regions[key].target)
+        cell = sharp.side_goals[key]
+        assert h.fea_m(goal[:2]) >= h.fea_m(cell[:2]) - 1e-12
+        assert np.linalg.norm(goal[:2] - cell[:2]) <= 0.25 + 1e-9
+        assert world.base_free(goal)
+        assert refined.side_feasibility[key] == pytest.approx(float(h.fea_m(goal[:2])))
+        moved += not np.allclose(goal, cell)
+    assert moved > 0
