@@ -65,6 +65,10 @@ class TableGeometry:
         d = np.abs(np.asarray(p, dtype=float)[:2] - np.asarray(self.center)) - self.half
         return float(np.linalg.norm(np.maximum(d, 0.0)))
 
+    def side_of(self, p: np.ndarray) -> str:
+        """The long side ('south' for y below the centre line, else 'north')."""
+        return "south" if float(p[1]) < self.center[1] else "north"
+
     def to_dict(self) -> dict:
         return {"center": [float(v) for v in self.center],
                 "size": [float(v) for v in self.size], "top_z": float(self.top_z)}
