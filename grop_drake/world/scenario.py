@@ -27,7 +27,7 @@ from pydrake.multibody.parsing import ModelDirective
 
 __all__ = ["BaselineParams", "CameraParams", "EnvironmentParams", "LabelGridParams", "LoadScenario",
            "ManipulationParams", "NavigationParams", "NoiseModel", "Scenario", "ScenarioError",
-           "TargetParams", "DEFAULT_SCENARIO_NAME", "add_scenario_arguments", "dump_scenario",
+           "TabletopParams", "TargetParams", "DEFAULT_SCENARIO_NAME", "add_scenario_arguments", "dump_scenario",
            "scenario_fingerprint", "scenario_from_args", "scenario_from_yaml",
            "scenario_names"]
 
@@ -57,6 +57,26 @@ class EnvironmentParams:
     yaw_jitter: float = 0.3
     end_chairs: bool = True
     people_probability: float = 0.0
+
+
+@dataclass
+class TabletopParams:
+    """Clutter on the banquet table within the arm's workspace (none by default).
+
+    Glasses: each seat slot of the two long sides (the place settings) gets a glass
+    (``table_glass.sdf``) with probability ``glass_probability``, at the diner's right of the
+    setting, ``glass_along_range`` along the edge from the slot and ``glass_edge_offset_range``
+    in from the edge. Centrepieces (``centrepiece.sdf``): a count in ``centrepieces``
+    ([min, max]) on the table's centre line, each midway between two adjacent seat slots
+    (distinct), jittered by +-``centrepiece_jitter`` along the table. Drawn from their own seed
+    stream, so an environment has the same chairs with and without clutter.
+    """
+
+    glass_probability: float = 0.0
+    glass_along_range: list[float] = field(default_factory=lambda: [0.06, 0.14])
+    glass_edge_offset_range: list[float] = field(default_factory=lambda: [0.25, 0.45])
+    centrepieces: list[int] = field(default_factory=lambda: [0, 0])
+    centrepiece_jitter: float = 0.05
 
 
 @dataclass
@@ -187,6 +207,7 @@ class Scenario:
         default_factory=lambda: {"south": [-1.2, -2.4, -math.pi / 2]}
     )
     environment: EnvironmentParams = field(default_factory=EnvironmentParams)
+    tabletop: TabletopParams = field(default_factory=TabletopParams)
     targets: TargetParams = field(default_factory=TargetParams)
     baselines: BaselineParams = field(default_factory=BaselineParams)
     noise: NoiseModel = field(default_factory=NoiseModel)
@@ -226,6 +247,16 @@ class Scenario:
         _number("environment.yaw_jitter", env.yaw_jitter, 0.0, math.pi)
         _check(isinstance(env.end_chairs, bool), "environment.end_chairs must be true/false")
         _number("environment.people_probability", env.people_probability, 0.0, 1.0)
+        top = self.tabletop
+        _number("tabletop.glass_probability", top.glass_probability, 0.0, 1.0)
+        _range("tabletop.glass_along_range", top.glass_along_range, 0.0, env.seat_pitch / 2)
+        _range("tabletop.glass_edge_offset_range", top.glass_edge_offset_range, 0.0, 2.0)
+        _check(isinstance(top.centrepieces, list | tuple) and len(top.centrepieces) == 2
+               and all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 1000
+                       for v in top.centrepieces) and top.centrepieces[0] <= top.centrepieces[1],
+               f"tabletop.centrepieces must be [min, max] integers with 0 <= min <= max, got "
+               f"{top.centrepieces!r}")
+        _number("tabletop.centrepiece_jitter", top.centrepiece_jitter, 0.0, env.seat_pitch / 4)
         tg = self.targets
         _check(tg.placement in ("uniform", "seats"),
                f"targets.placement must be 'uniform' or 'seats', got {tg.placement!r}")

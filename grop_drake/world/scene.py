@@ -1,4 +1,5 @@
-"""Seeded environment generator: chairs (and seated people) around the banquet table.
+"""Seeded environment generator: chairs (and seated people) around the banquet table, and
+clutter on it (glasses, centrepieces; ``scenario.tabletop``).
 
 An *environment* is the scenario's static world plus a random chair configuration. It is plain
 data (picklable, hashable), so it crosses process boundaries and keys caches; the Drake models
@@ -23,6 +24,11 @@ from grop_drake.world.tables import TableGeometry, table_geometry
 
 CHAIR_URI = "package://grop_drake/chair.sdf"
 PERSON_URI = "package://grop_drake/person.sdf"
+#: Table clutter models by kind (frame at the bottom centre, welded on the table top).
+CLUTTER_URIS = {"glass": "package://grop_drake/table_glass.sdf",
+                "centrepiece": "package://grop_drake/centrepiece.sdf"}
+#: Footprint radii of the clutter models (m), as in their SDFs.
+CLUTTER_RADII = {"glass": 0.04, "centrepiece": 0.10}
 CHAIR_HALF_DEPTH = 0.225
 
 
@@ -41,16 +47,35 @@ class ChairPose:
 
 
 @dataclass(frozen=True)
+class TabletopItem:
+    """A clutter object standing on the banquet table: its kind (a key of
+    :data:`CLUTTER_URIS`) and the (x, y) of its bottom centre."""
+
+    kind: str
+    x: float
+    y: float
+
+    def __post_init__(self):
+        if self.kind not in CLUTTER_URIS:
+            raise ValueError(f"unknown tabletop item kind {self.kind!r} (known: "
+                             f"{', '.join(sorted(CLUTTER_URIS))})")
+
+
+@dataclass(frozen=True)
 class Environment:
     """One random obstacle configuration (the paper's "environment")."""
 
     seed: int
     chairs: tuple[ChairPose, ...]
     table: TableGeometry
+    #: Clutter on the table top (empty unless the scenario's ``tabletop`` asks for it).
+    tabletop: tuple[TabletopItem, ...] = ()
 
     def __repr__(self) -> str:
         people = sum(c.occupied for c in self.chairs)
-        return f"Environment(seed={self.seed}, chairs={len(self.chairs)}, people={people})"
+        extra = f", tabletop={len(self.tabletop)}" if self.tabletop else ""
+        return (f"Environment(seed={self.seed}, chairs={len(self.chairs)}, people={people}"
+                f"{extra})")
 
     def directives(self) -> list[ModelDirective]:
         """Model directives that add this environment's chairs and people (welded)."""
@@ -67,6 +92,14 @@ class Environment:
                                                              file=PERSON_URI)))
                 out.append(ModelDirective(add_weld=AddWeld(
                     parent=f"chair_{i}::chair_link", child=f"person_{i}::person_link")))
+        for i, item in enumerate(self.tabletop):
+            X_WI = Transform()
+            X_WI.translation = [item.x, item.y, self.table.top_z]
+            name = f"{item.kind}_{i}"
+            out.append(ModelDirective(add_model=AddModel(name=name,
+                                                         file=CLUTTER_URIS[item.kind])))
+            out.append(ModelDirective(add_weld=AddWeld(
+                parent="world", child=f"{name}::{_clutter_link(item.kind)}", X_PC=X_WI)))
         return out
 
     def to_json(self) -> str:
@@ -75,8 +108,13 @@ class Environment:
 
     def to_dict(self) -> dict:
         """Plain-JSON description (stored in dataset shards)."""
-        return {"seed": self.seed, "table": self.table.to_dict(),
-                "chairs": [[c.x, c.y, c.yaw, bool(c.occupied)] for c in self.chairs]}
+        out = {"seed": self.seed, "table": self.table.to_dict(),
+               "chairs": [[c.x, c.y, c.yaw, bool(c.occupied)] for c in self.chairs]}
+        # Only cluttered environments carry the key, so the JSON (a cache key) of every
+        # environment without clutter is what it was before clutter existed.
+        if self.tabletop:
+            out["tabletop"] = [[t.kind, t.x, t.y] for t in self.tabletop]
+        return out
 
     @staticmethod
     def from_dict(d: dict) -> Environment:
@@ -84,7 +122,14 @@ class Environment:
             seed=int(d["seed"]),
             chairs=tuple(ChairPose(float(x), float(y), float(w), bool(o))
                          for x, y, w, o in d["chairs"]),
-            table=TableGeometry.from_dict(d["table"]))
+            table=TableGeometry.from_dict(d["table"]),
+            tabletop=tuple(TabletopItem(str(k), float(x), float(y))
+                           for k, x, y in d.get("tabletop", ())))
+
+
+def _clutter_link(kind: str) -> str:
+    # The SDFs name their one link after the model file ("table_glass_link", ...).
+    return CLUTTER_URIS[kind].rsplit("/", 1)[1].removesuffix(".sdf") + "_link"
 
 
 def _side_slot_xs(table: TableGeometry, pitch: float) -> np.ndarray:
@@ -142,7 +187,40 @@ def make_environment(scenario: Scenario, seed: int) -> Environment:
         yaw = normal + math.pi + rng.uniform(-params.yaw_jitter, params.yaw_jitter)
         occupied = bool(rng.random() < params.people_probability)
         chairs.append(ChairPose(float(x), float(y), float(_wrap(yaw)), occupied))
-    return Environment(seed=int(seed), chairs=tuple(chairs), table=table)
+    return Environment(seed=int(seed), chairs=tuple(chairs), table=table,
+                       tabletop=_tabletop_items(scenario, table, int(seed)))
+
+
+def _tabletop_items(scenario: Scenario, table: TableGeometry, seed: int
+                    ) -> tuple[TabletopItem, ...]:
+    """Glasses at the place settings and centrepieces on the centre line (``scenario.tabletop``).
+
+    Their own seed stream: the chairs of a seed do not depend on the clutter parameters.
+    """
+    params = scenario.tabletop
+    lo_n, hi_n = params.centrepieces
+    if params.glass_probability == 0.0 and hi_n == 0:
+        return ()
+    rng = np.random.default_rng(np.random.SeedSequence([0xC1077E, seed]))
+    xs = _side_slot_xs(table, scenario.environment.seat_pitch)
+    cx, cy = table.center
+    hx, hy = table.half
+    items = []
+    for side in (-1.0, 1.0):
+        # A diner on the south side (side -1) faces +y, so their right is +x; north: -x.
+        right = -side
+        for x in xs:
+            along = rng.uniform(*params.glass_along_range)
+            offset = min(rng.uniform(*params.glass_edge_offset_range), 2 * hy)
+            if rng.random() < params.glass_probability:
+                gx = float(np.clip(x + right * along, cx - hx + 0.05, cx + hx - 0.05))
+                items.append(TabletopItem("glass", gx, float(cy + side * (hy - offset))))
+    mids = 0.5 * (xs[:-1] + xs[1:])
+    count = min(int(rng.integers(lo_n, hi_n + 1)), len(mids))
+    for k in np.sort(rng.choice(len(mids), size=count, replace=False)):
+        jitter = rng.uniform(-params.centrepiece_jitter, params.centrepiece_jitter)
+        items.append(TabletopItem("centrepiece", float(mids[int(k)] + jitter), float(cy)))
+    return tuple(items)
 
 
 def sample_targets(scenario: Scenario, env: Environment, count: int, seed: int) -> np.ndarray:

@@ -102,3 +102,16 @@ loading_demo_t2:
     max_chairs: 0
   navigation:
     velocity: 0.6
+
+# Issue 20 (worlds where geometry is not enough): the default hall with clutter on the banquet
+# table inside the arm's workspace -- a glass at the diner's right of 80 % of the place
+# settings, 2-4 centrepieces on the centre line. It blocks the gripper and the arm's links
+# from some stances (not the base), so a rule that models only the chairs cannot see it; the
+# camera does. Defined before any GROP or FCN number for it (BUILD-notes.md, "Issue 20b").
+banquet_tabletop:
+  directives:
+  - add_directives:
+      file: package://grop_drake/banquet_hall.dmd.yaml
+  tabletop:
+    glass_probability: 0.8
+    centrepieces: [2, 4]
