@@ -27,7 +27,8 @@ from pydrake.multibody.parsing import ModelDirective
 
 __all__ = ["BaselineParams", "CameraParams", "EnvironmentParams", "LabelGridParams", "LoadScenario",
            "ManipulationParams", "NavigationParams", "NoiseModel", "Scenario", "ScenarioError",
-           "TabletopParams", "TargetParams", "DEFAULT_SCENARIO_NAME", "add_scenario_arguments", "dump_scenario",
+           "TabletopParams", "TargetParams", "DEFAULT_SCENARIO_NAME", "add_scenario_arguments",
+           "dump_scenario",
            "scenario_fingerprint", "scenario_from_args", "scenario_from_yaml",
            "scenario_names"]
 
