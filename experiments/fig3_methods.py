@@ -32,6 +32,7 @@ from grop_drake.cli import UserError, name_list, non_negative_float, positive_in
 from grop_drake.evaluation import METHODS, RunSpec, Study, StudyPlan, make_tasks, study_main
 from grop_drake.evaluation.aggregate import GROUPS, fig3_results
 from grop_drake.planning.config import PAPER_R
+from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME
 
 from .markdown import ci, disjointness_line, fmt, markdown_table
 
@@ -74,7 +75,8 @@ class Fig3(Study):
         results["settings"] = {"num_tasks": args.num_tasks, "num_envs": args.num_envs,
                                "seed": run.setup.seed, "trials": args.trials,
                                "velocity": run.plan.runs[0].velocity, "R": args.R,
-                               "chunk": args.chunk,
+                               "chunk": args.chunk, "scenario_name": args.scenario_name
+                               or DEFAULT_SCENARIO_NAME,
                                "checkpoint_sha256": run.setup.checkpoint.sha256}
         return results
 

@@ -24,9 +24,10 @@ from grop_drake.evaluation.aggregate import GROUPS
 from grop_drake.evaluation.methods import METHODS
 from grop_drake.evaluation.paper import PAPER_FIG5, PAPER_FIG5_DECISION, PAPER_FIG5_UTILITY
 from grop_drake.evaluation.store import StudyError, read_run_info, write_text
+from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME
 
-from .markdown import fmt, markdown_table
-from .report_claims import claims_section
+from .markdown import ci, fmt, markdown_table
+from .report_claims import claims_section, family
 from .report_studies import CALIBRATION, SENSITIVITY, calibration_section, sensitivity_section
 
 ORDER = ("fig3", "table1", "fig4", "loading_demo", "tradeoff", SENSITIVITY, CALIBRATION)
@@ -138,6 +139,7 @@ def fig3_section(d: dict) -> list[str]:
             lines += ["", "Paired differences over the same tasks and landing noise, GROP "
                       "minus method (all tasks):", "",
                       markdown_table(["method", "d completion", "95% CI", "d time"], rows)]
+    lines += no_learning_lines(d)
     diag = d.get("diagnostics", {})
     if "fcn_fea_t_vs_gt" in diag:
         f = diag["fcn_fea_t_vs_gt"]
@@ -149,6 +151,26 @@ def fig3_section(d: dict) -> list[str]:
                   f"target's better side: {diag['gt_best_side_fea_mean']:.3f}; tasks with zero "
                   f"feasible area: {diag['area_m2']['zero_area_tasks']} of {d['tasks']['count']}."]
     return lines
+
+
+def no_learning_lines(d: dict) -> list[str]:
+    """Issue 20: the learned GROP variants minus every no-learning rival (and the best rival
+    of each group), completion rate, paired over the same tasks and landing noise."""
+    paired = d.get("paired_vs_no_learning", {})
+    if not paired:
+        return []
+    rows = []
+    for v, entry in paired.items():
+        for r, per in entry.items():
+            label = "best no-learning" if r == "best_no_learning" else METHODS[r].label
+            rows.append([METHODS[v].label, label] + [
+                ci(per[g]["completion_rate"]) + (f" ({METHODS[per[g]['method']].label})"
+                                                 if r == "best_no_learning" else "")
+                for g in (*GROUPS, "all")] + [f"{per['all']['time_s']['mean']:+.1f} s"])
+    return ["", "Does the learning pay? Learned GROP minus each no-learning method, completion "
+            "rate (mean [95% CI]) over the same tasks and landing noise:", "",
+            markdown_table(["learned", "vs", *(f"{g} dCR" for g in (*GROUPS, "all")),
+                            "all d time"], rows)]
 
 
 def table1_section(d: dict) -> list[str]:
@@ -469,12 +491,14 @@ def _run(args) -> int:
     sections = {"fig3": fig3_section, "table1": table1_section, "fig4": fig4_section,
                 "loading_demo": loading_section, "tradeoff": tradeoff_section,
                 SENSITIVITY: sensitivity_section, CALIBRATION: calibration_section}
-    claims = claims_section(runs, by_experiment.get("table1", []))
+    claims = claims_section(runs, by_experiment.get("table1", []), by_experiment.get("fig3", []))
     if claims:
         lines += ["## The paper's claims, answered", "", *claims, ""]
     for key, i, d in ((k, i, d) for k in ORDER for i, d in enumerate(by_experiment.get(k, []))):
         envs = d.get("settings", {}).get("num_envs", 1) if key == "table1" else 1
         title = TITLES[key] + (f" ({envs} environments)" if envs > 1 else "")
+        if key == "fig3" and family(d) != DEFAULT_SCENARIO_NAME:
+            title += f", world family `{family(d)}`"
         lines += [f"## {title}", "", *_commands(d), ""]
         prefix = f"{Path(d['_dir']).name}_" if i else ""
         lines += [*sections[key](d), "", *_figures(d, figures, "figures", prefix), ""]

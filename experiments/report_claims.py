@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from grop_drake.evaluation.aggregate import GROUPS
 from grop_drake.evaluation.methods import METHODS
 from grop_drake.evaluation.paper import PAPER_TABLE1
+from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME
 
 from .markdown import markdown_table
 
@@ -80,6 +81,35 @@ def fig3_claims(d: dict) -> list[list[str]]:
     return rows
 
 
+def family(d: dict) -> str:
+    """The named scenario a Fig. 3 run was made in (runs before issue 20b: the default)."""
+    return d.get("settings", {}).get("scenario_name") or DEFAULT_SCENARIO_NAME
+
+
+def no_learning_claims(d: dict) -> list[list[str]]:
+    """Rows of issue 20's claim: the learned GROP variants beat the best no-learning method
+    (``paired_vs_no_learning``: GROP on the IRM, PETLON with standoff goals, ...), overall
+    and in each difficulty group, with paired CIs; the best rival is picked per group after
+    seeing its mean (favours the rival)."""
+    rows = []
+    for v, entry in d.get("paired_vs_no_learning", {}).items():
+        best = entry["best_no_learning"]
+        rivals = [r for r in entry if r != "best_no_learning"]
+        ev = [f"vs best ({METHODS[best['all']['method']].label}) "
+              f"{_ci(best['all']['completion_rate'])}"]
+        ev += [f"vs {METHODS[r].label} {_ci(entry[r]['all']['completion_rate'])}"
+               for r in rivals]
+        rows.append([f"Issue 20 ({family(d)}): learned GROP beats the best no-learning method "
+                     f"overall", METHODS[v].label, verdict(best["all"]["completion_rate"]),
+                     "; ".join(ev)])
+        per = [verdict(best[g]["completion_rate"]) for g in GROUPS]
+        rows.append([f"Issue 20 ({family(d)}): ... in every difficulty group", METHODS[v].label,
+                     _all_yes(per), "; ".join(
+                         f"{g} vs {METHODS[best[g]['method']].label} "
+                         f"{_ci(best[g]['completion_rate'])}" for g in GROUPS)])
+    return rows
+
+
 def table1_claims(d: dict) -> list[list[str]]:
     """Rows of Table I's claims (GROP highest at every velocity; the baselines' level)."""
     rows = []
@@ -121,12 +151,20 @@ def table1_claims(d: dict) -> list[list[str]]:
     return rows
 
 
-def claims_section(runs: dict[str, dict], table1_runs: Sequence[dict] = ()) -> list[str]:
+def claims_section(runs: dict[str, dict], table1_runs: Sequence[dict] = (),
+                   fig3_runs: Sequence[dict] = ()) -> list[str]:
     """The claims table (empty when neither Fig. 3 nor Table I ran); Table I's claims are
-    answered on every Table I run given (``table1_runs``, default ``runs["table1"]``)."""
+    answered on every Table I run given (``table1_runs``, default ``runs["table1"]``), Fig. 3's
+    and issue 20's on every Fig. 3 run (``fig3_runs``, default ``runs["fig3"]``; one per
+    world family, each claim named by its family unless it is the default world)."""
     rows = []
-    if "fig3" in runs:
-        rows += fig3_claims(runs["fig3"])
+    for f3 in fig3_runs or ([runs["fig3"]] if "fig3" in runs else []):
+        name = family(f3)
+        for row in fig3_claims(f3):
+            if name != DEFAULT_SCENARIO_NAME:
+                row[0] = row[0].replace("Fig. 3:", f"Fig. 3 ({name}):", 1)
+            rows.append(row)
+        rows += no_learning_claims(f3)
     for t1 in table1_runs or ([runs["table1"]] if "table1" in runs else []):
         rows += table1_claims(t1)
     if "fig4" in runs:

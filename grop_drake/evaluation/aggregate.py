@@ -2,7 +2,9 @@
 
 * :func:`fig3_results`: completion / time per method and difficulty group, Fig. 3's chunk means
   and ellipses, paired differences of every GROP variant against every baseline (and against
-  the best baseline of each group), and Psi / goal-quality diagnostics;
+  the best baseline of each group), of every learned GROP variant against every no-learning
+  rival (:func:`no_learning_rivals`, and the best of them per group), and Psi / goal-quality
+  diagnostics;
 * :func:`table1_results`: per method and velocity, beside the paper's Table I;
 * :func:`tradeoff_results`: GROP's R sweep against the R-independent baselines.
 """
@@ -27,8 +29,9 @@ from grop_drake.evaluation.stats import (
 from grop_drake.evaluation.store import ResultStore
 from grop_drake.evaluation.tasks import TaskSpec
 
-__all__ = ["GROUPS", "difficulty_groups", "fig3_results", "table1_results", "tradeoff_results",
-           "velocity_label", "tradeoff_label"]
+__all__ = ["GROUPS", "difficulty_groups", "fig3_results", "learned_variants",
+           "no_learning_rivals", "table1_results", "tradeoff_results", "velocity_label",
+           "tradeoff_label"]
 
 #: Difficulty groups, easiest first (largest feasible area first).
 GROUPS = ("easy", "normal", "hard")
@@ -52,6 +55,19 @@ def _completion(r: RunRecord) -> float:
 
 def _time(r: RunRecord) -> float:
     return r.time_s
+
+
+def no_learning_rivals(methods: Sequence[str]) -> list[str]:
+    """The methods that would be deployed without a learned Psi and are not the paper's
+    baselines (e.g. GROP on an inverse-reachability map, PETLON with standoff goals): what
+    "does the learning pay?" compares the learned GROP variants with (issue 20)."""
+    return [m for m in methods if not METHODS[m].baseline and not METHODS[m].diagnostic
+            and not METHODS[m].uses_fcn]
+
+
+def learned_variants(methods: Sequence[str]) -> list[str]:
+    """The GROP variants whose Psi is the learned FCN."""
+    return [m for m in methods if METHODS[m].grop_variant and METHODS[m].uses_fcn]
 
 
 def fig3_results(store: ResultStore, tasks: Sequence[TaskSpec], methods: Sequence[str],
@@ -110,6 +126,15 @@ def fig3_results(store: ResultStore, tasks: Sequence[TaskSpec], methods: Sequenc
             best[g] = {"baseline": top, **paired(v, top, members)}
         entry["best_baseline"] = best
         out["paired_vs_baselines"][v] = entry
+    out["paired_vs_no_learning"] = {}
+    rivals = no_learning_rivals(methods)
+    for v in learned_variants(methods) if rivals else ():
+        entry = {r: {g: paired(v, r, members) for g, members in segments} for r in rivals}
+        # The best rival of each group, picked after seeing its mean (favours the rival).
+        entry["best_no_learning"] = {g: {"method": (top := max(rivals, key=lambda r, g=g: (
+            out["by_method"][r][g]["completion_rate"], -rivals.index(r)))),
+            **paired(v, top, members)} for g, members in segments}
+        out["paired_vs_no_learning"][v] = entry
     _psi_diagnostics(out, difficulty, ids)
     out["tasks"] = {"count": len(ids), "envs": len({t.env_index for t in tasks})}
     return out

@@ -198,7 +198,9 @@ def world_summary(scenario: Scenario) -> dict[str, Any]:
             "people_probability": e.people_probability, "sigma_xy": scenario.noise.sigma_xy,
             "sigma_theta": scenario.noise.sigma_theta,
             "reach_radius": scenario.baselines.reach_radius,
-            "velocity": scenario.navigation.velocity}
+            "velocity": scenario.navigation.velocity,
+            "tabletop": {"glass_probability": scenario.tabletop.glass_probability,
+                         "centrepieces": list(scenario.tabletop.centrepieces)}}
 
 
 class Study:
