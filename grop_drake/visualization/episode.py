@@ -141,9 +141,9 @@ def replay_episode(scenario, environment, execution: ExecutionResult,
 
 
 def draw_scene(ax, environment, occupancy=None) -> None:
-    """Draws the occupancy map (if given), the banquet table and the chairs on a matplotlib
-    axis in world coordinates (shared by the episode figure and Fig. 4)."""
-    from matplotlib.patches import Rectangle
+    """Draws the occupancy map (if given), the banquet table, the chairs and the table clutter
+    on a matplotlib axis in world coordinates (shared by the episode figure and Fig. 4)."""
+    from matplotlib.patches import Circle, Rectangle
     from matplotlib.transforms import Affine2D
 
     if occupancy is not None:
@@ -161,6 +161,11 @@ def draw_scene(ax, environment, occupancy=None) -> None:
         patch.set_transform(Affine2D().rotate_around(chair.x, chair.y, chair.yaw)
                             + ax.transData)
         ax.add_patch(patch)
+    from grop_drake.world.scene import CLUTTER_RADII
+
+    for item in environment.tabletop:
+        ax.add_patch(Circle((item.x, item.y), CLUTTER_RADII[item.kind], fc="teal"
+                            if item.kind == "glass" else "forestgreen", ec="black", lw=0.5))
 
 
 def draw_unloads(ax, execution: ExecutionResult) -> None:

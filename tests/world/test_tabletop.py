@@ -120,3 +120,21 @@ def test_arm_checks_and_camera_see_the_clutter():
     # And the occupancy map (the base's world) does not: clutter stands above the table top.
     assert np.array_equal(TrialWorld(s, clear).occupancy.occupied,
                           TrialWorld(s, blocked).occupancy.occupied)
+
+
+def test_scene_drawing_shows_the_clutter():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle
+
+    from grop_drake.visualization.episode import draw_scene
+
+    env = make_environment(LoadScenario(scenario_name=FAMILY), 2)
+    ax = Figure().subplots()
+    draw_scene(ax, env)
+    circles = [p for p in ax.patches if isinstance(p, Circle)]
+    assert len(circles) == len(env.tabletop) > 0
+    assert sorted(c.radius for c in circles) == sorted(CLUTTER_RADII[t.kind]
+                                                       for t in env.tabletop)
