@@ -61,8 +61,7 @@ def no_learning_rivals(methods: Sequence[str]) -> list[str]:
     """The methods that would be deployed without a learned Psi and are not the paper's
     baselines (e.g. GROP on an inverse-reachability map, PETLON with standoff goals): what
     "does the learning pay?" compares the learned GROP variants with (issue 20)."""
-    return [m for m in methods if not METHODS[m].baseline and not METHODS[m].diagnostic
-            and not METHODS[m].uses_fcn]
+    return [m for m in methods if METHODS[m].no_learning]
 
 
 def learned_variants(methods: Sequence[str]) -> list[str]:

@@ -12,10 +12,12 @@ def test_rivals_are_the_deployable_methods_without_a_learned_psi():
     for m in ("satisficing", "petlon", "dvh", "fcn_planning", "grop_oracle", "grop",
               "grop_sharp"):
         assert m not in rivals
+    assert rivals == ["grop_irm", "petlon_standoff"]
     for m in rivals:
         assert not METHODS[m].uses_fcn and not METHODS[m].baseline
     assert learned_variants(names)[:2] == ["grop", "grop_sharp"]
     assert "grop_oracle" not in learned_variants(names)
+    assert "grop_irm" not in learned_variants(names)
 
 
 def _d(mean, lo, hi):
