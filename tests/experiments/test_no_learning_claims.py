@@ -1,6 +1,10 @@
 """Issue 20's claim, "learned GROP beats the best no-learning method", per world family: the
 rival classification, the claims rows and the report lines on hand-made results."""
 
+import json
+
+import pytest
+
 from experiments import report, report_claims
 from grop_drake.evaluation.aggregate import GROUPS, learned_variants, no_learning_rivals
 from grop_drake.evaluation.methods import METHODS
@@ -61,3 +65,39 @@ def test_claim_rows_name_the_family_and_the_best_rival():
     assert lines[1].startswith("Does the learning pay?")
     assert "| GROP-sharp | best no-learning | -0.050 [-0.090, -0.010] (PETLON) |" in lines[3]
     assert report.no_learning_lines({"paired_vs_no_learning": {}}) == []
+
+
+@pytest.mark.slow
+def test_fig3_pairs_learned_variants_with_the_rivals(closed_form_checkpoint, tmp_path):
+    """A tiny Fig. 3 in the clutter family with the rivals: ``paired_vs_no_learning`` is the
+    per-task difference of the records, and the best rival is the one with the highest mean
+    completion of the group."""
+    from experiments import fig3_methods
+    from tests.helpers import fig3_argv
+    from tools.golden import read_records
+
+    out = tmp_path / "run"
+    argv = fig3_argv(out, closed_form_checkpoint, "--methods",
+                     "grop_sharp,dvh,grop_irm,petlon_standoff", "--scenario_name",
+                     "banquet_tabletop")
+    assert fig3_methods.main(argv) == 0
+    res = json.loads((out / "results.json").read_text())
+    assert res["settings"]["scenario_name"] == "banquet_tabletop"
+    assert res["world"]["tabletop"] == {"glass_probability": 0.8, "centrepieces": [2, 4]}
+    records = read_records(out)
+    tasks = sorted(int(k.split("/")[1]) for k in records if k.startswith("difficulty/"))
+    entry = res["paired_vs_no_learning"]["grop_sharp"]
+    assert set(entry) == {"grop_irm", "petlon_standoff", "best_no_learning"}
+    for r in ("grop_irm", "petlon_standoff"):
+        d = [records[f"run/{k}/grop_sharp"]["completion_rate"]
+             - records[f"run/{k}/{r}"]["completion_rate"] for k in tasks]
+        assert entry[r]["all"]["completion_rate"]["mean"] == pytest.approx(
+            sum(d) / len(d), abs=5.1e-5)
+    cr = {r: res["by_method"][r]["all"]["completion_rate"] for r in ("grop_irm",
+                                                                     "petlon_standoff")}
+    best = entry["best_no_learning"]["all"]
+    assert cr[best["method"]] == max(cr.values())
+    assert best["completion_rate"] == entry[best["method"]]["all"]["completion_rate"]
+    # The claims name the family.
+    rows = report_claims.claims_section({}, (), [res])
+    assert any("Issue 20 (banquet_tabletop): learned GROP beats" in line for line in rows)
