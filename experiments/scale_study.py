@@ -178,8 +178,7 @@ def _run(args) -> int:
 
     quiet_drake_logging()
     scenario = scenario_from_args(args)
-    checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
-                  else CheckpointRef.shipped())
+    checkpoint = CheckpointRef.resolve(args.checkpoint)
     out = claim_output(args.out, args)
     units = [ScaleUnit(dump_scenario(scenario), str(checkpoint.path), args.seed, k,
                        tuple(args.sizes), tuple(args.capacities), tuple(SCALE_METHODS),

@@ -145,10 +145,14 @@ SUMMARY_PARAMETERS = {"people_probability": "environment.people_probability",
                       "sigma_theta": "noise.sigma_theta",
                       "reach_radius": "baselines.reach_radius",
                       "velocity": "navigation.velocity"}
+#: The table clutter of a world family (issue 20), summarised apart.
+TABLETOP_PARAMETERS = {"glass_probability": "tabletop.glass_probability",
+                       "centrepieces": "tabletop.centrepieces"}
 
 
 def world_summary(scenario: Scenario) -> dict[str, Any]:
     """The world parameters a reader of the results needs (the scenario's fingerprint and the
     calibrated fields: target placement, chairs, landing noise, the baselines' reach)."""
     return {"fingerprint": scenario_fingerprint(scenario),
-            **scenario_values(scenario, {**WORLD_PARAMETERS, **SUMMARY_PARAMETERS})}
+            **scenario_values(scenario, {**WORLD_PARAMETERS, **SUMMARY_PARAMETERS}),
+            "tabletop": scenario_values(scenario, TABLETOP_PARAMETERS)}

@@ -29,6 +29,7 @@ from grop_drake.visualization.replay import (
     save_static_html,
 )
 from grop_drake.world.robot import Q_CARRY
+from grop_drake.world.scene import CLUTTER_RADII
 from grop_drake.world.station import MakeGropStation
 
 __all__ = ["draw_heatmap", "episode_timeline", "replay_episode", "save_top_down_png",
@@ -141,9 +142,9 @@ def replay_episode(scenario, environment, execution: ExecutionResult,
 
 
 def draw_scene(ax, environment, occupancy=None) -> None:
-    """Draws the occupancy map (if given), the banquet table and the chairs on a matplotlib
-    axis in world coordinates (shared by the episode figure and Fig. 4)."""
-    from matplotlib.patches import Rectangle
+    """Draws the occupancy map (if given), the banquet table, the chairs and the table clutter
+    on a matplotlib axis in world coordinates (shared by the episode figure and Fig. 4)."""
+    from matplotlib.patches import Circle, Rectangle
     from matplotlib.transforms import Affine2D
 
     if occupancy is not None:
@@ -161,6 +162,10 @@ def draw_scene(ax, environment, occupancy=None) -> None:
         patch.set_transform(Affine2D().rotate_around(chair.x, chair.y, chair.yaw)
                             + ax.transData)
         ax.add_patch(patch)
+
+    for item in environment.tabletop:
+        ax.add_patch(Circle((item.x, item.y), CLUTTER_RADII[item.kind], fc="teal"
+                            if item.kind == "glass" else "forestgreen", ec="black", lw=0.5))
 
 
 def draw_unloads(ax, execution: ExecutionResult) -> None:
