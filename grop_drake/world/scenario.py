@@ -27,11 +27,14 @@ from pydrake.multibody.parsing import ModelDirective
 
 __all__ = ["BaselineParams", "CameraParams", "EnvironmentParams", "LabelGridParams", "LoadScenario",
            "ManipulationParams", "NavigationParams", "NoiseModel", "Scenario", "ScenarioError",
+           "SimulationParams", "SIMULATED_OBJECTS",
            "TargetParams", "DEFAULT_SCENARIO_NAME", "add_scenario_arguments", "dump_scenario",
            "scenario_fingerprint", "scenario_from_args", "scenario_from_yaml",
            "scenario_names"]
 
 DEFAULT_SCENARIO_NAME = "banquet"
+#: The objects the simulated robot can carry (``models/sdf/<name>.sdf``).
+SIMULATED_OBJECTS = ("cup", "plate")
 
 
 class ScenarioError(ValueError):
@@ -164,6 +167,21 @@ class ManipulationParams:
 
 
 @dataclass
+class SimulationParams:
+    """The simulated station (:func:`grop_drake.world.station.MakeGropStation`).
+
+    ``time_step``: the discrete MultibodyPlant's period (s; SAP contact). ``object``: the
+    model the robot carries (``cup`` or ``plate``, from ``models/sdf``). ``settle_time``: how
+    long the executor waits after each base arrival and after each release (s) before the
+    next motion, so the base has stopped and the object has come to rest.
+    """
+
+    time_step: float = 0.004
+    object: str = "cup"
+    settle_time: float = 0.5
+
+
+@dataclass
 class Scenario:
     """Everything that defines a GROP study world except the per-environment randomness."""
 
@@ -194,6 +212,7 @@ class Scenario:
     label_grid: LabelGridParams = field(default_factory=LabelGridParams)
     navigation: NavigationParams = field(default_factory=NavigationParams)
     manipulation: ManipulationParams = field(default_factory=ManipulationParams)
+    simulation: SimulationParams = field(default_factory=SimulationParams)
 
     def validate(self) -> "Scenario":
         """Raises ScenarioError naming the first bad field; returns self.
@@ -268,6 +287,12 @@ class Scenario:
         _check(man.ik_mode in ("fast", "reference"),
                f"manipulation.ik_mode must be 'fast' or 'reference', got {man.ik_mode!r}")
         _number("manipulation.velocity_scale", man.velocity_scale, 1e-3, 1.0)
+        sim = self.simulation
+        _number("simulation.time_step", sim.time_step, 1e-4, 0.01)
+        _check(sim.object in SIMULATED_OBJECTS,
+               f"simulation.object must be one of {', '.join(SIMULATED_OBJECTS)}, got "
+               f"{sim.object!r}")
+        _number("simulation.settle_time", sim.settle_time, 0.0, 10.0)
         return self
 
 
