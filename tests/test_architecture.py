@@ -24,6 +24,7 @@ FLOORS = [
     ["world.scenario", "world.ur5e_dh"],
     ["world.tables", "world.robot"],
     ["world.scene", "world.camera"],
+    ["world.station_control"],
     ["world.station", "world.navigation"],
     ["world"],
     ["manipulation"],

@@ -5,8 +5,10 @@ execute_plan`'s :class:`~grop_drake.planning.execution.ExecutionResult`: the pla
 landing-noise draws of its trials, their arm paths) into time-indexed commands:
 
 * the base drives each navigation path at ``navigation.velocity``, its last point replaced by
-  the noisy landing pose x' (the landing noise is a perturbation of the base command; the
-  heading turns linearly with the distance driven), then waits ``simulation.settle_time``;
+  the noisy landing pose x' (the landing noise is a perturbation of the base command), as a
+  differential drive: turn in place, drive straight, turn to the landing heading at
+  :data:`TURN_RATE` (first reversing straight where the chassis has no room to turn, e.g.
+  facing the table it served); then it waits ``simulation.settle_time``;
 * at a load the next object is taken into the base's carry rack (the load itself is not
   modelled, as in the trial model: :class:`~grop_drake.world.station_control.GraspController`
   brings the object from the loading table into the rack during the plan's load time); when
@@ -35,11 +37,19 @@ from pydrake.trajectories import PiecewisePolynomial
 from grop_drake.world.robot import Q_CARRY
 from grop_drake.world.station_control import wrap_angle
 
-__all__ = ["IN_GRIPPER", "IN_RACK", "ExecutionSchedule", "MakeExecutionSchedule", "PlanExecutor", "ScheduledUnload",
+__all__ = ["BACK_OFF", "CHASSIS_HALF_WIDTH", "IN_GRIPPER", "IN_RACK", "TURN_RADIUS",
+           "ExecutionSchedule", "MakeExecutionSchedule", "PlanExecutor", "ScheduledUnload",
            "TURN_RATE"]
 
-#: Largest commanded heading rate (rad/s): a drive lasts at least |dtheta| / TURN_RATE.
+#: Commanded heading rate of the turns in place (rad/s).
 TURN_RATE = 1.0
+#: Clearance (m) the chassis needs to turn in place: its half-diagonal (0.295 x 0.21 m
+#: half extents: 0.362 m) plus a cell of the map.
+TURN_RADIUS = 0.41
+#: Clearance (m) of a straight reverse: the chassis' half width plus a cell.
+CHASSIS_HALF_WIDTH = 0.26
+#: Longest straight reverse (m) before a turn in place.
+BACK_OFF = 0.3
 
 
 @dataclass(frozen=True)
@@ -100,7 +110,7 @@ class ExecutionSchedule:
         return out
 
     @staticmethod
-    def Hold(base_pose, num_objects: int = 0, q_arm=Q_CARRY) -> ExecutionSchedule:
+    def hold(base_pose, num_objects: int = 0, q_arm=Q_CARRY) -> ExecutionSchedule:
         """Hold the robot at ``base_pose`` with the arm at ``q_arm`` (the default)."""
         base = PiecewisePolynomial(np.asarray(base_pose, dtype=float).reshape(3, 1))
         arm = PiecewisePolynomial(np.asarray(q_arm, dtype=float).reshape(6, 1))
@@ -110,8 +120,10 @@ class ExecutionSchedule:
 class _Timeline:
     """Accumulates base and arm knots (piecewise-linear commands)."""
 
-    def __init__(self, base_pose: np.ndarray, velocity: float, settle: float):
+    def __init__(self, base_pose: np.ndarray, velocity: float, settle: float,
+                 occupancy=None):
         self.t = 0.0
+        self.occupancy = occupancy
         self.velocity, self.settle_time = velocity, settle
         self.base_t, self.base_q = [0.0], [np.asarray(base_pose, dtype=float)]
         self.arm_t, self.arm_q = [0.0], [np.asarray(Q_CARRY, dtype=float)]
@@ -124,25 +136,66 @@ class _Timeline:
         self.t += max(0.0, float(duration))
 
     def drive(self, path_xy: np.ndarray | None, final_pose: np.ndarray) -> None:
-        """Along ``path_xy``'s interior points to ``final_pose``, from the current pose."""
+        """Along ``path_xy``'s interior points to ``final_pose``, from the current pose, as
+        the RMP 110 (a differential drive) does: turn in place to each leg's direction
+        (driving forward or in reverse, whichever turns less), drive it straight at
+        ``velocity``, turn in place to the final heading at ``TURN_RATE``. Straight legs
+        sweep the chassis' width (0.42 m), inside the map's inflated clearance."""
         final_pose = np.asarray(final_pose, dtype=float)
         interior = [] if path_xy is None or len(path_xy) < 3 else list(path_xy[1:-1])
         points = np.array([self.pose[:2], *interior, final_pose[:2]])
-        steps = np.linalg.norm(np.diff(points, axis=0), axis=1)
-        length = float(np.sum(steps))
+        moved = self._back_off()
+        for p in points[1:]:
+            leg = p - self.pose[:2]
+            length = float(np.linalg.norm(leg))
+            if length < 1e-6:
+                continue
+            heading = math.atan2(leg[1], leg[0])
+            turn = float(wrap_angle(heading - self.pose[2]))
+            if abs(turn) > math.pi / 2:  # reverse instead
+                turn = float(wrap_angle(heading + math.pi - self.pose[2]))
+            self._append(self.pose + (0.0, 0.0, turn), abs(turn) / TURN_RATE)
+            self._append(np.array([p[0], p[1], self.pose[2]]), length / self.velocity)
+            moved = True
         turn = float(wrap_angle(final_pose[2] - self.pose[2]))
-        duration = max(length / self.velocity, abs(turn) / TURN_RATE)
+        self._append(self.pose + (0.0, 0.0, turn), abs(turn) / TURN_RATE)
+        if moved or abs(turn) > 1e-9:
+            self.wait(self.settle_time)
+
+    def _back_off(self) -> bool:
+        """Reverses straight (at most ``BACK_OFF``) until the chassis can turn in place
+        without touching anything, when the map says it cannot turn where it stands (the
+        robot faces the table it served; the map's inflation is less than the chassis'
+        half-diagonal)."""
+        if self.occupancy is None or self._can_turn(self.pose[:2]):
+            return False
+        back = -np.array([math.cos(self.pose[2]), math.sin(self.pose[2])])
+        for d in np.arange(0.05, BACK_OFF + 1e-9, 0.05):
+            xy = self.pose[:2] + d * back
+            if not self._clear(xy, CHASSIS_HALF_WIDTH):
+                return False
+            if self._can_turn(xy):
+                self._append(np.array([xy[0], xy[1], self.pose[2]]), d / self.velocity)
+                return True
+        return False
+
+    def _clear(self, xy: np.ndarray, radius: float) -> bool:
+        grid = self.occupancy.grid
+        if not bool(grid.inside(xy)):
+            return False
+        i, j = grid.to_index(xy)
+        return bool(self.occupancy.clearance[i, j] >= radius)
+
+    def _can_turn(self, xy: np.ndarray) -> bool:
+        return self._clear(xy, TURN_RADIUS)
+
+    def _append(self, pose: np.ndarray, duration: float) -> None:
         if duration < 1e-6:
             return
-        s = np.concatenate([[0.0], np.cumsum(steps)])
-        fraction = s / length if length > 1e-9 else np.linspace(0.0, 1.0, len(points))
-        theta0 = self.pose[2]
         self._knot_base(self.t)
-        for f, p in zip(fraction[1:], points[1:], strict=True):
-            self.base_t.append(self.t + f * duration)
-            self.base_q.append(np.array([p[0], p[1], theta0 + f * turn]))
         self.t += duration
-        self.wait(self.settle_time)
+        self.base_t.append(self.t)
+        self.base_q.append(np.asarray(pose, dtype=float))
 
     def move_arm(self, times: np.ndarray, waypoints: np.ndarray) -> None:
         times = np.asarray(times, dtype=float) - float(times[0])
@@ -205,7 +258,8 @@ _NO_DRIVE = ("no_goal", "navigation_blocked", "not_executed")
 
 def MakeExecutionSchedule(execution, scenario, num_objects: int, *,
                           held_at_start: int | None = None,
-                          start: np.ndarray | None = None) -> ExecutionSchedule:
+                          start: np.ndarray | None = None,
+                          occupancy=None) -> ExecutionSchedule:
     """The commands that replay ``execution`` (an ExecutionResult) on the station.
 
     Args:
@@ -215,6 +269,8 @@ def MakeExecutionSchedule(execution, scenario, num_objects: int, *,
         num_objects: The station's objects (the plan's unloads use them in order).
         held_at_start: An object already in the gripper at t = 0 (e.g. a single trial).
         start: The base's pose at t = 0 (default: the first action's start).
+        occupancy: The environment's OccupancyMap; when given, a drive that starts where
+            the chassis cannot turn in place first reverses straight (:data:`BACK_OFF`).
 
     Raises:
         ValueError: more successful unloads than objects.
@@ -222,7 +278,7 @@ def MakeExecutionSchedule(execution, scenario, num_objects: int, *,
     actions = execution.actions
     first = actions[0].start if actions else np.asarray(scenario.robot_start, dtype=float)
     line = _Timeline(first if start is None else start, scenario.navigation.velocity,
-                     scenario.simulation.settle_time)
+                     scenario.simulation.settle_time, occupancy)
     settle = scenario.simulation.settle_time
     holds = _Holds()
     gripper, rack = held_at_start, []
@@ -286,7 +342,7 @@ class PlanExecutor(LeafSystem):
         - grasp_command
 
     The schedule is an abstract parameter (default: hold ``start`` with the arm in
-    ``Q_CARRY``); set it per context with :meth:`SetSchedule`.
+    ``Q_CARRY``); set it per context with :meth:`set_schedule`.
 
     Args:
         num_objects: The size of ``grasp_command``.
@@ -297,12 +353,12 @@ class PlanExecutor(LeafSystem):
         super().__init__()
         self._n = int(num_objects)
         self._index = self.DeclareAbstractParameter(
-            AbstractValue.Make(ExecutionSchedule.Hold(start, self._n)))
+            AbstractValue.Make(ExecutionSchedule.hold(start, self._n)))
         self.DeclareVectorOutputPort("base_pose_command", 3, self._CalcBase)
         self.DeclareVectorOutputPort("arm_position_command", 6, self._CalcArm)
         self.DeclareVectorOutputPort("grasp_command", max(self._n, 1), self._CalcGrasp)
 
-    def SetSchedule(self, context, schedule: ExecutionSchedule) -> None:
+    def set_schedule(self, context, schedule: ExecutionSchedule) -> None:
         """Plays ``schedule`` in ``context`` (this system's context)."""
         if schedule.num_objects != self._n:
             raise ValueError(f"schedule for {schedule.num_objects} objects, executor has "

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import RigidTransform
+from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
@@ -102,14 +103,18 @@ class SimulatedExecution:
         unloads: One per scheduled unload.
         sim_time: Simulated seconds.
         wall_time: Wall-clock seconds of the simulation.
-        robot_contact: The robot touched the world (tables, chairs) at some sampled time.
-        release_times: When each released object was let go.
+        contacts: The robot-world body pairs (tables, chairs) that touched at some sampled
+            time (empty: the robot touched nothing).
     """
 
     unloads: tuple[SimulatedUnload, ...]
     sim_time: float
     wall_time: float
-    robot_contact: bool
+    contacts: tuple[str, ...] = ()
+
+    @property
+    def robot_contact(self) -> bool:
+        return bool(self.contacts)
 
     @property
     def seats(self) -> dict[str, bool]:
@@ -140,10 +145,10 @@ def simulate_schedule(execution_diagram: ExecutionDiagram, schedule: ExecutionSc
     ed = execution_diagram
     station, plant = ed.station, ed.station.plant
     context = context if context is not None else ed.diagram.CreateDefaultContext()
-    ed.executor.SetSchedule(ed.executor.GetMyMutableContextFromRoot(context), schedule)
+    ed.executor.set_schedule(ed.executor.GetMyMutableContextFromRoot(context), schedule)
     station_context = station.diagram.GetMyMutableContextFromRoot(context)
     if schedule.held_at_start is not None:
-        station.SetObjectPose(station_context, schedule.held_at_start,
+        station.set_object_pose(station_context, schedule.held_at_start,
                               station.X_WGrasp(station_context))
     simulator = Simulator(ed.diagram, context)
     simulator.Initialize()
@@ -153,18 +158,18 @@ def simulate_schedule(execution_diagram: ExecutionDiagram, schedule: ExecutionSc
     contact_check = _RobotContact(station)
     plant_context = plant.GetMyContextFromRoot(context)
     start = time.perf_counter()
-    touched = False
+    touched: set[str] = set()
     t, end = 0.0, schedule.duration
     while t < end - 1e-9:
         t = min(end, t + CONTACT_CHECK_PERIOD)
         simulator.AdvanceTo(t)
-        touched = touched or contact_check(plant_context)
+        touched.update(contact_check(plant_context))
     wall = time.perf_counter() - start
     if visualizer is not None:
         visualizer.StopRecording()
         visualizer.PublishRecording()
     unloads = tuple(_judge(ed, plant_context, u) for u in schedule.unloads)
-    return SimulatedExecution(unloads, float(context.get_time()), wall, touched)
+    return SimulatedExecution(unloads, float(context.get_time()), wall, tuple(sorted(touched)))
 
 
 def _visualizer(diagram):
@@ -199,7 +204,8 @@ def _judge(ed: ExecutionDiagram, plant_context, u) -> SimulatedUnload:
 
 
 class _RobotContact:
-    """True when a robot body touches a body that is neither the robot nor an object."""
+    """The robot-world contacts now: ``"bodyA / bodyB"`` names of every robot body touching a
+    body that is neither the robot nor an object."""
 
     def __init__(self, station):
         plant = station.plant
@@ -207,7 +213,7 @@ class _RobotContact:
         objects = {int(b.index()) for b in station.objects}
         self._plant, self._robot, self._ignore = plant, robot, robot | objects
 
-    def __call__(self, plant_context) -> bool:
+    def __call__(self, plant_context) -> list[str]:
         results = self._plant.get_contact_results_output_port().Eval(plant_context)
         pairs = [(int(info.bodyA_index()), int(info.bodyB_index()))
                  for info in (results.point_pair_contact_info(i)
@@ -219,5 +225,7 @@ class _RobotContact:
                 inspector = self._plant.EvalSceneGraphInspector(plant_context)
             pairs.append(tuple(int(self._plant.GetBodyFromFrameId(
                 inspector.GetFrameId(g)).index()) for g in (surface.id_M(), surface.id_N())))
-        return any((a in self._robot and b not in self._ignore)
-                   or (b in self._robot and a not in self._ignore) for a, b in pairs)
+        return sorted({" / ".join(sorted(self._plant.get_body(BodyIndex(i)).scoped_name()
+                                         .get_full() for i in (a, b)))
+                       for a, b in pairs if (a in self._robot and b not in self._ignore)
+                       or (b in self._robot and a not in self._ignore)})

@@ -50,10 +50,10 @@ from grop_drake.world.station_control import (
     ArmGravityCompensation,
     BasePdController,
     GraspController,
-    SetDefaultRobotPositions,
     X_BaseRack,
     X_GripperObject,
     X_WLoadedObject,
+    set_default_robot_positions,
 )
 from grop_drake.world.tables import AddWorld, ModelError, table_geometry
 
@@ -146,7 +146,7 @@ class GropStation:
         """``diagram, plant, robot = MakeGropStation(...)`` keeps working."""
         return iter((self.diagram, self.plant, self.robot))
 
-    def SetObjectPose(self, station_context, k: int, X_WO: RigidTransform) -> None:
+    def set_object_pose(self, station_context, k: int, X_WO: RigidTransform) -> None:
         """Puts object ``k`` at ``X_WO`` (at rest) in a context of the station's diagram
         (``station.diagram.GetMyMutableContextFromRoot(root)`` when it is a subsystem)."""
         plant_context = self.diagram.GetMutableSubsystemContext(self.plant, station_context)
@@ -242,18 +242,18 @@ def MakeGropStation(scenario: Scenario, environment: Environment | None = None, 
         kp, kd = ARM_PD_GAINS[0] if a.effort_limit() > 100.0 else ARM_PD_GAINS[1]
         a.set_controller_gains(PdControllerGains(p=kp, d=kd))
     if objects:
-        _AddFloorHalfSpace(plant, parser, robot)
+        _add_floor_half_space(plant, parser, robot)
     if parser_prefinalize_callback is not None:
         parser_prefinalize_callback(parser)
     plant.Finalize()
     start = np.asarray(scenario.robot_start, dtype=float)
-    SetDefaultRobotPositions(plant, robot, start, Q_CARRY)
+    set_default_robot_positions(plant, robot, start, Q_CARRY)
     X_GO = X_GripperObject(X_FlangeTcp, GRASP_DEPTH[sim.object])
     table = table_geometry(scenario, scenario.loading_table)
     for k, body in enumerate(objects):
         plant.SetDefaultFloatingBaseBodyPose(body, X_WLoadedObject(table, k, len(objects)))
 
-    _AddControllers(builder, plant, robot, objects, X_GO)
+    _add_controllers(builder, plant, robot, objects, X_GO)
     camera = AddTopDownCamera(builder, scene_graph, scenario.camera)
     builder.ExportOutput(camera.color_image_output_port(), "color_image")
     builder.ExportOutput(camera.depth_image_32F_output_port(), "depth_image")
@@ -279,14 +279,14 @@ def MakeGropStation(scenario: Scenario, environment: Environment | None = None, 
                        X_GO, start)
 
 
-def _Selector(rows, n: int) -> MatrixGain:
+def _selector(rows, n: int) -> MatrixGain:
     """A MatrixGain that picks ``rows`` of an ``n``-vector."""
     D = np.zeros((len(rows), n))
     D[np.arange(len(rows)), np.asarray(rows, dtype=int)] = 1.0
     return MatrixGain(D)
 
 
-def _AddControllers(builder, plant, robot: RobotModels, objects, X_GO) -> None:
+def _add_controllers(builder, plant, robot: RobotModels, objects, X_GO) -> None:
     """Base PD, arm PD + gravity feed-forward, the grasp, and the state selectors."""
     dt = plant.time_step()
     nx = plant.num_positions() + plant.num_velocities()
@@ -312,9 +312,9 @@ def _AddControllers(builder, plant, robot: RobotModels, objects, X_GO) -> None:
     builder.Connect(gravity.GetOutputPort("actuation"),
                     plant.get_actuation_input_port(robot.arm))
     base_q = builder.AddNamedSystem("base_pose_selector",
-                                    _Selector(base_joint_indices(plant, robot), nx))
+                                    _selector(base_joint_indices(plant, robot), nx))
     arm_q = builder.AddNamedSystem("arm_position_selector",
-                                   _Selector(arm_joint_indices(plant, robot), nx))
+                                   _selector(arm_joint_indices(plant, robot), nx))
     for selector, name in ((base_q, "base_pose"), (arm_q, "arm_position")):
         builder.Connect(state, selector.get_input_port())
         builder.ExportOutput(selector.get_output_port(), name)
@@ -333,12 +333,12 @@ def _AddControllers(builder, plant, robot: RobotModels, objects, X_GO) -> None:
                     plant.get_applied_spatial_force_input_port())
     rows = [i for b in objects for i in range(b.floating_positions_start(),
                                               b.floating_positions_start() + 7)]
-    poses = builder.AddNamedSystem("object_pose_selector", _Selector(rows, nx))
+    poses = builder.AddNamedSystem("object_pose_selector", _selector(rows, nx))
     builder.Connect(state, poses.get_input_port())
     builder.ExportOutput(poses.get_output_port(), "object_poses")
 
 
-def _AddFloorHalfSpace(plant, parser, robot: RobotModels) -> None:
+def _add_floor_half_space(plant, parser, robot: RobotModels) -> None:
     """A collision floor for dropped objects (the world's floor model is visual only, so
     collision checks and the occupancy map ignore it); the robot never touches it."""
     from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, HalfSpace

@@ -11,10 +11,11 @@
 * :class:`GraspController`: holds each object whose ``grasp_command`` entry is 1 at its
   grasp pose under the gripper (2: in its slot of the carry rack above the base's rear, where
   a plan's loaded objects ride until their unload) with a saturated 6-dof spring-damper
-  (plus its weight), and applies the reaction to the gripper (or base). It is the grasp constraint of the lumped 2F-140
-  (no finger joints): releasing is setting the command to 0, after which the object moves
-  under contact and gravity only. A Drake weld constraint cannot be switched from inside a
-  diagram (its active flag is a context parameter no system may write), a force can.
+  (plus its weight), and applies the reaction to the gripper (or base). It is the grasp
+  constraint of the lumped 2F-140 (no finger joints): releasing is setting the command to 0,
+  after which the object moves under contact and gravity only. A Drake weld constraint
+  cannot be switched from inside a diagram (its active flag is a context parameter no
+  system may write), a force can.
 """
 
 from __future__ import annotations
@@ -31,8 +32,8 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 __all__ = ["ARM_PD_GAINS", "BASE_PD_GAINS", "GRASP_DEPTH", "GRASP_GAINS", "OBJECT_URIS",
            "AddCarriedObjects", "ArmGravityCompensation", "BasePdController",
-           "GraspController", "SetDefaultRobotPositions", "X_BaseRack", "X_GripperObject", "X_WLoadedObject",
-           "wrap_angle"]
+           "GraspController", "X_BaseRack", "X_GripperObject", "X_WLoadedObject",
+           "set_default_robot_positions", "wrap_angle"]
 
 #: (kp, kd) per base coordinate (x [N/m, N s/m], y, theta [N m/rad, N m s/rad]): about
 #: 10 rad/s bandwidth, critically damped, for the ~75 kg robot and its ~6 kg m^2 yaw inertia.
@@ -287,7 +288,7 @@ def X_WLoadedObject(table, k: int, count: int) -> RigidTransform:
     return RigidTransform([float(xy[0]), float(xy[1]), float(table.top_z)])
 
 
-def SetDefaultRobotPositions(plant: MultibodyPlant, robot, base_pose, q_arm) -> None:
+def set_default_robot_positions(plant: MultibodyPlant, robot, base_pose, q_arm) -> None:
     """Makes ``base_pose`` (x, y, theta) and ``q_arm`` the plant's default robot positions."""
     from grop_drake.world.ur5e_dh import JOINT_NAMES
 
