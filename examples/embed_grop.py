@@ -71,7 +71,7 @@ def main(argv=None) -> int:
         predictor = builder.AddSystem(FeasibilityPredictor(checkpoint))
         source = builder.AddSystem(ConstantVectorSource(target))
         builder.Connect(source.get_output_port(), predictor.GetInputPort("target"))
-        builder.Connect(camera.color_image_output_port(), predictor.GetInputPort("rgb_image"))
+        builder.Connect(camera.color_image_output_port(), predictor.GetInputPort("color_image"))
         builder.Connect(predictor.GetOutputPort("feasibility_map"),
                         planner.GetInputPort(f"feasibility_map_{i}"))
     builder.ExportInput(planner.GetInputPort("robot_pose"), "robot_pose")

@@ -1,6 +1,6 @@
 """Drake systems of GROP, to build into your own diagrams.
 
-* :class:`FeasibilityPredictor`: ``rgb_image`` + ``target`` -> ``feasibility_map`` (Psi, Eq. 3);
+* :class:`FeasibilityPredictor`: ``color_image`` + ``target`` -> ``feasibility_map`` (Psi, Eq. 3);
 * :class:`GropPlanner`: ``feasibility_map_i`` (one per target) + ``robot_pose`` -> ``plan``
   (the :class:`~grop_drake.planning.grop.GropResult`) and ``base_goals`` (Algorithm 1);
 * :func:`MakeGropPlanningDiagram`: top-down cameras -> a FeasibilityPredictor per target ->

@@ -2,7 +2,7 @@
 
 ::
 
-    SceneGraph --query--> camera_<t> (RgbdSensor above target t) --rgb_image--+
+    SceneGraph --query--> camera_<t> (RgbdSensor above target t) --color_image--+
                           target_<t> (ConstantVectorSource y) ------target----+--> feasibility_<t>
     feasibility_<t> --feasibility_map--> GropPlanner.feasibility_map_i
     robot_pose (exported input) --> GropPlanner.robot_pose
@@ -38,7 +38,7 @@ from grop_drake.world.scene import Environment
 
 __all__ = ["GropPlanningDiagram", "MakeGropPlanningDiagram"]
 
-#: ``(model, meta, image_geometry) -> LeafSystem`` with ports ``rgb_image``, ``target`` in and
+#: ``(model, meta, image_geometry) -> LeafSystem`` with ports ``color_image``, ``target`` in and
 #: ``feasibility_map`` out.
 PredictorFactory = Callable[[object, dict, TopDownImageGeometry], object]
 
@@ -55,7 +55,7 @@ class GropPlanningDiagram:
 
     Attributes:
         diagram: The Diagram (input ``robot_pose``; outputs ``plan``, ``base_goals`` and
-            ``rgb_image_<t>`` per target).
+            ``color_image_<t>`` per target).
         planner: The GropPlanner.
         geometry: The location binding the planner uses.
         task: The task description.
@@ -131,10 +131,10 @@ def MakeGropPlanningDiagram(scenario: Scenario, environment: Environment,
         source = builder.AddNamedSystem(f"target_{name}",
                                         ConstantVectorSource(target[:target_port.size()]))
         builder.Connect(source.get_output_port(), target_port)
-        builder.Connect(sensor.color_image_output_port(), predictor.GetInputPort("rgb_image"))
+        builder.Connect(sensor.color_image_output_port(), predictor.GetInputPort("color_image"))
         builder.Connect(predictor.GetOutputPort("feasibility_map"),
                         planner.GetInputPort(f"feasibility_map_{i}"))
-        builder.ExportOutput(sensor.color_image_output_port(), f"rgb_image_{name}")
+        builder.ExportOutput(sensor.color_image_output_port(), f"color_image_{name}")
         sensors[name], predictors[name] = sensor, predictor
     builder.ExportInput(planner.GetInputPort("robot_pose"), "robot_pose")
     builder.ExportOutput(planner.GetOutputPort("plan"), "plan")

@@ -2,14 +2,14 @@
 
 Ports:
 
-* input ``rgb_image``: abstract ``ImageRgba8U`` of the image geometry's size (what
+* input ``color_image``: abstract ``ImageRgba8U`` of the image geometry's size (what
   ``RgbdSensor.color_image_output_port()`` provides), the top-down image IM^y centred above
   the target;
 * input ``target``: vector (3,), the world target y the image is centred on;
 * output ``feasibility_map``: abstract :class:`grop_drake.feasibility.heatmap.Heatmap` (dense, in
   [0, 1]).
 
-The network runs in a cache entry that depends on ``rgb_image`` only, so it is evaluated once
+The network runs in a cache entry that depends on ``color_image`` only, so it is evaluated once
 per distinct image (Drake's caching); changing only ``target`` re-centres the Heatmap without
 re-running the network.
 """
@@ -33,7 +33,7 @@ __all__ = ["FeasibilityPredictor"]
 
 
 class FeasibilityPredictor(LeafSystem):
-    """Runs Psi on the ``rgb_image`` input and outputs the Heatmap around ``target``."""
+    """Runs Psi on the ``color_image`` input and outputs the Heatmap around ``target``."""
 
     def __init__(self, model: FeasibilityNet | CheckpointRef | str | Path,
                  image_geometry: TopDownImageGeometry | None = None) -> None:
@@ -65,7 +65,7 @@ class FeasibilityPredictor(LeafSystem):
         self.num_predictions = 0  # the number of network evaluations, for tests/diagnostics
         w, h = image_geometry.width, image_geometry.height
         self._image_port = self.DeclareAbstractInputPort(
-            "rgb_image", AbstractValue.Make(ImageRgba8U(w, h)))
+            "color_image", AbstractValue.Make(ImageRgba8U(w, h)))
         self._target_port = self.DeclareVectorInputPort("target", 3)
         self._dense_cache = self.DeclareCacheEntry(
             "dense feasibility prediction",
@@ -91,12 +91,12 @@ class FeasibilityPredictor(LeafSystem):
 
     def _CalcDense(self, context, value: AbstractValue) -> None:
         if not self._image_port.HasValue(context):
-            raise RuntimeError("FeasibilityPredictor: input port 'rgb_image' is not connected")
+            raise RuntimeError("FeasibilityPredictor: input port 'color_image' is not connected")
         image = self._image_port.Eval(context)
         data = np.asarray(image.data)
         g = self._geometry
         if data.shape[:2] != (g.height, g.width):
-            raise ValueError(f"FeasibilityPredictor: rgb_image is {data.shape[1]}x{data.shape[0]}"
+            raise ValueError(f"FeasibilityPredictor: color_image is {data.shape[1]}x{data.shape[0]}"
                              f" (WxH), expected {g.width}x{g.height}")
         with torch.inference_mode():
             p = self._model.predict(data[None, ..., :3])

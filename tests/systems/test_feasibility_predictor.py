@@ -38,12 +38,12 @@ def _image(seed: int = 0) -> ImageRgba8U:
 def test_ports_output_and_caching():
     model = red_channel_model(GAIN, BIAS)
     system = FeasibilityPredictor(model)
-    assert system.get_input_port(0).get_name() == "rgb_image"
+    assert system.get_input_port(0).get_name() == "color_image"
     assert system.get_input_port(1).get_name() == "target"
     assert system.GetOutputPort("feasibility_map").get_name() == "feasibility_map"
     context = system.CreateDefaultContext()
     image = _image()
-    system.GetInputPort("rgb_image").FixValue(context, image)
+    system.GetInputPort("color_image").FixValue(context, image)
     system.GetInputPort("target").FixValue(context, [0.5, -0.2, 0.75])
     heatmap = system.GetOutputPort("feasibility_map").Eval(context)
     assert isinstance(heatmap, Heatmap)
@@ -65,7 +65,7 @@ def test_ports_output_and_caching():
     system.CalcOutput(context, output)
     np.testing.assert_array_equal(output.get_data(0).get_value().values, moved.values)
     # A new image runs the network again.
-    system.GetInputPort("rgb_image").FixValue(context, _image(1))
+    system.GetInputPort("color_image").FixValue(context, _image(1))
     again = system.GetOutputPort("feasibility_map").Eval(context)
     assert system.num_predictions == 2
     np.testing.assert_allclose(again.values, red_channel_heatmap(_image(1).data, GAIN, BIAS),
@@ -82,7 +82,7 @@ def test_from_checkpoint_and_in_a_diagram(tmp_path):
     assert system.image_geometry == geometry
     image = builder.AddSystem(ConstantValueSource(AbstractValue.Make(_image())))
     target = builder.AddSystem(ConstantVectorSource([0.0, 0.4, 0.75]))
-    builder.Connect(image.get_output_port(), system.GetInputPort("rgb_image"))
+    builder.Connect(image.get_output_port(), system.GetInputPort("color_image"))
     builder.Connect(target.get_output_port(), system.GetInputPort("target"))
     builder.ExportOutput(system.GetOutputPort("feasibility_map"), "feasibility_map")
     diagram = builder.Build()
@@ -91,7 +91,7 @@ def test_from_checkpoint_and_in_a_diagram(tmp_path):
     heatmap = diagram.GetOutputPort("feasibility_map").Eval(simulator.get_context())
     direct = FeasibilityPredictor(model)
     ctx = direct.CreateDefaultContext()
-    direct.GetInputPort("rgb_image").FixValue(ctx, _image())
+    direct.GetInputPort("color_image").FixValue(ctx, _image())
     direct.GetInputPort("target").FixValue(ctx, [0.0, 0.4, 0.75])
     np.testing.assert_allclose(heatmap.values,
                                direct.GetOutputPort("feasibility_map").Eval(ctx).values,
@@ -108,11 +108,11 @@ def test_errors():
         FeasibilityPredictor(model, TopDownImageGeometry(width=32, height=32))
     system = FeasibilityPredictor(model)
     context = system.CreateDefaultContext()
-    system.GetInputPort("rgb_image").FixValue(context, ImageRgba8U(32, 32))
+    system.GetInputPort("color_image").FixValue(context, ImageRgba8U(32, 32))
     system.GetInputPort("target").FixValue(context, [0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match="expected 64x32"):
         system.GetOutputPort("feasibility_map").Eval(context)
     context = system.CreateDefaultContext()
-    system.GetInputPort("rgb_image").FixValue(context, _image())
+    system.GetInputPort("color_image").FixValue(context, _image())
     with pytest.raises(RuntimeError, match="target"):
         system.GetOutputPort("feasibility_map").Eval(context)

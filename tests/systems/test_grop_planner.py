@@ -87,7 +87,7 @@ def test_planning_diagram_renders_predicts_and_plans(setup):
     for name in TARGETS:
         expected = fcn.heatmap(built.geometry.target_position(name))
         assert np.allclose(result.heatmaps[name].values, expected.values, atol=1e-5)
-        image = diagram.GetOutputPort(f"rgb_image_{name}").Eval(context)
+        image = diagram.GetOutputPort(f"color_image_{name}").Eval(context)
         assert image.data.shape == (32, 64, 4)
     reference = Grop(FixedEvaluator(result.heatmaps.values()),
                      CostModel.from_scenario(scenario), seed=2).plan(

@@ -11,10 +11,11 @@ def test_station_exports_named_ports_and_renders():
     s = LoadScenario()
     env = make_environment(s, 2)
     diagram, plant, robot = MakeGropStation(s, env)
-    for name in ("rgb_image", "depth_image", "query_object", "body_poses", "state"):
+    for name in ("color_image", "depth_image", "base_pose", "arm_position", "query_object",
+                 "body_poses", "contact_results", "state"):
         assert diagram.HasOutputPort(name)
     context = diagram.CreateDefaultContext()
-    img = diagram.GetOutputPort("rgb_image").Eval(context)
+    img = diagram.GetOutputPort("color_image").Eval(context)
     assert img.data.shape == (32, 64, 4)
     # Station and planning diagram are built from the same scenario: same bodies.
     planning = MakePlanningDiagram(s, env)
