@@ -7,7 +7,10 @@
 Plans with GROP (or another method, ``--method``) on a default scene (environment
 ``--env_seed``; three place settings given relative to the banquet table's centre, so they
 follow the table wherever the scenario puts it), prints the ranked task plans with F, C and
-U and the executed outcome, and writes ``episode.html`` (Meshcat replay), ``episode.png``
+U and the executed outcome -- by default p* executed by the simulated station (the
+PlanExecutor drives the base and the arm, the objects are released and land under physics;
+``--execution kinematic`` replays the kinematic trial model instead) -- and writes
+``episode.html`` (Meshcat recording), ``episode.png``
 (top-down figure) and ``summary.json`` into ``--out`` (a new or empty folder, or
 ``--overwrite``). A plan whose utility is not finite (some unload has no reachable goal) is
 never executed: the demo says so and exits with status 2.
@@ -97,6 +100,9 @@ def build_parser() -> ArgumentParser:
     parser.add_argument("--ground_truth_trials", type=non_negative_int, default=0,
                         help="if > 0, use Monte-Carlo ground-truth heatmaps with this many "
                              "trials per cell instead of the FCN (an oracle Psi)")
+    parser.add_argument("--execution", choices=("simulated", "kinematic"), default="simulated",
+                        help="execute p* in the simulated station (physics; recorded with "
+                             "MeshcatVisualizer) or replay the kinematic trial model")
     parser.add_argument("--top", type=positive_int, default=10, help="ranked plans to print")
     parser.add_argument("--no_html", action="store_true", help="skip the Meshcat replay")
     add_quiet_argument(parser)
@@ -167,11 +173,31 @@ def _run(args) -> int:
     execution = execute_plan(world, result, args.seed)
     print(execution.table())
     print(execution)
+    seats, simulated = execution.seats, None
+    if args.execution == "simulated":
+        from grop_drake.visualization.simulated import record_simulated_episode
 
+        meshcat = None
+        if not args.no_html:
+            from pydrake.geometry import StartMeshcat
+
+            meshcat = StartMeshcat()
+        simulated, html = record_simulated_episode(
+            scenario, env, execution, result, meshcat,
+            None if args.no_html else out / "episode.html", occupancy=world.occupancy)
+        seats = simulated.seats
+        print("simulated:", simulated, "| seats", seats,
+              "| robot-world contacts:", ", ".join(simulated.contacts) or "none")
+        if html is not None:
+            print("wrote", html)
+
+    done = sum(seats.values())
+    title = (f"{args.method} ({args.execution}): {done}/{len(seats)} seats set, "
+             f"{execution.nav_distance:.1f} m driven, {execution.total_time:.1f} s")
     png = save_top_down_png(out / "episode.png", env, execution, result, grid, world.occupancy,
-                            title=f"{args.method}: {execution!r}", targets=targets)
+                            title=title, targets=targets)
     print("wrote", png)
-    if not args.no_html:
+    if args.execution == "kinematic" and not args.no_html:
         from pydrake.geometry import StartMeshcat
 
         html = replay_episode(scenario, env, execution, result, StartMeshcat(),
@@ -185,7 +211,14 @@ def _run(args) -> int:
         "best": {"index": result.best_plan.index, "F": result.best_plan.F,
                  "C": result.best_plan.C, "U": result.best_plan.U,
                  "unloads": result.best_plan.summary()},
-        "completion_rate": execution.completion_rate, "seats": execution.seats,
+        "execution": args.execution,
+        "completion_rate": done / len(seats) if seats else 1.0, "seats": seats,
+        "kinematic_seats": execution.seats,
+        "simulated": None if simulated is None else {
+            "sim_time_s": simulated.sim_time, "wall_time_s": simulated.wall_time,
+            "contacts": list(simulated.contacts),
+            "placement_error_m": {u.target_name: (u.error if np.isfinite(u.error) else None)
+                                  for u in simulated.unloads}},
         "total_time_s": execution.total_time, "nav_distance_m": execution.nav_distance,
         "planning_s": dict(result.timings),
     }

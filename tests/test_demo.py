@@ -14,7 +14,8 @@ def checkpoint(tiny_checkpoint):
 
 def test_demo_plans_executes_and_writes_the_episode(checkpoint, tmp_path, capsys):
     out = tmp_path / "demo"
-    assert demo.main(["--checkpoint", str(checkpoint), "--out", str(out), "--seed", "1"]) == 0
+    assert demo.main(["--checkpoint", str(checkpoint), "--out", str(out), "--seed", "1",
+                      "--execution", "kinematic"]) == 0
     text = capsys.readouterr().out
     assert "48 task plans (grop); top 10:" in text
     assert "rank  plan       F        C        U" in text
@@ -30,6 +31,7 @@ def test_demo_plans_executes_and_writes_the_episode(checkpoint, tmp_path, capsys
     # Same seed, same outcome.
     again = tmp_path / "again"
     assert demo.main(["--checkpoint", str(checkpoint), "--out", str(again), "--seed", "1",
+                      "--execution", "kinematic",
                       "--no_html"]) == 0
     assert json.loads((again / "summary.json").read_text())["best"] == summary["best"]
 

@@ -358,6 +358,10 @@ class PlanExecutor(LeafSystem):
         self.DeclareVectorOutputPort("arm_position_command", 6, self._CalcArm)
         self.DeclareVectorOutputPort("grasp_command", max(self._n, 1), self._CalcGrasp)
 
+    @property
+    def num_objects(self) -> int:
+        return self._n
+
     def set_schedule(self, context, schedule: ExecutionSchedule) -> None:
         """Plays ``schedule`` in ``context`` (this system's context)."""
         if schedule.num_objects != self._n:

@@ -40,11 +40,14 @@ GOAL_RGBA = (1.0, 0.8, 0.0, 1.0)
 
 
 def heatmap_rgba(value: float, alpha: float = 0.85) -> tuple[float, float, float, float]:
-    """Red (0) -> yellow (0.5) -> green (1), the colour of a heatmap cell."""
+    """The colour of a heatmap cell: viridis (perceptually uniform, dark blue 0 -> yellow 1),
+    fainter the lower the feasibility (alpha from 0.3 ``alpha`` at 0 to ``alpha`` at 1), so
+    infeasible cells do not read as a solid wall."""
+    from matplotlib import colormaps
+
     v = float(np.clip(value, 0.0, 1.0))
-    red = 1.0 if v < 0.5 else 2.0 * (1.0 - v)
-    green = 2.0 * v if v < 0.5 else 1.0
-    return (red, 0.85 * green, 0.1, alpha)
+    r, g, b, _ = colormaps["viridis"](v)
+    return (float(r), float(g), float(b), alpha * (0.3 + 0.7 * v))
 
 
 def episode_timeline(execution: ExecutionResult, x_init: np.ndarray,

@@ -67,7 +67,7 @@ def test_planner_fed_from_base_pose_plans_as_grop_from_the_start(setup):
     reference = Grop(evaluator, CostModel.from_scenario(scenario), config, 0).plan(
         TaskDescription.for_targets(tuple(targets)), geometry)
     np.testing.assert_allclose(station.start, scenario.robot_start)
-    assert from_diagram.best_plan.U == pytest.approx(reference.best_plan.U, rel=1e-9)
+    assert pytest.approx(reference.best_plan.U, rel=1e-9) == from_diagram.best_plan.U
     assert from_diagram.best_plan.summary() == reference.best_plan.summary()
     # A robot that starts elsewhere plans elsewhere: the pose really comes from the plant.
     moved = diagram.CreateDefaultContext()
@@ -78,5 +78,5 @@ def test_planner_fed_from_base_pose_plans_as_grop_from_the_start(setup):
     plant.SetPositions(plant_context, q)
     diagram.GetInputPort("base_pose_command").FixValue(moved, station.start)
     diagram.GetInputPort("arm_position_command").FixValue(moved, Q_CARRY)
-    assert diagram.GetOutputPort("plan").Eval(moved).best_plan.U != pytest.approx(
-        reference.best_plan.U, rel=1e-6)
+    assert pytest.approx(
+        reference.best_plan.U, rel=1e-6) != diagram.GetOutputPort("plan").Eval(moved).best_plan.U

@@ -96,7 +96,8 @@ def test_commands_are_tracked_and_release_drops_the_object(station):
     z_held = st.diagram.GetOutputPort("object_poses").Eval(context)[6]
     st.diagram.GetInputPort("grasp_command").FixValue(context, [0.0])
     simulator.AdvanceTo(2.5)
-    # Released over the robot (which it never collides with): it falls to the floor (cup: 0.04 m radius, it may lie on its side).
+    # Released over the robot (which it never collides with): it falls to the floor (a
+    # cup, 0.04 m in radius: it may come to rest on its side).
     z = st.diagram.GetOutputPort("object_poses").Eval(context)[6]
     assert z_held > 0.5 and z < 0.05
 
