@@ -70,3 +70,19 @@ def test_bench_planning_json(checkpoint, capsys):
     # every plan instead of once per (target, side)).
     assert all(0 < v < 5.0 for v in summary["median_s"].values()), summary["median_s"]
     assert summary["num_plans"] == 48
+
+
+@pytest.mark.slow
+def test_demo_by_the_simulated_station_sets_the_kinematic_seats(tmp_path, capsys):
+    """The default demo: p* executed by the station under physics, recorded in Meshcat,
+    completes the seats the kinematic trial model completes (issue 21's target)."""
+    out = tmp_path / "sim"
+    assert demo.main(["--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "simulated: SimulatedExecution(" in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["execution"] == "simulated"
+    assert summary["seats"] == summary["kinematic_seats"]
+    assert all(e is None or e <= 0.1 for e in summary["simulated"]["placement_error_m"].values())
+    html = (out / "episode.html").read_text()
+    assert len(html) > 100_000 and "animation" in html.lower()
