@@ -12,13 +12,19 @@ JSON (per-trial rows included); ``--workers`` runs environments in that many pro
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
 
 from grop_drake.cli import ArgumentParser, positive_int, quiet_drake_logging, run_main
-from grop_drake.evaluation.execution_check import compare_environment, summarize
+from grop_drake.evaluation.execution_check import (
+    TrialComparison,
+    compare_environment,
+    summarize,
+)
 from grop_drake.world.scenario import (
     add_scenario_arguments,
     dump_scenario,
@@ -34,6 +40,12 @@ def main(argv: list[str] | None = None) -> int:
                         help="trials (targets) per environment")
     parser.add_argument("--workers", type=positive_int, default=1, help="processes")
     parser.add_argument("--json", action="store_true", help="print JSON")
+    parser.add_argument("--rows", default=None,
+                        help="also append each environment's rows to this JSON-lines file as "
+                             "they finish (a long run can be summarised part-way with "
+                             "--summarize)")
+    parser.add_argument("--summarize", default=None,
+                        help="summarise the rows of a --rows file instead of running")
     add_scenario_arguments(parser)
     args = parser.parse_args(argv)
     return run_main(lambda: _run(args))
@@ -45,12 +57,32 @@ def _environment(job):
     return compare_environment(scenario_from_yaml(scenario_yaml), e, n)
 
 
+def _keep(rows, path):
+    if path is not None:
+        with open(path, "a") as f:
+            for r in rows:
+                f.write(json.dumps(_finite(dataclasses.asdict(r))) + "\n")
+    return rows
+
+
+def _read_rows(path) -> list[TrialComparison]:
+    out = []
+    for line in Path(path).read_text().splitlines():
+        d = json.loads(line)
+        d["contacts"] = tuple(d["contacts"])
+        for key in ("error", "tilt", "simulated_release_time"):
+            d[key] = math.inf if d[key] is None and key == "error" else (
+                math.nan if d[key] is None else d[key])
+        out.append(TrialComparison(**d))
+    return sorted(out, key=lambda r: (r.env, r.index))
+
+
 def _finite(value):
     if isinstance(value, float) and not math.isfinite(value):
         return None
     if isinstance(value, dict):
         return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list):
+    if isinstance(value, list | tuple):
         return [_finite(v) for v in value]
     return value
 
@@ -58,13 +90,21 @@ def _finite(value):
 def _run(args) -> int:
     quiet_drake_logging()
     scenario = scenario_from_args(args)
-    jobs = [(dump_scenario(scenario), e, args.trials_per_env) for e in range(args.envs)]
     start = time.perf_counter()
-    if args.workers > 1:
-        with ProcessPoolExecutor(args.workers) as pool:
-            rows = [r for chunk in pool.map(_environment, jobs) for r in chunk]
+    if args.summarize is not None:
+        rows = _read_rows(args.summarize)
     else:
-        rows = [r for job in jobs for r in _environment(job)]
+        jobs = [(dump_scenario(scenario), e, args.trials_per_env) for e in range(args.envs)]
+        rows = []
+        if args.workers > 1:
+            with ProcessPoolExecutor(args.workers) as pool:
+                futures = [pool.submit(_environment, job) for job in jobs]
+                for future in as_completed(futures):
+                    rows += _keep(future.result(), args.rows)
+        else:
+            for job in jobs:
+                rows += _keep(_environment(job), args.rows)
+        rows.sort(key=lambda r: (r.env, r.index))
     summary = summarize(rows, scenario.manipulation.unload_tolerance)
     summary["elapsed_s"] = time.perf_counter() - start
     summary["time_step"] = scenario.simulation.time_step

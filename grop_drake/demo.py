@@ -134,6 +134,7 @@ def _run(args) -> int:
     from grop_drake.visualization.episode import replay_episode, save_top_down_png
     from grop_drake.world.scenario import scenario_from_args
     from grop_drake.world.scene import make_environment
+    from grop_drake.world.tables import table_geometry
 
     scenario = scenario_from_args(args)
     check_scenario_world(scenario)
@@ -195,7 +196,8 @@ def _run(args) -> int:
     title = (f"{args.method} ({args.execution}): {done}/{len(seats)} seats set, "
              f"{execution.nav_distance:.1f} m driven, {execution.total_time:.1f} s")
     png = save_top_down_png(out / "episode.png", env, execution, result, grid, world.occupancy,
-                            title=title, targets=targets)
+                            title=title, targets=targets,
+                            loading_table=table_geometry(scenario, scenario.loading_table))
     print("wrote", png)
     if args.execution == "kinematic" and not args.no_html:
         from pydrake.geometry import StartMeshcat

@@ -183,7 +183,8 @@ def draw_unloads(ax, execution: ExecutionResult) -> None:
 def save_top_down_png(path: str | Path, environment, execution: ExecutionResult,
                    result: GropResult | None, grid: LabelGrid, occupancy=None,
                    title: str | None = None,
-                   targets: Mapping[str, np.ndarray] | None = None) -> Path:
+                   targets: Mapping[str, np.ndarray] | None = None,
+                   loading_table=None) -> Path:
     """The top-down figure of an episode (see the module docstring).
 
     Args:
@@ -195,6 +196,7 @@ def save_top_down_png(path: str | Path, environment, execution: ExecutionResult,
         occupancy: The OccupancyMap drawn as the background (tables, chairs), or None.
         title: Figure title.
         targets: Target name -> position (default: the executed unloads' targets).
+        loading_table: The loading table's TableGeometry (drawn, and kept inside the frame).
     """
     from matplotlib.figure import Figure
     from matplotlib.patches import Rectangle
@@ -203,6 +205,13 @@ def save_top_down_png(path: str | Path, environment, execution: ExecutionResult,
     ax = fig.add_subplot()
     draw_scene(ax, environment, occupancy)
     table = environment.table
+    image = None
+    if loading_table is not None:
+        (lx0, ly0), (llx, lly) = loading_table.center, loading_table.size
+        ax.add_patch(Rectangle((lx0 - llx / 2, ly0 - lly / 2), llx, lly, fill=False,
+                               ec="peru", lw=1.5, ls="--"))
+        ax.annotate("loading table", (lx0, ly0), ha="center", va="center", fontsize=8,
+                    color="peru")
     if result is not None:
         for name, h in result.heatmaps.items():
             values = _cell_values(h, grid)
@@ -211,7 +220,7 @@ def save_top_down_png(path: str | Path, environment, execution: ExecutionResult,
             ax.add_patch(Rectangle((t[0] - hx, t[1] - hy), 2 * hx, 2 * hy, fill=False,
                                    ec="0.5", lw=0.6, ls=":", zorder=2))
             # Infeasible cells stay transparent so the scene shows through.
-            ax.imshow(np.ma.masked_less(values.T, 0.02), origin="lower", cmap="RdYlGn",
+            image = ax.imshow(np.ma.masked_less(values.T, 0.02), origin="lower", cmap="viridis",
                       vmin=0.0, vmax=1.0, alpha=0.7,
                       extent=(t[0] - hx, t[0] + hx, t[1] - hy, t[1] + hy),
                       interpolation="nearest", zorder=2)
@@ -236,13 +245,19 @@ def save_top_down_png(path: str | Path, environment, execution: ExecutionResult,
     pts = [np.asarray(table.center) - np.asarray(table.size) / 2 - 1.7,
            np.asarray(table.center) + np.asarray(table.size) / 2 + 1.7]
     pts += [a.start[:2] for a in execution.actions] + [a.landed[:2] for a in execution.actions]
+    if loading_table is not None:
+        pts += [np.asarray(loading_table.center) - np.asarray(loading_table.size) / 2,
+                np.asarray(loading_table.center) + np.asarray(loading_table.size) / 2]
     lo, hi = np.min(pts, axis=0) - 0.8, np.max(pts, axis=0) + 0.3
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(title or f"{execution!r}", fontsize=9)
+    ax.set_title(title or f"{execution.method}: {sum(execution.seats.values())}/"
+                 f"{len(execution.seats)} seats set, {execution.total_time:.1f} s", fontsize=9)
+    if image is not None:
+        fig.colorbar(image, ax=ax, shrink=0.7, label="feasibility Fea^m (cells < 0.02 hidden)")
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
