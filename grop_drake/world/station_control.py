@@ -178,7 +178,7 @@ class GraspController(LeafSystem):
         command = self._command.Eval(context)
         forces = []
         where = np.rint(command).astype(int)
-        if np.any(where > 0):
+        if where.max(initial=0) > 0:
             poses = self._poses.Eval(context)
             velocities = self._velocities.Eval(context)
             for k, w in enumerate(where):
@@ -199,9 +199,9 @@ class GraspController(LeafSystem):
         p_Wcm_des = X_WD.multiply(self._com[k])
         # Velocities at the centre of mass: the object's own and the grasp frame's there.
         w = V_WO.rotational()
-        v_cm = V_WO.translational() + np.cross(w, R_WO.multiply(self._com[k]))
+        v_cm = V_WO.translational() + _cross(w, R_WO.multiply(self._com[k]))
         w_des = V_WG.rotational()
-        v_des = V_WG.translational() + np.cross(w_des, p_Wcm_des - X_WG.translation())
+        v_des = V_WG.translational() + _cross(w_des, p_Wcm_des - X_WG.translation())
         m, inertia = self._mass[k], self._inertia[k]
         wn, z = self._omega, self._zeta
         # A PD written as a velocity servo, a = 2 z wn (v_ref - v) with v_ref = v_des +
@@ -224,6 +224,12 @@ class GraspController(LeafSystem):
         on_gripper.p_BoBq_B = X_WG.inverse().multiply(p_Wcm)
         on_gripper.F_Bq_W = SpatialForce(-tau, -f)
         return [on_object, on_gripper]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of 3-vectors (np.cross costs ~1 ms a call here: it runs every time step)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
 
 
 def _saturate(v: np.ndarray, limit: float) -> np.ndarray:
