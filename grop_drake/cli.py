@@ -38,7 +38,8 @@ COMMANDS = {
     "view": "grop_drake.view",
     **{name: f"grop_drake.experiments.{name}" for name in (
         "collect_dataset", "show_dataset", "train_fcn", "evaluate_fcn", "fcn_data_scaling",
-        "bench_trials", "bench_fcn", "bench_planning", "fig3_methods", "table1_velocity",
+        "bench_trials", "bench_fcn", "bench_planning", "bench_execution", "fig3_methods",
+        "table1_velocity",
         "fig4_illustrative", "loading_demo", "tradeoff_sweep", "sensitivity",
         "calibrate_world", "selector_probe", "report")},
 }
