@@ -14,7 +14,8 @@ def checkpoint(tiny_checkpoint):
 
 def test_demo_plans_executes_and_writes_the_episode(checkpoint, tmp_path, capsys):
     out = tmp_path / "demo"
-    assert demo.main(["--checkpoint", str(checkpoint), "--out", str(out), "--seed", "1"]) == 0
+    assert demo.main(["--checkpoint", str(checkpoint), "--out", str(out), "--seed", "1",
+                      "--execution", "kinematic"]) == 0
     text = capsys.readouterr().out
     assert "48 task plans (grop); top 10:" in text
     assert "rank  plan       F        C        U" in text
@@ -30,6 +31,7 @@ def test_demo_plans_executes_and_writes_the_episode(checkpoint, tmp_path, capsys
     # Same seed, same outcome.
     again = tmp_path / "again"
     assert demo.main(["--checkpoint", str(checkpoint), "--out", str(again), "--seed", "1",
+                      "--execution", "kinematic",
                       "--no_html"]) == 0
     assert json.loads((again / "summary.json").read_text())["best"] == summary["best"]
 
@@ -69,3 +71,19 @@ def test_bench_planning_json(checkpoint, capsys):
     # every plan instead of once per (target, side)).
     assert all(0 < v < 5.0 for v in summary["median_s"].values()), summary["median_s"]
     assert summary["num_plans"] == 48
+
+
+@pytest.mark.slow
+def test_demo_by_the_simulated_station_sets_the_kinematic_seats(tmp_path, capsys):
+    """The default demo: p* executed by the station under physics, recorded in Meshcat,
+    completes the seats the kinematic trial model completes (issue 21's target)."""
+    out = tmp_path / "sim"
+    assert demo.main(["--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "simulated: SimulatedExecution(" in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["execution"] == "simulated"
+    assert summary["seats"] == summary["kinematic_seats"]
+    assert all(e is None or e <= 0.1 for e in summary["simulated"]["placement_error_m"].values())
+    html = (out / "episode.html").read_text()
+    assert len(html) > 100_000 and "animation" in html.lower()
