@@ -50,9 +50,13 @@ from grop_drake.task_planning.planner import (
     _log_clingo,
 )
 from grop_drake.task_planning.symbols import (
+    ActionPair,
+    Load,
     Location,
+    Navigate,
     TaskDescription,
     TaskPlan,
+    Unload,
     UnsatisfiableTaskError,
 )
 
@@ -111,6 +115,29 @@ class PlanWeights:
         lines += [f"blocked_edge({a.to_symbol()},{b.to_symbol()})."
                   for a, b in self.blocked_edges]
         return "\n".join(lines) + "\n"
+
+    def cost(self, plan: TaskPlan) -> int:
+        """The plan's integer cost (the weak constraints of ``optimize.lp``, in Python)."""
+        total = 0
+        for i, pair in enumerate(plan.pairs):
+            if isinstance(pair.manipulate, Unload):
+                total += self.unload.get(pair.location, 0)
+            nav = pair.navigate
+            if not nav.is_stay:
+                total += (self.first_nav.get(nav.dst, 0) if i == 0
+                          else self.nav.get((nav.src, nav.dst), 0))
+        return total
+
+    def allows(self, plan: TaskPlan) -> bool:
+        """Whether the plan avoids every blocked location and drive."""
+        for i, pair in enumerate(plan.pairs):
+            nav = pair.navigate
+            if pair.location in self.blocked:
+                return False
+            if not nav.is_stay and ((i == 0 and nav.dst in self.blocked_first)
+                                    or (i > 0 and (nav.src, nav.dst) in self.blocked_edges)):
+                return False
+        return True
 
     def without_blocks(self) -> PlanWeights:
         """The same weights with no location or drive blocked."""
@@ -260,13 +287,22 @@ class OptimizingTaskPlanner:
                              logger=_log_clingo)
         for name in (*_PROGRAM_FILES, _OPTIMIZE_FILE):
             ctl.load(str(_PROGRAM_DIR / name))
-        ctl.add("base", [], self._planner.facts(task) + weights.facts()
-                + _heuristic_facts(task, weights, random_seed))
+        facts, initial = _heuristic_facts(task, weights, random_seed)
+        bound = relaxation_bound(task, weights)
+        found: list[FoundPlan] = []
+        if initial is not None and weights.allows(initial):
+            # The greedy tour is the first plan of the anytime search (milliseconds); clingo
+            # then looks only for strictly cheaper ones (its initial bound), so "no model"
+            # proves the tour optimal.
+            found.append(FoundPlan(initial, weights.cost(initial), time.perf_counter() - t0))
+            if found[0].cost <= bound:
+                return OptimizationResult(tuple(found), True, found[0].cost, 0.0,
+                                          time.perf_counter() - t0, relaxed)
+            ctl.configuration.solve.opt_mode = f"opt,{found[0].cost - 1}"
+        ctl.add("base", [], self._planner.facts(task) + weights.facts() + facts)
         ctl.ground([("base", [])])
         ground_seconds = time.perf_counter() - t0
-        bound = relaxation_bound(task, weights)
         decode = _Decoder(task)
-        found: list[FoundPlan] = []
         proved_by_bound = False
 
         def on_model(model: clingo.Model) -> bool:
@@ -289,7 +325,7 @@ class OptimizingTaskPlanner:
             outcome = handle.get()
         if not found:
             return None
-        exhausted = bool(outcome.exhausted) and done
+        exhausted = bool(outcome.exhausted) and done  # (UNSAT below the initial bound too)
         proved = proved_by_bound or exhausted
         best = found[-1].cost
         return OptimizationResult(tuple(found), proved, best if proved else min(bound, best),
@@ -297,13 +333,13 @@ class OptimizingTaskPlanner:
 
 
 def _heuristic_facts(task: TaskDescription, weights: PlanWeights,
-                     random_seed: int | None) -> str:
+                     random_seed: int | None) -> tuple[str, TaskPlan | None]:
     """``hpref(A,B,V)``: from location A, prefer unloading at B next (higher V first)."""
     near = [Location.near(task.goals[o], s) for o in task.objects_to_unload()
             for s in task.free_sides(task.goals[o])]
     near = [b for b in near if b not in weights.blocked]
     if not near:
-        return ""
+        return "", None
     sources = {task.robot_start, *task.loading_locations(), *near}
     lines = []
     if random_seed is not None:
@@ -333,42 +369,47 @@ def _heuristic_facts(task: TaskDescription, weights: PlanWeights,
     owner = {task.goals[o]: o for o in task.objects_to_load() if o in task.goals}
     loads = [owner[t] for t in sequence if t in owner]
     lines += [f"hload({clingo.String(o)},{_HEURISTIC_LEVELS - r})." for r, o in enumerate(loads)]
-    lines += _initial_plan(task, weights, near_of, sequence)
-    return "\n".join(lines) + "\n"
+    initial = _initial_plan(task, weights, near_of, sequence)
+    for step, pair in enumerate(initial.pairs if initial is not None else (), 1):
+        m = pair.manipulate
+        kind = "hinit_unload" if isinstance(m, Unload) else "hinit_load"
+        lines.append(f"{kind}({clingo.String(m.obj)},{pair.location.to_symbol()},{step}).")
+    return "\n".join(lines) + "\n", initial
 
 
 def _initial_plan(task: TaskDescription, weights: PlanWeights, near: list[Location],
-                  sequence: list[str]) -> list[str]:
-    """The greedy tour as a complete plan (``hinit_*`` atoms) for the plain task (everything
+                  sequence: list[str]) -> TaskPlan | None:
+    """The greedy tour as a complete plan (also ``hinit_*`` atoms) for the plain task (everything
     on the loading table, nothing in hand, robot at the start): trips of ``capacity`` objects
     in ``sequence``, each loaded in name order at the loading side cheapest to reach, each
     target unloaded at the side the tour chose. Other tasks get none (the preferences above
     still guide the search)."""
     movable = task.objects_to_load()
     if (task.robot_start != Location.start() or set(movable) != set(task.objects_to_unload())
-            or not task.loading_locations() or task.connections is not None):
-        return []
+            or not task.loading_locations() or task.connections is not None
+            or len(sequence) != len(movable)):
+        return None
     owner = {task.goals[o]: o for o in movable}
-    side_of = {}
     here = task.robot_start
     capacity = task.capacity if task.capacity is not None else len(sequence)
-    lines, step = [], 1
+    pairs = []
     for start in range(0, len(sequence), capacity):
         trip = sequence[start:start + capacity]
-        here = min(task.loading_locations(),
-                   key=lambda b, a=here: (_drive(task, weights, a, b), b.sort_key()))
+        loading = min(task.loading_locations(),
+                      key=lambda b, a=here: (_drive(task, weights, a, b), b.sort_key()))
+        # Loads in name order (clingo's string order), as canonical_visit_order requires.
         for obj in sorted(owner[t] for t in trip):
-            lines.append(f"hinit_load({clingo.String(obj)},{here.to_symbol()},{step}).")
-            step += 1
+            pairs.append(ActionPair(Navigate(here, loading), Load(obj, loading)))
+            here = loading
         for t in trip:
             options = [b for b in near if b.target == t]
             if not options:
-                return []
-            side_of[t] = here = min(options, key=lambda b, a=here: (
+                return None
+            b = min(options, key=lambda b, a=here: (
                 _drive(task, weights, a, b) + weights.unload.get(b, 0), b.sort_key()))
-            lines.append(f"hinit_unload({clingo.String(owner[t])},{here.to_symbol()},{step}).")
-            step += 1
-    return lines
+            pairs.append(ActionPair(Navigate(here, b), Unload(owner[t], b, t)))
+            here = b
+    return TaskPlan(tuple(pairs))
 
 
 def _drive(task: TaskDescription, weights: PlanWeights, a: Location, b: Location) -> int:

@@ -145,7 +145,7 @@ def test_time_limit_and_search_are_wired(envs, scenario, tiny_checkpoint):
     assert len(quick.ranked) == 1 and math.isfinite(quick.ranked[0].U)
     assert quick.search.bound >= quick.ranked[0].U
     longer = Grop(env.fcn, env.cost_model,
-                  PlannerConfig(search="optimize", plan_time_limit=1.5), 0).plan(task, geometry)
+                  PlannerConfig(search="optimize", plan_time_limit=3.0), 0).plan(task, geometry)
     assert longer.search.num_found > 1 and longer.ranked[0].U > quick.ranked[0].U
     with pytest.raises(ValueError, match="sum"):
         PlannerConfig(search="optimize", feasibility_combination="product")

@@ -28,7 +28,8 @@ from grop_drake.task_planning.optimizer import (
 
 
 def plan_cost(plan: TaskPlan, weights: PlanWeights) -> int:
-    """The weak constraints of optimize.lp, evaluated in Python."""
+    """The weak constraints of optimize.lp, evaluated in Python (independently of
+    ``PlanWeights.cost``, which the test compares against it)."""
     cost = 0
     for i, pair in enumerate(plan.pairs):
         if isinstance(pair.manipulate, Unload):
@@ -80,6 +81,7 @@ def test_optimum_equals_the_minimum_over_the_enumerated_plans(seed):
     assert result.best.cost == plan_cost(result.best.plan, weights) == min(costs)
     assert result.bound == min(costs)
     assert relaxation_bound(task, weights) <= min(costs)
+    assert all(weights.cost(p) == c for p, c in zip(plans, costs, strict=True))
     # Improving plans really improve, and every one is a plan of the enumerated set.
     found = [f.cost for f in result.found]
     assert found == sorted(found, reverse=True)
@@ -127,7 +129,9 @@ def test_time_limit_returns_the_best_so_far_with_a_valid_bound():
     task = TaskDescription.for_targets([f"t{i}" for i in range(1, 13)], capacity=4)
     w = random_weights(task, np.random.default_rng(1))
     result = OptimizingTaskPlanner(0.5).optimize(task, w)
-    assert result.found and result.seconds < 1.5
+    # Grounding cannot be interrupted; the search after it can.
+    assert result.found and result.seconds < 0.5 + result.ground_seconds + 0.5
+    assert result.first_seconds < result.ground_seconds  # the greedy tour comes first
     assert not result.proved  # 12 objects, 4 per trip: not provable in half a second
     assert result.bound == relaxation_bound(task, w) <= result.best.cost
     assert result.best.cost == plan_cost(result.best.plan, w)
