@@ -16,8 +16,10 @@ multiple of ``1/scale`` the error of one term is at most ``0.5/scale``, a plan h
 the integer weights is within ``terms/scale`` of the real optimum (twice the per-plan error:
 once for the returned plan, once for the true optimum).
 
-Anytime: :meth:`OptimizingTaskPlanner.optimize` stops after ``time_limit`` seconds (the first
-model is always awaited) and reports every improving plan, whether the last one is proven
+Anytime: the first plan is a greedy tour built in Python (milliseconds; see
+:func:`_initial_plan`), handed to clingo as its initial bound so that the search only looks
+for strictly better plans; :meth:`OptimizingTaskPlanner.optimize` stops after ``time_limit``
+seconds (without a tour, the first model is always awaited) and reports every improving plan, whether the last one is proven
 optimal, and a lower bound on the cost of any plan (:func:`relaxation_bound`: each unload at
 its cheapest side plus its cheapest incoming drive, each necessary trip to the loading table
 at its cheapest incoming drive), so an unproven answer still carries a certificate of how far
