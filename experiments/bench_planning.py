@@ -32,6 +32,7 @@ import time
 
 from grop_drake.cli import (
     ArgumentParser,
+    name_list,
     non_negative_float,
     non_negative_int,
     positive_float,
@@ -72,6 +73,8 @@ def build_parser() -> ArgumentParser:
                        help="the optimiser's anytime budget (s)")
     scale.add_argument("--reference_time_limit", type=positive_float, default=60.0,
                        help="budget of the reference run where enumeration is not run (s)")
+    scale.add_argument("--methods", type=name_list(BENCH_METHODS), default=list(BENCH_METHODS),
+                       help="comma-separated methods")
     return parser
 
 
@@ -98,7 +101,7 @@ def _run(args) -> int:
 
         summary = run_scale_bench(scenario, checkpoint, args.num_objects, args.capacity,
                                   args.tasks, args.seed, args.plan_time_limit,
-                                  args.reference_time_limit,
+                                  args.reference_time_limit, methods=args.methods,
                                   log=(lambda *_: None) if args.json else print)
         print_summary(summary, args.json)
         return 0

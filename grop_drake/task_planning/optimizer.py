@@ -19,11 +19,11 @@ once for the returned plan, once for the true optimum).
 Anytime: the first plan is a greedy tour built in Python (milliseconds; see
 :func:`_initial_plan`), handed to clingo as its initial bound so that the search only looks
 for strictly better plans; :meth:`OptimizingTaskPlanner.optimize` stops after ``time_limit``
-seconds (without a tour, the first model is always awaited) and reports every improving plan, whether the last one is proven
-optimal, and a lower bound on the cost of any plan (:func:`relaxation_bound`: each unload at
-its cheapest side plus its cheapest incoming drive, each necessary trip to the loading table
-at its cheapest incoming drive), so an unproven answer still carries a certificate of how far
-from optimal it can be.
+seconds (without a tour, the first model is always awaited) and reports every improving
+plan, whether the last one is proven optimal, and a lower bound on the cost of any plan
+(:func:`relaxation_bound`: each unload at its cheapest side plus its cheapest incoming
+drive, each necessary trip to the loading table at its cheapest incoming drive), so an
+unproven answer still carries a certificate of how far from optimal it can be.
 
 The search heuristics (clingo's domain heuristic) only order the search, they never change
 which plans exist or what they cost: first a complete greedy tour (trips of ``capacity``
@@ -354,11 +354,16 @@ def _heuristic_facts(task: TaskDescription, weights: PlanWeights,
             lines += [f"hpref({a.to_symbol()},{b.to_symbol()},{v})." for b, v in value.items()
                       if b != a]
         sequence = list(dict.fromkeys(near[int(k)].target for k in order))
-        # Each target at the side of its first appearance: a random side, too.
-        first = {}
-        for k in order:
-            first.setdefault(near[int(k)].target, near[int(k)])
-        near_of = list(first.values())
+        # Each target at its cheapest side, ties broken by the permutation (all sides tie
+        # when nothing is weighted, e.g. Satisficing: a random side).
+        rank = {near[int(k)]: r for r, k in enumerate(order)}
+        best: dict[str, Location] = {}
+        for b in near:
+            key = (weights.unload.get(b, 0), rank[b])
+            if b.target not in best or key < (weights.unload.get(best[b.target], 0),
+                                              rank[best[b.target]]):
+                best[b.target] = b
+        near_of = list(best.values())
     else:
         for a in sources:
             ranked = sorted((b for b in near if b != a),
