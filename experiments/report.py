@@ -27,14 +27,23 @@ from grop_drake.evaluation.store import StudyError, read_run_info, write_text
 
 from .markdown import fmt, markdown_table
 from .report_claims import claims_section
-from .report_studies import CALIBRATION, SENSITIVITY, calibration_section, sensitivity_section
+from .report_studies import (
+    CALIBRATION,
+    SCALE,
+    SENSITIVITY,
+    calibration_section,
+    scale_section,
+    sensitivity_section,
+)
 
-ORDER = ("fig3", "table1", "fig4", "loading_demo", "tradeoff", SENSITIVITY, CALIBRATION)
+ORDER = ("fig3", "table1", "fig4", "loading_demo", "tradeoff", SENSITIVITY, SCALE,
+         CALIBRATION)
 TITLES = {"fig3": "Fig. 3: GROP vs. baselines by difficulty",
           "table1": "Table I: robot velocity", "fig4": "Fig. 4: illustrative trials",
           "loading_demo": "Fig. 5: loading demo (T1, T2) in simulation",
           "tradeoff": "Beyond the paper: R x velocity sweep and closed-loop replanning",
           SENSITIVITY: "Beyond the paper: where GROP's advantage holds (sensitivity)",
+          SCALE: "Beyond the paper: the whole table (n objects, capacity K)",
           CALIBRATION: "How the world was calibrated (baselines only)"}
 
 
@@ -468,7 +477,8 @@ def _run(args) -> int:
              ""]
     sections = {"fig3": fig3_section, "table1": table1_section, "fig4": fig4_section,
                 "loading_demo": loading_section, "tradeoff": tradeoff_section,
-                SENSITIVITY: sensitivity_section, CALIBRATION: calibration_section}
+                SENSITIVITY: sensitivity_section, CALIBRATION: calibration_section,
+                SCALE: scale_section}
     claims = claims_section(runs, by_experiment.get("table1", []))
     if claims:
         lines += ["## The paper's claims, answered", "", *claims, ""]

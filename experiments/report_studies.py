@@ -11,11 +11,12 @@ from grop_drake.evaluation.methods import METHODS
 
 from .markdown import ci, fmt, markdown_table
 
-__all__ = ["calibration_section", "decision_text", "sensitivity_section"]
+__all__ = ["calibration_section", "decision_text", "scale_section", "sensitivity_section"]
 
 #: The experiment names (``results.json["experiment"]``) these sections render.
 SENSITIVITY = "sensitivity"
 CALIBRATION = "calibrate_world"
+SCALE = "scale_study"
 
 
 def _label(method: str) -> str:
@@ -106,3 +107,17 @@ def decision_text(decision: dict, incumbent_score: float | None = None) -> str:
     how = "more" if decision["replace"] else "less"
     return (f"Decision: {verb} {shown}: `{best}` scores {decision['difference']:+.3f} better "
             f"(± {decision['se']:.3f} s.e.), {how} than {REPLACE_Z:g} standard errors.")
+
+
+def scale_section(d: dict) -> list[str]:
+    """The scale study (``python -m experiments.scale_study``): every method per n and K, and
+    GROP's planning time enumerating vs. optimising."""
+    from .scale_study import markdown
+
+    st = d.get("settings", {})
+    return [f"`{d.get('command', 'python -m experiments.scale_study')}`", "",
+            f"{st.get('tasks', '?')} whole-table tasks (nested in n), budget "
+            f"{st.get('plan_time_limit', '?')} s, {d.get('workers', '?')} worker(s), "
+            f"{d.get('wall_s', 0.0) / 60:.1f} min. Every method plans with "
+            "`search=\"optimize\"` and executes p* with the same landing noise.", "",
+            markdown(d["rows"])]

@@ -166,6 +166,14 @@ def plot(rows: list[dict], path) -> None:
     plt.close(fig)
 
 
+def argv_of(args) -> list[str]:
+    """The study's own options as a command line (for the report)."""
+    caps = ",".join("inf" if c is None else str(c) for c in args.capacities)
+    return ["--tasks", str(args.tasks), "--sizes", ",".join(map(str, args.sizes)),
+            "--capacities", caps, "--plan_time_limit", f"{args.plan_time_limit:g}",
+            "--seed", str(args.seed), "--workers", str(args.workers)]
+
+
 def _run(args) -> int:
     from grop_drake.evaluation.scale import ScaleUnit, run_scale_unit
     from grop_drake.evaluation.table_tasks import table_targets  # noqa: F401 (fail early)
@@ -192,8 +200,12 @@ def _run(args) -> int:
     wall = time.perf_counter() - start
     rows = aggregate(records)
     (out / "records.json").write_text(json.dumps(records, indent=1))
-    (out / "results.json").write_text(json.dumps({"wall_s": wall, "workers": args.workers,
-                                                  "rows": rows}, indent=1))
+    settings = {"tasks": args.tasks, "sizes": args.sizes, "capacities": args.capacities,
+                "plan_time_limit": args.plan_time_limit, "seed": args.seed}
+    (out / "results.json").write_text(json.dumps(
+        {"experiment": "scale_study", "command": "python -m experiments.scale_study "
+         + " ".join(argv_of(args)), "settings": settings, "wall_s": wall,
+         "workers": args.workers, "rows": rows}, indent=1))
     text = (f"Scale study: {args.tasks} whole-table tasks, n in {args.sizes}, K in "
             f"{['inf' if c is None else c for c in args.capacities]}, budget "
             f"{args.plan_time_limit:g} s, {args.workers} workers, {wall / 60:.1f} min.\n\n"

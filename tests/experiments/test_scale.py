@@ -27,7 +27,12 @@ def test_scale_study_writes_results(tiny_checkpoint, tmp_path):
     assert scale_study.main(["--out", str(out), "--checkpoint", str(tiny_checkpoint),
                              "--tasks", "1", "--sizes", "2,3", "--capacities", "inf,1",
                              "--plan_time_limit", "0.5", "--workers", "1"]) == 0
-    rows = json.loads((out / "results.json").read_text())["rows"]
+    data = json.loads((out / "results.json").read_text())
+    rows = data["rows"]
+    from experiments.report_studies import scale_section
+
+    assert data["experiment"] == "scale_study"
+    assert "| n | K | method |" in "\n".join(scale_section(data))
     opt = [r for r in rows if r["search"] == "optimize"]
     assert len(opt) == 2 * 2 * 6  # sizes x capacities x methods
     assert {r["search"] for r in rows if r["method"] == "grop"} == {"optimize", "enumerate"}
