@@ -19,18 +19,20 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 
-from grop_drake.cli import ArgumentParser, positive_int, quiet_drake_logging, run_main
+from grop_drake.cli import (
+    ArgumentParser,
+    add_scenario_arguments,
+    positive_int,
+    quiet_drake_logging,
+    run_main,
+    scenario_from_args,
+)
 from grop_drake.evaluation.execution_check import (
     TrialComparison,
     compare_environment,
     summarize,
 )
-from grop_drake.world.scenario import (
-    add_scenario_arguments,
-    dump_scenario,
-    scenario_from_args,
-    scenario_from_yaml,
-)
+from grop_drake.world.scenario import dump_scenario, scenario_from_yaml
 
 
 def main(argv: list[str] | None = None) -> int:
