@@ -101,8 +101,9 @@ def _run(args) -> int:
             if not plan.pending:  # nothing to compute: no workers to start
                 summary = run_collection(plan, scenario, None, log=log)
             else:
-                with make_executor(args.executor, args.workers, args.scheduler) as executor:
-                    summary = run_collection(plan, scenario, executor, lanes=args.workers,
+                workers = min(args.workers, len(plan.pending))  # never more than units
+                with make_executor(args.executor, workers, args.scheduler) as executor:
+                    summary = run_collection(plan, scenario, executor, lanes=workers,
                                              progress=not args.quiet, log=log)
     except CollectionError as e:
         log(f"error: {e}")

@@ -26,6 +26,8 @@ from grop_drake.cli import (
     positive_int,
     run_main,
 )
+from grop_drake.errors import UserError
+from grop_drake.fileio import write_json, write_text
 
 
 def build_parser() -> ArgumentParser:
@@ -40,6 +42,31 @@ def build_parser() -> ArgumentParser:
     parser.add_argument("--seed", type=non_negative_int, default=0)
     parser.add_argument("--epochs", type=positive_int, default=40)
     return parser
+
+
+def run_names(datasets: list[str]) -> dict[str, str]:
+    """A distinct run-folder name per training dataset: its folder name, with as many parent
+    folders as it takes to tell two apart (``a/ds4``, ``b/ds4`` -> ``a_ds4``, ``b_ds4``).
+
+    Raises:
+        UserError: a dataset is given twice.
+    """
+    resolved = [Path(d).resolve() for d in datasets]
+    if len(set(resolved)) != len(resolved):
+        twice = sorted({str(d) for d, r in zip(datasets, resolved, strict=True)
+                        if resolved.count(r) > 1})
+        raise UserError(f"--train names a dataset twice: {twice}")
+    def suffix(path: Path, depth: int) -> str:
+        return "_".join(path.parts[-depth:]).lstrip("/_") or "root"
+
+    names = []
+    for r in resolved:  # the shortest suffix no other dataset shares
+        depth = next(d for d in range(1, len(r.parts) + 1)
+                     if all(suffix(o, d) != suffix(r, d) for o in resolved if o != r))
+        names.append(suffix(r, depth))
+    if len(set(names)) != len(names):  # e.g. "a_b" beside "a/b": number them
+        names = [f"{i}_{n}" for i, n in enumerate(names)]
+    return dict(zip(datasets, names, strict=True))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -59,10 +86,11 @@ def _run(args) -> int:
     for data in (args.eval, args.mc):
         if data is not None:
             load_dataset(data)
+    names = run_names(args.train)
     out = claim_output(args.out, args)
     rows = []
     for data, dataset in datasets.items():
-        name = Path(data).name
+        name = names[data]
         arrays = dataset.stacked()
         run = out / name
         start = time.perf_counter()
@@ -79,8 +107,8 @@ def _run(args) -> int:
                      **{k: metrics.get(k) for k in ("mae_labels", "mae_mc", "brier_mc",
                                                     "ece_mc", "fea_t_mae", "fea_t_mae_mc")}})
         print(json.dumps(rows[-1]))
-    (out / "results.json").write_text(json.dumps({"model": args.model, "eval": args.eval,
-                                                  "mc": args.mc, "runs": rows}, indent=2))
+    write_json(out / "results.json", {"model": args.model, "eval": args.eval, "mc": args.mc,
+                                      "runs": rows})
     keys = ["dataset", "tasks", "trials_per_cell", "train_s", "best_epoch", "mae_labels",
             "mae_mc", "brier_mc", "ece_mc", "fea_t_mae", "fea_t_mae_mc"]
     lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
@@ -88,7 +116,7 @@ def _run(args) -> int:
         lines.append("| " + " | ".join(
             f"{r[k]:.4f}" if isinstance(r[k], float) and k not in ("train_s",) else str(r[k])
             for k in keys) + " |")
-    (out / "results.md").write_text("\n".join(lines) + "\n")
+    write_text(out / "results.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
     return 0
 

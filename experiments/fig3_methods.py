@@ -32,6 +32,7 @@ from grop_drake.cli import UserError, name_list, non_negative_float, positive_in
 from grop_drake.cli.study import Study, study_main
 from grop_drake.evaluation import METHODS, RunSpec, StudyPlan, make_tasks
 from grop_drake.evaluation.aggregate import GROUPS, fig3_results
+from grop_drake.fileio import save_figure
 from grop_drake.planning.config import PAPER_R
 
 from .markdown import ci, disjointness_line, fmt, markdown_table
@@ -124,7 +125,7 @@ def plot(results: dict, path) -> None:
     fig.suptitle("Fig. 3 (reproduction): mean and 1-sigma covariance ellipse of 10-task "
                  "averages; legend: completion / mean time", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
 
 
 def markdown(results: dict, run, info: dict) -> str:

@@ -31,6 +31,7 @@ from grop_drake.evaluation import METHODS, RunRecord, RunSpec, StudyError, Study
 from grop_drake.evaluation.context import Context
 from grop_drake.evaluation.run import plan_and_execute, record_of
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
+from grop_drake.fileio import save_figure
 
 from .markdown import markdown_table
 
@@ -163,7 +164,7 @@ class Fig4(Study):
                      f"(evaluation environment {results['env_index']}), picked by the rule: "
                      f"{results['rule']}; heatmaps and side Fea^t from the FCN", fontsize=10)
         fig.tight_layout()
-        fig.savefig(path)
+        save_figure(fig, path)
 
     def rows(self, results) -> list[list[str]]:
         return [[METHODS[m].label, " ".join(f"{t}:{s[0].upper()}" for t, s in

@@ -60,6 +60,7 @@ from grop_drake.evaluation.store import (
     write_text,
 )
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
+from grop_drake.fileio import save_figure
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.config import PAPER_R
 from grop_drake.studies.loading import (
@@ -160,7 +161,7 @@ def plot(results: dict, scenarios: dict, path) -> None:
         ax.set_ylim(room[2] - 0.1, room[3] + 0.1)
         ax.set_aspect("equal")
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
 
 
 def markdown(results: dict, trials: dict, command: str, info: dict) -> str:

@@ -48,6 +48,7 @@ import numpy as np
 from grop_drake.cli import UserError, float_list, name_list, non_negative_float, positive_int
 from grop_drake.cli.study import Study, study_main
 from grop_drake.evaluation import METHODS
+from grop_drake.fileio import save_figure
 from grop_drake.planning.config import PAPER_R
 from grop_drake.studies.sensitivity.axes import (
     AXIS_NAMES,
@@ -213,7 +214,7 @@ def plot(results: dict, path) -> None:
                  "open marker: CI includes 0; * the study's scenario; label: the best baseline",
                  fontsize=9)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
 
 
 def _psi(s: dict) -> str:

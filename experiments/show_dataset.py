@@ -22,6 +22,7 @@ from grop_drake.cli import (
     run_main,
 )
 from grop_drake.dataset.store import DatasetError, load_dataset
+from grop_drake.fileio import save_figure
 
 
 def _cell_extent(label_uv: np.ndarray) -> tuple[float, float, float, float]:
@@ -106,7 +107,7 @@ def _run(args) -> int:
                  f"{(labels > 0).mean():.1%} cells with any success", fontsize=9)
     fig.colorbar(plt.cm.ScalarMappable(cmap=cmap), ax=fig.axes[:len(picks)], shrink=0.6,
                  label="success rate")
-    fig.savefig(out, dpi=130)
+    save_figure(fig, out, dpi=130)
     plt.close(fig)
     print(f"wrote {out}")
     return 0

@@ -30,6 +30,7 @@ from grop_drake.cli.study import Study, study_main
 from grop_drake.evaluation import METHODS, RunSpec, StudyPlan, make_tasks
 from grop_drake.evaluation.aggregate import table1_results, velocity_label
 from grop_drake.evaluation.paper import PAPER_VELOCITY_NAMES
+from grop_drake.fileio import save_figure
 from grop_drake.planning.config import PAPER_R
 
 from .markdown import ci, fmt, markdown_table
@@ -171,7 +172,7 @@ def plot(results: dict, path) -> None:
     ax1.set_ylim(0, 1)
     ax1.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
 
 
 def main(argv: list[str] | None = None) -> int:

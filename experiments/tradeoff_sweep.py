@@ -23,6 +23,7 @@ from grop_drake.cli import float_list, name_list, positive_int
 from grop_drake.cli.study import Study, study_main
 from grop_drake.evaluation import METHODS, RunSpec, StudyPlan, make_tasks
 from grop_drake.evaluation.aggregate import tradeoff_label, tradeoff_results
+from grop_drake.fileio import save_figure
 
 from .markdown import fmt, markdown_table
 
@@ -133,7 +134,7 @@ def plot(results: dict, path) -> None:
         ax.legend(fontsize=8, loc="lower right")
     axes[0].set_ylabel("completion rate")
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
 
 
 def main(argv: list[str] | None = None) -> int:

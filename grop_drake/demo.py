@@ -15,9 +15,7 @@ never executed: the demo says so and exits with status 2.
 
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
 
 import numpy as np
 
@@ -36,6 +34,7 @@ from grop_drake.cli import (
 )
 from grop_drake.evaluation.methods import METHODS, Psi, get_method
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
+from grop_drake.fileio import write_json
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, GroundTruthEvaluator, UniformEvaluator
@@ -184,7 +183,7 @@ def _run(args) -> int:
         "total_time_s": execution.total_time, "nav_distance_m": execution.nav_distance,
         "planning_s": dict(result.timings),
     }
-    Path(out / "summary.json").write_text(json.dumps(summary, indent=1, allow_nan=False))
+    write_json(out / "summary.json", summary)
     return 0
 
 

@@ -7,21 +7,42 @@
   to report, not a value to store.
 * :class:`FolderLock` is an advisory lock (``fcntl.flock``) on a folder: a second writer gets
   a clear error instead of duplicating (or interleaving) the first one's work.
+* :func:`claim_folder` makes a folder an *owned output*: the marker file :data:`OWNER_MARKER`
+  says grop_drake created it and lists every file written into it since (each write through
+  :func:`write_atomic` under an owned folder adds its name). ``--overwrite`` deletes exactly
+  what the marker lists, only after checking that the folder holds nothing else, so a folder
+  that merely looks like ours (it has a ``config.json``) is never emptied. A symlink on the
+  way to an output inside an owned folder is replaced, never followed, so no write lands
+  outside ``--out``.
 """
 
 from __future__ import annotations
 
 import contextlib
 import fcntl
+import io
 import json
 import os
+import stat
 import tempfile
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from grop_drake.errors import UserError
 
-__all__ = ["FolderLock", "FolderLockedError", "write_atomic", "write_json", "write_text"]
+__all__ = ["OWNER_MARKER", "FolderLock", "FolderLockedError", "OutputFolderError",
+           "claim_folder", "is_owned", "owned_files", "owner_root", "register_output",
+           "save_figure", "write_atomic", "write_json", "write_text"]
+
+#: The file that says grop_drake created its folder and lists what it wrote there.
+OWNER_MARKER = ".grop_drake-output.json"
+_OWNER_FORMAT = "grop_drake.output/1"
+#: How far above a written file an owned folder's marker is looked for (``--out/a/b/file``).
+_OWNER_DEPTH = 4
+#: An owned folder with more entries than this is refused rather than walked.
+_MAX_ENTRIES = 200_000
+
+OutputMode = Literal["new", "resume", "overwrite"]
 
 
 def write_atomic(path: str | Path, data: bytes) -> Path:
@@ -32,6 +53,9 @@ def write_atomic(path: str | Path, data: bytes) -> Path:
         and ``path`` is left as it was.
     """
     path = Path(path)
+    root = owner_root(path)
+    if root is not None:
+        _replace_symlinked_folders(root, path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as f:
@@ -40,12 +64,25 @@ def write_atomic(path: str | Path, data: bytes) -> Path:
             f.flush()
             # Durable before it becomes visible: a crash never exposes a half-written file.
             os.fsync(f.fileno())
+        # os.replace swaps the directory entry: a symlink at ``path`` is replaced, not followed.
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+    if root is not None:
+        _register(root, path)
     return path
+
+
+def save_figure(fig: Any, path: str | Path, **savefig_kwargs: Any) -> Path:
+    """Saves a matplotlib figure atomically (rendered in memory, then :func:`write_atomic`;
+    the format is the file's suffix)."""
+    path = Path(path)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=path.suffix.lstrip(".") or "png", **savefig_kwargs)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return write_atomic(path, buffer.getvalue())
 
 
 def write_text(path: str | Path, text: str) -> Path:
@@ -79,9 +116,18 @@ class FolderLock:
         self._fd: int | None = None
 
     def __enter__(self) -> FolderLock:
-        self.folder.mkdir(parents=True, exist_ok=True)
+        if self.folder.is_symlink() and not self.folder.exists():
+            raise OutputFolderError(f"--out {self.folder} is a dangling symlink; choose "
+                                    f"another --out")
+        if self.folder.exists() and not self.folder.is_dir():
+            raise OutputFolderError(f"--out {self.folder} exists and is not a folder")
         path = self.folder / self.NAME
-        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            # O_NOFOLLOW: a symlink planted at .lock is refused, never truncated through.
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+        except OSError as e:
+            raise OutputFolderError(f"cannot use --out {self.folder}: {e.strerror or e}") from e
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -103,3 +149,189 @@ class FolderLock:
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None
+
+
+# ------------------------------------------------------------------------------ ownership
+class OutputFolderError(UserError, RuntimeError):
+    """An output folder cannot be used as asked; nothing was changed."""
+
+
+def _read_marker(folder: Path) -> dict | None:
+    """The marker of ``folder`` (None: not owned). A marker that is a symlink, not a regular
+    file, or not ours is no marker."""
+    path = folder / OWNER_MARKER
+    try:
+        st = os.lstat(path)
+        if not stat.S_ISREG(st.st_mode) or st.st_size > 64 << 20:
+            return None
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict) or data.get("format") != _OWNER_FORMAT \
+            or not isinstance(data.get("files"), list) \
+            or not all(isinstance(f, str) for f in data["files"]):
+        return None
+    return data
+
+
+def _write_marker(folder: Path, data: dict) -> None:
+    text = json.dumps(data, indent=1, sort_keys=True) + "\n"
+    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f"{OWNER_MARKER}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            os.fchmod(f.fileno(), 0o644)
+            f.write(text)
+        os.replace(tmp, folder / OWNER_MARKER)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def owner_root(path: str | Path) -> Path | None:
+    """The owned folder (:func:`claim_folder`) that ``path`` is written into: the nearest of its
+    first few ancestors that holds the marker, or None."""
+    folder = Path(path).parent
+    for _ in range(_OWNER_DEPTH):
+        if _read_marker(folder) is not None:
+            return folder
+        if folder.parent == folder:
+            break
+        folder = folder.parent
+    return None
+
+
+def is_owned(folder: str | Path) -> bool:
+    """Whether ``folder`` holds grop_drake's ownership marker."""
+    return _read_marker(Path(folder)) is not None
+
+
+def owned_files(folder: str | Path) -> list[str]:
+    """The files (relative paths) the marker of ``folder`` lists; empty when not owned."""
+    data = _read_marker(Path(folder))
+    return list(data["files"]) if data else []
+
+
+def _relative(root: Path, path: Path) -> str:
+    return Path(os.path.relpath(os.path.abspath(path), os.path.abspath(root))).as_posix()
+
+
+def _replace_symlinked_folders(root: Path, path: Path) -> None:
+    """Makes every folder between ``root`` and ``path`` a real folder inside ``root``: a
+    symlink there is removed (our output replaces it) rather than followed."""
+    rel = _relative(root, path)
+    if rel.startswith("../") or rel == "..":
+        return
+    folder = root
+    for part in Path(rel).parts[:-1]:
+        folder = folder / part
+        if folder.is_symlink():
+            folder.unlink()
+        if not folder.exists():
+            folder.mkdir()
+        elif not folder.is_dir():
+            raise OutputFolderError(f"cannot write {path}: {folder} is not a folder")
+
+
+def register_output(path: str | Path) -> None:
+    """Lists ``path`` in the marker of the owned folder it lies in (for a file written other
+    than by :func:`write_atomic`, e.g. an append-only log); nothing outside an owned folder."""
+    path = Path(path)
+    root = owner_root(path)
+    if root is not None:
+        _register(root, path)
+
+
+def _register(root: Path, path: Path) -> None:
+    data = _read_marker(root)
+    rel = _relative(root, path)
+    if data is None or rel.startswith("../") or rel in data["files"]:
+        return
+    data["files"] = sorted({*data["files"], rel})
+    _write_marker(root, data)
+
+
+def _is_our_temp(name: str) -> bool:
+    return name.startswith(".") and name.endswith(".tmp")
+
+
+def _entries(folder: Path) -> tuple[list[str], list[str]]:
+    """``(files, folders)`` under ``folder``, relative, symlinks counted as files and never
+    followed; the lock, the marker and our temporary files are left out.
+
+    Raises:
+        OutputFolderError: more than ``_MAX_ENTRIES`` entries.
+    """
+    files, folders = [], []
+    for top, dirs, names in os.walk(folder, followlinks=False):
+        rel_top = Path(os.path.relpath(top, folder))
+        for d in list(dirs):
+            if os.path.islink(os.path.join(top, d)):
+                dirs.remove(d)
+                names.append(d)
+            else:
+                folders.append((rel_top / d).as_posix())
+        for name in names:
+            if rel_top == Path(".") and name in (OWNER_MARKER, FolderLock.NAME):
+                continue
+            if _is_our_temp(name):
+                continue
+            files.append((rel_top / name).as_posix().removeprefix("./"))
+        if len(files) + len(folders) > _MAX_ENTRIES:
+            raise OutputFolderError(f"{folder} holds more than {_MAX_ENTRIES} entries; "
+                                    f"choose another --out")
+    return files, [f.removeprefix("./") for f in folders]
+
+
+def claim_folder(folder: str | Path, mode: OutputMode, *, command: str = "") -> Path:
+    """Makes ``folder`` this command's output folder; returns it.
+
+    * ``new``: the folder must be missing or empty;
+    * ``resume``: the folder must be missing, empty, or owned (its marker is kept);
+    * ``overwrite``: a non-empty folder must be owned and hold nothing but what its marker
+      lists; then exactly those files (and the folders they emptied) are deleted.
+
+    Every check comes before the first deletion. The marker is (re)written listing nothing
+    yet (``resume``: keeping its list).
+
+    Raises:
+        OutputFolderError: the folder is a file, a dangling symlink, not owned, or holds files
+            grop_drake did not write; nothing was changed then.
+    """
+    folder = Path(folder)
+    if mode not in ("new", "resume", "overwrite"):
+        raise OutputFolderError(f"output mode must be new, resume or overwrite, got {mode!r}")
+    if folder.is_symlink() and not folder.exists():
+        raise OutputFolderError(f"--out {folder} is a dangling symlink; choose another --out")
+    if folder.exists() and not folder.is_dir():
+        raise OutputFolderError(f"--out {folder} exists and is not a folder")
+    marker = _read_marker(folder) if folder.is_dir() else None
+    files, folders = _entries(folder) if folder.is_dir() else ([], [])
+    listed = set(marker["files"]) if marker else set()
+    if files or folders:
+        if mode == "new":
+            raise OutputFolderError(
+                f"--out {folder} holds a previous run: pass --resume to continue it (where the "
+                f"command can), --overwrite to replace it, or choose another --out" if marker
+                else f"--out {folder} is not empty ({sorted(files + folders)[:3]}): choose an "
+                     f"empty or new --out")
+        if marker is None:
+            raise OutputFolderError(
+                f"--out {folder} was not created by grop_drake (no {OWNER_MARKER}); refusing "
+                f"to {'resume' if mode == 'resume' else 'overwrite'} it: choose another --out")
+        foreign = sorted(f for f in files if f not in listed)
+        if mode == "overwrite" and foreign:
+            raise OutputFolderError(
+                f"--out {folder} holds files grop_drake did not write ({foreign[:3]}"
+                f"{'...' if len(foreign) > 3 else ''}); refusing to overwrite it: move them "
+                f"or choose another --out (nothing was changed)")
+    folder.mkdir(parents=True, exist_ok=True)
+    if mode == "overwrite" and marker is not None:
+        for rel in sorted(files):
+            os.unlink(folder / rel)  # unlink removes a symlink itself, never its target
+        for rel in sorted(folders, key=lambda f: -f.count("/")):
+            with contextlib.suppress(OSError):  # only folders left empty
+                os.rmdir(folder / rel)
+    keep = sorted(listed) if mode == "resume" and marker is not None else []
+    _write_marker(folder, {"format": _OWNER_FORMAT, "command": command, "files": keep})
+    return folder

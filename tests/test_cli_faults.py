@@ -183,8 +183,35 @@ def test_non_empty_out_is_never_used_silently(capsys, tmp_path):
     (foreign / "notes.txt").write_text("mine")
     capsys.readouterr()
     one_line_error(capsys, collect_cli.main(["--out", str(foreign), *TINY_COLLECT,
-                                             "--overwrite"]), "not empty")
+                                             "--overwrite"]), "not created by grop_drake")
     assert (foreign / "notes.txt").read_text() == "mine"
+
+
+def test_collect_overwrite_checks_before_it_deletes(capsys, tmp_path):
+    """Before: --overwrite deleted the shards and the manifest, *then* refused because of the
+    user's README.txt, and deleted a user's own *.npz that the manifest never listed."""
+    out = tmp_path / "ds"
+    assert collect_cli.main(["--out", str(out), *TINY_COLLECT]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
+    for name in ("README.txt", "mine.npz"):
+        (out / name).write_text("mine")
+        capsys.readouterr()
+        one_line_error(capsys, collect_cli.main(["--out", str(out), *TINY_COLLECT,
+                                                 "--overwrite"]), "did not write", name)
+        assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == {
+            **before, name: b"mine"}
+        (out / name).unlink()
+    assert len(load_dataset(out)) == 3
+
+
+@pytest.mark.parametrize("kind", ["file", "devnull", "dangling"])
+def test_collect_out_that_is_not_a_folder(capsys, tmp_path, kind):
+    out = {"file": tmp_path / "f", "devnull": "/dev/null", "dangling": tmp_path / "d"}[kind]
+    if kind == "file":
+        out.write_text("x")
+    elif kind == "dangling":
+        out.symlink_to(tmp_path / "nowhere")
+    one_line_error(capsys, collect_cli.main(["--out", str(out), *TINY_COLLECT]))
 
 
 def test_a_bad_checkpoint_does_not_claim_the_folder(capsys, tmp_path, tiny_checkpoint):

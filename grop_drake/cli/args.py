@@ -12,6 +12,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from grop_drake.errors import UserError
+from grop_drake.fileio import claim_folder
 from grop_drake.parallel import EXECUTOR_KINDS, set_drake_log_level
 from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME, LoadScenario, Scenario
 
@@ -151,26 +152,34 @@ def output_mode(args: argparse.Namespace) -> str:
     return "overwrite" if args.overwrite else "new"
 
 
-def claim_output(path: str | Path, args: argparse.Namespace, *, folder: bool = True) -> Path:
-    """The ``--out`` of a command that cannot resume: a new or empty folder (or a new file),
-    or, with ``--overwrite``, whatever is there is replaced.
+def claim_output(path: str | Path, args: argparse.Namespace, *, folder: bool = True,
+                 command: str = "") -> Path:
+    """The ``--out`` of a command that cannot resume.
+
+    A folder is claimed with :func:`grop_drake.fileio.claim_folder`: a new or empty folder
+    (or, with ``--overwrite``, one that grop_drake created and that holds only what its
+    ownership marker lists: exactly those files are deleted, so no stale file of another run
+    stays beside the new ones and nothing of the user's is touched). A file (``folder=False``)
+    must be new unless ``--overwrite``; it is then replaced atomically (a symlink there is
+    replaced, not followed).
 
     Raises:
-        UserError: ``path`` exists (and is not empty) without ``--overwrite``.
+        UserError: the path cannot be used so (nothing was changed).
     """
     path = Path(path)
     if folder:
-        busy = path.is_dir() and any(path.iterdir())
-        if path.exists() and not path.is_dir():
-            raise UserError(f"--out {path} exists and is not a folder")
-    else:
-        busy = path.exists()
-        if path.is_dir():
-            raise UserError(f"--out {path} is a folder; give a file name")
-    if busy and not args.overwrite:
-        raise UserError(f"--out {path} already exists{' and is not empty' if folder else ''}: "
-                        f"pass --overwrite to replace it, or choose another --out")
-    (path if folder else path.parent).mkdir(parents=True, exist_ok=True)
+        return claim_folder(path, "overwrite" if args.overwrite else "new", command=command)
+    if path.is_dir():
+        raise UserError(f"--out {path} is a folder; give a file name")
+    if (path.exists() or path.is_symlink()) and not args.overwrite:
+        raise UserError(f"--out {path} already exists: pass --overwrite to replace it, or "
+                        f"choose another --out")
+    if path.parent.exists() and not path.parent.is_dir():
+        raise UserError(f"--out {path}: {path.parent} is not a folder")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UserError(f"cannot create {path.parent}: {e.strerror or e}") from e
     return path
 
 

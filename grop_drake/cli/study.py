@@ -135,26 +135,31 @@ def study_main(study: Study, argv: Sequence[str] | None = None) -> int:
         start = time.perf_counter()
         setup = setup_from_args(args, study.module, argv, checkpoint=study.uses_checkpoint)
         plan = study.plan(setup, args)
-        run = study.run(setup, plan)
-        results = study.results(run, args)
-        results["disjointness"] = run.disjointness
-        results["world"] = world_summary(setup.scenario)
-        out = setup.out
-        write_json(out / "results.json", results)
-        study.plot(results, out / study.figure)
-        ck = setup.checkpoint_info()
-        info = record_run_info(out, setup.command, time.perf_counter() - start, run.units, {
-            "workers": setup.executor.workers, "executor": setup.executor.kind,
-            "task_wall_s": round(run.task_wall_s, 2),
-            "checkpoint": {k: ck.get(k) for k in ("path", "sha256", "mtime", "size")}
-            if ck else None})
-        info["total_s"] = sum(r["wall_s"] for r in read_run_info(out))
-        write_text(out / "results.md", study.markdown(results, run, info))
-        for line in study.summary(results):
-            print(line)
-        print(f"wrote {out / 'results.json'}, results.md, {study.figure} "
-              f"({info['wall_s']:.1f} s, {run.units} task units computed)")
-        return 0
+        with study.run(setup, plan) as run:  # the folder's lock, until the last output
+            return _write_outputs(study, args, setup, run, start)
 
     return run_main(body, interrupted=f"stopped; the records in {args.out} are kept: rerun "
                                       f"with --resume to continue")
+
+
+def _write_outputs(study: Study, args: argparse.Namespace, setup: StudySetup, run: StudyRun,
+                   start: float) -> int:
+    results = study.results(run, args)
+    results["disjointness"] = run.disjointness
+    results["world"] = world_summary(setup.scenario)
+    out = setup.out
+    write_json(out / "results.json", results)
+    study.plot(results, out / study.figure)
+    ck = setup.checkpoint_info()
+    info = record_run_info(out, setup.command, time.perf_counter() - start, run.units, {
+        "workers": setup.executor.workers, "executor": setup.executor.kind,
+        "task_wall_s": round(run.task_wall_s, 2),
+        "checkpoint": {k: ck.get(k) for k in ("path", "sha256", "mtime", "size")}
+        if ck else None})
+    info["total_s"] = sum(r["wall_s"] for r in read_run_info(out))
+    write_text(out / "results.md", study.markdown(results, run, info))
+    for line in study.summary(results):
+        print(line)
+    print(f"wrote {out / 'results.json'}, results.md, {study.figure} "
+          f"({info['wall_s']:.1f} s, {run.units} task units computed)")
+    return 0

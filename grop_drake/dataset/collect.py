@@ -36,7 +36,13 @@ import grop_drake
 from grop_drake.dataset import store
 from grop_drake.errors import UserError
 from grop_drake.feasibility.image_geometry import LabelGrid, geometry_from_scenario
-from grop_drake.fileio import FolderLock, FolderLockedError
+from grop_drake.fileio import (
+    OWNER_MARKER,
+    FolderLock,
+    FolderLockedError,
+    OutputFolderError,
+    claim_folder,
+)
 from grop_drake.parallel import SerialExecutor, map_grouped
 from grop_drake.trials.monte_carlo import (
     UnitResult,
@@ -286,11 +292,14 @@ def prepare_collection(out_dir: str | Path, scenario: Scenario, params: CollectP
     if manifest_path.exists() and mode == "new":
         raise store.DatasetError(f"{out_dir} holds a dataset: pass --resume to continue it, "
                                  f"--overwrite to replace it, or choose another --out")
-    if manifest_path.exists() and mode == "overwrite":
-        store.read_manifest(out_dir)  # only a folder that holds one of our datasets
-        for name in os.listdir(out_dir):
-            if name.endswith(".npz") or name == store.MANIFEST or _is_our_temp(name):
-                os.unlink(out_dir / name)
+    # Ownership (grop_drake.fileio.claim_folder): --overwrite deletes exactly the files this
+    # project wrote here (the marker lists them), and only after checking that the folder
+    # holds nothing else: a user's README.txt or own *.npz refuses it before anything is
+    # deleted.
+    try:
+        claim_folder(out_dir, mode, command="collect_dataset")
+    except OutputFolderError as e:
+        raise store.DatasetError(str(e)) from e
     if manifest_path.exists():
         manifest = store.read_manifest(out_dir)
         if manifest["params"] != wanted:
@@ -325,7 +334,7 @@ def prepare_collection(out_dir: str | Path, scenario: Scenario, params: CollectP
     else:
         if out_dir.is_dir():
             others = [n for n in os.listdir(out_dir) if not _is_our_temp(n)
-                      and n != FolderLock.NAME]
+                      and n not in (FolderLock.NAME, OWNER_MARKER)]
             if others:
                 raise store.DatasetError(
                     f"{out_dir} is not empty and has no {store.MANIFEST} (found "

@@ -311,9 +311,10 @@ def run_units(store: ResultStore, units: Sequence[TaskUnit], settings: ExecutorS
                dynamic_ncols=True)
     with contextlib.ExitStack() as stack:
         stack.callback(bar.close)
-        ex = stack.enter_context(make_executor(settings.kind, max(1, settings.workers),
-                                               settings.scheduler))
-        for _, records in map_grouped(ex, fn, list(units), lanes=max(1, settings.workers)):
+        # Never more workers than units: each spawned process costs seconds and a Drake world.
+        workers = max(1, min(settings.workers, len(units)))
+        ex = stack.enter_context(make_executor(settings.kind, workers, settings.scheduler))
+        for _, records in map_grouped(ex, fn, list(units), lanes=workers):
             for key, data in records:
                 store.append(key, data)
             bar.update(1)

@@ -9,16 +9,24 @@ something is the caller's explicit choice (:class:`OutputMode`), never a silent 
   that names ``--resume`` and ``--overwrite``;
 * ``resume``: the folder must hold a run with the same identity; its records are kept and
   only what is missing is computed (a torn last line, left by a killed run, is dropped);
-* ``overwrite``: a folder that holds one of our runs (it has ``config.json``) is emptied
-  first; any other non-empty folder is refused.
+* ``overwrite``: a folder that grop_drake created (its ownership marker,
+  :data:`grop_drake.fileio.OWNER_MARKER`, not a ``config.json`` that anyone may have) and
+  that holds nothing the marker does not list is emptied of exactly those files first; any
+  other non-empty folder is refused, before anything is deleted.
+
+Each record line carries the run's identity digest (:func:`run_identity`) and a sha256 of its
+content: on ``--resume`` an edited record, or one appended from another run (another seed),
+is named and refused instead of being aggregated.
 
 The store holds a :class:`~grop_drake.fileio.FolderLock` while it is open, so two runs never
-write into one folder.
+write into one folder; a caller that writes more outputs after the records (the study's
+results) keeps it open until the last one is written.
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 import shlex
@@ -29,10 +37,19 @@ from pathlib import Path
 from typing import Literal
 
 from grop_drake.errors import UserError
-from grop_drake.fileio import FolderLock, FolderLockedError, write_json, write_text
+from grop_drake.fileio import (
+    FolderLock,
+    FolderLockedError,
+    OutputFolderError,
+    claim_folder,
+    is_owned,
+    register_output,
+    write_json,
+    write_text,
+)
 
 __all__ = ["OutputMode", "ResultStore", "StudyError", "command_line", "prepare_output",
-           "read_run_info", "record_run_info", "write_json", "write_text"]
+           "read_run_info", "record_run_info", "run_identity", "write_json", "write_text"]
 
 OutputMode = Literal["new", "resume", "overwrite"]
 OUTPUT_MODES = ("new", "resume", "overwrite")
@@ -42,44 +59,29 @@ class StudyError(UserError, RuntimeError):
     """A study cannot run or resume; the message says why and what to do."""
 
 
-def prepare_output(out_dir: str | Path, mode: OutputMode, marker: str) -> Path:
-    """Applies the output-folder policy of the module docstring; returns the folder.
-
-    Args:
-        out_dir: The folder.
-        mode: ``new``, ``resume`` or ``overwrite``.
-        marker: The file that marks one of our outputs (``config.json``, ``manifest.json``).
+def prepare_output(out_dir: str | Path, mode: OutputMode, command: str = "") -> Path:
+    """Applies the output-folder policy of :func:`grop_drake.fileio.claim_folder` (ownership
+    marker; ``overwrite`` deletes only what the marker lists); returns the folder.
 
     Raises:
         StudyError: the folder cannot be used in that mode (nothing was changed).
     """
-    out = Path(out_dir)
-    if mode not in OUTPUT_MODES:
-        raise StudyError(f"output mode must be one of {OUTPUT_MODES}, got {mode!r}")
-    if out.exists() and not out.is_dir():
-        raise StudyError(f"{out} exists and is not a folder")
-    entries = [p.name for p in out.iterdir()] if out.is_dir() else []
-    entries = [e for e in entries if e != FolderLock.NAME]
-    ours = (out / marker).is_file()
-    if entries and mode == "new":
-        what = "holds a previous run" if ours else f"is not empty ({sorted(entries)[:3]})"
-        raise StudyError(f"{out} {what}: pass --resume to continue it, --overwrite to replace "
-                         f"it, or choose another --out" if ours else
-                         f"{out} {what}: choose an empty or new --out")
-    if entries and mode == "overwrite":
-        if not ours:
-            raise StudyError(f"{out} is not one of our output folders (no {marker}); "
-                             f"refusing to overwrite it: choose another --out")
-        for name in entries:
-            path = out / name
-            if path.is_dir() and not path.is_symlink():
-                shutil.rmtree(path)
-            else:
-                path.unlink()
-    if mode == "resume" and entries and not ours:
-        raise StudyError(f"{out} holds no run to resume (no {marker}): choose another --out")
-    out.mkdir(parents=True, exist_ok=True)
-    return out
+    try:
+        return claim_folder(out_dir, mode, command=command)
+    except OutputFolderError as e:
+        raise StudyError(str(e)) from e
+
+
+def run_identity(identity: Mapping) -> str:
+    """The identity digest every record of one run carries (records of another run, e.g.
+    another seed's, appended to the log are recognised and refused)."""
+    text = json.dumps(identity, sort_keys=True, allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def _record_digest(key: str, data: dict, run: str) -> str:
+    text = json.dumps({"key": key, "data": data, "run": run}, sort_keys=True, allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 class ResultStore:
@@ -96,10 +98,13 @@ class ResultStore:
     CONFIG = "config.json"
     RECORDS = "records.jsonl"
 
-    def __init__(self, out_dir: str | Path, identity: Mapping, mode: OutputMode = "new"):
+    def __init__(self, out_dir: str | Path, identity: Mapping, mode: OutputMode = "new",
+                 command: str = ""):
         self.out_dir = Path(out_dir)
         self.identity = json.loads(json.dumps(identity, sort_keys=True, allow_nan=False))
+        self.run_id = run_identity(self.identity)
         self.mode = mode
+        self.command = command
         self.records: dict[str, dict] = {}
         self._lock: FolderLock | None = None
 
@@ -125,15 +130,16 @@ class ResultStore:
         lock = FolderLock(self.out_dir)
         try:
             lock.__enter__()
-        except FolderLockedError as e:
+        except (FolderLockedError, OutputFolderError) as e:
             raise StudyError(str(e)) from e
         self._lock = lock
         try:
             self._check_identity()
-            prepare_output(self.out_dir, self.mode, self.CONFIG)
+            prepare_output(self.out_dir, self.mode, self.command)
             config = self.out_dir / self.CONFIG
-            if not config.exists():
+            if not config.exists() or config.is_symlink():
                 write_json(config, self.identity)
+            register_output(self.out_dir / self.RECORDS)
             self._read_records()
         except BaseException:
             self.close()
@@ -148,13 +154,16 @@ class ResultStore:
 
     def _check_identity(self) -> None:
         config = self.out_dir / self.CONFIG
-        if self.mode != "resume" or not config.exists():
-            return
+        if self.mode != "resume" or not config.exists() or not is_owned(self.out_dir):
+            return  # (a folder that is not ours is refused by prepare_output)
         try:
             old = json.loads(config.read_text())
         except (OSError, json.JSONDecodeError) as e:
             raise StudyError(f"{config} is corrupt ({e}); choose another --out or pass "
                              f"--overwrite") from e
+        if config.is_symlink():
+            raise StudyError(f"{config} is a symlink, not a file this project wrote; choose "
+                             f"another --out")
         if old != self.identity:
             diff = sorted(k for k in set(old) | set(self.identity)
                           if old.get(k) != self.identity.get(k))
@@ -164,6 +173,9 @@ class ResultStore:
 
     def _read_records(self) -> None:
         path = self.out_dir / self.RECORDS
+        if path.is_symlink():
+            raise StudyError(f"{path} is a symlink, not a file this project wrote; choose "
+                             f"another --out or pass --overwrite")
         if not path.exists():
             return
         raw = path.read_bytes()
@@ -175,13 +187,22 @@ class ResultStore:
                 if not line.endswith(b"\n"):
                     raise ValueError("torn line")
                 item = json.loads(line)
-                key, data = item["key"], item["data"]
+                key, data, run, digest = item["key"], item["data"], item["run"], item["sha256"]
             except (ValueError, KeyError, TypeError) as e:
                 if last:  # A killed run's torn last line: drop it, recompute that record.
                     break
                 raise StudyError(f"{path} line {number} is corrupt ({type(e).__name__}); the "
                                  f"records after it are intact: remove that line to resume, or "
                                  f"pass --overwrite") from e
+            if run != self.run_id:
+                raise StudyError(f"{path} line {number} belongs to another run (identity "
+                                 f"{str(run)[:16]}, this run is {self.run_id}): records were "
+                                 f"appended from elsewhere; remove them to resume, or pass "
+                                 f"--overwrite")
+            if digest != _record_digest(key, data, run):
+                raise StudyError(f"{path} line {number} does not match its checksum (the "
+                                 f"record was edited or damaged): remove that line to recompute "
+                                 f"it, or pass --overwrite")
             self.records[key] = data
             good += len(line)
         if good != len(raw):
@@ -206,12 +227,22 @@ class ResultStore:
         """
         if key in self.records:
             return
-        line = json.dumps({"key": key, "data": data}, sort_keys=True, allow_nan=False) + "\n"
-        with open(self.out_dir / self.RECORDS, "a") as f:
+        # Round-trip first: the digest is of what a reader will parse back.
+        data = json.loads(json.dumps(data, sort_keys=True, allow_nan=False))
+        line = json.dumps({"key": key, "data": data, "run": self.run_id,
+                           "sha256": _record_digest(key, data, self.run_id)},
+                          sort_keys=True, allow_nan=False) + "\n"
+        path = self.out_dir / self.RECORDS
+        # O_NOFOLLOW: a symlink planted at records.jsonl is refused, never appended through.
+        try:
+            fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW, 0o644)
+        except OSError as e:
+            raise StudyError(f"cannot append to {path}: {e.strerror}") from e
+        with os.fdopen(fd, "a") as f:
             f.write(line)
             f.flush()
             os.fsync(f.fileno())
-        self.records[key] = json.loads(line)["data"]
+        self.records[key] = data
 
 
 # ------------------------------------------------------------------------------ run info

@@ -35,7 +35,8 @@ from grop_drake.world.scenario import (
     scenario_values,
 )
 
-__all__ = ["StudyPlan", "StudyRun", "StudySetup", "run_study", "world_summary"]
+__all__ = ["StudyPlan", "StudyRun", "StudySetup", "open_store", "run_study",
+           "world_summary"]
 
 
 @dataclass(frozen=True)
@@ -113,7 +114,11 @@ class StudyPlan:
 
 @dataclass
 class StudyRun:
-    """A finished (or resumed) run of a plan: the store holds every record."""
+    """A finished (or resumed) run of a plan: the store holds every record.
+
+    The store is still open (it holds the folder's lock), so the results written from these
+    records land before another run can claim the folder: use the run as a context manager,
+    or call :meth:`close` after the last output."""
 
     setup: StudySetup
     plan: StudyPlan
@@ -122,9 +127,28 @@ class StudyRun:
     task_wall_s: float
     units: int
 
+    def close(self) -> None:
+        """Releases the output folder's lock."""
+        self.store.close()
+
+    def __enter__(self) -> StudyRun:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def open_store(setup: StudySetup, plan: StudyPlan) -> ResultStore:
+    """The plan's result store, opened (locked, claimed, records read)."""
+    store = ResultStore(setup.out, setup.identity(plan.name, **plan.identity), setup.mode,
+                        setup.command)
+    store.open()
+    return store
+
 
 def run_study(setup: StudySetup, plan: StudyPlan) -> StudyRun:
-    """Checks disjointness, claims the folder and computes the missing records.
+    """Checks disjointness, claims the folder and computes the missing records; the returned
+    run holds the folder's lock until it is closed.
 
     Raises:
         StudyError: overlapping training/evaluation environments, or an output folder that
@@ -132,12 +156,15 @@ def run_study(setup: StudySetup, plan: StudyPlan) -> StudyRun:
     """
     disjoint = check_eval_train_disjoint(setup.checkpoint, {t.env_seed for t in plan.tasks},
                                          setup.train_data)
-    store = ResultStore(setup.out, setup.identity(plan.name, **plan.identity), setup.mode)
-    with store:
+    store = open_store(setup, plan)
+    try:
         units = pending_units(store, plan.tasks, plan.runs, setup.scenario_yaml,
                               setup.checkpoint, gt_trials=plan.gt_trials,
                               difficulty=plan.difficulty)
         wall = run_units(store, units, setup.executor, plan.name)
+    except BaseException:
+        store.close()
+        raise
     return StudyRun(setup, plan, store, disjoint, wall, len(units))
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
-import os
+import io
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +23,7 @@ from typing import Any
 import torch
 
 from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometry
+from grop_drake.fileio import write_atomic
 from grop_drake.learning.config import ModelConfig, TrainConfig
 from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import MODELS, FeasibilityNet, build_model
@@ -69,17 +70,11 @@ def save_checkpoint(path: str | Path, model: torch.nn.Module, model_config: Mode
         "torch_version": str(torch.__version__),
         "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
     }
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    try:
-        with open(tmp, "wb") as f:
-            torch.save(payload, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    buffer = io.BytesIO()
+    torch.save(payload, buffer)
+    # write_atomic: temp file + os.replace (a symlink at ``path`` is replaced, not followed),
+    # and the file is listed in its owned output folder's marker.
+    return write_atomic(path, buffer.getvalue())
 
 
 def load_checkpoint(path: str | Path) -> tuple[FeasibilityNet, dict[str, Any]]:

@@ -34,6 +34,7 @@ from tqdm import tqdm
 from grop_drake.dataset.store import TRAINING_KEYS, load_dataset
 from grop_drake.feasibility.heatmap import Heatmap, fea_t, fea_t_expected, side_candidates
 from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometry
+from grop_drake.fileio import save_figure, write_json
 from grop_drake.learning.checkpoint import load_checkpoint
 from grop_drake.learning.data import infer_geometry, select
 from grop_drake.learning.models import FeasibilityNet
@@ -162,7 +163,7 @@ def _plot_reliability(bins: dict[str, list], title: str, path: Path) -> None:
     axh.set_xlabel("predicted feasibility")
     axh.set_ylabel("cells")
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
 
 
 def _plot_example(image: np.ndarray, dense: np.ndarray, truths: dict[str, np.ndarray],
@@ -196,7 +197,7 @@ def _plot_example(image: np.ndarray, dense: np.ndarray, truths: dict[str, np.nda
     if im is not None:
         fig.colorbar(im, ax=list(axes), shrink=0.8)
     fig.suptitle(title, fontsize=9)
-    fig.savefig(path)
+    save_figure(fig, path)
 
 
 def _match_mc(arrays: dict[str, np.ndarray], mc: dict[str, np.ndarray]) -> np.ndarray:
@@ -342,9 +343,9 @@ def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
             _plot_example(test["image"][i], dense[i], truths, geometry, grid,
                           f"env {int(test['env_index'][i])} task {int(test['task_index'][i])}",
                           out / "examples" / f"task_{int(test['task_index'][i]):05d}.png")
-        (out / "fea_t.json").write_text(json.dumps(_json_safe(rows), indent=1))
-        (out / "reliability.json").write_text(json.dumps(_json_safe(rel), indent=1))
-        (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
+        write_json(out / "fea_t.json", _json_safe(rows))
+        write_json(out / "reliability.json", _json_safe(rel))
+        write_json(out / "metrics.json", _json_safe(metrics))
     bar.update()
     bar.close()
     return metrics

@@ -18,7 +18,6 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
-import json
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -31,6 +30,7 @@ from torch.nn import functional as F
 from tqdm import tqdm
 
 from grop_drake.dataset.store import Dataset, load_dataset
+from grop_drake.fileio import save_figure, write_json
 from grop_drake.learning.checkpoint import save_checkpoint
 from grop_drake.learning.config import ModelConfig, TrainConfig
 from grop_drake.learning.data import (
@@ -170,7 +170,7 @@ def _plot_curve(history: list[dict[str, float]], best_epoch: int, path: Path) ->
     ax.set_ylabel("BCE at labelled cells")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
 
 
 def _to_tensors(arrays: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
@@ -315,15 +315,15 @@ def train(data: str | Path | Dataset | dict[str, np.ndarray], out_dir: str | Pat
                                        "elapsed_s", "stopped")}
         save_checkpoint(ckpt, model, model_config, cfg, dataset_sha256, _json_safe(metrics),
                         split=split, image_geometry=geometry, label_grid=grid)
-        (out / "train_log.json").write_text(json.dumps(_json_safe(log), indent=1))
+        write_json(out / "train_log.json", _json_safe(log))
         _plot_curve(history, best_epoch, out / "learning_curve.png")
     return TrainResult(model, model_config, history, best_epoch, best_loss, split, log, ckpt)
 
 
 def _json_safe(obj: Any) -> Any:
     """NaN/inf -> None, recursively (strict JSON)."""
-    if isinstance(obj, float):
-        return obj if np.isfinite(obj) else None
+    if isinstance(obj, float | np.floating):
+        return float(obj) if np.isfinite(obj) else None
     if isinstance(obj, dict):
         return {k: _json_safe(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):

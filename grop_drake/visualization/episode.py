@@ -20,6 +20,7 @@ import numpy as np
 
 from grop_drake.feasibility.heatmap import Heatmap
 from grop_drake.feasibility.image_geometry import LabelGrid, geometry_from_scenario
+from grop_drake.fileio import save_figure
 from grop_drake.planning.execution import ExecutionResult
 from grop_drake.planning.grop import GropResult
 from grop_drake.visualization.replay import (
@@ -242,5 +243,5 @@ def save_top_down_png(path: str | Path, environment, execution: ExecutionResult,
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
+    save_figure(fig, path)
     return path

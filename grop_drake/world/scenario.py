@@ -322,16 +322,70 @@ def _room(room) -> None:
 
 
 # ------------------------------------------------------------------------------ loading
-def scenario_names(filename: str | Path | None = None) -> list[str]:
-    """The entry names of a ``*.scenarios.yaml`` file (default: the shipped one)."""
-    path = _scenario_file(filename)
+#: Bounds on scenario YAML, checked before Drake's loader sees it (a 50 MB file or a
+#: "billion laughs" of nested aliases would otherwise take minutes and gigabytes).
+MAX_SCENARIO_BYTES = 1 << 20
+MAX_YAML_ALIASES = 64
+MAX_YAML_DEPTH = 32
+
+
+def check_yaml_bounds(text: str, where: str) -> None:
+    """Refuses YAML larger than :data:`MAX_SCENARIO_BYTES`, with more than
+    :data:`MAX_YAML_ALIASES` aliases or nested deeper than :data:`MAX_YAML_DEPTH`, from
+    PyYAML's event stream (nothing is constructed or expanded; any tag, e.g. Drake's
+    ``!Rpy``, is fine here).
+
+    Raises:
+        ScenarioError: naming ``where`` and the bound.
+    """
+    size = len(text.encode())
+    if size > MAX_SCENARIO_BYTES:
+        raise ScenarioError(f"{where}: {size} bytes of YAML, at most {MAX_SCENARIO_BYTES}")
+    aliases = depth = 0
     try:
-        data = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as e:
+        for event in yaml.parse(text):
+            if isinstance(event, yaml.AliasEvent):
+                aliases += 1
+                if aliases > MAX_YAML_ALIASES:
+                    raise ScenarioError(f"{where}: more than {MAX_YAML_ALIASES} YAML aliases")
+            elif isinstance(event, yaml.CollectionStartEvent):
+                depth += 1
+                if depth > MAX_YAML_DEPTH:
+                    raise ScenarioError(f"{where}: YAML nested deeper than {MAX_YAML_DEPTH}")
+            elif isinstance(event, yaml.CollectionEndEvent):
+                depth -= 1
+    except yaml.YAMLError as e:
+        raise ScenarioError(f"{where}: invalid YAML: {_one_line(e)}") from e
+
+
+def _read_scenario_file(path: Path) -> str:
+    try:
+        size = path.stat().st_size
+        if size > MAX_SCENARIO_BYTES:
+            raise ScenarioError(f"{path}: {size} bytes, a scenario file has at most "
+                                f"{MAX_SCENARIO_BYTES}")
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as e:
         raise ScenarioError(f"{path}: cannot read scenario file: {_one_line(e)}") from e
-    if not isinstance(data, dict):
+    check_yaml_bounds(text, str(path))
+    return text
+
+
+def scenario_names(filename: str | Path | None = None) -> list[str]:
+    """The entry names of a ``*.scenarios.yaml`` file (default: the shipped one).
+
+    The file is composed, not constructed: Drake's tags (``!Rpy``, ...) are accepted here as
+    by ``yaml_load_typed``, and aliases are not expanded.
+    """
+    path = _scenario_file(filename)
+    text = _read_scenario_file(path)
+    try:
+        node = yaml.compose(text)
+    except yaml.YAMLError as e:
+        raise ScenarioError(f"{path}: cannot read scenario file: {_one_line(e)}") from e
+    if not isinstance(node, yaml.MappingNode):
         raise ScenarioError(f"{path}: a scenario file must map names to scenarios")
-    return sorted(str(k) for k in data)
+    return sorted(str(k.value) for k, _ in node.value)
 
 
 def _scenario_file(filename: str | Path | None) -> Path:
@@ -372,6 +426,7 @@ def LoadScenario(
     scenario = _load_typed(f"{path.name} [{scenario_name}]", filename=str(path),
                            child_name=scenario_name, defaults=Scenario())
     if scenario_text.strip():
+        check_yaml_bounds(scenario_text, "--scenario_text")
         scenario = _load_typed("--scenario_text", data=scenario_text, defaults=scenario)
     scenario.package_xmls = [str((path.parent / p).resolve()) if not Path(p).is_absolute()
                              else p for p in scenario.package_xmls]
@@ -413,6 +468,7 @@ def with_overrides(scenario: Scenario, overrides: Mapping[str, Any] | str, *,
         ScenarioError: ``where: <the problem>`` for unknown keys, wrong types or bad values.
     """
     text = overrides if isinstance(overrides, str) else json.dumps(_plain(overrides))
+    check_yaml_bounds(text, where)
     out = _load_typed(where, data=text, defaults=scenario)
     try:
         return out.validate()

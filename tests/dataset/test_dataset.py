@@ -28,6 +28,7 @@ from grop_drake.dataset.collect import (
 )
 from grop_drake.dataset.store import encode_shard
 from grop_drake.feasibility.image_geometry import LabelGrid, geometry_from_scenario
+from grop_drake.fileio import OWNER_MARKER
 from grop_drake.parallel import make_executor
 from grop_drake.trials.monte_carlo import ground_truth_heatmap
 from grop_drake.trials.trial import FailureReason, TrialWorld, facing_heading, run_trial
@@ -283,7 +284,7 @@ def test_disk_full_removes_temporary_and_keeps_earlier_shards(reference, scenari
     monkeypatch.setattr(os, "fsync", fsync)
     with pytest.raises(CollectionError, match="No space left.*2 shards.*intact.*resume"):
         collect_dataset(out, scenario, PARAMS)
-    assert sorted(os.listdir(out)) == [".lock", "manifest.json", shard_name(0, 0),
+    assert sorted(os.listdir(out)) == [OWNER_MARKER, ".lock", "manifest.json", shard_name(0, 0),
                                        shard_name(0, 1)]
     assert len(load_dataset(out)) == 2
     monkeypatch.setattr(os, "fsync", real_fsync)

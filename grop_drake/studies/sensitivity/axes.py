@@ -60,7 +60,7 @@ from grop_drake.evaluation.disjoint import check_eval_train_disjoint
 from grop_drake.evaluation.methods import Psi, get_method
 from grop_drake.evaluation.run import RunSpec, TaskUnit, run_key, run_units
 from grop_drake.evaluation.store import ResultStore
-from grop_drake.evaluation.study import StudyPlan, StudyRun, StudySetup
+from grop_drake.evaluation.study import StudyPlan, StudyRun, StudySetup, open_store
 from grop_drake.evaluation.tasks import TaskSpec, make_tasks
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
@@ -418,8 +418,11 @@ def run_sensitivity(setup: StudySetup, plan: SensitivityPlan) -> StudyRun:
                 "eval_seeds": len({s for _, seeds in groups.values() for s in seeds}),
                 "namespace": next(iter(per.values()))["namespace"],
                 "per_checkpoint": per}
-    store = ResultStore(setup.out, setup.identity(plan.name, **plan.identity), setup.mode)
-    with store:
+    store = open_store(setup, plan)  # held until the caller closes the run
+    try:
         units = pending_condition_units(store, plan)
         wall = run_units(store, units, setup.executor, plan.name)
+    except BaseException:
+        store.close()
+        raise
     return StudyRun(setup, plan, store, disjoint, wall, len(units))
