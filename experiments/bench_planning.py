@@ -28,10 +28,10 @@ import time
 from grop_drake.cli import (
     ArgumentParser,
     add_scenario_arguments,
-    non_negative_int,
     positive_int,
     run_main,
     scenario_from_args,
+    seed_int,
 )
 from grop_drake.evaluation.methods import METHODS, Psi
 from grop_drake.planning.costs import CostModel
@@ -50,8 +50,8 @@ def build_parser() -> ArgumentParser:
     add_scenario_arguments(parser)
     parser.add_argument("--checkpoint", default=None,
                         help="FCN checkpoint (default: the shipped fcn_small.pt)")
-    parser.add_argument("--seed", type=non_negative_int, default=0, help="planner seed")
-    parser.add_argument("--env_seed", type=non_negative_int, default=DEFAULT_ENV_SEED)
+    parser.add_argument("--seed", type=seed_int, default=0, help="planner seed")
+    parser.add_argument("--env_seed", type=seed_int, default=DEFAULT_ENV_SEED)
     parser.add_argument("--targets", default=DEFAULT_TARGETS,
                         help="'x,y;x,y;x,y' offsets from the table's centre")
     parser.add_argument("--repeats", type=positive_int, default=10)

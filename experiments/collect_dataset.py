@@ -25,12 +25,12 @@ from grop_drake.cli import (
     add_output_arguments,
     add_quiet_argument,
     add_scenario_arguments,
-    non_negative_int,
     output_mode,
     positive_int,
     quiet_drake_logging,
     run_main,
     scenario_from_args,
+    seed_int,
 )
 from grop_drake.dataset.collect import (
     CollectionError,
@@ -40,6 +40,9 @@ from grop_drake.dataset.collect import (
 )
 from grop_drake.fileio import FolderLock
 from grop_drake.parallel import make_executor
+
+#: The largest label grid side (``label_grid.cols``/``rows`` in the scenario: 1000).
+MAX_GRID = 1000
 
 
 def parse_grid(text: str) -> tuple[int, int]:
@@ -52,6 +55,8 @@ def parse_grid(text: str) -> tuple[int, int]:
             from None
     if cols < 1 or rows < 1:
         raise argparse.ArgumentTypeError(f"grid needs cols, rows >= 1, got {text!r}")
+    if cols > MAX_GRID or rows > MAX_GRID:  # the scenario's label_grid has the same bound
+        raise argparse.ArgumentTypeError(f"grid needs cols, rows <= {MAX_GRID}, got {text!r}")
     return cols, rows
 
 
@@ -65,7 +70,7 @@ def build_parser() -> ArgumentParser:
     parser.add_argument("--grid", type=parse_grid, default=None,
                         help="label grid COLSxROWS (default: the scenario's, 24x8)")
     parser.add_argument("--trials", type=positive_int, default=5, help="trials per cell (N)")
-    parser.add_argument("--seed", type=non_negative_int, default=0, help="root seed")
+    parser.add_argument("--seed", type=seed_int, default=0, help="root seed")
     add_executor_arguments(parser)
     parser.add_argument("--json", action="store_true",
                         help="print one JSON summary object on stdout at the end")

@@ -23,6 +23,7 @@ from grop_drake.cli import (
     non_negative_int,
     positive_int,
     run_main,
+    seed_int,
 )
 
 
@@ -35,7 +36,7 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--mc_data", default=None,
                    help="many-trial ground-truth dataset of the same tasks")
     p.add_argument("--n_samples", type=positive_int, default=64, help="N of Eq. 4")
-    p.add_argument("--seed", type=non_negative_int, default=0)
+    p.add_argument("--seed", type=seed_int, default=0)
     p.add_argument("--num_examples", type=non_negative_int, default=6)
     p.add_argument("--all_envs", action="store_true",
                    help="--data is a held-out dataset (another --seed): use all its environments")

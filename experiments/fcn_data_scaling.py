@@ -22,9 +22,9 @@ from grop_drake.cli import (
     ArgumentParser,
     add_output_arguments,
     claim_output,
-    non_negative_int,
     positive_int,
     run_main,
+    seed_int,
 )
 from grop_drake.errors import UserError
 from grop_drake.fileio import write_json, write_text
@@ -39,7 +39,7 @@ def build_parser() -> ArgumentParser:
     parser.add_argument("--mc", default=None, help="dense ground truth of the --eval tasks")
     add_output_arguments(parser, help_out="output folder (a new or empty one)", resume=False)
     parser.add_argument("--model", default="fcn_small", choices=sorted(MODELS))
-    parser.add_argument("--seed", type=non_negative_int, default=0)
+    parser.add_argument("--seed", type=seed_int, default=0)
     parser.add_argument("--epochs", type=positive_int, default=40)
     return parser
 

@@ -49,6 +49,7 @@ from grop_drake.cli import (
     positive_int,
     quiet_drake_logging,
     run_main,
+    seed_int,
 )
 from grop_drake.evaluation.paper import PAPER_FIG5, PAPER_FIG5_DECISION, PAPER_FIG5_UTILITY
 from grop_drake.evaluation.run import ExecutorSettings, run_units
@@ -81,7 +82,7 @@ def build_parser() -> ArgumentParser:
     """The command line."""
     parser = ArgumentParser("python -m experiments.loading_demo", __doc__)
     add_output_arguments(parser, help_out="output folder")
-    parser.add_argument("--seed", type=non_negative_int, default=0, help="root seed")
+    parser.add_argument("--seed", type=seed_int, default=0, help="root seed")
     add_executor_arguments(parser)
     parser.add_argument("--checkpoint", default=None,
                         help="FCN checkpoint (default: the shipped fcn_small.pt)")

@@ -23,6 +23,7 @@ from grop_drake.cli import (
     positive_float,
     positive_int,
     run_main,
+    seed_int,
 )
 from grop_drake.learning.config import TrainConfig, default_model_config
 from grop_drake.learning.models import MODELS
@@ -44,7 +45,7 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--weight_decay", type=non_negative_float, default=d.weight_decay)
     p.add_argument("--epochs", type=non_negative_int, default=d.epochs)
     p.add_argument("--patience", type=positive_int, default=d.patience)
-    p.add_argument("--seed", type=non_negative_int, default=d.seed)
+    p.add_argument("--seed", type=seed_int, default=d.seed)
     p.add_argument("--val_fraction", type=non_negative_float, default=d.val_fraction)
     p.add_argument("--test_fraction", type=non_negative_float, default=d.test_fraction)
     p.add_argument("--dense_weight", type=non_negative_float, default=d.dense_weight)

@@ -31,6 +31,7 @@ from grop_drake.cli import (
     quiet_drake_logging,
     run_main,
     scenario_from_args,
+    seed_int,
 )
 from grop_drake.evaluation.methods import METHODS, Psi, get_method
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
@@ -95,9 +96,9 @@ def build_parser() -> ArgumentParser:
     add_scenario_arguments(parser)
     parser.add_argument("--checkpoint", default=None,
                         help="FCN checkpoint (default: the shipped fcn_small.pt)")
-    parser.add_argument("--seed", type=non_negative_int, default=0,
+    parser.add_argument("--seed", type=seed_int, default=0,
                         help="planning and execution seed")
-    parser.add_argument("--env_seed", type=non_negative_int, default=DEFAULT_ENV_SEED,
+    parser.add_argument("--env_seed", type=seed_int, default=DEFAULT_ENV_SEED,
                         help="environment (chair layout) seed")
     parser.add_argument("--targets", default=DEFAULT_TARGETS,
                         help="unloading targets 'x,y;x,y;...', offsets (m) from the banquet "

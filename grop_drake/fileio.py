@@ -19,6 +19,7 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import io
 import json
@@ -31,8 +32,8 @@ from typing import Any, Literal
 from grop_drake.errors import UserError
 
 __all__ = ["OWNER_MARKER", "FolderLock", "FolderLockedError", "OutputFolderError",
-           "claim_folder", "is_owned", "owned_files", "owner_root", "register_output",
-           "save_figure", "write_atomic", "write_json", "write_text"]
+           "OutputWriteError", "claim_folder", "is_owned", "owned_files", "owner_root",
+           "register_output", "save_figure", "write_atomic", "write_json", "write_text"]
 
 #: The file that says grop_drake created its folder and lists what it wrote there.
 OWNER_MARKER = ".grop_drake-output.json"
@@ -56,7 +57,10 @@ def write_atomic(path: str | Path, data: bytes) -> Path:
     root = owner_root(path)
     if root is not None:
         _replace_symlinked_folders(root, path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as e:
+        raise _user_write_error(e, path) from e
     try:
         with os.fdopen(fd, "wb") as f:
             os.fchmod(f.fileno(), 0o644)  # mkstemp's 0600 would hide results from others.
@@ -66,13 +70,31 @@ def write_atomic(path: str | Path, data: bytes) -> Path:
             os.fsync(f.fileno())
         # os.replace swaps the directory entry: a symlink at ``path`` is replaced, not followed.
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(e, OSError) and not isinstance(e, OutputWriteError):
+            raise _user_write_error(e, path) from e
         raise
     if root is not None:
         _register(root, path)
     return path
+
+
+class OutputWriteError(UserError, OSError):
+    """A write failed for a reason of the machine's, not the program's (read-only
+    filesystem, disk full, no permission): one line for the user; still an ``OSError``."""
+
+
+#: The errnos that are the user's situation (anything else stays a plain OSError: a bug).
+_USER_ERRNOS = {errno.EROFS, errno.ENOSPC, errno.EDQUOT, errno.EACCES, errno.EPERM,
+                errno.EISDIR, errno.ENOTDIR, errno.ENAMETOOLONG, errno.ELOOP}
+
+
+def _user_write_error(error: OSError, path: Path) -> OSError:
+    if error.errno not in _USER_ERRNOS:
+        return error
+    return OutputWriteError(error.errno, f"cannot write {path}: {error.strerror}")
 
 
 def save_figure(fig: Any, path: str | Path, **savefig_kwargs: Any) -> Path:
@@ -88,7 +110,10 @@ def save_figure(fig: Any, path: str | Path, **savefig_kwargs: Any) -> Path:
 def write_text(path: str | Path, text: str) -> Path:
     """Writes a text file atomically (creating its folder); returns its path."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise _user_write_error(e, path) from e
     return write_atomic(path, text.encode())
 
 

@@ -12,6 +12,7 @@ self-contained file (for headless machines), and ``--no_wait`` exits right after
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -20,10 +21,10 @@ from grop_drake.cli import (
     UserError,
     add_quiet_argument,
     add_scenario_arguments,
-    non_negative_int,
     quiet_drake_logging,
     run_main,
     scenario_from_args,
+    seed_int,
 )
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.trials.trial import TrialWorld, facing_heading, run_trial
@@ -53,11 +54,11 @@ def _parse_vec(text: str | None, sizes: tuple[int, ...], flag: str):
 def build_parser() -> ArgumentParser:
     parser = ArgumentParser("python -m grop_drake.view", __doc__)
     add_scenario_arguments(parser)
-    parser.add_argument("--seed", type=non_negative_int, default=0, help="environment seed")
+    parser.add_argument("--seed", type=seed_int, default=0, help="environment seed")
     parser.add_argument("--target", default=None,
                         help="x,y offset from the table's centre (default: random)")
     parser.add_argument("--goal", default=None, help="x,y[,theta] navigation goal (world)")
-    parser.add_argument("--trial_seed", type=non_negative_int, default=0)
+    parser.add_argument("--trial_seed", type=seed_int, default=0)
     parser.add_argument("--html", default=None, help="save the replay as static HTML here")
     parser.add_argument("--no_wait", action="store_true",
                         help="exit after publishing (default: keep Meshcat up until Ctrl-C)")
@@ -75,6 +76,12 @@ def _run(args) -> int:
 
 
     quiet_drake_logging(args.verbose)
+    if args.html is not None:  # checked before any work (a folder here was a traceback)
+        html = Path(args.html)
+        if html.is_dir():
+            raise UserError(f"--html {html} is a folder; give a file name")
+        if html.parent.exists() and not html.parent.is_dir():
+            raise UserError(f"--html {html}: {html.parent} is not a folder")
     scenario = scenario_from_args(args)
     env = make_environment(scenario, args.seed)
     offset = _parse_vec(args.target, (2,), "--target")

@@ -45,6 +45,7 @@ from grop_drake.cli.args import (
     positive_int,
     quiet_drake_logging,
     scenario_from_args,
+    seed_int,
 )
 from grop_drake.cli.running import run_main
 from grop_drake.errors import UserError
@@ -53,7 +54,7 @@ __all__ = ["COMMANDS", "ArgumentParser", "UserError", "add_executor_arguments",
            "add_output_arguments", "add_quiet_argument", "add_scenario_arguments",
            "claim_output", "finite_float", "float_list", "int_at_least", "main", "name_list",
            "non_negative_float", "non_negative_int", "output_mode", "positive_float",
-           "positive_int", "quiet_drake_logging", "run_main", "scenario_from_args"]
+           "positive_int", "quiet_drake_logging", "run_main", "scenario_from_args", "seed_int"]
 
 #: ``grop-drake <command>`` -> the module whose ``main(argv)`` runs it.
 COMMANDS = {

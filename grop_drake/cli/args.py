@@ -14,13 +14,14 @@ from pathlib import Path
 from grop_drake.errors import UserError
 from grop_drake.fileio import claim_folder
 from grop_drake.parallel import EXECUTOR_KINDS, set_drake_log_level
+from grop_drake.trials.trial import check_scenario_world
 from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME, LoadScenario, Scenario
 
 __all__ = ["ArgumentParser", "add_executor_arguments", "add_output_arguments",
            "add_quiet_argument", "add_scenario_arguments", "claim_output", "finite_float",
            "float_list", "int_at_least", "name_list", "non_negative_float", "non_negative_int",
            "output_mode", "positive_float", "positive_int", "quiet_drake_logging",
-           "scenario_from_args"]
+           "scenario_from_args", "seed_int", "MAX_COUNT", "MAX_SEED"]
 
 # ------------------------------------------------------------------------------ parsing
 class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
@@ -39,26 +40,38 @@ class ArgumentParser(argparse.ArgumentParser):
         sys.exit(2)
 
 
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
+#: The largest count any flag takes (tasks, environments, trials, ...): a typo such as
+#: ``--num_tasks 1000000000000`` is refused at once instead of planning for minutes first.
+MAX_COUNT = 1_000_000
+#: Seeds are 32-bit (what numpy's SeedSequence entropy and the dataset manifests keep).
+MAX_SEED = 2 ** 32 - 1
+
+
+def _int(text: str, lo: int, hi: int, what: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+    if value < lo:
+        raise argparse.ArgumentTypeError(f"must be >= {lo}, got {value}")
+    if value > hi:
+        raise argparse.ArgumentTypeError(f"must be <= {hi}, got {value}")
     return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer in [1, :data:`MAX_COUNT`]."""
+    return _int(text, 1, MAX_COUNT, "a positive integer")
 
 
 def non_negative_int(text: str) -> int:
-    """argparse type: an integer >= 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
+    """argparse type: an integer in [0, :data:`MAX_COUNT`]."""
+    return _int(text, 0, MAX_COUNT, "an integer >= 0")
+
+
+def seed_int(text: str) -> int:
+    """argparse type: a seed, an integer in [0, :data:`MAX_SEED`]."""
+    return _int(text, 0, MAX_SEED, "an integer seed >= 0")
 
 
 def int_at_least(minimum: int, what: str):
@@ -72,6 +85,8 @@ def int_at_least(minimum: int, what: str):
             raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"{what} are >= {minimum}, got {value}")
+        if value > MAX_SEED:
+            raise argparse.ArgumentTypeError(f"must be <= {MAX_SEED}, got {value}")
         return value
 
     parse.__name__ = f"int_at_least_{minimum}"
@@ -212,6 +227,14 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    """Loads the scenario named by the flags of :func:`add_scenario_arguments`."""
-    return LoadScenario(filename=args.scenario_file, scenario_name=args.scenario_name,
-                        scenario_text=args.scenario_text)
+    """Loads the scenario named by the flags of :func:`add_scenario_arguments` and checks its
+    world (:func:`grop_drake.trials.trial.check_scenario_world`: tables, start and loading
+    poses), so every command refuses an impossible world before any work.
+
+    Raises:
+        ScenarioError: naming the problem.
+    """
+    scenario = LoadScenario(filename=args.scenario_file, scenario_name=args.scenario_name,
+                            scenario_text=args.scenario_text)
+    check_scenario_world(scenario)
+    return scenario

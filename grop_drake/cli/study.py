@@ -21,10 +21,10 @@ from grop_drake.cli.args import (
     add_output_arguments,
     add_quiet_argument,
     add_scenario_arguments,
-    non_negative_int,
     output_mode,
     quiet_drake_logging,
     scenario_from_args,
+    seed_int,
 )
 from grop_drake.cli.running import run_main
 from grop_drake.evaluation.run import ExecutorSettings
@@ -46,7 +46,7 @@ def add_study_arguments(parser: argparse.ArgumentParser, *, seed: int = 0,
     """The flags every study has: output, seed, executor, checkpoint, scenario, --quiet."""
     add_output_arguments(parser, help_out="output folder (a new or empty one; see --resume "
                                           "and --overwrite)")
-    parser.add_argument("--seed", type=non_negative_int, default=seed, help="root seed")
+    parser.add_argument("--seed", type=seed_int, default=seed, help="root seed")
     add_executor_arguments(parser)
     if checkpoint:
         parser.add_argument("--checkpoint", default=None,

@@ -15,12 +15,13 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
+from concurrent import futures
 from dataclasses import dataclass
 
 from grop_drake.evaluation.context import Context
 from grop_drake.evaluation.methods import Psi, get_method
 from grop_drake.evaluation.records import DifficultyRecord, RunRecord, rounded
-from grop_drake.evaluation.store import ResultStore
+from grop_drake.evaluation.store import ResultStore, StudyError
 from grop_drake.evaluation.tasks import TaskSpec
 from grop_drake.evaluation.truth import (
     ground_truth_feasibility,
@@ -314,10 +315,17 @@ def run_units(store: ResultStore, units: Sequence[TaskUnit], settings: ExecutorS
         # Never more workers than units: each spawned process costs seconds and a Drake world.
         workers = max(1, min(settings.workers, len(units)))
         ex = stack.enter_context(make_executor(settings.kind, workers, settings.scheduler))
-        for _, records in map_grouped(ex, fn, list(units), lanes=workers):
-            for key, data in records:
-                store.append(key, data)
-            bar.update(1)
+        try:
+            for _, records in map_grouped(ex, fn, list(units), lanes=workers):
+                for key, data in records:
+                    store.append(key, data)
+                bar.update(1)
+        except futures.BrokenExecutor as e:
+            # A worker killed (OOM killer, kill -9) is the machine's situation, not a bug:
+            # every record finished so far is in the store, so say how to continue.
+            raise StudyError(f"a worker process died ({type(e).__name__}: {e}); the "
+                             f"{len(store)} records in {store.out_dir} are kept: rerun the "
+                             f"same command with --resume to continue") from e
     return time.perf_counter() - start
 
 

@@ -238,10 +238,15 @@ class ResultStore:
             fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW, 0o644)
         except OSError as e:
             raise StudyError(f"cannot append to {path}: {e.strerror}") from e
-        with os.fdopen(fd, "a") as f:
-            f.write(line)
-            f.flush()
-            os.fsync(f.fileno())
+        try:
+            with os.fdopen(fd, "a") as f:
+                f.write(line)
+                f.flush()
+                os.fsync(f.fileno())
+        except OSError as e:  # disk full, quota: the records before this one are intact
+            raise StudyError(f"cannot append to {path}: {e.strerror}; the {len(self.records)} "
+                             f"records before it are kept: free space and rerun with "
+                             f"--resume") from e
         self.records[key] = data
 
 

@@ -16,6 +16,7 @@ import functools
 import hashlib
 import io
 import time
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -77,6 +78,33 @@ def save_checkpoint(path: str | Path, model: torch.nn.Module, model_config: Mode
     return write_atomic(path, buffer.getvalue())
 
 
+#: The largest checkpoint read (on disk and unpacked): the shipped models are ~1 MB, so a
+#: file past this is not one of ours, and an archive that unpacks past it (a zip bomb) is
+#: refused before torch allocates anything.
+MAX_CHECKPOINT_BYTES = 256 << 20
+#: The largest magnitude a weight may have (a trained model's are O(1); 1e30 is damage).
+MAX_WEIGHT = 1e6
+
+
+def _check_archive(path: Path) -> None:
+    size = path.stat().st_size
+    if size > MAX_CHECKPOINT_BYTES:
+        raise CheckpointError(f"{path}: {size} bytes, a checkpoint has at most "
+                              f"{MAX_CHECKPOINT_BYTES}")
+    if not zipfile.is_zipfile(path):
+        return  # torch.load names what else it is
+    try:
+        with zipfile.ZipFile(path) as archive:
+            infos = archive.infolist()
+    except (zipfile.BadZipFile, OSError) as e:
+        raise CheckpointError(f"cannot load checkpoint {path} (corrupt archive): {e}") from e
+    unpacked = sum(i.file_size for i in infos)
+    if len(infos) > 10_000 or unpacked > MAX_CHECKPOINT_BYTES:
+        raise CheckpointError(f"{path}: the archive unpacks to {unpacked} bytes in "
+                              f"{len(infos)} entries (at most {MAX_CHECKPOINT_BYTES}); not a "
+                              f"grop_drake checkpoint")
+
+
 def load_checkpoint(path: str | Path) -> tuple[FeasibilityNet, dict[str, Any]]:
     """Loads a checkpoint with ``torch.load(weights_only=True)`` and rebuilds the model.
 
@@ -92,6 +120,7 @@ def load_checkpoint(path: str | Path) -> tuple[FeasibilityNet, dict[str, Any]]:
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint not found: {path}")
+    _check_archive(path)
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # noqa: BLE001 - any failure to unpickle a user file is "corrupt"
@@ -133,6 +162,12 @@ def load_checkpoint(path: str | Path) -> tuple[FeasibilityNet, dict[str, Any]]:
                                     ("shape mismatch", wrong)) if keys]
         raise CheckpointError(f"{path}: state_dict does not match model {model_config.name!r} "
                               f"({model_config}): " + "; ".join(parts))
+    for name in sorted(own):
+        tensor = state[name]
+        if tensor.is_floating_point() and tensor.numel() and not (
+                torch.isfinite(tensor).all() and tensor.abs().max() <= MAX_WEIGHT):
+            raise CheckpointError(f"{path}: tensor {name!r} holds non-finite values or values "
+                                  f"beyond {MAX_WEIGHT:g} (a damaged or diverged model)")
     model.load_state_dict(state, strict=True)
     model.eval()
     meta = {k: v for k, v in payload.items() if k != "state_dict"}

@@ -422,9 +422,10 @@ def _reference_seeds(X_W0: RigidTransform, target: np.ndarray) -> list[np.ndarra
 def check_scenario_world(scenario: Scenario) -> None:
     """Checks what only a plant can tell about a scenario (cached per scenario).
 
-    The banquet and loading tables exist (and are boxes), the start pose and every loading
-    pose are collision-free in the static world, reachable from the start, and every loading
-    pose is within reach of the loading table's top.
+    The banquet and loading tables exist (boxes of positive size, at yaw 0 or 180 deg, inside
+    the room), the start pose and every loading pose are collision-free in the static world,
+    reachable from the start, and every loading pose is within reach of the loading table's
+    top.
 
     Raises:
         ScenarioError: naming the pose or table.
@@ -439,6 +440,15 @@ def _check_scenario_world(scenario_yaml: str) -> None:
     scenario = scenario_from_yaml(scenario_yaml)
     banquet = table_geometry(scenario)
     loading = table_geometry(scenario, scenario.loading_table)
+    xmin, xmax, ymin, ymax = scenario.room
+    for name, table in ((scenario.banquet_table, banquet), (scenario.loading_table, loading)):
+        lo = np.asarray(table.center) - 0.5 * np.asarray(table.size)
+        hi = np.asarray(table.center) + 0.5 * np.asarray(table.size)
+        if min(table.size) <= 0 or lo[0] < xmin or hi[0] > xmax or lo[1] < ymin \
+                or hi[1] > ymax:
+            raise ScenarioError(f"table {name!r} ({table.size[0]:g} x {table.size[1]:g} m at "
+                                f"{np.round(table.center, 3).tolist()}) does not fit inside "
+                                f"the room {list(scenario.room)}")
     if scenario.targets.placement == "seats" and \
             scenario.targets.edge_offset_range[1] > banquet.size[1]:
         raise ScenarioError(f"targets.edge_offset_range {scenario.targets.edge_offset_range} "

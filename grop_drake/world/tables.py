@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import functools
+import logging
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -178,13 +179,38 @@ def table_geometry(scenario: Scenario, model: str | None = None) -> TableGeometr
     return _table_geometry(dump_scenario(scenario), model or scenario.banquet_table)
 
 
+class _SdformatWarnings(logging.Handler):
+    """Collects the warnings Drake's parsers log (pydrake sends them to ``logging``'s
+    ``drake`` logger) while the block runs."""
+
+    def __init__(self):
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.messages.append(record.getMessage())
+
+    def __enter__(self) -> _SdformatWarnings:
+        logging.getLogger("drake").addHandler(self)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        logging.getLogger("drake").removeHandler(self)
+
+
 @functools.lru_cache(maxsize=16)
 def _table_geometry(scenario_yaml: str, model: str) -> TableGeometry:
 
     scenario = scenario_from_yaml(scenario_yaml)
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-    AddWorld(plant, scenario)
+    with _SdformatWarnings() as warnings:
+        AddWorld(plant, scenario)
+    # SDFormat replaces a zero or negative <size> by a 1 m cube and only warns: refuse it.
+    boxes = [w for w in warnings.messages if "<size>" in w or "Box" in w]
+    if boxes:
+        raise ScenarioError(f"a model of the scenario has a box of zero or negative size "
+                            f"(SDFormat: {boxes[0]}); sizes must be positive")
     plant.Finalize()
     names = [plant.GetModelInstanceName(ModelInstanceIndex(i))
              for i in range(plant.num_model_instances())]
@@ -208,11 +234,15 @@ def _table_geometry(scenario_yaml: str, model: str) -> TableGeometry:
                                     f"{type(shape).__name__}; tables must be boxes")
             X_WG = X_WB.multiply(inspector.GetPoseInFrame(geometry_id))
             R = X_WG.rotation().matrix()
-            if not np.allclose(np.abs(R), np.round(np.abs(R)), atol=1e-6) \
-                    or abs(abs(R[2, 2]) - 1.0) > 1e-6:
+            # Only 0 or 180 deg of yaw: the sides (north/south = long edges) and the label
+            # grid are laid out in world axes, so a table turned by 90 deg would silently get
+            # its short ends as "north"/"south"; refuse it and say how to express it instead.
+            if not np.allclose(np.abs(R), np.eye(3), atol=1e-6):
                 yaw = math.degrees(math.atan2(R[1, 0], R[0, 0]))
-                raise ScenarioError(f"table {model!r} is rotated (yaw {yaw:.1f} deg, or "
-                                    f"tilted); only axis-aligned tables are supported")
+                raise ScenarioError(
+                    f"table {model!r} is rotated (yaw {yaw:.1f} deg, or tilted); only yaw 0 "
+                    f"or 180 deg is supported (sides and label grid are in world axes): for "
+                    f"a table turned by 90 deg, swap its box's length and width instead")
             half = 0.5 * np.array([shape.width(), shape.depth(), shape.height()])
             for sx in (-1, 1):
                 for sy in (-1, 1):
