@@ -19,7 +19,6 @@ from grop_drake.cli import (
     add_quiet_argument,
     claim_output,
     non_negative_float,
-    non_negative_int,
     positive_float,
     positive_int,
     run_main,
@@ -43,7 +42,8 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--batch_size", type=positive_int, default=d.batch_size)
     p.add_argument("--lr", type=positive_float, default=d.lr)
     p.add_argument("--weight_decay", type=non_negative_float, default=d.weight_decay)
-    p.add_argument("--epochs", type=non_negative_int, default=d.epochs)
+    p.add_argument("--epochs", type=positive_int, default=d.epochs,
+                   help="training epochs (at least 1: an untrained model is not written)")
     p.add_argument("--patience", type=positive_int, default=d.patience)
     p.add_argument("--seed", type=seed_int, default=d.seed)
     p.add_argument("--val_fraction", type=non_negative_float, default=d.val_fraction)

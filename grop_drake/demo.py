@@ -15,7 +15,9 @@ never executed: the demo says so and exits with status 2.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import sys
 
 import numpy as np
 
@@ -26,6 +28,7 @@ from grop_drake.cli import (
     add_quiet_argument,
     add_scenario_arguments,
     claim_output,
+    non_negative_float,
     non_negative_int,
     positive_int,
     quiet_drake_logging,
@@ -37,6 +40,7 @@ from grop_drake.evaluation.methods import METHODS, Psi, get_method
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.fileio import write_json
 from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.planning.config import PAPER_R
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, GroundTruthEvaluator, UniformEvaluator
 from grop_drake.planning.execution import execute_plan
@@ -45,6 +49,7 @@ from grop_drake.planning.locations import LocationGeometry
 from grop_drake.task_planning import TaskDescription
 from grop_drake.trials.trial import TrialWorld, check_scenario_world
 from grop_drake.visualization.episode import replay_episode, save_top_down_png
+from grop_drake.world.scenario import scenario_fingerprint
 from grop_drake.world.scene import make_environment
 
 __all__ = ["DEFAULT_ENV_SEED", "DEFAULT_TARGETS", "MAX_TARGETS", "build_parser", "main",
@@ -105,6 +110,9 @@ def build_parser() -> ArgumentParser:
                              "table's centre")
     parser.add_argument("--method", default="grop", choices=_open_loop_methods(),
                         help="planner")
+    parser.add_argument("--R", type=non_negative_float, default=None,
+                        help="success bonus R of U = R*F - C, in seconds of execution time "
+                             f"(default: the method's, {PAPER_R:g} s for grop)")
     add_output_arguments(parser, help_out="output folder", default="demo_out", resume=False)
     parser.add_argument("--ground_truth_trials", type=non_negative_int, default=0,
                         help="if > 0, use Monte-Carlo ground-truth heatmaps with this many "
@@ -139,11 +147,14 @@ def _run(args) -> int:
         checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
                       else CheckpointRef.shipped())
         evaluator = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
+        mismatch = checkpoint.scenario_mismatch(scenario_fingerprint(scenario))
+        if mismatch:
+            print(mismatch, file=sys.stderr)
     out = claim_output(args.out, args)
     geometry = LocationGeometry(world, targets)
     task = TaskDescription.for_targets(tuple(targets))
-    planner = Grop(evaluator, CostModel.from_scenario(scenario), method.planner,
-                   args.seed)
+    config = method.planner if args.R is None else dataclasses.replace(method.planner, R=args.R)
+    planner = Grop(evaluator, CostModel.from_scenario(scenario), config, args.seed)
     print(env, "| targets:", {k: np.round(v[:2], 2).tolist() for k, v in targets.items()})
     print(planner)
 
@@ -173,7 +184,7 @@ def _run(args) -> int:
                               out / "episode.html", x_init=world.start)
         print("wrote", html)
     summary = {
-        "method": args.method, "seed": args.seed, "env_seed": args.env_seed,
+        "method": args.method, "R": config.R, "seed": args.seed, "env_seed": args.env_seed,
         "evaluator": repr(evaluator),
         "targets": {k: v.tolist() for k, v in targets.items()},
         "num_plans": len(result.ranked),

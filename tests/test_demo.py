@@ -17,7 +17,8 @@ def test_demo_plans_executes_and_writes_the_episode(checkpoint, tmp_path, capsys
     assert demo.main(["--checkpoint", str(checkpoint), "--out", str(out), "--seed", "1"]) == 0
     text = capsys.readouterr().out
     assert "48 task plans (grop); top 10:" in text
-    assert "rank  plan       F        C        U" in text
+    assert "rank  plan       F    C [s]    U [s]" in text  # units in every table
+    assert "cost s dist m arm s" in text
     assert "completion" in text and "ExecutionResult(grop" in text
     html = (out / "episode.html").read_text()
     assert len(html) > 100_000 and "animation" in html.lower()
@@ -68,3 +69,15 @@ def test_bench_planning_json(checkpoint, capsys):
     # every plan instead of once per (target, side)).
     assert all(0 < v < 5.0 for v in summary["median_s"].values()), summary["median_s"]
     assert summary["num_plans"] == 48
+
+
+def test_demo_r_is_the_success_bonus_of_the_plan_it_picks(checkpoint, tmp_path):
+    """--R is wired into U = R*F - C (issue 19: the demo had no --R)."""
+    for R in (0.0, 500.0):
+        out = tmp_path / f"R{R:g}"
+        assert demo.main(["--checkpoint", str(checkpoint), "--out", str(out), "--seed", "1",
+                          "--no_html", "--R", str(R)]) == 0
+        summary = json.loads((out / "summary.json").read_text())
+        best = summary["best"]
+        assert summary["R"] == R
+        assert best["U"] == pytest.approx(R * best["F"] - best["C"], abs=1e-6)

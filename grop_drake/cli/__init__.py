@@ -23,9 +23,12 @@ called (``grop-drake fig3_methods``), so listing the commands loads none of them
 
 from __future__ import annotations
 
+import ast
 import importlib
+import importlib.util
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from grop_drake.cli.args import (
     ArgumentParser,
@@ -36,6 +39,7 @@ from grop_drake.cli.args import (
     claim_output,
     finite_float,
     float_list,
+    installed_command,
     int_at_least,
     name_list,
     non_negative_float,
@@ -51,7 +55,8 @@ from grop_drake.cli.running import run_main
 from grop_drake.errors import UserError
 
 __all__ = ["COMMANDS", "ArgumentParser", "UserError", "add_executor_arguments",
-           "add_output_arguments", "add_quiet_argument", "add_scenario_arguments",
+           "command_summary", "installed_command", "add_output_arguments", "add_quiet_argument",
+           "add_scenario_arguments",
            "claim_output", "finite_float", "float_list", "int_at_least", "main", "name_list",
            "non_negative_float", "non_negative_int", "output_mode", "positive_float",
            "positive_int", "quiet_drake_logging", "run_main", "scenario_from_args", "seed_int"]
@@ -68,12 +73,27 @@ COMMANDS = {
 }
 
 
+def command_summary(name: str) -> str:
+    """The first line of a command's module docstring, read from its source (importing the
+    17 commands for a listing would load Drake and torch)."""
+    spec = importlib.util.find_spec(COMMANDS[name])
+    if spec is None or not spec.origin:
+        return ""
+    try:
+        doc = ast.get_docstring(ast.parse(Path(spec.origin).read_text())) or ""
+    except (OSError, SyntaxError):
+        return ""
+    return installed_command(doc.strip().split("\n\n")[0].replace("\n", " "))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``grop-drake <command> [args]``: runs one of :data:`COMMANDS`."""
     args = list(sys.argv[1:] if argv is None else argv)
     if not args or args[0] in ("-h", "--help"):
+        width = max(map(len, COMMANDS))
         print("usage: grop-drake COMMAND [ARGS]   (grop-drake COMMAND --help for its flags)\n"
-              "commands: " + ", ".join(COMMANDS))
+              "\ncommands:\n" + "\n".join(f"  {name:<{width}}  {command_summary(name)}"
+                                         for name in COMMANDS))
         return 0 if args else 2
     name, rest = args[0], args[1:]
     if name not in COMMANDS:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -24,16 +25,45 @@ __all__ = ["ArgumentParser", "add_executor_arguments", "add_output_arguments",
            "scenario_from_args", "seed_int", "MAX_COUNT", "MAX_SEED"]
 
 # ------------------------------------------------------------------------------ parsing
-class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
-    pass
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Raw descriptions, and every flag's default in its help: added once (not beside a help
+    text that already states it, nor a ``None`` that means "see the text")."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default in (None, argparse.SUPPRESS) \
+                or isinstance(action, argparse._StoreTrueAction | argparse._StoreFalseAction) \
+                or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)".lstrip()
+
+
+def installed_command(text: str) -> str:
+    """``text`` with ``python -m experiments.X`` / ``python -m grop_drake.X`` as the command a
+    user has after installing the package, ``grop-drake X`` (``experiments`` is not a
+    top-level package of the wheel)."""
+    return re.sub(r"python -m (?:grop_drake\.experiments\.|experiments\.|grop_drake\.)(\w+)",
+                  lambda m: f"grop-drake {m.group(1)}", text)
 
 
 class ArgumentParser(argparse.ArgumentParser):
-    """``argparse.ArgumentParser`` with the project's help format and one-line errors."""
+    """``argparse.ArgumentParser`` with the project's help format and one-line errors; the
+    usage and description name the installed command (:func:`installed_command`)."""
 
     def __init__(self, prog: str, description: str | None = None, **kwargs):
         kwargs.setdefault("formatter_class", _Formatter)
-        super().__init__(prog=prog, description=description, **kwargs)
+        super().__init__(prog=installed_command(prog),
+                         description=installed_command(description) if description else None,
+                         **kwargs)
+
+    def add_argument(self, *args, **kwargs):
+        # A flag without a help text still shows its default (issue 19: "defaults in every
+        # --help").
+        if kwargs.get("help") is None and kwargs.get("default") is not None \
+                and kwargs.get("action") not in ("store_true", "store_false") \
+                and args and str(args[0]).startswith("-"):
+            kwargs["help"] = "(default: %(default)s)"
+        return super().add_argument(*args, **kwargs)
 
     def error(self, message: str):
         print(f"{self.prog}: error: {message} (see --help)", file=sys.stderr)

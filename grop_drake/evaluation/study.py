@@ -16,6 +16,7 @@ figure and markdown, :func:`~grop_drake.cli.study.study_main` -- lives in
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -78,6 +79,9 @@ class StudySetup:
         check_scenario_world(scenario)
         if checkpoint is not None:
             checkpoint.load(geometry_from_scenario(scenario)[0])
+            mismatch = checkpoint.scenario_mismatch(scenario_fingerprint(scenario))
+            if mismatch:
+                print(mismatch, file=sys.stderr)
         return cls(scenario, dump_scenario(scenario), checkpoint, int(seed), Path(out), mode,
                    executor, train_data, command)
 

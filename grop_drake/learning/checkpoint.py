@@ -40,7 +40,8 @@ def save_checkpoint(path: str | Path, model: torch.nn.Module, model_config: Mode
                     train_config: TrainConfig | None, dataset_manifest_sha256: str | None,
                     metrics: dict[str, Any] | None, *, split: dict[str, list[int]] | None = None,
                     image_geometry: TopDownImageGeometry | None = None,
-                    label_grid: LabelGrid | None = None) -> Path:
+                    label_grid: LabelGrid | None = None,
+                    scenario_sha256: str | None = None) -> Path:
     """Writes a checkpoint atomically (temporary file in the same folder + ``os.replace``).
 
     Args:
@@ -53,6 +54,9 @@ def save_checkpoint(path: str | Path, model: torch.nn.Module, model_config: Mode
         split: The environment split ``{"train": [...], "val": [...], "test": [...]}``.
         image_geometry: The image geometry the model was trained for.
         label_grid: The label grid of the training data.
+        scenario_sha256: The fingerprint of the scenario the training data was collected in
+            (:func:`grop_drake.world.scenario.scenario_fingerprint`): a run in another
+            scenario is warned about (:meth:`CheckpointRef.scenario_mismatch`).
 
     Returns:
         The path written.
@@ -68,6 +72,7 @@ def save_checkpoint(path: str | Path, model: torch.nn.Module, model_config: Mode
         "split": {k: [int(e) for e in v] for k, v in split.items()} if split else None,
         "image_geometry": dataclasses.asdict(image_geometry) if image_geometry else None,
         "label_grid": dataclasses.asdict(label_grid) if label_grid else None,
+        "scenario_sha256": scenario_sha256,
         "torch_version": str(torch.__version__),
         "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
     }
@@ -218,6 +223,18 @@ class CheckpointRef:
         """The checkpoint shipped with the package (``fcn_small``)."""
 
         return cls.from_path(shipped_checkpoint())
+
+    def scenario_mismatch(self, scenario_sha256: str) -> str | None:
+        """A warning when the checkpoint records the scenario it was trained for and that is
+        not ``scenario_sha256`` (a model outside its training world can be confidently
+        wrong), else None. Checkpoints that record no scenario (older ones, the shipped
+        one) give None."""
+        trained = self.load()[1].get("scenario_sha256")
+        if not trained or trained == scenario_sha256:
+            return None
+        return (f"warning: checkpoint {self.path.name} was trained in another scenario "
+                f"(sha256 {trained[:12]}..., this run's is {scenario_sha256[:12]}...): its "
+                f"feasibility predictions may be far off here")
 
     def load(self, image_geometry: TopDownImageGeometry | None = None
              ) -> tuple[FeasibilityNet, dict[str, Any]]:

@@ -200,6 +200,7 @@ def train(data: str | Path | Dataset | dict[str, np.ndarray], out_dir: str | Pat
         The :class:`TrainResult`.
     """
     cfg = train_config
+    scenario_sha256 = None  # the scenario the data was collected in (a dataset records it)
     if isinstance(data, dict):
         arrays = data
     else:
@@ -209,6 +210,7 @@ def train(data: str | Path | Dataset | dict[str, np.ndarray], out_dir: str | Pat
                              f"{dataset.directory} ({dataset.digest[:12]}...)")
         arrays = dataset.stacked()
         dataset_sha256 = dataset.digest
+        scenario_sha256 = dataset.manifest.get("scenario_sha256")
     geometry, grid = infer_geometry(arrays)
     model_config = dataclasses.replace(model_config, input_height=geometry.height,
                                        input_width=geometry.width)
@@ -221,7 +223,8 @@ def train(data: str | Path | Dataset | dict[str, np.ndarray], out_dir: str | Pat
         n = len(np.unique(arrays["env_index"]))
         raise TrainingError(f"the validation split is empty ({n} environments, val_fraction "
                             f"{cfg.val_fraction}): collect more environments (>= 3) or pass "
-                            f"val_fraction=0 to monitor the training loss instead")
+                            f"--val_fraction 0 (TrainConfig.val_fraction=0) to monitor the "
+                            f"training loss instead")
     env = arrays["env_index"]
     idx = {k: torch.from_numpy(np.flatnonzero(np.isin(env, v))) for k, v in split.items()}
     t = _to_tensors(arrays)
@@ -274,7 +277,8 @@ def train(data: str | Path | Dataset | dict[str, np.ndarray], out_dir: str | Pat
                 if ckpt is not None:
                     save_checkpoint(ckpt, model, model_config, cfg, dataset_sha256,
                                     {"best_epoch": epoch, f"{monitor}_loss": monitored},
-                                    split=split, image_geometry=geometry, label_grid=grid)
+                                    split=split, image_geometry=geometry, label_grid=grid,
+                                    scenario_sha256=scenario_sha256)
             else:
                 bad += 1
                 if bad >= cfg.patience:
@@ -314,7 +318,8 @@ def train(data: str | Path | Dataset | dict[str, np.ndarray], out_dir: str | Pat
         metrics = {k: log[k] for k in ("best_epoch", "best_val_loss", "test_loss", "test_mae",
                                        "elapsed_s", "stopped")}
         save_checkpoint(ckpt, model, model_config, cfg, dataset_sha256, _json_safe(metrics),
-                        split=split, image_geometry=geometry, label_grid=grid)
+                        split=split, image_geometry=geometry, label_grid=grid,
+                        scenario_sha256=scenario_sha256)
         write_json(out / "train_log.json", _json_safe(log))
         _plot_curve(history, best_epoch, out / "learning_curve.png")
     return TrainResult(model, model_config, history, best_epoch, best_loss, split, log, ckpt)

@@ -146,8 +146,8 @@ class ExecutionResult:
 
     def table(self) -> str:
         """One line per action: predicted feasibility and cost vs. the outcome."""
-        lines = [f"{'#':>2} {'action':<18} {'Fea^t':>6} {'Fea^m':>6} {'cost':>6} "
-                 f"{'dist':>6} {'arm':>5}  outcome"]
+        lines = [f"{'#':>2} {'action':<18} {'Fea^t':>6} {'Fea^m':>6} {'cost s':>6} "
+                 f"{'dist m':>6} {'arm s':>5}  outcome"]
         for a in self.actions:
             lines.append(f"{a.index:>2} {a.pair.manipulate!r:<18} {a.predicted_feasibility:6.3f} "
                          f"{a.goal_feasibility:6.3f} {a.predicted_cost:6.1f} "

@@ -368,10 +368,11 @@ class GropResult:
                 f"U={b.U:.2f} [{b.summary()}], {self.timings.get('total', 0.0):.3f} s)")
 
     def table(self, top: int = 10) -> str:
-        """The ranked plans as text: rank, index, F, C, U, unload order."""
+        """The ranked plans as text: rank, index, F (a probability), C and U (seconds of
+        execution time), unload order."""
         n = len(self.ranked)
         lines = [f"{n} task plans ({self.method}); top {min(top, n)}:",
-                 f"{'rank':>4} {'plan':>5} {'F':>7} {'C':>8} {'U':>8}  unloads"]
+                 f"{'rank':>4} {'plan':>5} {'F':>7} {'C [s]':>8} {'U [s]':>8}  unloads"]
         for r, s in enumerate(self.ranked[:top], 1):
             lines.append(f"{r:>4} {'#' + str(s.index):>5} {s.F:7.3f} {s.C:8.2f} {s.U:8.2f}  "
                          f"{s.summary()}")

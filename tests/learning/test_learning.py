@@ -15,7 +15,12 @@ import torch
 from grop_drake.dataset.store import DatasetError, load_dataset, manifest_digest
 from grop_drake.feasibility.heatmap import Heatmap
 from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometry, bilinear_sample
-from grop_drake.learning.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from grop_drake.learning.checkpoint import (
+    CheckpointError,
+    CheckpointRef,
+    load_checkpoint,
+    save_checkpoint,
+)
 from grop_drake.learning.config import ModelConfig, TrainConfig, default_model_config
 from grop_drake.learning.data import (
     dense_targets,
@@ -241,13 +246,19 @@ def test_torch_determinism_restores_state():
 
 
 # --------------------------------------------------------------------------- checkpoints
-def test_checkpoint_round_trip(trained, tmp_path):
+def test_checkpoint_round_trip(trained, dataset, tmp_path):
     result, run = trained
     model, meta = load_checkpoint(run / "model.pt")
     assert meta["model_config"] == result.model_config
     assert meta["train_config"] == FAST
     assert meta["split"] == result.split
     assert meta["image_geometry"] == TopDownImageGeometry()
+    # The scenario the data was collected in is recorded, and a run elsewhere is warned about.
+    recorded = load_dataset(dataset[0]).manifest["scenario_sha256"]
+    assert meta["scenario_sha256"] == recorded
+    ref = CheckpointRef.from_path(run / "model.pt")
+    assert ref.scenario_mismatch(recorded) is None
+    assert "trained in another scenario" in ref.scenario_mismatch("0" * 64)
     x = torch.randint(0, 256, (1, 32, 64, 3), dtype=torch.uint8)
     torch.testing.assert_close(model.predict(x), result.model.predict(x))
     assert not [p for p in run.iterdir() if ".tmp" in p.name]
