@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import errno
 import os
+import re
 import tempfile
 
 import pytest
@@ -76,3 +77,29 @@ def test_view_html_on_a_folder_is_refused_before_any_work(tmp_path, capsys):
     """Before: a traceback after the whole trial had run."""
     one_line_error(capsys, view.main(["--html", str(tmp_path), "--no_wait", "--quiet"]),
                    "is a folder")
+
+
+def test_every_help_names_the_installed_command_and_each_default_once(capsys):
+    """Before: usage lines said ``python -m experiments.X`` (absent from the wheel), many flags
+    read "(default: None) (default: None)" or showed no default, ``grop-drake --help`` had no
+    descriptions."""
+    import importlib
+
+    from grop_drake.cli import COMMANDS, main
+
+    assert main(["--help"]) == 0
+    listing = capsys.readouterr().out
+    for name in COMMANDS:
+        line = next(x for x in listing.splitlines() if x.strip().startswith(name + " "))
+        assert len(line.split(None, 1)[1]) > 10, line  # a description
+        with pytest.raises(SystemExit) as e:
+            importlib.import_module(COMMANDS[name]).main(["--help"])
+        assert e.value.code == 0
+        text = capsys.readouterr().out
+        assert text.startswith(f"usage: grop-drake {name} "), text[:80]
+        assert "python -m experiments" not in text and "(default: None)" not in text
+        flat = " ".join(text.split())
+        assert not re.search(r"\(default[^()]*(\([^()]*\))?[^()]*\) \(default:", flat), flat
+    with pytest.raises(SystemExit):
+        importlib.import_module(COMMANDS["train_fcn"]).main(["--help"])
+    assert "--patience PATIENCE   (default: 8)" in capsys.readouterr().out
