@@ -239,22 +239,23 @@ def _run(args, argv) -> int:
                              args.seed, args.R)
                  for i, t in enumerate(scenarios) if f"trial/{t}" not in store]
         run_units(store, units, settings, STUDY, fn=run_loading_unit)
-    trials = {t: store.get(f"trial/{t}") for t in scenarios}
-    first = trials["T1"]
-    results = {"experiment": STUDY, "decide": args.decide, "object": first["object"],
-               "velocity": first["velocity"], "R": args.R, "trials_per_cell": args.trials,
-               "trials": {t: {k: v for k, v in r.items() if k != "mc_label"}
-                          for t, r in trials.items()},
-               "paper": paper_values(args.R),
-               "decisions": {t: r["estimators"][args.decide]["decision"]
-                             for t, r in trials.items() if args.decide in r["estimators"]},
-               "checkpoint_sha256": checkpoint.sha256}
-    write_json(out / "results.json", results)
-    plot({"trials": trials, "decide": args.decide}, scenarios, out / "loading_demo.png")
-    command = command_line("experiments.loading_demo", argv)
-    info = record_run_info(out, command, time.perf_counter() - start, len(units),
-                           {"workers": args.workers, "executor": args.executor})
-    write_text(out / "results.md", markdown(results, trials, command, info))
+        # The outputs are written under the folder's lock (a concurrent --overwrite waits).
+        trials = {t: store.get(f"trial/{t}") for t in scenarios}
+        first = trials["T1"]
+        results = {"experiment": STUDY, "decide": args.decide, "object": first["object"],
+                   "velocity": first["velocity"], "R": args.R, "trials_per_cell": args.trials,
+                   "trials": {t: {k: v for k, v in r.items() if k != "mc_label"}
+                              for t, r in trials.items()},
+                   "paper": paper_values(args.R),
+                   "decisions": {t: r["estimators"][args.decide]["decision"]
+                                 for t, r in trials.items() if args.decide in r["estimators"]},
+                   "checkpoint_sha256": checkpoint.sha256}
+        write_json(out / "results.json", results)
+        plot({"trials": trials, "decide": args.decide}, scenarios, out / "loading_demo.png")
+        command = command_line("experiments.loading_demo", argv)
+        info = record_run_info(out, command, time.perf_counter() - start, len(units),
+                               {"workers": args.workers, "executor": args.executor})
+        write_text(out / "results.md", markdown(results, trials, command, info))
     if args.json:
         print(json.dumps({t: {e: {"sides": est["sides"], "decision": est["decision"]}
                               for e, est in r["estimators"].items()}

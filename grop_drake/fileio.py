@@ -333,6 +333,11 @@ def claim_folder(folder: str | Path, mode: OutputMode, *, command: str = "") -> 
     marker = _read_marker(folder) if folder.is_dir() else None
     files, folders = _entries(folder) if folder.is_dir() else ([], [])
     listed = set(marker["files"]) if marker else set()
+    for sub in folders:  # an owned folder inside (calibrate_world's fcn_*/): its files count
+        inner = _read_marker(folder / sub)
+        if inner is not None:
+            listed |= {f"{sub}/{name}" for name in (*inner["files"], OWNER_MARKER,
+                                                    FolderLock.NAME)}
     if files or folders:
         if mode == "new":
             raise OutputFolderError(

@@ -65,6 +65,14 @@ def test_overwrite_deletes_exactly_what_the_marker_lists(tmp_path):
         claim_folder(out, "overwrite")
     assert json.loads((out / "a.json").read_text()) == {"v": 2}
     assert (out / "notes.txt").read_text() == "mine"
+    # An owned folder inside an owned folder (calibrate_world's fcn_*/) is ours too.
+    (out / "notes.txt").unlink()
+    inner = claim_folder(out / "fcn_1", "new")
+    write_json(inner / "rerun.json", {"v": 3})
+    claim_folder(out, "overwrite")
+    assert not (out / "fcn_1").exists() and not (out / "a.json").exists()
+    write_json(out / "a.json", {"v": 2})
+    (out / "notes.txt").write_text("mine")
     # new refuses any non-empty folder; resume keeps the list.
     with pytest.raises(OutputFolderError, match="--resume"):
         claim_folder(out, "new")
