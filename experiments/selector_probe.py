@@ -47,7 +47,7 @@ def _trials(text: str) -> int:
     return int_at_least(MIN_TRIALS, "ground-truth trials per cell")(text)
 
 
-def make_parser() -> ArgumentParser:
+def build_parser() -> ArgumentParser:
     p = ArgumentParser(prog=f"python -m {MODULE}", description=__doc__)
     add_output_arguments(p, help_out="output folder (a new or empty one; see --resume and "
                                      "--overwrite)")
@@ -82,7 +82,7 @@ def markdown(result: dict, command: str, wall_s: float) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Runs (or resumes) the probe; returns the exit status."""
-    args = make_parser().parse_args(argv)
+    args = build_parser().parse_args(argv)
 
     def body() -> int:
         from grop_drake.cli import scenario_from_args
@@ -96,7 +96,6 @@ def main(argv: list[str] | None = None) -> int:
             write_text,
         )
         from grop_drake.evaluation.tasks import make_tasks
-        from grop_drake.feasibility.image_geometry import geometry_from_scenario
         from grop_drake.learning.checkpoint import CheckpointRef
         from grop_drake.studies.calibration.candidates import STUDY, calibration_environment_seed
         from grop_drake.studies.selector_probe import (
@@ -113,9 +112,8 @@ def main(argv: list[str] | None = None) -> int:
         start = time.perf_counter()
         scenario = scenario_from_args(args)
         check_scenario_world(scenario)
-        checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
-                      else CheckpointRef.shipped())
-        checkpoint.load(geometry_from_scenario(scenario)[0])
+        checkpoint = CheckpointRef.resolve(args.checkpoint)
+        checkpoint.load_for(scenario)
         tasks = make_tasks(scenario, args.num_tasks, args.num_envs, args.seed, STUDY,
                            env_seed=calibration_environment_seed)
         disjoint = check_eval_train_disjoint(checkpoint, {t.env_seed for t in tasks},

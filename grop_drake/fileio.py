@@ -4,7 +4,8 @@
   ``os.replace``: a crash never exposes a half-written file, and a failed write leaves nothing
   behind (the temporary file is removed).
 * :func:`write_json` writes strict JSON (``allow_nan=False``): a non-finite number is a bug
-  to report, not a value to store.
+  to report, not a value to store. Where a non-finite number is a legitimate "undefined"
+  (a metric over an empty set), :func:`json_safe` maps it to None first.
 * :class:`FolderLock` is an advisory lock (``fcntl.flock``) on a folder: a second writer gets
   a clear error instead of duplicating (or interleaving) the first one's work.
 * :func:`claim_folder` makes a folder an *owned output*: the marker file :data:`OWNER_MARKER`
@@ -23,6 +24,8 @@ import errno
 import fcntl
 import io
 import json
+import math
+import numbers
 import os
 import stat
 import tempfile
@@ -32,8 +35,9 @@ from typing import Any, Literal
 from grop_drake.errors import UserError
 
 __all__ = ["OWNER_MARKER", "FolderLock", "FolderLockedError", "OutputFolderError",
-           "OutputWriteError", "claim_folder", "is_owned", "owned_files", "owner_root",
-           "register_output", "save_figure", "write_atomic", "write_json", "write_text"]
+           "OutputWriteError", "claim_folder", "is_owned", "json_safe", "owned_files",
+           "owner_root", "register_output", "save_figure", "write_atomic", "write_json",
+           "write_text"]
 
 #: The file that says grop_drake created its folder and lists what it wrote there.
 OWNER_MARKER = ".grop_drake-output.json"
@@ -124,6 +128,19 @@ def write_json(path: str | Path, data: Any) -> Path:
         ValueError: the data holds NaN or infinity.
     """
     return write_text(path, json.dumps(data, indent=1, sort_keys=True, allow_nan=False) + "\n")
+
+
+def json_safe(obj: Any) -> Any:
+    """NaN/inf -> None, recursively through dicts, lists and tuples (strict JSON)."""
+    # numbers.Real covers numpy's floating scalars too (float32 is no float subclass).
+    if isinstance(obj, numbers.Real) and not isinstance(obj, numbers.Integral):
+        value = float(obj)
+        return value if math.isfinite(value) else None
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    return obj
 
 
 class FolderLockedError(UserError, RuntimeError):

@@ -60,6 +60,8 @@ __all__ = ["COMMANDS", "ArgumentParser", "UserError", "add_executor_arguments",
            "claim_output", "finite_float", "float_list", "int_at_least", "main", "name_list",
            "non_negative_float", "non_negative_int", "output_mode", "positive_float",
            "positive_int", "quiet_drake_logging", "run_main", "scenario_from_args", "seed_int"]
+#: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
+__all__ += ["args", "running", "study"]
 
 #: ``grop-drake <command>`` -> the module whose ``main(argv)`` runs it.
 COMMANDS = {
@@ -69,7 +71,7 @@ COMMANDS = {
         "collect_dataset", "show_dataset", "train_fcn", "evaluate_fcn", "fcn_data_scaling",
         "bench_trials", "bench_fcn", "bench_planning", "fig3_methods", "table1_velocity",
         "fig4_illustrative", "loading_demo", "tradeoff_sweep", "sensitivity",
-        "calibrate_world", "selector_probe", "report")},
+        "calibrate_world", "selector_probe", "goal_rivals", "report", "scale_study")},
 }
 
 

@@ -66,10 +66,7 @@ def setup_from_args(args: argparse.Namespace, module: str, argv: Sequence[str] |
     Raises:
         ScenarioError, CheckpointError: naming the problem.
     """
-    ref = None
-    if checkpoint:
-        ref = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
-               else CheckpointRef.shipped())
+    ref = CheckpointRef.resolve(args.checkpoint) if checkpoint else None
     return StudySetup.create(
         scenario_from_args(args), ref, seed=int(args.seed), out=Path(args.out),
         mode=output_mode(args),

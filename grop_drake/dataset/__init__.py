@@ -20,3 +20,5 @@ from grop_drake.dataset.store import (
 
 __all__ = ["FORMAT", "MANIFEST", "SHARD_KEYS", "TRAINING_KEYS", "Dataset", "DatasetError",
            "load_dataset", "read_shard", "shard_name"]
+#: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
+__all__ += ["collect", "store"]

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 from grop_drake.evaluation.context import Context
 from grop_drake.evaluation.methods import Psi, get_method
-from grop_drake.evaluation.records import DifficultyRecord, RunRecord, rounded
+from grop_drake.evaluation.records import RunRecord, rounded
 from grop_drake.evaluation.store import ResultStore, StudyError
 from grop_drake.evaluation.tasks import TaskSpec
 from grop_drake.evaluation.truth import (
@@ -124,7 +124,8 @@ def plan_and_execute(run: RunSpec, task: TaskSpec, context: Context, *,
         if method.psi is Psi.ORACLE:
             raise ValueError(f"method {method.name!r} plans with ground-truth heatmaps: pass "
                              f"them as the evaluator")
-        evaluator = context.fcn_evaluator() if method.uses_fcn else context.uniform_evaluator()
+        evaluator = (context.fcn_evaluator() if method.uses_fcn else context.irm_evaluator()
+                     if method.psi is Psi.IRM else context.uniform_evaluator())
     geometry = LocationGeometry(context.world, task.target_map())
     description = TaskDescription.for_targets(task.names)
     start = time.perf_counter()
@@ -254,6 +255,7 @@ def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
     out: list[tuple[str, dict]] = []
     fcn = context.fcn_evaluator() if unit.checkpoint is not None else None
     uniform = context.uniform_evaluator()
+    irm = None
     task_planner = TaskPlanner()
     gt = oracle = None
     if unit.gt_trials > 0:
@@ -273,6 +275,9 @@ def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
             if fcn is None:
                 raise ValueError(f"{method.name} needs an FCN checkpoint")
             evaluator = fcn
+        elif method.psi is Psi.IRM:
+            irm = irm if irm is not None else context.irm_evaluator()
+            evaluator = irm
         else:
             evaluator = uniform
         record = run_task(run, unit.task, context, evaluator=evaluator, gt=gt,
@@ -327,11 +332,6 @@ def run_units(store: ResultStore, units: Sequence[TaskUnit], settings: ExecutorS
                              f"{len(store)} records in {store.out_dir} are kept: rerun the "
                              f"same command with --resume to continue") from e
     return time.perf_counter() - start
-
-
-def difficulty_of(store: ResultStore, task_index: int) -> DifficultyRecord:
-    """The stored difficulty record of a task."""
-    return DifficultyRecord.from_json(store.get(difficulty_key(task_index)))
 
 
 def record_of(store: ResultStore, task_index: int, label: str) -> RunRecord:

@@ -25,7 +25,6 @@ from grop_drake.evaluation.disjoint import check_eval_train_disjoint
 from grop_drake.evaluation.run import ExecutorSettings, RunSpec, pending_units, run_units
 from grop_drake.evaluation.store import OutputMode, ResultStore
 from grop_drake.evaluation.tasks import TaskSpec
-from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.trials.trial import check_scenario_world
 from grop_drake.world.scenario import (
@@ -78,7 +77,7 @@ class StudySetup:
         """
         check_scenario_world(scenario)
         if checkpoint is not None:
-            checkpoint.load(geometry_from_scenario(scenario)[0])
+            checkpoint.load_for(scenario)
             mismatch = checkpoint.scenario_mismatch(scenario_fingerprint(scenario))
             if mismatch:
                 print(mismatch, file=sys.stderr)

@@ -3,7 +3,7 @@
 * :class:`FcnEvaluator`: renders IM^y with :class:`~grop_drake.world.camera.TopDownRenderer` and
   runs the trained FCN (Eq. 3); the dense heatmap is cached per target.
 * :class:`GroundTruthEvaluator`: Monte-Carlo success rates of ``trials`` trials per label-grid
-  cell (:func:`grop_drake.dataset.collect.compute_heatmap`), for oracle experiments.
+  cell (:func:`grop_drake.trials.monte_carlo.compute_heatmap`), for oracle experiments.
 * :class:`UniformEvaluator`: one value everywhere ("all actions share the same feasibility",
   the Satisficing / PETLON baselines).
 * :class:`FixedEvaluator`: heatmaps computed elsewhere (e.g. arriving on a Drake input port).
@@ -71,6 +71,22 @@ class _Cached:
             self.computed += 1
             self._cache[key] = hit
         return hit
+
+    def heatmaps(self, targets: Iterable[np.ndarray]) -> list[Heatmap]:
+        """The (cached) heatmaps of many targets; the uncached ones computed in one batch."""
+        targets = [np.asarray(t, dtype=float).reshape(-1) for t in targets]
+        missing = {target_key(t): t for t in targets if target_key(t) not in self._cache}
+        if missing:
+            start = time.perf_counter()
+            for key, h in zip(missing, self._compute_batch(list(missing.values())),
+                              strict=True):
+                self._cache[key] = h
+            self.seconds += time.perf_counter() - start
+            self.computed += len(missing)
+        return [self._cache[target_key(t)] for t in targets]
+
+    def _compute_batch(self, targets: list[np.ndarray]) -> list[Heatmap]:
+        return [self._compute(t) for t in targets]
 
     def clear(self) -> None:
         """Forgets every cached heatmap (and resets the timers)."""
@@ -156,19 +172,17 @@ class FcnEvaluator(_Cached):
     @classmethod
     def from_checkpoint(cls, checkpoint, scenario, environment,
                         num_threads: int | None = 1) -> FcnEvaluator:
-        """Loads a checkpoint (a path or a ``CheckpointRef``) and builds the environment's
-        renderer.
+        """Loads a checkpoint (``CheckpointRef.resolve``: a ref, a path, or None for the shipped
+        one) and builds the environment's renderer.
 
         Raises:
             grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint, or
                 one trained for another image geometry than the scenario renders.
         """
 
-        ref = checkpoint if isinstance(checkpoint, CheckpointRef) else \
-            CheckpointRef.from_path(checkpoint)
-        geometry = geometry_from_scenario(scenario)[0]
-        model, _ = ref.load(geometry)
-        return cls(model, TopDownRenderer(scenario, environment), geometry, num_threads)
+        model, meta = CheckpointRef.resolve(checkpoint).load_for(scenario)
+        return cls(model, TopDownRenderer(scenario, environment), meta["image_geometry"],
+                   num_threads)
 
     def __repr__(self) -> str:
         name = getattr(getattr(self.model, "config", None), "name", type(self.model).__name__)
@@ -187,6 +201,15 @@ class FcnEvaluator(_Cached):
 
     def _compute(self, target: np.ndarray) -> Heatmap:
         return Heatmap(self.predict(self.image(target)), self.image_geometry, target)
+
+    def _compute_batch(self, targets: list[np.ndarray]) -> list[Heatmap]:
+        # One forward pass for every target (a whole table: 16 images in one batch). The
+        # values equal the one-image passes to ~1e-6 (other kernels), not bit for bit, so
+        # Algorithm 1's enumeration keeps its per-target calls (goldens unchanged).
+        images = np.stack([self.image(t) for t in targets])
+        values = self.model.predict(images, self.num_threads)[:, 0].numpy().astype(float)
+        return [Heatmap(v, self.image_geometry, t) for v, t in zip(values, targets,
+                                                                   strict=True)]
 
 
 class GroundTruthEvaluator(_Cached):

@@ -14,6 +14,8 @@ Line by line (``Grop.plan``)::
     14-17 p^m <- Plnr^m(x_i, x_{i+1})          plan_motions(): for p* only (see below)
     19-20 F, C, U                               score_plan(...)
     22    p* <- argmax U                        rank_plans(...)
+    3-21  with config.search="optimize": computed without enumeration, clingo optimises the
+          same per-pair terms (planning/optimize.py); 4-21 then score its improving plans
 
 Design decisions (also in BUILD-notes.md):
 
@@ -66,10 +68,14 @@ from grop_drake.planning.config import (
     TIE_BREAKS,
     HeatmapGoals,
     PlannerConfig,
+    StandoffGoals,
 )
 from grop_drake.planning.costs import CostModel, NominalUnloads, pose_key
 from grop_drake.planning.evaluators import FeasibilityEvaluator, target_key
+from grop_drake.planning.goals.refine import refine_goal
+from grop_drake.planning.goals.standoff import standoff_goal
 from grop_drake.planning.locations import LocationGeometry, Region
+from grop_drake.planning.optimize import SearchSummary, optimized_plans
 from grop_drake.task_planning import (
     ActionPair,
     Load,
@@ -80,6 +86,7 @@ from grop_drake.task_planning import (
     TaskPlanner,
     Unload,
 )
+from grop_drake.task_planning.optimizer import OptimizingTaskPlanner
 from grop_drake.trials.trial import TrialOutcome, facing_heading
 from grop_drake.world.navigation import Navigator, Path2D
 
@@ -308,10 +315,6 @@ class TaskMotionPlan:
         return tuple(paths)
 
     @property
-    def task_plan(self) -> TaskPlan:
-        return self.scored.plan
-
-    @property
     def goals(self) -> tuple[np.ndarray | None, ...]:
         return tuple(p.goal for p in self.scored.pairs)
 
@@ -338,6 +341,8 @@ class GropResult:
             work: render + network, or trials), ``evaluation`` (Fea^t, goals, costs),
             ``scoring``, ``motion`` (p*'s arm motions; base paths are lazy), ``total``,
             ``total_excl_feasibility``.
+        search: How the optimising search ended (``config.search == "optimize"``; its
+            ``ranked`` holds only the improving plans the search found), else None.
     """
 
     method: str
@@ -348,6 +353,7 @@ class GropResult:
     side_feasibility: Mapping[tuple[str, str], float]
     side_goals: Mapping[tuple[str, str], np.ndarray | None]
     timings: Mapping[str, float] = field(default_factory=dict)
+    search: SearchSummary | None = None
 
     @property
     def best_plan(self) -> ScoredPlan:
@@ -434,6 +440,13 @@ class Grop:
                 f"objects: n! 2^n plans); plan fewer objects at once or raise max_plans")
         return sorted(plans, key=TaskPlan.sort_key)
 
+    def _optimizer(self) -> OptimizingTaskPlanner:
+        """Plnr^t as an optimiser, with the same pruning options as the enumerating one."""
+        tp = self.task_planner
+        return OptimizingTaskPlanner(self.config.plan_time_limit,
+                                     canonical_visit_order=tp.canonical_visit_order,
+                                     greedy_loading=tp.greedy_loading)
+
     def nominal_unloads(self, geometry: LocationGeometry) -> NominalUnloads:
         """The (cached) noise-free unload planner of the geometry's world."""
         key = id(geometry.world)
@@ -468,9 +481,18 @@ class Grop:
         if x_init is not None:
             geometry = geometry.with_start(x_init)
         feas0 = float(getattr(evaluator, "seconds", 0.0))
-        plans = self._task_plans(task)  # line 3
-        t_tp = time.perf_counter()
-        session = _Session(self, geometry, evaluator)
+        search = None
+        if self.config.search == "optimize":
+            # Lines 3-21 computed without enumeration: clingo optimises the sum of the same
+            # per-pair terms (planning/optimize.py); lines 4-21 below then score only the
+            # improving plans it found, so U, F and C are exact, not the integer weights.
+            session = _Session(self, geometry, evaluator)
+            plans, search = optimized_plans(task, session, self._optimizer(), geometry.x_init)
+            tp_seconds = search.search_s
+        else:
+            plans = self._task_plans(task)  # line 3 (refuses too many plans before any work)
+            tp_seconds = time.perf_counter() - t0
+            session = _Session(self, geometry, evaluator)
         pair_scores = []
         for p in plans:  # line 4
             x_prev = geometry.x_init  # line 5: X^seq = [x^init]
@@ -494,14 +516,16 @@ class Grop:
         t_end = time.perf_counter()
         feasibility = float(getattr(evaluator, "seconds", 0.0)) - feas0
         total = t_end - t0
-        timings = {"task_planning": t_tp - t0, "feasibility": feasibility,
-                   "evaluation": t_eval - t_tp - feasibility, "scoring": t_score - t_eval,
+        timings = {"task_planning": tp_seconds, "feasibility": feasibility,
+                   "evaluation": t_eval - t0 - tp_seconds - feasibility,
+                   "scoring": t_score - t_eval,
                    "motion": t_end - t_score, "total": total,
                    "total_excl_feasibility": total - feasibility}
         return GropResult(self.name, ranked, best, MappingProxyType(dict(session.heatmaps)),
                           MappingProxyType(dict(session.regions)),
                           MappingProxyType(dict(session.fea)),
-                          MappingProxyType(dict(session.goals)), MappingProxyType(timings))
+                          MappingProxyType(dict(session.goals)), MappingProxyType(timings),
+                          search)
 
 
 def plan_motions(geometry: LocationGeometry, scored: ScoredPlan,
@@ -583,6 +607,13 @@ class _Session:
             self.manip[key] = grop.cost_model.unload_cost(None)
             return
         goals = grop.config.goals
+        if isinstance(goals, StandoffGoals) or (isinstance(goals, HeatmapGoals)
+                                                and goals.refines):
+            # One deterministic goal off the grid: Fea^t is Psi's value there (the expected
+            # success of the goal actually chosen, as for every selector).
+            goal, self.fea[key] = _off_grid_goal(h, geometry, location, goals)
+            self._finish_side(key, target, h, goal)
+            return
         # Eq. 4 with the sampler that picks the goal (the paper's Smp when goals are random).
         sampler = goals if isinstance(goals, HeatmapGoals) else HeatmapGoals()
         self.fea[key] = fea_t(h, region.xy, grop.config.n_samples,
@@ -597,10 +628,23 @@ class _Session:
             radius = (goals.reach_radius if goals.reach_radius is not None
                       else geometry.scenario.baselines.reach_radius)
             goal = _random_close_goal(geometry, location, radius, rng)
+        self._finish_side(key, target, h, goal)
+
+    def _finish_side(self, key: tuple[str, str], target: np.ndarray, h: Heatmap,
+                     goal: np.ndarray) -> None:
         self.goals[key] = goal
         self.goal_fea[key] = float(h.fea_m(goal[:2]))
         nominal = self._nominal(target, goal) if self._nominal is not None else None
-        self.manip[key] = grop.cost_model.unload_cost(nominal)
+        self.manip[key] = self.grop.cost_model.unload_cost(nominal)
+
+
+def _off_grid_goal(h: Heatmap, geometry: LocationGeometry, location: Location,
+                   goals: HeatmapGoals | StandoffGoals) -> tuple[np.ndarray, float]:
+    """The goal of a standoff or refined-argmax rule for a non-empty region, and its Fea^t."""
+    if isinstance(goals, StandoffGoals):
+        goal = standoff_goal(geometry, location, goals)
+        return goal, float(h.fea_m(goal[:2]))
+    return refine_goal(h, geometry, location, goals)
 
 
 def _random_close_goal(geometry: LocationGeometry, location: Location, reach_radius: float,

@@ -24,7 +24,7 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from grop_drake.feasibility.image_geometry import TopDownImageGeometry, geometry_from_scenario
+from grop_drake.feasibility.image_geometry import TopDownImageGeometry
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.config import PlannerConfig
 from grop_drake.planning.costs import CostModel
@@ -101,11 +101,7 @@ def MakeGropPlanningDiagram(scenario: Scenario, environment: Environment,
             trained for another image geometry than the scenario renders.
     """
 
-    if checkpoint is None:
-        checkpoint = CheckpointRef.shipped()
-    elif not isinstance(checkpoint, CheckpointRef):
-        checkpoint = CheckpointRef.from_path(checkpoint)
-    model, meta = checkpoint.load(geometry_from_scenario(scenario)[0])
+    model, meta = CheckpointRef.resolve(checkpoint).load_for(scenario)
     world = world if world is not None else TrialWorld(scenario, environment)
     geometry = LocationGeometry(world, targets)
     names = tuple(geometry.targets)
