@@ -39,6 +39,7 @@ from grop_drake.cli import (
     run_main,
 )
 from grop_drake.evaluation.tasks import MIN_ROOT_SEED
+from grop_drake.fileio import save_figure
 
 from .markdown import fmt, markdown_table
 
@@ -150,7 +151,7 @@ def frontier_figure(result: dict, path: Path) -> None:
     ax.set_title("Speed-quality frontier (default world)")
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=130)
+    save_figure(fig, path, dpi=130)
     plt.close(fig)
 
 

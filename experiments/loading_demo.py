@@ -49,6 +49,7 @@ from grop_drake.cli import (
     positive_int,
     quiet_drake_logging,
     run_main,
+    seed_int,
 )
 from grop_drake.evaluation.paper import PAPER_FIG5, PAPER_FIG5_DECISION, PAPER_FIG5_UTILITY
 from grop_drake.evaluation.run import ExecutorSettings, run_units
@@ -60,6 +61,7 @@ from grop_drake.evaluation.store import (
     write_text,
 )
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
+from grop_drake.fileio import save_figure
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.config import PAPER_R
 from grop_drake.studies.loading import (
@@ -80,7 +82,7 @@ def build_parser() -> ArgumentParser:
     """The command line."""
     parser = ArgumentParser("python -m experiments.loading_demo", __doc__)
     add_output_arguments(parser, help_out="output folder")
-    parser.add_argument("--seed", type=non_negative_int, default=0, help="root seed")
+    parser.add_argument("--seed", type=seed_int, default=0, help="root seed")
     add_executor_arguments(parser)
     parser.add_argument("--checkpoint", default=None,
                         help="FCN checkpoint (default: the shipped fcn_small.pt)")
@@ -160,7 +162,7 @@ def plot(results: dict, scenarios: dict, path) -> None:
         ax.set_ylim(room[2] - 0.1, room[3] + 0.1)
         ax.set_aspect("equal")
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
 
 
 def markdown(results: dict, trials: dict, command: str, info: dict) -> str:
@@ -236,22 +238,23 @@ def _run(args, argv) -> int:
                              args.seed, args.R)
                  for i, t in enumerate(scenarios) if f"trial/{t}" not in store]
         run_units(store, units, settings, STUDY, fn=run_loading_unit)
-    trials = {t: store.get(f"trial/{t}") for t in scenarios}
-    first = trials["T1"]
-    results = {"experiment": STUDY, "decide": args.decide, "object": first["object"],
-               "velocity": first["velocity"], "R": args.R, "trials_per_cell": args.trials,
-               "trials": {t: {k: v for k, v in r.items() if k != "mc_label"}
-                          for t, r in trials.items()},
-               "paper": paper_values(args.R),
-               "decisions": {t: r["estimators"][args.decide]["decision"]
-                             for t, r in trials.items() if args.decide in r["estimators"]},
-               "checkpoint_sha256": checkpoint.sha256}
-    write_json(out / "results.json", results)
-    plot({"trials": trials, "decide": args.decide}, scenarios, out / "loading_demo.png")
-    command = command_line("experiments.loading_demo", argv)
-    info = record_run_info(out, command, time.perf_counter() - start, len(units),
-                           {"workers": args.workers, "executor": args.executor})
-    write_text(out / "results.md", markdown(results, trials, command, info))
+        # The outputs are written under the folder's lock (a concurrent --overwrite waits).
+        trials = {t: store.get(f"trial/{t}") for t in scenarios}
+        first = trials["T1"]
+        results = {"experiment": STUDY, "decide": args.decide, "object": first["object"],
+                   "velocity": first["velocity"], "R": args.R, "trials_per_cell": args.trials,
+                   "trials": {t: {k: v for k, v in r.items() if k != "mc_label"}
+                              for t, r in trials.items()},
+                   "paper": paper_values(args.R),
+                   "decisions": {t: r["estimators"][args.decide]["decision"]
+                                 for t, r in trials.items() if args.decide in r["estimators"]},
+                   "checkpoint_sha256": checkpoint.sha256}
+        write_json(out / "results.json", results)
+        plot({"trials": trials, "decide": args.decide}, scenarios, out / "loading_demo.png")
+        command = command_line("experiments.loading_demo", argv)
+        info = record_run_info(out, command, time.perf_counter() - start, len(units),
+                               {"workers": args.workers, "executor": args.executor})
+        write_text(out / "results.md", markdown(results, trials, command, info))
     if args.json:
         print(json.dumps({t: {e: {"sides": est["sides"], "decision": est["decision"]}
                               for e, est in r["estimators"].items()}

@@ -17,7 +17,6 @@ enumerating and the optimising planner).
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import time
 
@@ -29,11 +28,12 @@ from grop_drake.cli import (
     add_scenario_arguments,
     claim_output,
     non_negative_float,
-    non_negative_int,
     positive_int,
     quiet_drake_logging,
     run_main,
+    seed_int,
 )
+from grop_drake.fileio import json_safe, save_figure, write_json, write_text
 
 from .markdown import markdown_table
 
@@ -76,7 +76,7 @@ def build_parser() -> ArgumentParser:
                         help="comma-separated capacities (inf: unlimited)")
     parser.add_argument("--plan_time_limit", type=non_negative_float, default=2.0,
                         help="the optimiser's anytime budget (s)")
-    parser.add_argument("--seed", type=non_negative_int, default=0, help="root seed")
+    parser.add_argument("--seed", type=seed_int, default=0, help="root seed")
     parser.add_argument("--workers", type=positive_int, default=2, help="worker processes")
     add_output_arguments(parser, help_out="output folder", default="runs/scale", resume=False)
     return parser
@@ -162,7 +162,7 @@ def plot(rows: list[dict], path) -> None:
     axes[0].legend(fontsize=6, ncol=2)
     axes[2].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -199,18 +199,18 @@ def _run(args) -> int:
             print(f"task {k + 1}/{len(units)} done, {time.perf_counter() - start:.0f} s")
     wall = time.perf_counter() - start
     rows = aggregate(records)
-    (out / "records.json").write_text(json.dumps(records, indent=1))
+    write_json(out / "records.json", json_safe(records))
     settings = {"tasks": args.tasks, "sizes": args.sizes, "capacities": args.capacities,
                 "plan_time_limit": args.plan_time_limit, "seed": args.seed}
-    (out / "results.json").write_text(json.dumps(
+    write_json(out / "results.json", json_safe(
         {"experiment": "scale_study", "command": "python -m experiments.scale_study "
          + " ".join(argv_of(args)), "settings": settings, "wall_s": wall,
-         "workers": args.workers, "rows": rows}, indent=1))
+         "workers": args.workers, "rows": rows}))
     text = (f"Scale study: {args.tasks} whole-table tasks, n in {args.sizes}, K in "
             f"{['inf' if c is None else c for c in args.capacities]}, budget "
             f"{args.plan_time_limit:g} s, {args.workers} workers, {wall / 60:.1f} min.\n\n"
             + markdown(rows))
-    (out / "results.md").write_text(text)
+    write_text(out / "results.md", text)
     plot(rows, out / "scale.png")
     print(text)
     print("wrote", out / "results.md", out / "scale.png")

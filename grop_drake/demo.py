@@ -26,9 +26,8 @@ beyond (``optimize``, anytime within ``--plan_time_limit`` seconds).
 
 from __future__ import annotations
 
-import json
 import math
-from pathlib import Path
+import sys
 
 import numpy as np
 
@@ -45,12 +44,15 @@ from grop_drake.cli import (
     quiet_drake_logging,
     run_main,
     scenario_from_args,
+    seed_int,
 )
 from grop_drake.evaluation.methods import METHODS, Psi, get_method
 from grop_drake.evaluation.table_tasks import table_targets
 from grop_drake.evaluation.tasks import TaskError
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
+from grop_drake.fileio import write_json
 from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.planning.config import PAPER_R
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, GroundTruthEvaluator, UniformEvaluator
 from grop_drake.planning.execution import execute_plan
@@ -61,6 +63,7 @@ from grop_drake.task_planning import TaskDescription
 from grop_drake.trials.trial import TrialWorld, check_scenario_world
 from grop_drake.visualization.episode import replay_episode, save_top_down_png
 from grop_drake.visualization.simulated import record_simulated_episode
+from grop_drake.world.scenario import scenario_fingerprint
 from grop_drake.world.scene import make_environment
 from grop_drake.world.tables import table_geometry
 
@@ -127,15 +130,18 @@ def build_parser() -> ArgumentParser:
     add_scenario_arguments(parser)
     parser.add_argument("--checkpoint", default=None,
                         help="FCN checkpoint (default: the shipped fcn_small.pt)")
-    parser.add_argument("--seed", type=non_negative_int, default=0,
+    parser.add_argument("--seed", type=seed_int, default=0,
                         help="planning and execution seed")
-    parser.add_argument("--env_seed", type=non_negative_int, default=DEFAULT_ENV_SEED,
+    parser.add_argument("--env_seed", type=seed_int, default=DEFAULT_ENV_SEED,
                         help="environment (chair layout) seed")
     parser.add_argument("--targets", default=DEFAULT_TARGETS,
                         help="unloading targets 'x,y;x,y;...', offsets (m) from the banquet "
                              "table's centre")
     parser.add_argument("--method", default="grop", choices=_open_loop_methods(),
                         help="planner")
+    parser.add_argument("--R", type=non_negative_float, default=None,
+                        help="success bonus R of U = R*F - C, in seconds of execution time "
+                             f"(default: the method's, {PAPER_R:g} s for grop)")
     parser.add_argument("--capacity", type=positive_int, default=None,
                         help="objects carried per trip (default: unlimited)")
     parser.add_argument("--search", default="auto", choices=("auto", "enumerate", "optimize"),
@@ -191,10 +197,13 @@ def _run(args) -> int:
     else:
         checkpoint = CheckpointRef.resolve(args.checkpoint)
         evaluator = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
+        mismatch = checkpoint.scenario_mismatch(scenario_fingerprint(scenario))
+        if mismatch:
+            print(mismatch, file=sys.stderr)
     out = claim_output(args.out, args)
     geometry = LocationGeometry(world, targets)
     task = TaskDescription.for_targets(tuple(targets), args.capacity)
-    config = method.planner
+    config = method.planner if args.R is None else method.planner.replace(R=args.R)
     if search == "optimize":
         config = config.replace(search="optimize", plan_time_limit=args.plan_time_limit)
     planner = Grop(evaluator, CostModel.from_scenario(scenario), config, args.seed)
@@ -252,7 +261,7 @@ def _run(args) -> int:
                               out / "episode.html", x_init=world.start)
         print("wrote", html)
     summary = {
-        "method": args.method, "seed": args.seed, "env_seed": args.env_seed,
+        "method": args.method, "R": config.R, "seed": args.seed, "env_seed": args.env_seed,
         "evaluator": repr(evaluator),
         "targets": {k: v.tolist() for k, v in targets.items()},
         "num_plans": len(result.ranked), "capacity": args.capacity, "search": search,
@@ -271,7 +280,7 @@ def _run(args) -> int:
         "total_time_s": execution.total_time, "nav_distance_m": execution.nav_distance,
         "planning_s": dict(result.timings),
     }
-    Path(out / "summary.json").write_text(json.dumps(summary, indent=1, allow_nan=False))
+    write_json(out / "summary.json", summary)
     return 0
 
 

@@ -18,7 +18,8 @@ def test_demo_plans_executes_and_writes_the_episode(checkpoint, tmp_path, capsys
                       "--execution", "kinematic"]) == 0
     text = capsys.readouterr().out
     assert "48 task plans (grop); top 10:" in text
-    assert "rank  plan       F        C        U" in text
+    assert "rank  plan       F    C [s]    U [s]" in text  # units in every table
+    assert "cost s dist m arm s" in text
     assert "completion" in text and "ExecutionResult(grop" in text
     html = (out / "episode.html").read_text()
     assert len(html) > 100_000 and "animation" in html.lower()
@@ -87,3 +88,15 @@ def test_demo_by_the_simulated_station_sets_the_kinematic_seats(tmp_path, capsys
     assert all(e is None or e <= 0.1 for e in summary["simulated"]["placement_error_m"].values())
     html = (out / "episode.html").read_text()
     assert len(html) > 100_000 and "animation" in html.lower()
+
+
+def test_demo_r_is_the_success_bonus_of_the_plan_it_picks(checkpoint, tmp_path):
+    """--R is wired into U = R*F - C (issue 19: the demo had no --R)."""
+    for R in (0.0, 500.0):
+        out = tmp_path / f"R{R:g}"
+        assert demo.main(["--checkpoint", str(checkpoint), "--out", str(out), "--seed", "1",
+                          "--no_html", "--R", str(R)]) == 0
+        summary = json.loads((out / "summary.json").read_text())
+        best = summary["best"]
+        assert summary["R"] == R
+        assert best["U"] == pytest.approx(R * best["F"] - best["C"], abs=1e-6)

@@ -7,57 +7,101 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import re
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from grop_drake.errors import UserError
+from grop_drake.fileio import claim_folder
 from grop_drake.parallel import EXECUTOR_KINDS, set_drake_log_level
+from grop_drake.trials.trial import check_scenario_world
 from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME, LoadScenario, Scenario
 
 __all__ = ["ArgumentParser", "add_executor_arguments", "add_output_arguments",
            "add_quiet_argument", "add_scenario_arguments", "claim_output", "finite_float",
            "float_list", "int_at_least", "name_list", "non_negative_float", "non_negative_int",
            "output_mode", "positive_float", "positive_int", "quiet_drake_logging",
-           "scenario_from_args"]
+           "scenario_from_args", "seed_int", "MAX_COUNT", "MAX_SEED"]
 
 # ------------------------------------------------------------------------------ parsing
-class _Formatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
-    pass
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Raw descriptions, and every flag's default in its help: added once (not beside a help
+    text that already states it, nor a ``None`` that means "see the text")."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default in (None, argparse.SUPPRESS) \
+                or isinstance(action, argparse._StoreTrueAction | argparse._StoreFalseAction) \
+                or not action.option_strings:
+            return text
+        return f"{text} (default: %(default)s)".lstrip()
+
+
+def installed_command(text: str) -> str:
+    """``text`` with ``python -m experiments.X`` / ``python -m grop_drake.X`` as the command a
+    user has after installing the package, ``grop-drake X`` (``experiments`` is not a
+    top-level package of the wheel)."""
+    return re.sub(r"python -m (?:grop_drake\.experiments\.|experiments\.|grop_drake\.)(\w+)",
+                  lambda m: f"grop-drake {m.group(1)}", text)
 
 
 class ArgumentParser(argparse.ArgumentParser):
-    """``argparse.ArgumentParser`` with the project's help format and one-line errors."""
+    """``argparse.ArgumentParser`` with the project's help format and one-line errors; the
+    usage and description name the installed command (:func:`installed_command`)."""
 
     def __init__(self, prog: str, description: str | None = None, **kwargs):
         kwargs.setdefault("formatter_class", _Formatter)
-        super().__init__(prog=prog, description=description, **kwargs)
+        super().__init__(prog=installed_command(prog),
+                         description=installed_command(description) if description else None,
+                         **kwargs)
+
+    def add_argument(self, *args, **kwargs):
+        # A flag without a help text still shows its default (issue 19: "defaults in every
+        # --help").
+        if kwargs.get("help") is None and kwargs.get("default") is not None \
+                and kwargs.get("action") not in ("store_true", "store_false") \
+                and args and str(args[0]).startswith("-"):
+            kwargs["help"] = "(default: %(default)s)"
+        return super().add_argument(*args, **kwargs)
 
     def error(self, message: str):
         print(f"{self.prog}: error: {message} (see --help)", file=sys.stderr)
         sys.exit(2)
 
 
-def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
+#: The largest count any flag takes (tasks, environments, trials, ...): a typo such as
+#: ``--num_tasks 1000000000000`` is refused at once instead of planning for minutes first.
+MAX_COUNT = 1_000_000
+#: Seeds are 32-bit (what numpy's SeedSequence entropy and the dataset manifests keep).
+MAX_SEED = 2 ** 32 - 1
+
+
+def _int(text: str, lo: int, hi: int, what: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
+        raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+    if value < lo:
+        raise argparse.ArgumentTypeError(f"must be >= {lo}, got {value}")
+    if value > hi:
+        raise argparse.ArgumentTypeError(f"must be <= {hi}, got {value}")
     return value
+
+
+def positive_int(text: str) -> int:
+    """argparse type: an integer in [1, :data:`MAX_COUNT`]."""
+    return _int(text, 1, MAX_COUNT, "a positive integer")
 
 
 def non_negative_int(text: str) -> int:
-    """argparse type: an integer >= 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
+    """argparse type: an integer in [0, :data:`MAX_COUNT`]."""
+    return _int(text, 0, MAX_COUNT, "an integer >= 0")
+
+
+def seed_int(text: str) -> int:
+    """argparse type: a seed, an integer in [0, :data:`MAX_SEED`]."""
+    return _int(text, 0, MAX_SEED, "an integer seed >= 0")
 
 
 def int_at_least(minimum: int, what: str):
@@ -71,6 +115,8 @@ def int_at_least(minimum: int, what: str):
             raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
         if value < minimum:
             raise argparse.ArgumentTypeError(f"{what} are >= {minimum}, got {value}")
+        if value > MAX_SEED:
+            raise argparse.ArgumentTypeError(f"must be <= {MAX_SEED}, got {value}")
         return value
 
     parse.__name__ = f"int_at_least_{minimum}"
@@ -151,26 +197,34 @@ def output_mode(args: argparse.Namespace) -> str:
     return "overwrite" if args.overwrite else "new"
 
 
-def claim_output(path: str | Path, args: argparse.Namespace, *, folder: bool = True) -> Path:
-    """The ``--out`` of a command that cannot resume: a new or empty folder (or a new file),
-    or, with ``--overwrite``, whatever is there is replaced.
+def claim_output(path: str | Path, args: argparse.Namespace, *, folder: bool = True,
+                 command: str = "") -> Path:
+    """The ``--out`` of a command that cannot resume.
+
+    A folder is claimed with :func:`grop_drake.fileio.claim_folder`: a new or empty folder
+    (or, with ``--overwrite``, one that grop_drake created and that holds only what its
+    ownership marker lists: exactly those files are deleted, so no stale file of another run
+    stays beside the new ones and nothing of the user's is touched). A file (``folder=False``)
+    must be new unless ``--overwrite``; it is then replaced atomically (a symlink there is
+    replaced, not followed).
 
     Raises:
-        UserError: ``path`` exists (and is not empty) without ``--overwrite``.
+        UserError: the path cannot be used so (nothing was changed).
     """
     path = Path(path)
     if folder:
-        busy = path.is_dir() and any(path.iterdir())
-        if path.exists() and not path.is_dir():
-            raise UserError(f"--out {path} exists and is not a folder")
-    else:
-        busy = path.exists()
-        if path.is_dir():
-            raise UserError(f"--out {path} is a folder; give a file name")
-    if busy and not args.overwrite:
-        raise UserError(f"--out {path} already exists{' and is not empty' if folder else ''}: "
-                        f"pass --overwrite to replace it, or choose another --out")
-    (path if folder else path.parent).mkdir(parents=True, exist_ok=True)
+        return claim_folder(path, "overwrite" if args.overwrite else "new", command=command)
+    if path.is_dir():
+        raise UserError(f"--out {path} is a folder; give a file name")
+    if (path.exists() or path.is_symlink()) and not args.overwrite:
+        raise UserError(f"--out {path} already exists: pass --overwrite to replace it, or "
+                        f"choose another --out")
+    if path.parent.exists() and not path.parent.is_dir():
+        raise UserError(f"--out {path}: {path.parent} is not a folder")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise UserError(f"cannot create {path.parent}: {e.strerror or e}") from e
     return path
 
 
@@ -203,6 +257,14 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
-    """Loads the scenario named by the flags of :func:`add_scenario_arguments`."""
-    return LoadScenario(filename=args.scenario_file, scenario_name=args.scenario_name,
-                        scenario_text=args.scenario_text)
+    """Loads the scenario named by the flags of :func:`add_scenario_arguments` and checks its
+    world (:func:`grop_drake.trials.trial.check_scenario_world`: tables, start and loading
+    poses), so every command refuses an impossible world before any work.
+
+    Raises:
+        ScenarioError: naming the problem.
+    """
+    scenario = LoadScenario(filename=args.scenario_file, scenario_name=args.scenario_name,
+                            scenario_text=args.scenario_text)
+    check_scenario_world(scenario)
+    return scenario

@@ -14,8 +14,9 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
-import os
+import io
 import time
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,7 @@ from grop_drake.feasibility.image_geometry import (
     TopDownImageGeometry,
     geometry_from_scenario,
 )
+from grop_drake.fileio import write_atomic
 from grop_drake.learning.config import ModelConfig, TrainConfig
 from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import MODELS, FeasibilityNet, build_model
@@ -42,7 +44,8 @@ def save_checkpoint(path: str | Path, model: torch.nn.Module, model_config: Mode
                     train_config: TrainConfig | None, dataset_manifest_sha256: str | None,
                     metrics: dict[str, Any] | None, *, split: dict[str, list[int]] | None = None,
                     image_geometry: TopDownImageGeometry | None = None,
-                    label_grid: LabelGrid | None = None) -> Path:
+                    label_grid: LabelGrid | None = None,
+                    scenario_sha256: str | None = None) -> Path:
     """Writes a checkpoint atomically (temporary file in the same folder + ``os.replace``).
 
     Args:
@@ -55,6 +58,9 @@ def save_checkpoint(path: str | Path, model: torch.nn.Module, model_config: Mode
         split: The environment split ``{"train": [...], "val": [...], "test": [...]}``.
         image_geometry: The image geometry the model was trained for.
         label_grid: The label grid of the training data.
+        scenario_sha256: The fingerprint of the scenario the training data was collected in
+            (:func:`grop_drake.world.scenario.scenario_fingerprint`): a run in another
+            scenario is warned about (:meth:`CheckpointRef.scenario_mismatch`).
 
     Returns:
         The path written.
@@ -70,20 +76,42 @@ def save_checkpoint(path: str | Path, model: torch.nn.Module, model_config: Mode
         "split": {k: [int(e) for e in v] for k, v in split.items()} if split else None,
         "image_geometry": dataclasses.asdict(image_geometry) if image_geometry else None,
         "label_grid": dataclasses.asdict(label_grid) if label_grid else None,
+        "scenario_sha256": scenario_sha256,
         "torch_version": str(torch.__version__),
         "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
     }
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    buffer = io.BytesIO()
+    torch.save(payload, buffer)
+    # write_atomic: temp file + os.replace (a symlink at ``path`` is replaced, not followed),
+    # and the file is listed in its owned output folder's marker.
+    return write_atomic(path, buffer.getvalue())
+
+
+#: The largest checkpoint read (on disk and unpacked): the shipped models are ~1 MB, so a
+#: file past this is not one of ours, and an archive that unpacks past it (a zip bomb) is
+#: refused before torch allocates anything.
+MAX_CHECKPOINT_BYTES = 256 << 20
+#: The largest magnitude a weight may have (a trained model's are O(1); 1e30 is damage).
+MAX_WEIGHT = 1e6
+
+
+def _check_archive(path: Path) -> None:
+    size = path.stat().st_size
+    if size > MAX_CHECKPOINT_BYTES:
+        raise CheckpointError(f"{path}: {size} bytes, a checkpoint has at most "
+                              f"{MAX_CHECKPOINT_BYTES}")
+    if not zipfile.is_zipfile(path):
+        return  # torch.load names what else it is
     try:
-        with open(tmp, "wb") as f:
-            torch.save(payload, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+        with zipfile.ZipFile(path) as archive:
+            infos = archive.infolist()
+    except (zipfile.BadZipFile, OSError) as e:
+        raise CheckpointError(f"cannot load checkpoint {path} (corrupt archive): {e}") from e
+    unpacked = sum(i.file_size for i in infos)
+    if len(infos) > 10_000 or unpacked > MAX_CHECKPOINT_BYTES:
+        raise CheckpointError(f"{path}: the archive unpacks to {unpacked} bytes in "
+                              f"{len(infos)} entries (at most {MAX_CHECKPOINT_BYTES}); not a "
+                              f"grop_drake checkpoint")
 
 
 def load_checkpoint(path: str | Path) -> tuple[FeasibilityNet, dict[str, Any]]:
@@ -101,6 +129,7 @@ def load_checkpoint(path: str | Path) -> tuple[FeasibilityNet, dict[str, Any]]:
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint not found: {path}")
+    _check_archive(path)
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # noqa: BLE001 - any failure to unpickle a user file is "corrupt"
@@ -142,6 +171,12 @@ def load_checkpoint(path: str | Path) -> tuple[FeasibilityNet, dict[str, Any]]:
                                     ("shape mismatch", wrong)) if keys]
         raise CheckpointError(f"{path}: state_dict does not match model {model_config.name!r} "
                               f"({model_config}): " + "; ".join(parts))
+    for name in sorted(own):
+        tensor = state[name]
+        if tensor.is_floating_point() and tensor.numel() and not (
+                torch.isfinite(tensor).all() and tensor.abs().max() <= MAX_WEIGHT):
+            raise CheckpointError(f"{path}: tensor {name!r} holds non-finite values or values "
+                                  f"beyond {MAX_WEIGHT:g} (a damaged or diverged model)")
     model.load_state_dict(state, strict=True)
     model.eval()
     meta = {k: v for k, v in payload.items() if k != "state_dict"}
@@ -192,6 +227,18 @@ class CheckpointRef:
         """The checkpoint shipped with the package (``fcn_small``)."""
 
         return cls.from_path(shipped_checkpoint())
+
+    def scenario_mismatch(self, scenario_sha256: str) -> str | None:
+        """A warning when the checkpoint records the scenario it was trained for and that is
+        not ``scenario_sha256`` (a model outside its training world can be confidently
+        wrong), else None. Checkpoints that record no scenario (older ones, the shipped
+        one) give None."""
+        trained = self.load()[1].get("scenario_sha256")
+        if not trained or trained == scenario_sha256:
+            return None
+        return (f"warning: checkpoint {self.path.name} was trained in another scenario "
+                f"(sha256 {trained[:12]}..., this run's is {scenario_sha256[:12]}...): its "
+                f"feasibility predictions may be far off here")
 
     @classmethod
     def resolve(cls, checkpoint: CheckpointRef | str | Path | None) -> CheckpointRef:

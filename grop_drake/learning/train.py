@@ -18,7 +18,6 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
-import json
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
@@ -31,7 +30,7 @@ from torch.nn import functional as F
 from tqdm import tqdm
 
 from grop_drake.dataset.store import Dataset, load_dataset
-from grop_drake.fileio import json_safe
+from grop_drake.fileio import json_safe, save_figure, write_json
 from grop_drake.learning.checkpoint import save_checkpoint
 from grop_drake.learning.config import ModelConfig, TrainConfig
 from grop_drake.learning.data import (
@@ -171,7 +170,7 @@ def _plot_curve(history: list[dict[str, float]], best_epoch: int, path: Path) ->
     ax.set_ylabel("BCE at labelled cells")
     ax.legend()
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path)
 
 
 def _to_tensors(arrays: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
@@ -201,6 +200,7 @@ def train(data: str | Path | Dataset | dict[str, np.ndarray], out_dir: str | Pat
         The :class:`TrainResult`.
     """
     cfg = train_config
+    scenario_sha256 = None  # the scenario the data was collected in (a dataset records it)
     if isinstance(data, dict):
         arrays = data
     else:
@@ -210,6 +210,7 @@ def train(data: str | Path | Dataset | dict[str, np.ndarray], out_dir: str | Pat
                              f"{dataset.directory} ({dataset.digest[:12]}...)")
         arrays = dataset.stacked()
         dataset_sha256 = dataset.digest
+        scenario_sha256 = dataset.manifest.get("scenario_sha256")
     geometry, grid = infer_geometry(arrays)
     model_config = dataclasses.replace(model_config, input_height=geometry.height,
                                        input_width=geometry.width)
@@ -222,7 +223,8 @@ def train(data: str | Path | Dataset | dict[str, np.ndarray], out_dir: str | Pat
         n = len(np.unique(arrays["env_index"]))
         raise TrainingError(f"the validation split is empty ({n} environments, val_fraction "
                             f"{cfg.val_fraction}): collect more environments (>= 3) or pass "
-                            f"val_fraction=0 to monitor the training loss instead")
+                            f"--val_fraction 0 (TrainConfig.val_fraction=0) to monitor the "
+                            f"training loss instead")
     env = arrays["env_index"]
     idx = {k: torch.from_numpy(np.flatnonzero(np.isin(env, v))) for k, v in split.items()}
     t = _to_tensors(arrays)
@@ -275,7 +277,8 @@ def train(data: str | Path | Dataset | dict[str, np.ndarray], out_dir: str | Pat
                 if ckpt is not None:
                     save_checkpoint(ckpt, model, model_config, cfg, dataset_sha256,
                                     {"best_epoch": epoch, f"{monitor}_loss": monitored},
-                                    split=split, image_geometry=geometry, label_grid=grid)
+                                    split=split, image_geometry=geometry, label_grid=grid,
+                                    scenario_sha256=scenario_sha256)
             else:
                 bad += 1
                 if bad >= cfg.patience:
@@ -315,8 +318,9 @@ def train(data: str | Path | Dataset | dict[str, np.ndarray], out_dir: str | Pat
         metrics = {k: log[k] for k in ("best_epoch", "best_val_loss", "test_loss", "test_mae",
                                        "elapsed_s", "stopped")}
         save_checkpoint(ckpt, model, model_config, cfg, dataset_sha256, json_safe(metrics),
-                        split=split, image_geometry=geometry, label_grid=grid)
-        (out / "train_log.json").write_text(json.dumps(json_safe(log), indent=1))
+                        split=split, image_geometry=geometry, label_grid=grid,
+                        scenario_sha256=scenario_sha256)
+        write_json(out / "train_log.json", json_safe(log))
         _plot_curve(history, best_epoch, out / "learning_curve.png")
     return TrainResult(model, model_config, history, best_epoch, best_loss, split, log, ckpt)
 
