@@ -23,8 +23,8 @@ from grop_drake.evaluation.aggregate import GROUPS
 from grop_drake.evaluation.methods import METHODS
 from grop_drake.evaluation.paper import PAPER_FIG5, PAPER_FIG5_DECISION, PAPER_FIG5_UTILITY
 from grop_drake.evaluation.store import StudyError, read_run_info, write_text
-from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME
 from grop_drake.fileio import write_atomic
+from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME
 
 from .markdown import ci, fmt, markdown_table
 from .report_claims import claims_section, family

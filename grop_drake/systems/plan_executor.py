@@ -10,7 +10,7 @@ landing-noise draws of its trials, their arm paths) into time-indexed commands:
   :data:`TURN_RATE` (first reversing straight where the chassis has no room to turn, e.g.
   facing the table it served); then it waits ``simulation.settle_time``;
 * at a load the next object is taken into the base's carry rack (the load itself is not
-  modelled, as in the trial model: :class:`~grop_drake.world.station_control.GraspController`
+  modelled, as in the trial model: :class:`~grop_drake.world.station.control.GraspController`
   brings the object from the loading table into the rack during the plan's load time); when
   the base sets off for an unload with an empty gripper, the next racked object moves into
   the gripper on the way;
@@ -35,7 +35,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.trajectories import PiecewisePolynomial
 
 from grop_drake.world.robot import Q_CARRY
-from grop_drake.world.station_control import wrap_angle
+from grop_drake.world.station.control import wrap_angle
 
 __all__ = ["BACK_OFF", "CHASSIS_HALF_WIDTH", "IN_GRIPPER", "IN_RACK", "TURN_RADIUS",
            "ExecutionSchedule", "MakeExecutionSchedule", "PlanExecutor", "ScheduledUnload",

@@ -53,5 +53,5 @@ __all__ = ["DEFAULT_SCENARIO_NAME", "MAX_REACH", "Q_CARRY", "AddMobileManipulato
            "sample_targets", "scenario_from_yaml", "scenario_names", "table_geometry",
            "with_overrides"]
 #: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
-__all__ += ["camera", "navigation", "robot", "scenario", "scene", "station", "station_control",
-            "tables", "ur5e_dh"]
+__all__ += ["camera", "navigation", "robot", "scenario", "scene", "station", "tables",
+            "ur5e_dh"]

@@ -14,7 +14,7 @@ from grop_drake.world.robot import GRIPPER_BODY, Q_CARRY
 from grop_drake.world.scenario import LoadScenario, ScenarioError
 from grop_drake.world.scene import make_environment
 from grop_drake.world.station import STATION_INPUT_PORTS, STATION_OUTPUT_PORTS, MakeGropStation
-from grop_drake.world.station_control import (
+from grop_drake.world.station.control import (
     BASE_PD_GAINS,
     BasePdController,
     GraspController,

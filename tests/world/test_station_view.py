@@ -4,7 +4,8 @@ import pytest
 
 from grop_drake.world.scenario import LoadScenario
 from grop_drake.world.scene import make_environment
-from grop_drake.world.station import MakeGropStation, MakePlanningDiagram, ModelError
+from grop_drake.world.station import MakeGropStation, MakePlanningDiagram
+from grop_drake.world.tables import ModelError
 
 
 def test_station_exports_named_ports_and_renders():

@@ -2,7 +2,7 @@
 
 * :func:`MakeGropStation` builds the simulation diagram (discrete plant, SceneGraph,
   controllers, cameras, optional Meshcat; controllers in
-  :mod:`grop_drake.world.station_control`) and returns it with handles
+  :mod:`grop_drake.world.station.control`) and returns it with handles
   (:class:`GropStation`).
 * :func:`MakePlanningDiagram` builds the separate planning ``RobotDiagram`` from the same
   scenario; :func:`MakeCollisionChecker` wraps it in a ``SceneGraphCollisionChecker``.
@@ -43,7 +43,7 @@ from grop_drake.world.robot import (
 )
 from grop_drake.world.scenario import Scenario
 from grop_drake.world.scene import Environment
-from grop_drake.world.station_control import (
+from grop_drake.world.station.control import (
     ARM_PD_GAINS,
     GRASP_DEPTH,
     AddCarriedObjects,
