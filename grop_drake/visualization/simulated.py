@@ -52,7 +52,7 @@ def record_simulated_episode(scenario, environment, execution, result, meshcat,
         environment: The chair configuration.
         execution: The kinematic execution (its goals, noise draws and arm paths are played).
         result: The planning result (its heatmaps are drawn), or None.
-        meshcat: A ``pydrake.geometry.Meshcat``.
+        meshcat: A ``pydrake.geometry.Meshcat`` (None: simulate without drawing or recording).
         html_path: Where to save the recording (None: do not save).
         occupancy: The environment's OccupancyMap (the executor reverses out of tight spots).
 
@@ -64,6 +64,10 @@ def record_simulated_episode(scenario, environment, execution, result, meshcat,
     targets = {a.target_name: a.target for a in unloads}
     ed = MakeExecutionDiagram(scenario, environment, max(1, len(unloads)), meshcat,
                               targets=None)
+    schedule = MakeExecutionSchedule(execution, scenario, ed.executor.num_objects,
+                                     occupancy=occupancy)
+    if meshcat is None:  # Meshcat is optional: simulate, draw nothing
+        return simulate_schedule(ed, schedule), None
     _, grid = geometry_from_scenario(scenario)
     top = environment.table.top_z
     if result is not None:
@@ -83,8 +87,6 @@ def record_simulated_episode(scenario, environment, execution, result, meshcat,
                        rgba=SUCCESS_RGBA if a.success else FAILURE_RGBA, radius=0.05)
     _add_legend(meshcat)
     set_table_camera(meshcat, environment.table)
-    schedule = MakeExecutionSchedule(execution, scenario, ed.executor.num_objects,
-                                     occupancy=occupancy)
     simulated = simulate_schedule(ed, schedule, meshcat=meshcat)
     html = save_static_html(meshcat, html_path) if html_path is not None else None
     return simulated, html
