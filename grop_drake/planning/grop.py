@@ -482,17 +482,18 @@ class Grop:
         if x_init is not None:
             geometry = geometry.with_start(x_init)
         feas0 = float(getattr(evaluator, "seconds", 0.0))
-        session = _Session(self, geometry, evaluator)
         search = None
         if self.config.search == "optimize":
             # Lines 3-21 computed without enumeration: clingo optimises the sum of the same
             # per-pair terms (planning/optimize.py); lines 4-21 below then score only the
             # improving plans it found, so U, F and C are exact, not the integer weights.
+            session = _Session(self, geometry, evaluator)
             plans, search = optimized_plans(task, session, self._optimizer(), geometry.x_init)
             tp_seconds = search.search_s
         else:
-            plans = self._task_plans(task)  # line 3
+            plans = self._task_plans(task)  # line 3 (refuses too many before any geometry)
             tp_seconds = time.perf_counter() - t0
+            session = _Session(self, geometry, evaluator)
         pair_scores = []
         for p in plans:  # line 4
             x_prev = geometry.x_init  # line 5: X^seq = [x^init]
