@@ -1,6 +1,11 @@
 """Planning time of GROP and each baseline on a three-object task (48 task plans).
 
     python -m experiments.bench_planning [--json] [--repeats N] [--checkpoint PATH]
+    python -m experiments.bench_planning --num_objects N [--capacity K] [--tasks T]
+        [--plan_time_limit S] [--reference_time_limit S] [--json]
+
+With ``--num_objects`` it benchmarks the optimising search on whole-table tasks instead
+(:mod:`experiments.bench_scale`: per method ``median_s``, ``p95_s``, ``optimal``, ``gap``).
 
 Each repeat builds a fresh planner and a fresh Navigator (no cached distance fields, no cached
 nominal unloads), so it measures a whole planning call. Two medians per method:
@@ -25,13 +30,21 @@ import pstats
 import statistics
 import time
 
-from grop_drake.cli import ArgumentParser, non_negative_int, positive_int, run_main
+from grop_drake.cli import (
+    ArgumentParser,
+    add_scenario_arguments,
+    non_negative_float,
+    non_negative_int,
+    positive_float,
+    positive_int,
+    run_main,
+    scenario_from_args,
+)
 from grop_drake.evaluation.methods import METHODS, Psi
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
 from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
-from grop_drake.world.scenario import add_scenario_arguments, scenario_from_args
 
 #: The open-loop methods whose planning time is measured.
 BENCH_METHODS = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]
@@ -50,6 +63,16 @@ def build_parser() -> ArgumentParser:
                         help="'x,y;x,y;x,y' offsets from the table's centre")
     parser.add_argument("--repeats", type=positive_int, default=10)
     parser.add_argument("--json", action="store_true", help="print only the JSON summary")
+    scale = parser.add_argument_group("whole-table tasks (the optimising search)")
+    scale.add_argument("--num_objects", type=positive_int, default=None,
+                       help="place settings per task (1..16); selects the whole-table bench")
+    scale.add_argument("--capacity", type=positive_int, default=None,
+                       help="objects the robot carries at a time (default: unlimited)")
+    scale.add_argument("--tasks", type=positive_int, default=5, help="whole-table tasks")
+    scale.add_argument("--plan_time_limit", type=non_negative_float, default=2.0,
+                       help="the optimiser's anytime budget (s)")
+    scale.add_argument("--reference_time_limit", type=positive_float, default=60.0,
+                       help="budget of the reference run where enumeration is not run (s)")
     return parser
 
 
@@ -70,12 +93,20 @@ def _run(args) -> int:
 
     quiet_drake_logging()
     scenario = scenario_from_args(args)
+    checkpoint = CheckpointRef.resolve(args.checkpoint)
+    if args.num_objects is not None:
+        from experiments.bench_scale import print_summary, run_scale_bench
+
+        summary = run_scale_bench(scenario, checkpoint, args.num_objects, args.capacity,
+                                  args.tasks, args.seed, args.plan_time_limit,
+                                  args.reference_time_limit,
+                                  log=(lambda *_: None) if args.json else print)
+        print_summary(summary, args.json)
+        return 0
     env = make_environment(scenario, args.env_seed)
     targets = parse_targets(args.targets, env.table)
     world = TrialWorld(scenario, env)
     start = time.perf_counter()
-    checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
-                  else CheckpointRef.shipped())
     evaluator = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
     uniform = UniformEvaluator(1.0, evaluator.image_geometry)
     irm = IrmEvaluator(world)
@@ -93,7 +124,7 @@ def _run(args) -> int:
         world.region_cache.clear()  # a whole planning call, regions included
         m = METHODS[method]
         psi = evaluator if m.uses_fcn else irm if m.psi is Psi.IRM else uniform
-        planner = Grop(psi, cost_model, m.planner_config(),
+        planner = Grop(psi, cost_model, m.planner,
                        args.seed)
         t0 = time.perf_counter()
         result = planner.plan(task, geometry)
@@ -118,10 +149,10 @@ def _run(args) -> int:
         return 0
     print(f"{env}, {len(targets)} targets, {plans['grop']} task plans, "
           f"{args.repeats} repeats; renderer + checkpoint load {renderer_build:.3f} s (once)")
-    print(f"{'method':<13} {'median excl. FCN':>17} {'incl. FCN':>10}   phases (median s)")
+    print(f"{'method':<16} {'median excl. FCN':>17} {'incl. FCN':>10}   phases (median s)")
     for method in BENCH_METHODS:
         ph = phases[method]
-        print(f"{method:<13} {excl[method]:17.4f} {incl[method]:10.4f}   "
+        print(f"{method:<16} {excl[method]:17.4f} {incl[method]:10.4f}   "
               + " ".join(f"{k}={ph[k]:.4f}" for k in ("task_planning", "evaluation", "scoring",
                                                       "motion")))
     profile = cProfile.Profile()

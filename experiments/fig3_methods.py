@@ -29,16 +29,19 @@ from __future__ import annotations
 import numpy as np
 
 from grop_drake.cli import UserError, name_list, non_negative_float, positive_int
-from grop_drake.evaluation import METHODS, RunSpec, Study, StudyPlan, make_tasks, study_main
+from grop_drake.cli.study import Study, study_main
+from grop_drake.evaluation import METHODS, RunSpec, StudyPlan, make_tasks
 from grop_drake.evaluation.aggregate import GROUPS, fig3_results
 from grop_drake.planning.config import PAPER_R
 from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME
 
 from .markdown import ci, disjointness_line, fmt, markdown_table
 
-#: Methods run by default: the paper's five, our variants and the oracle diagnostic.
+#: Methods run by default: the paper's five, our variants, the oracle diagnostic and the
+#: no-learning rivals (issue 20).
 DEFAULT_METHODS = ("grop", "grop_sharp", "satisficing", "petlon", "dvh", "fcn_planning",
-                   "grop_replan", "grop_oracle")
+                   "grop_replan", "grop_oracle", "grop_refined", "grop_irm",
+                   "petlon_standoff")
 
 
 class Fig3(Study):
@@ -64,7 +67,7 @@ class Fig3(Study):
             raise UserError(f"--num_tasks must be >= {len(GROUPS)} (one per difficulty group)")
         velocity = float(setup.scenario.navigation.velocity)
         tasks = make_tasks(setup.scenario, args.num_tasks, args.num_envs, setup.seed, self.name)
-        runs = [RunSpec(m, velocity, args.R) for m in args.methods]
+        runs = [RunSpec.with_success_bonus(m, velocity, args.R) for m in args.methods]
         return StudyPlan(self.name, tasks, runs, {"num_envs": args.num_envs,
                                                   "trials": args.trials, "velocity": velocity,
                                                   "R": args.R}, gt_trials=args.trials,

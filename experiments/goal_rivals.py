@@ -32,18 +32,21 @@ from grop_drake.cli import (
     add_executor_arguments,
     add_output_arguments,
     add_quiet_argument,
+    add_scenario_arguments,
     output_mode,
     positive_int,
     quiet_drake_logging,
     run_main,
 )
 from grop_drake.evaluation.tasks import MIN_ROOT_SEED
-from grop_drake.world.scenario import add_scenario_arguments
 
 from .markdown import fmt, markdown_table
 
 MODULE = "experiments.goal_rivals"
 STUDY = "goal_rivals"
+#: The no-learning selector the learned and simulated ones are also compared with (fixed
+#: with the procedure: the refined IRM, GROP-IRM's goal rule).
+BEST_NO_LEARNING = "irm_refined"
 
 
 def make_parser() -> ArgumentParser:
@@ -92,18 +95,34 @@ def markdown(result: dict, command: str, wall_s: float) -> str:
         rows = [[name] + [_pm(v[c][f"minus_{ref}"]) if c in v else "-" for c in classes]
                 for name, v in sel.items() if name != ref]
         lines.append(markdown_table(["selector", *classes], rows))
+    vs = result.get("vs_best_no_learning")
+    if vs:
+        lines += ["", f"Paired difference to `{vs['reference']}` (the refined IRM, GROP-IRM's "
+                  f"rule):", ""]
+        rows = [[name] + [_pm(v[c]) if c in v else "-" for c in classes]
+                for name, v in vs["selectors"].items()]
+        lines.append(markdown_table(["selector", *classes], rows))
     psi = result["psi_of"]
     rows = [[name, fmt(v["all"]["fea_abs_err"], 3), fmt(v["all"]["fea_bias"], 3)]
             for name, v in sel.items() if psi[name] != "uniform"]
     lines += ["", "Fea^t (the selector's own expectation of its goal) minus truth:", "",
               markdown_table(["selector", "mean |Fea^t - truth|", "bias"], rows)]
+    if result.get("calibrated_fea"):
+        rows = [[name, fmt(v["fea_abs_err"], 3), fmt(v["fea_bias"], 3), v["n"]]
+                for name, v in result["calibrated_fea"].items()]
+        lines += ["", "After the task-level calibration fitted on the calibration seeds "
+                  "(isotonic g(Fea^t) -> truth):", "",
+                  markdown_table(["selector", "mean |g(Fea^t) - truth|", "bias", "pairs"],
+                                 rows)]
     if "seconds" in result:
-        rows = [[name, fmt(s["psi_s"], 4), fmt(s["select_s"], 4), fmt(s["irm_node_s"], 3),
-                 fmt(sel[name]["all"]["truth"]["mean"], 3)]
+        rows = [[name, fmt(s["per_target_s"], 4), fmt(s["psi_s"], 4), fmt(s["select_s"], 4),
+                 fmt(s["irm_node_s"], 3), fmt(sel[name]["all"]["truth"]["mean"], 3)]
                 for name, s in result["seconds"].items()]
-        lines += ["", "Speed-quality frontier (seconds per target, both sides):", "",
-                  markdown_table(["selector", "Psi s", "selection s",
-                                  "of Psi: IRM node builds s", "truth (all)"], rows),
+        lines += ["", "Speed-quality frontier (seconds per target, both sides; the IRM's "
+                  "lattice nodes are a one-off build per process, shown apart):", "",
+                  markdown_table(["selector", "per target s (frontier)", "Psi s",
+                                  "selection s", "of Psi: IRM node builds s", "truth (all)"],
+                                 rows),
                   "", "![frontier](frontier.png)"]
     if "decision" in result:
         lines += ["", f"Decision: `{json.dumps(result['decision'])}`"]
@@ -120,13 +139,13 @@ def frontier_figure(result: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     for name, s in result["seconds"].items():
         t = result["selectors"][name]["all"]["truth"]
-        x = s["psi_s"] + s["select_s"]
+        x = s["per_target_s"]
         ax.errorbar([x], [t["mean"]], yerr=[[t["mean"] - t["ci95"][0]],
                                            [t["ci95"][1] - t["mean"]]], fmt="o", capsize=3)
         ax.annotate(name, (x, t["mean"]), textcoords="offset points", xytext=(4, 4),
                     fontsize=8)
     ax.set_xscale("log")
-    ax.set_xlabel("seconds per target (Psi + goal selection, both sides)")
+    ax.set_xlabel("seconds per target (Psi + goal selection, both sides; IRM map built)")
     ax.set_ylabel("true success of the chosen goal")
     ax.set_title("Speed-quality frontier (default world)")
     ax.grid(alpha=0.3)
@@ -140,6 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     args = make_parser().parse_args(argv)
 
     def body() -> int:
+        from grop_drake.cli import scenario_from_args
         from grop_drake.evaluation.run import ExecutorSettings, run_units
         from grop_drake.evaluation.store import (
             ResultStore,
@@ -156,19 +176,17 @@ def main(argv: list[str] | None = None) -> int:
         from grop_drake.studies.goal_rivals import (
             Decision,
             RivalsUnit,
+            calibrated_fea_errors,
             decide,
             evaluate_selectors,
+            fit_fea_calibration,
             psi_of_selectors,
             rivals_key,
             run_rivals_unit,
             selector_seconds,
         )
         from grop_drake.trials.trial import check_scenario_world
-        from grop_drake.world.scenario import (
-            dump_scenario,
-            scenario_fingerprint,
-            scenario_from_args,
-        )
+        from grop_drake.world.scenario import dump_scenario, scenario_fingerprint
 
         calibrate = args.mode == "calibrate"
         seed = args.seed if args.seed is not None else (MIN_ROOT_SEED if calibrate else 0)
@@ -177,13 +195,15 @@ def main(argv: list[str] | None = None) -> int:
         if not calibrate and seed >= MIN_ROOT_SEED:
             raise UserError(f"--seed: evaluation seeds are < {MIN_ROOT_SEED} (the calibration's "
                             f"are >= {MIN_ROOT_SEED})")
-        decision = None
+        decision, fea_maps = None, {}
         if not calibrate:
             if args.decision is None:
                 raise UserError("--mode evaluate needs --decision (the calibration's "
                                 "results.json)")
             try:
-                d = json.loads(Path(args.decision).read_text())["decision"]
+                calibration = json.loads(Path(args.decision).read_text())
+                d = calibration["decision"]
+                fea_maps = calibration.get("fea_calibration", {})
                 decision = Decision(StandoffGoals(standoff=d["standoff"],
                                                   nudge_step=d["nudge_step"],
                                                   max_nudge=d["max_nudge"]),
@@ -196,8 +216,7 @@ def main(argv: list[str] | None = None) -> int:
         start = time.perf_counter()
         scenario = scenario_from_args(args)
         check_scenario_world(scenario)
-        checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
-                      else CheckpointRef.shipped())
+        checkpoint = CheckpointRef.resolve(args.checkpoint)
         checkpoint.load(geometry_from_scenario(scenario)[0])
         if calibrate:
             tasks = make_tasks(scenario, args.num_tasks, args.num_envs, seed, STUDY,
@@ -230,12 +249,22 @@ def main(argv: list[str] | None = None) -> int:
             if calibrate:
                 chosen, means = decide(records)
                 result.update(selectors=evaluate_selectors(records), decision=chosen.to_json(),
-                              candidate_means=means)
+                              candidate_means=means,
+                              fea_calibration=fit_fea_calibration(records, chosen))
             else:
+                best = BEST_NO_LEARNING
+                vs_best = evaluate_selectors(records, best)
                 result.update(reference="standoff",
                               selectors=evaluate_selectors(records, "standoff"),
+                              vs_best_no_learning={
+                                  "reference": best,
+                                  "selectors": {n: {c: v[f"minus_{best}"] for c, v in t.items()}
+                                                for n, t in vs_best.items()
+                                                if psi_of[n] in ("fcn", "mc1", "mc3",
+                                                                 "mc10")}},
                               seconds=selector_seconds(records, psi_of),
-                              decision=decision.to_json())
+                              decision=decision.to_json(),
+                              calibrated_fea=calibrated_fea_errors(records, fea_maps))
                 frontier_figure(result, out / "frontier.png")
             write_json(out / "results.json", result)
             wall = time.perf_counter() - start

@@ -42,6 +42,7 @@ from grop_drake.cli import (
     add_executor_arguments,
     add_output_arguments,
     add_quiet_argument,
+    add_scenario_arguments,
     non_negative_float,
     non_negative_int,
     output_mode,
@@ -68,12 +69,7 @@ from grop_drake.studies.loading import (
     paper_values,
     run_loading_unit,
 )
-from grop_drake.world.scenario import (
-    LoadScenario,
-    add_scenario_arguments,
-    dump_scenario,
-    scenario_fingerprint,
-)
+from grop_drake.world.scenario import LoadScenario, dump_scenario, scenario_fingerprint
 
 from .markdown import markdown_table
 
@@ -227,9 +223,8 @@ def _run(args, argv) -> int:
                                  scenario_text=args.scenario_text) for t, n in names.items()}
     for scenario in scenarios.values():
         check_scenario_world(scenario)
-    checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
-                  else CheckpointRef.shipped())
-    checkpoint.load(geometry_from_scenario(scenarios["T1"])[0])
+    checkpoint = CheckpointRef.resolve(args.checkpoint)
+    checkpoint.load_for(scenarios["T1"])
     yamls = {t: dump_scenario(s) for t, s in scenarios.items()}
     identity = {"experiment": STUDY, "checkpoint_sha256": checkpoint.sha256,
                 "seed": args.seed, "trials": args.trials, "executions": args.executions,

@@ -25,6 +25,7 @@ from grop_drake.cli import (
     add_executor_arguments,
     add_output_arguments,
     add_quiet_argument,
+    add_scenario_arguments,
     int_at_least,
     output_mode,
     positive_int,
@@ -32,7 +33,6 @@ from grop_drake.cli import (
     run_main,
 )
 from grop_drake.evaluation.tasks import MIN_ROOT_SEED
-from grop_drake.world.scenario import add_scenario_arguments
 
 from .markdown import fmt, markdown_table
 
@@ -47,7 +47,7 @@ def _trials(text: str) -> int:
     return int_at_least(MIN_TRIALS, "ground-truth trials per cell")(text)
 
 
-def make_parser() -> ArgumentParser:
+def build_parser() -> ArgumentParser:
     p = ArgumentParser(prog=f"python -m {MODULE}", description=__doc__)
     add_output_arguments(p, help_out="output folder (a new or empty one; see --resume and "
                                      "--overwrite)")
@@ -82,9 +82,10 @@ def markdown(result: dict, command: str, wall_s: float) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     """Runs (or resumes) the probe; returns the exit status."""
-    args = make_parser().parse_args(argv)
+    args = build_parser().parse_args(argv)
 
     def body() -> int:
+        from grop_drake.cli import scenario_from_args
         from grop_drake.evaluation.disjoint import check_eval_train_disjoint
         from grop_drake.evaluation.run import ExecutorSettings, run_units
         from grop_drake.evaluation.store import (
@@ -95,7 +96,6 @@ def main(argv: list[str] | None = None) -> int:
             write_text,
         )
         from grop_drake.evaluation.tasks import make_tasks
-        from grop_drake.feasibility.image_geometry import geometry_from_scenario
         from grop_drake.learning.checkpoint import CheckpointRef
         from grop_drake.studies.calibration.candidates import STUDY, calibration_environment_seed
         from grop_drake.studies.selector_probe import (
@@ -105,20 +105,15 @@ def main(argv: list[str] | None = None) -> int:
             run_probe_unit,
         )
         from grop_drake.trials.trial import check_scenario_world
-        from grop_drake.world.scenario import (
-            dump_scenario,
-            scenario_fingerprint,
-            scenario_from_args,
-        )
+        from grop_drake.world.scenario import dump_scenario, scenario_fingerprint
 
         quiet_drake_logging(args.verbose)
         command = command_line(MODULE, argv)
         start = time.perf_counter()
         scenario = scenario_from_args(args)
         check_scenario_world(scenario)
-        checkpoint = (CheckpointRef.from_path(args.checkpoint) if args.checkpoint
-                      else CheckpointRef.shipped())
-        checkpoint.load(geometry_from_scenario(scenario)[0])
+        checkpoint = CheckpointRef.resolve(args.checkpoint)
+        checkpoint.load_for(scenario)
         tasks = make_tasks(scenario, args.num_tasks, args.num_envs, args.seed, STUDY,
                            env_seed=calibration_environment_seed)
         disjoint = check_eval_train_disjoint(checkpoint, {t.env_seed for t in tasks},

@@ -12,7 +12,7 @@ Randomness derives from ``seed`` and indices only:
 So results never depend on which worker ran what, and any subset (a resumed run) is
 reproducible. The work unit is one task (render IM^y + rows x cols x N trials), or a block of
 grid rows for ground truth; workers receive plain data and build the Drake world once per
-environment (:mod:`grop_drake.parallel`); the parent alone writes shards.
+environment (:mod:`grop_drake.trials.cache`); the parent alone writes shards.
 """
 
 from __future__ import annotations
@@ -34,9 +34,10 @@ import numpy as np
 
 import grop_drake
 from grop_drake.dataset import store
+from grop_drake.errors import UserError
 from grop_drake.feasibility.image_geometry import LabelGrid, geometry_from_scenario
 from grop_drake.fileio import FolderLock, FolderLockedError
-from grop_drake.parallel import map_grouped
+from grop_drake.parallel import SerialExecutor, map_grouped
 from grop_drake.trials.monte_carlo import (
     UnitResult,
     WorkUnit,
@@ -55,7 +56,7 @@ _TARGET_TAG = 0x7A26
 MAX_TRIALS = 32767
 
 
-class CollectionError(RuntimeError):
+class CollectionError(UserError, RuntimeError):
     """Collection stopped; the message says what happened and that a rerun resumes."""
 
 
@@ -389,7 +390,6 @@ def run_collection(plan: CollectionPlan, scenario: Scenario,
     with contextlib.ExitStack() as stack:
         stack.callback(bar.close)
         if executor is None:
-            from grop_drake.parallel import SerialExecutor
 
             executor = SerialExecutor()
         results = map_grouped(executor, run_unit, units, lanes=lanes)

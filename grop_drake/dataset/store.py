@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from grop_drake.errors import UserError
 from grop_drake.fileio import write_atomic
 
 FORMAT = "grop_drake.dataset/1"
@@ -55,7 +56,7 @@ SHARD_KEYS: dict[str, tuple[np.dtype | str, int]] = {
 }
 
 
-class DatasetError(ValueError):
+class DatasetError(UserError, ValueError):
     """A dataset that cannot be read, written or extended; the message names the file."""
 
 
@@ -270,10 +271,6 @@ class Dataset:
     def env_indices(self) -> np.ndarray:
         """Environment index of each shard, shape (len,)."""
         return np.array([e["env_index"] for e in self.manifest["shards"]], dtype=np.int64)
-
-    @property
-    def task_indices(self) -> np.ndarray:
-        return np.array([e["task_index"] for e in self.manifest["shards"]], dtype=np.int64)
 
     @property
     def complete(self) -> bool:

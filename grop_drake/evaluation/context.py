@@ -2,7 +2,7 @@
 
 Work units travel as plain data (the scenario as YAML, the environment as JSON, a
 :class:`~grop_drake.learning.checkpoint.CheckpointRef`); :meth:`Context.get` rebuilds the
-TrialWorld and the renderer through :mod:`grop_drake.parallel`'s per-process cache and loads
+TrialWorld and the renderer through :mod:`grop_drake.trials.cache` (per process) and loads
 the FCN once per process (cached by path and digest).
 """
 
@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from grop_drake.feasibility.image_geometry import geometry_from_scenario
-from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
+from grop_drake.planning.reachability import IrmEvaluator
 from grop_drake.trials.cache import cached_renderer, cached_scenario, cached_trial_world
 from grop_drake.trials.trial import TrialWorld
 from grop_drake.world.scenario import Scenario
@@ -44,7 +44,7 @@ class Context:
     @classmethod
     def get(cls, scenario_yaml: str, environment_json: str,
             checkpoint: CheckpointRef | None) -> Context:
-        """This process's context (world and renderer come from grop_drake.parallel's cache)."""
+        """This process's context (world and renderer come from grop_drake.trials.cache)."""
         world = cached_trial_world(scenario_yaml, environment_json)
         return cls(cached_scenario(scenario_yaml), world.environment, world, checkpoint,
                    scenario_yaml, environment_json)
@@ -57,19 +57,16 @@ class Context:
             CheckpointError: no checkpoint, a changed file, or one trained for another image
                 geometry than the scenario renders.
         """
-        from grop_drake.learning.checkpoint import CheckpointError
 
         if self.checkpoint is None:
             raise CheckpointError("this method needs an FCN checkpoint")
-        geometry = geometry_from_scenario(self.scenario)[0]
-        model, _ = self.checkpoint.load(geometry)
+        model, meta = self.checkpoint.load_for(self.scenario)
         renderer = cached_renderer(self.scenario_yaml, self.environment_json)
-        return FcnEvaluator(model, renderer, geometry, num_threads=1)
+        return FcnEvaluator(model, renderer, meta["image_geometry"], num_threads=1)
 
     def irm_evaluator(self):
         """A fresh inverse-reachability evaluator of this environment (the map's nodes are
         shared by the process)."""
-        from grop_drake.planning.reachability import IrmEvaluator
 
         return IrmEvaluator(self.world)
 

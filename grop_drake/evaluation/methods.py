@@ -12,15 +12,17 @@ satisficing    nothing (arbitrary plan)    uniform 1    random close        seed
 grop_replan    U, re-planned after every   FCN          Smp, p ~ h          planner order
                attempt (ours)
 grop_oracle    U (diagnostic)              Monte Carlo  Smp, p ~ h          planner order
-grop_irm       U = R F - C                 IRM (no      argmax h            planner order
-                                           learning)
+grop_refined   U = R F - C                 FCN          argmax h, refined   planner order
+                                                        off the grid
+grop_irm       U = R F - C                 IRM (no      argmax h, refined   planner order
+                                           learning)    off the grid
 petlon_stand-  -C (ignores feasibility)    uniform 1    standoff (no        planner order
 off                                                     learning)
 =============  ==========================  ===========  ==================  =================
 
 The last two are the no-learning rivals (issue 20): GROP with the inverse-reachability Psi
 (:mod:`grop_drake.planning.reachability`) and PETLON's plan rule with the standoff goal rule
-(:mod:`grop_drake.planning.standoff`).
+(:mod:`grop_drake.planning.goals.standoff`).
 
 "All baselines select navigation goals by randomly sampling an obstacle-free position that is
 close to the unloading position": a uniformly random cell of ``near(t, side)``'s region within
@@ -71,7 +73,7 @@ class Method:
         name: Registry key and record label.
         label: Display name.
         color: Matplotlib colour.
-        planner: The planner configuration (a study's R replaces ``planner.R``).
+        planner: The planner configuration (a study's R: :meth:`~.run.RunSpec.with_success_bonus`).
         psi: Where the heatmaps come from.
         closed_loop: Re-plan after every unload attempt (:class:`~grop_drake.planning.
             replanning.ClosedLoopGrop`) instead of executing p* open loop.
@@ -93,10 +95,6 @@ class Method:
     diagnostic: bool = False
     no_learning: bool = False
 
-    def planner_config(self, R: float | None = None) -> PlannerConfig:
-        """The planner configuration, with the study's success bonus ``R`` if given."""
-        return self.planner if R is None else self.planner.replace(R=float(R))
-
     @property
     def uses_fcn(self) -> bool:
         return self.psi is Psi.LEARNED
@@ -105,6 +103,10 @@ class Method:
 #: The sharper goal selector of ``grop_sharp`` (chosen on calibration seeds, BUILD-notes.md):
 #: the argmax of the FCN heatmap over the side's obstacle-free poses.
 SHARP_GOALS = HeatmapGoals(power=math.inf)
+#: The argmax refined off the label grid (issue 20; radius chosen on calibration seeds,
+#: BUILD-notes.md "Issue 20A": 0.25 m for both the FCN and the IRM, of 0 / 0.0625 / 0.125 /
+#: 0.25 m).
+REFINED_GOALS = HeatmapGoals(power=math.inf, refine_radius=0.25, refine_step=0.03125)
 
 #: Every method, in plotting order.
 METHODS: dict[str, Method] = {m.name: m for m in (
@@ -126,8 +128,10 @@ METHODS: dict[str, Method] = {m.name: m for m in (
            closed_loop=True, grop_variant=True),
     Method("grop_oracle", "GROP (oracle Psi)", "black", PlannerConfig(name="grop_oracle"),
            psi=Psi.ORACLE, diagnostic=True),
+    Method("grop_refined", "GROP-refined", "tab:pink",
+           PlannerConfig(name="grop_refined", goals=REFINED_GOALS), grop_variant=True),
     Method("grop_irm", "GROP-IRM", "tab:olive",
-           PlannerConfig(name="grop_irm", goals=SHARP_GOALS), psi=Psi.IRM, no_learning=True),
+           PlannerConfig(name="grop_irm", goals=REFINED_GOALS), psi=Psi.IRM, no_learning=True),
     Method("petlon_standoff", "PETLON-standoff", "tab:cyan",
            PlannerConfig(name="petlon_standoff", objective="cost", goals=StandoffGoals()),
            psi=Psi.UNIFORM, no_learning=True),

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from grop_drake.errors import UserError
 from grop_drake.world.scenario import Scenario
 from grop_drake.world.scene import Environment, make_environment, sample_targets
 
@@ -55,7 +56,7 @@ MIN_ROOT_SEED = 7000
 TARGETS_PER_TASK = 3
 
 
-class TaskError(ValueError):
+class TaskError(UserError, ValueError):
     """Tasks that cannot be made (e.g. targets that cannot be separated on the table)."""
 
 
@@ -150,7 +151,8 @@ def make_tasks(scenario: Scenario, num_tasks: int, num_envs: int, seed: int, stu
         env_indices: Explicit evaluation environment indices (e.g. ``[0]`` for one env).
         env_seed: ``(seed, env_index) -> make_environment seed``: the environments' seed
             namespace (default the evaluation's, :func:`eval_environment_seed`; the world
-            calibration has its own, :func:`~.calibration.calibration_environment_seed`).
+            calibration has its own,
+            :func:`~grop_drake.studies.calibration.candidates.calibration_environment_seed`).
 
     Returns:
         The tasks, in index order.

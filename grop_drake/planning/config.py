@@ -16,8 +16,8 @@ from dataclasses import dataclass, field, replace
 from grop_drake.world.robot import MAX_REACH
 
 __all__ = ["DEFAULT_REACH_RADIUS", "FEASIBILITY_COMBINATIONS", "OBJECTIVES", "PAPER_R",
-           "TIE_BREAKS", "GoalRule", "HeatmapGoals", "PlannerConfig", "RandomCloseGoals",
-           "StandoffGoals"]
+           "SEARCHES", "TIE_BREAKS", "GoalRule", "HeatmapGoals", "PlannerConfig",
+           "RandomCloseGoals", "StandoffGoals"]
 
 #: The paper's success bonus R (Sec. V: "Reward R has a value of 40").
 PAPER_R = 40.0
@@ -29,6 +29,9 @@ DEFAULT_REACH_RADIUS = MAX_REACH
 FEASIBILITY_COMBINATIONS = ("sum", "product")
 OBJECTIVES = ("utility", "cost", "feasibility", "none")
 TIE_BREAKS = ("first", "random")
+#: How p* is found: score every enumerated plan (Algorithm 1 as written) or let clingo
+#: optimise the same sum of per-pair terms (grop_drake.planning.optimize).
+SEARCHES = ("enumerate", "optimize")
 
 
 @dataclass(frozen=True)
@@ -48,7 +51,7 @@ class HeatmapGoals:
     #: Goals off the grid (argmax only): after the best cell, search the points of a lattice
     #: of pitch ``refine_step`` within ``refine_radius`` (m) of it (the side's half, exact
     #: footprint free) for the highest value of the (smoothed) map; 0: the cell itself.
-    #: Fea^t is then the map's value at the refined goal (:mod:`~.refine`).
+    #: Fea^t is then the map's value at the refined goal (:mod:`~grop_drake.planning.goals.refine`).
     refine_radius: float = 0.0
     refine_step: float = 0.03125
 
@@ -65,10 +68,6 @@ class HeatmapGoals:
         if self.refine_radius > 0 and not math.isinf(self.power):
             raise ValueError("HeatmapGoals.refine_radius > 0 refines the argmax: it needs "
                              "power=inf")
-
-    @property
-    def is_paper_smp(self) -> bool:
-        return self.power == 1.0 and self.smooth_sigma == 0.0
 
     @property
     def refines(self) -> bool:
@@ -95,7 +94,7 @@ class RandomCloseGoals:
 @dataclass(frozen=True)
 class StandoffGoals:
     """A no-learning goal rule: stand ``standoff`` clear of the nearest table edge in front of
-    the target (:mod:`grop_drake.planning.standoff`).
+    the target (:mod:`grop_drake.planning.goals.standoff`).
 
     The edges of a side are its long edge and, with ``ends``, the two table ends (at the
     target's y, kept in the side's half); the nearest one (foot point to target) is tried
@@ -103,11 +102,12 @@ class StandoffGoals:
     steps, at most ``max_nudge``) to the first pose, facing the target, whose exact footprint
     is collision-free, that navigation reaches from the start and from which the target is
     within the arm's reach. Fea^t is Psi's value at that goal. The defaults were chosen on
-    calibration seeds (BUILD-notes.md, "Issue 20A").
+    calibration seeds by a written procedure (BUILD-notes.md, "Issue 20A": 0.40 m and 0.10 m
+    of 5 x 2 candidates, mean true success 0.653 over 178 (target, side) pairs).
     """
 
-    standoff: float = 0.41
-    nudge_step: float = 0.05
+    standoff: float = 0.40
+    nudge_step: float = 0.10
     max_nudge: float = 0.6
     ends: bool = True
 
@@ -142,6 +142,11 @@ class PlannerConfig:
         load_feasibility: Fea^t of a load pair.
         max_plans: Most satisficing task plans a call may enumerate (n objects have
             n! 2^n plans: 5 give 3,840, 8 about 10 million); more is an error, not a hang.
+        search: ``enumerate`` (score every plan; the reference) or ``optimize`` (clingo
+            optimises the objective's per-pair terms over the same plans; needs the ``sum``
+            combination, whose F is a sum of per-pair terms).
+        plan_time_limit: ``optimize``'s anytime budget in seconds (the best plan so far when
+            it ends, with a bound); None: until proven optimal.
     """
 
     name: str = "grop"
@@ -154,6 +159,8 @@ class PlannerConfig:
     feasibility_combination: str = "sum"
     load_feasibility: float = 1.0
     max_plans: int = 100_000
+    search: str = "enumerate"
+    plan_time_limit: float | None = 2.0
 
     def __post_init__(self) -> None:
         if not (isinstance(self.R, int | float) and math.isfinite(self.R) and self.R >= 0):
@@ -172,6 +179,16 @@ class PlannerConfig:
                              f"{FEASIBILITY_COMBINATIONS}, got {self.feasibility_combination!r}")
         if not (isinstance(self.max_plans, int) and self.max_plans >= 1):
             raise ValueError(f"max_plans must be an integer >= 1, got {self.max_plans!r}")
+        if self.search not in SEARCHES:
+            raise ValueError(f"search must be one of {SEARCHES}, got {self.search!r}")
+        if self.search == "optimize" and self.feasibility_combination != "sum":
+            raise ValueError("search='optimize' needs feasibility_combination='sum' (a product "
+                             "of feasibilities is not a sum of per-pair terms)")
+        if self.plan_time_limit is not None and not (
+                isinstance(self.plan_time_limit, int | float)
+                and math.isfinite(self.plan_time_limit) and self.plan_time_limit >= 0):
+            raise ValueError(f"plan_time_limit must be a number >= 0 or None, got "
+                             f"{self.plan_time_limit!r}")
         if not 0.0 <= self.load_feasibility <= 1.0:
             raise ValueError(f"load_feasibility must be in [0, 1], got {self.load_feasibility}")
 
@@ -196,4 +213,8 @@ class PlannerConfig:
         return {"name": self.name, "R": self.R, "objective": self.objective, "goals": goals,
                 "tie_break": self.tie_break, "n_samples": self.n_samples,
                 "feasibility_combination": self.feasibility_combination,
-                "load_feasibility": self.load_feasibility, "max_plans": self.max_plans}
+                "load_feasibility": self.load_feasibility, "max_plans": self.max_plans,
+                # Only when optimising, so that the enumerating configurations (and the
+                # stores keyed by them) describe themselves as before.
+                **({"search": self.search, "plan_time_limit": self.plan_time_limit}
+                   if self.search != "enumerate" else {})}

@@ -26,6 +26,7 @@ the obstacles; it does not model the arm against the obstacles, nor the heading 
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import time
@@ -46,7 +47,6 @@ from grop_drake.world.scenario import (
     Scenario,
     TargetParams,
     dump_scenario,
-    replace,
     scenario_from_yaml,
 )
 from grop_drake.world.scene import Environment
@@ -80,8 +80,9 @@ def map_key(scenario: Scenario) -> str:
     with the sections that do not enter a noise-free trial on the empty table (landing
     noise, chairs, targets, the baselines' radius) at their defaults -- so every setting of
     those shares one map."""
-    return dump_scenario(replace(scenario, noise=NoiseModel(), environment=EnvironmentParams(),
-                                 targets=TargetParams(), baselines=BaselineParams()))
+    return dump_scenario(dataclasses.replace(
+        scenario, noise=NoiseModel(), environment=EnvironmentParams(), targets=TargetParams(),
+        baselines=BaselineParams()))
 
 
 @functools.lru_cache(maxsize=4)

@@ -15,6 +15,8 @@ from typing import Final, Literal, Protocol, TypeVar
 
 import clingo
 
+from grop_drake.errors import UserError
+
 __all__ = [
     "GEOMETRY_FUNCTIONS",
     "IN_HAND",
@@ -46,7 +48,7 @@ _KIND_ORDER: Final[Mapping[str, int]] = MappingProxyType({"start": 0, "loading":
 _NAME_RE: Final = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.\-]*$")
 
 
-class TaskDescriptionError(ValueError):
+class TaskDescriptionError(UserError, ValueError):
     """A task description is malformed, contradictory or unsolvable."""
 
 
@@ -415,13 +417,14 @@ class TaskDescription:
     connections: tuple[tuple[Location, Location], ...] | None = None
 
     @classmethod
-    def for_targets(cls, target_names: Iterable[str]) -> TaskDescription:
+    def for_targets(cls, target_names: Iterable[str],
+                    capacity: int | None = None) -> TaskDescription:
         """The paper's task: objects ``o1..on`` on the loading table, ``oi`` to the i-th
-        target."""
+        target; the robot carries at most ``capacity`` at a time (None: all of them)."""
         names = tuple(target_names)
         objects = tuple(f"o{i + 1}" for i in range(len(names)))
         return cls(objects=objects, goals=dict(zip(objects, names, strict=True)),
-                   targets=names)
+                   targets=names, capacity=capacity)
 
     def __post_init__(self) -> None:
         setattr_ = object.__setattr__

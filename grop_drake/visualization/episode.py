@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from grop_drake.feasibility.heatmap import Heatmap
-from grop_drake.feasibility.image_geometry import LabelGrid
+from grop_drake.feasibility.image_geometry import LabelGrid, geometry_from_scenario
 from grop_drake.planning.execution import ExecutionResult
 from grop_drake.planning.grop import GropResult
 from grop_drake.visualization.replay import (
@@ -29,6 +29,8 @@ from grop_drake.visualization.replay import (
     save_static_html,
 )
 from grop_drake.world.robot import Q_CARRY
+from grop_drake.world.scene import CLUTTER_RADII
+from grop_drake.world.station import MakeGropStation
 
 __all__ = ["draw_heatmap", "episode_timeline", "replay_episode", "save_top_down_png",
            "heatmap_rgba"]
@@ -118,10 +120,8 @@ def replay_episode(scenario, environment, execution: ExecutionResult,
     Returns:
         The HTML path, or None.
     """
-    from grop_drake.feasibility.image_geometry import geometry_from_scenario
-    from grop_drake.world.station import MakeGropStation
 
-    diagram, plant, robot = MakeGropStation(scenario, environment, meshcat=meshcat)
+    station = MakeGropStation(scenario, environment, meshcat=meshcat)
     _, grid = geometry_from_scenario(scenario)
     top = environment.table.top_z
     if result is not None:
@@ -136,7 +136,8 @@ def replay_episode(scenario, environment, execution: ExecutionResult,
             mark_point(meshcat, f"/grop/landed/{a.target_name}", a.landed[:2],
                       rgba=SUCCESS_RGBA if a.success else FAILURE_RGBA, radius=0.05)
     start = np.asarray(scenario.robot_start if x_init is None else x_init, dtype=float)
-    publish_timeline(diagram, plant, robot, episode_timeline(execution, start), meshcat)
+    publish_timeline(station.diagram, station.plant, station.robot,
+                     episode_timeline(execution, start), meshcat)
     return save_static_html(meshcat, html_path) if html_path is not None else None
 
 
@@ -161,7 +162,6 @@ def draw_scene(ax, environment, occupancy=None) -> None:
         patch.set_transform(Affine2D().rotate_around(chair.x, chair.y, chair.yaw)
                             + ax.transData)
         ax.add_patch(patch)
-    from grop_drake.world.scene import CLUTTER_RADII
 
     for item in environment.tabletop:
         ax.add_patch(Circle((item.x, item.y), CLUTTER_RADII[item.kind], fc="teal"

@@ -28,6 +28,7 @@ from pydrake.systems.sensors import CameraConfig, RgbdSensor
 
 from grop_drake.feasibility.image_geometry import TopDownImageGeometry
 from grop_drake.world.scenario import CameraParams
+from grop_drake.world.tables import AddWorld
 
 RENDERER_NAME = "grop_vtk"
 
@@ -102,7 +103,6 @@ class TopDownRenderer:
         from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
         from pydrake.systems.framework import DiagramBuilder
 
-        from grop_drake.world.tables import AddWorld
 
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
@@ -124,9 +124,3 @@ class TopDownRenderer:
         self._sensor.SetX_PB(self._sensor_context, X_WCamera(t, self._params))
         image = self._sensor.color_image_output_port().Eval(self._sensor_context)
         return np.array(image.data[:, :, :3], dtype=np.uint8, copy=True)
-
-    def render_depth(self, target: np.ndarray) -> np.ndarray:
-        """Depth image (m from the camera), shape (height, width)."""
-        self._sensor.SetX_PB(self._sensor_context, X_WCamera(target, self._params))
-        image = self._sensor.depth_image_32F_output_port().Eval(self._sensor_context)
-        return np.array(image.data[:, :, 0], dtype=np.float32, copy=True)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from grop_drake.evaluation.methods import METHODS, Psi, get_method
+from grop_drake.evaluation.run import RunSpec
 from grop_drake.planning.config import HeatmapGoals, PlannerConfig
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
@@ -40,7 +41,7 @@ def make_planner(name, fcn, cost, seed=0):
     """The planner of a registry method, with the Psi its entry names."""
     method = get_method(name)
     evaluator = fcn if method.uses_fcn else UniformEvaluator(1.0, fcn.image_geometry)
-    return Grop(evaluator, cost, method.planner_config(), seed)
+    return Grop(evaluator, cost, method.planner, seed)
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +53,7 @@ def results(setup):
 
 def test_registry():
     assert set(OPEN_LOOP) == {"grop", "grop_sharp", "satisficing", "petlon", "dvh",
-                              "fcn_planning"}
+                              "fcn_planning", "grop_refined"}
     assert {n for n, m in METHODS.items() if m.baseline} == {"satisficing", "petlon", "dvh",
                                                              "fcn_planning"}
     with pytest.raises(KeyError, match="known"):
@@ -65,8 +66,9 @@ def test_registry():
     assert {n for n, m in METHODS.items() if m.no_learning} == {"grop_irm", "petlon_standoff"}
     assert get_method("grop_irm").psi is Psi.IRM and not get_method("grop_irm").uses_fcn
     # R is the study's, the rest is the entry's.
-    assert get_method("dvh").planner_config(R=7.0).R == 7.0
-    assert get_method("dvh").planner_config(R=7.0).objective == "feasibility"
+    assert RunSpec.with_success_bonus("dvh", 0.6, 7.0).config.R == 7.0
+    assert RunSpec.with_success_bonus("dvh", 0.6, 7.0).config.objective == "feasibility"
+    assert RunSpec("dvh", 0.6).config is get_method("dvh").planner
 
 
 def test_each_method_optimises_its_objective(results):
@@ -166,3 +168,20 @@ def test_planner_config_validates_its_fields():
             PlannerConfig(**bad)
     with pytest.raises(ValueError, match="power"):
         HeatmapGoals(power=0.0)
+
+
+def test_refined_goals_are_at_least_the_argmax_and_off_the_grid(results, setup):
+    """grop_refined: the argmax cell refined within 0.25 m; never worse under Psi, free, and
+    its Fea^t is Psi's value at the goal."""
+    _, world, _, fcn, _ = setup
+    sharp, refined = results["grop_sharp"], results["grop_refined"]
+    moved = 0
+    for key, goal in refined.side_goals.items():
+        h = fcn.heatmap(refined.regions[key].target)
+        cell = sharp.side_goals[key]
+        assert h.fea_m(goal[:2]) >= h.fea_m(cell[:2]) - 1e-12
+        assert np.linalg.norm(goal[:2] - cell[:2]) <= 0.25 + 1e-9
+        assert world.base_free(goal)
+        assert refined.side_feasibility[key] == pytest.approx(float(h.fea_m(goal[:2])))
+        moved += not np.allclose(goal, cell)
+    assert moved > 0

@@ -10,9 +10,9 @@ from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.planning.config import HeatmapGoals, PlannerConfig
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FixedEvaluator
+from grop_drake.planning.goals.refine import refine_goal, refine_lattice
 from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
-from grop_drake.planning.refine import refine_goal, refine_lattice
 from grop_drake.task_planning import Location, TaskDescription
 from grop_drake.trials.trial import TrialWorld
 from grop_drake.world.scenario import LoadScenario

@@ -9,9 +9,9 @@ from grop_drake.evaluation.methods import get_method
 from grop_drake.planning.config import PlannerConfig, StandoffGoals
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import UniformEvaluator
+from grop_drake.planning.goals.standoff import edge_candidates, standoff_goal
 from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
-from grop_drake.planning.standoff import edge_candidates, standoff_goal
 from grop_drake.task_planning import Location, TaskDescription
 from grop_drake.trials.trial import TrialWorld, facing_heading, run_trial
 from grop_drake.world.scenario import LoadScenario
@@ -117,7 +117,7 @@ def test_validation():
     with pytest.raises(ValueError, match="max_nudge"):
         StandoffGoals(max_nudge=math.nan)
     config = PlannerConfig(goals=StandoffGoals(standoff=0.3))
-    assert config.to_json()["goals"] == {"standoff": {"standoff": 0.3, "nudge_step": 0.05,
+    assert config.to_json()["goals"] == {"standoff": {"standoff": 0.3, "nudge_step": 0.1,
                                                       "max_nudge": 0.6, "ends": True}}
 
 
@@ -125,7 +125,7 @@ def test_petlon_standoff_plans_with_the_rule(scenario, empty):
     method = get_method("petlon_standoff")
     assert method.no_learning and not method.baseline
     psi = UniformEvaluator(0.5, empty.image_geometry)
-    planner = Grop(psi, CostModel.from_scenario(scenario), method.planner_config(), 0)
+    planner = Grop(psi, CostModel.from_scenario(scenario), method.planner, 0)
     result = planner.plan(TaskDescription.for_targets(tuple(TARGETS)), empty)
     for (name, side), goal in result.side_goals.items():
         expected = standoff_goal(empty, Location.near(name, side), method.planner.goals)

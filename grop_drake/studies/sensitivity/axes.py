@@ -17,25 +17,26 @@ A sensitivity study varies one scenario parameter at a time (an :class:`Axis` of
 * ``reach``: the baselines' "close" radius ``baselines.reach_radius`` (0.65 / 0.85 / 1.05 m).
   Only the RandomCloseGoals baselines read it; GROP's records are identical across it.
 
-Seeds and pairing. Every setting builds its tasks with :func:`~.tasks.make_tasks` from the same
-study name and root seed, so task ``k`` has the same planning and execution seeds in every
-setting, and the same targets (they depend on the table, not on the chairs); the landing noise
-draws the same standard normals, scaled by the setting's sigma (common random numbers). Along
-``noise`` and ``reach`` the environments are identical too; along ``chairs`` they are redrawn
-from the same environment seeds with the setting's chair counts. Within a setting every
-method sees the same tasks and noise, so method differences are paired (paired t interval,
-:func:`~.stats.paired_difference`); differences *between* settings are not paired along
-``chairs``.
+Seeds and pairing. Every setting builds its tasks with
+:func:`~grop_drake.evaluation.tasks.make_tasks` from the same study name and root seed, so task
+``k`` has the same planning and execution seeds in every setting, and the same targets (they
+depend on the table, not on the chairs); the landing noise draws the same standard normals,
+scaled by the setting's sigma (common random numbers). Along ``noise`` and ``reach`` the
+environments are identical too; along ``chairs`` they are redrawn from the same environment
+seeds with the setting's chair counts. Within a setting every method sees the same tasks and
+noise, so method differences are paired (paired t interval,
+:func:`~grop_drake.evaluation.stats.paired_difference`); differences *between* settings are not
+paired along ``chairs``.
 
-Records. One :class:`~.store.ResultStore`; a run's record key is ``run/<task>/<method>@<id>``
-where ``<id>`` is the first 12 hex digits of the sha256 of the setting's scenario *as the
-method reads it*, plus ``+`` and the checkpoint's for the methods that use the FCN. A method
-reads ``baselines`` only if its goals are the scenario's RandomCloseGoals
-(:func:`reads_baselines`); for the others that section is fingerprinted at its defaults.
-Settings with the same effective configuration (the calibrated world appears on all three
-axes) therefore share their records, GROP is computed once for all reach settings, methods that
-do not read Psi are not rerun per checkpoint, and ``--resume`` (also with more axes, settings,
-methods or tasks) computes only what is missing.
+Records. One :class:`~grop_drake.evaluation.store.ResultStore`; a run's record key is
+``run/<task>/<method>@<id>`` where ``<id>`` is the first 12 hex digits of the sha256 of the
+setting's scenario *as the method reads it*, plus ``+`` and the checkpoint's for the methods
+that use the FCN. A method reads ``baselines`` only if its goals are the scenario's
+RandomCloseGoals (:func:`reads_baselines`); for the others that section is fingerprinted at its
+defaults. Settings with the same effective configuration (the calibrated world appears on all
+three axes) therefore share their records, GROP is computed once for all reach settings,
+methods that do not read Psi are not rerun per checkpoint, and ``--resume`` (also with more
+axes, settings, methods or tasks) computes only what is missing.
 
 The best baseline of a setting is the one with the highest mean completion in that setting,
 chosen after the fact on the same tasks. Picking the maximum of several noisy means favours
@@ -51,9 +52,10 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from grop_drake.evaluation.disjoint import check_eval_train_disjoint
 from grop_drake.evaluation.methods import Psi, get_method
@@ -61,19 +63,21 @@ from grop_drake.evaluation.run import RunSpec, TaskUnit, run_key, run_units
 from grop_drake.evaluation.store import ResultStore
 from grop_drake.evaluation.study import StudyPlan, StudyRun, StudySetup
 from grop_drake.evaluation.tasks import TaskSpec, make_tasks
-from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
-from grop_drake.planning.config import PAPER_R, RandomCloseGoals
+from grop_drake.planning.config import RandomCloseGoals
+from grop_drake.trials.trial import check_scenario_world
 from grop_drake.world.scenario import (
     BaselineParams,
     Scenario,
     ScenarioError,
     dump_scenario,
     scenario_fingerprint,
+    with_overrides,
 )
+from grop_drake.world.scene import seat_slot_count
 
 __all__ = ["AXIS_NAMES", "CHAIR_NAMES", "CHAIR_RANGES", "NOISE_SIGMAS", "REACH_RADII", "Axis",
-           "Condition", "SensitivityPlan", "Setting", "apply_override", "chairs_axis",
+           "Condition", "SensitivityPlan", "Setting", "chairs_axis",
            "make_axes", "noise_axis", "pending_condition_units", "plan_sensitivity",
            "reach_axis", "reads_baselines", "resolve_axes", "run_sensitivity", "split_methods"]
 
@@ -93,12 +97,13 @@ class Setting:
 
     Attributes:
         label: Display name (``0.10``, ``high 6-14``); unique within its axis.
-        override: Scenario YAML layered on the study's scenario (``{noise: {sigma_xy: 0.1}}``).
+        overrides: Scenario overrides layered on the study's scenario
+            (``{"noise": {"sigma_xy": 0.1}}``, :func:`~grop_drake.world.scenario.with_overrides`).
         checkpoint: The FCN checkpoint of this setting (None: the study's ``--checkpoint``).
     """
 
     label: str
-    override: str
+    overrides: Mapping[str, Any]
     checkpoint: str | Path | None = None
 
 
@@ -141,7 +146,7 @@ def noise_axis(sigmas: Sequence[float] = NOISE_SIGMAS,
                          f"{len(checkpoints)}")
     ckpts = list(checkpoints) if checkpoints is not None else [None] * len(sigmas)
     return Axis("noise", "landing noise sigma_xy (m)", "noise.sigma_xy", tuple(
-        Setting(_metres(s), f"{{noise: {{sigma_xy: {float(s)!r}}}}}", c)
+        Setting(_metres(s), {"noise": {"sigma_xy": float(s)}}, c)
         for s, c in zip(sigmas, ckpts, strict=True)),
         note="Psi is learned under one landing noise: "
              + ("one checkpoint per sigma." if checkpoints is not None else
@@ -156,7 +161,7 @@ def chairs_axis(ranges: Sequence[tuple[int, int]] = CHAIR_RANGES,
         names = None
     return Axis("chairs", "chairs per environment", "environment.min_chairs/max_chairs", tuple(
         Setting(f"{names[i]} {lo}-{hi}" if names else f"{lo}-{hi}",
-                f"{{environment: {{min_chairs: {int(lo)}, max_chairs: {int(hi)}}}}}")
+                {"environment": {"min_chairs": int(lo), "max_chairs": int(hi)}})
         for i, (lo, hi) in enumerate(ranges)),
         note="environments redrawn from the same seeds with the setting's chair counts (the "
              "targets stay the same)")
@@ -165,7 +170,7 @@ def chairs_axis(ranges: Sequence[tuple[int, int]] = CHAIR_RANGES,
 def reach_axis(radii: Sequence[float] = REACH_RADII) -> Axis:
     """The baselines' "close" radius ``baselines.reach_radius`` (m)."""
     return Axis("reach", "baselines' reach radius (m)", "baselines.reach_radius", tuple(
-        Setting(_metres(r), f"{{baselines: {{reach_radius: {float(r)!r}}}}}") for r in radii),
+        Setting(_metres(r), {"baselines": {"reach_radius": float(r)}}) for r in radii),
         note="only the baselines' random close goals read it; GROP's records are the same "
              "in every setting")
 
@@ -193,21 +198,6 @@ def make_axes(names: Sequence[str] = AXIS_NAMES, *, noise_sigmas: Sequence[float
 
 
 # ------------------------------------------------------------------------------ resolving
-def apply_override(scenario: Scenario, text: str) -> Scenario:
-    """``scenario`` with the YAML ``text`` layered on top (nested fields merge), validated.
-
-    Raises:
-        ScenarioError: on YAML that does not parse as scenario fields, or bad values.
-    """
-    from pydrake.common.yaml import yaml_load_typed
-
-    try:
-        out = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
-    except (RuntimeError, KeyError, TypeError, ValueError) as e:
-        raise ScenarioError(f"override {text!r}: {' '.join(str(e).split())}") from e
-    return out.validate()
-
-
 @dataclass(frozen=True)
 class Condition:
     """A setting resolved against the study: its scenario, Psi and tasks.
@@ -215,7 +205,7 @@ class Condition:
     Attributes:
         axis: The axis name.
         label: The setting's label.
-        override: The setting's scenario YAML.
+        overrides: The setting's scenario overrides.
         scenario_yaml: ``dump_scenario`` of the effective scenario (sent to workers).
         scenario_sha256: Its fingerprint.
         planner_sha256: The fingerprint with ``baselines`` at its defaults: the scenario as
@@ -229,7 +219,7 @@ class Condition:
 
     axis: str
     label: str
-    override: str
+    overrides: Mapping[str, Any]
     scenario_yaml: str
     scenario_sha256: str
     planner_sha256: str
@@ -264,8 +254,6 @@ def resolve_axes(axes: Sequence[Axis], scenario: Scenario, checkpoint: Checkpoin
     Raises:
         ScenarioError, CheckpointError, TaskError: naming the axis and setting.
     """
-    from grop_drake.trials.trial import check_scenario_world
-    from grop_drake.world.scene import seat_slot_count
 
     base_sha = scenario_fingerprint(scenario)
     tasks_memo: dict[str, tuple[TaskSpec, ...]] = {}
@@ -273,10 +261,7 @@ def resolve_axes(axes: Sequence[Axis], scenario: Scenario, checkpoint: Checkpoin
     for axis in axes:
         for s in axis.settings:
             where = f"axis {axis.name!r}, setting {s.label!r}"
-            try:
-                sc = apply_override(scenario, s.override)
-            except ScenarioError as e:
-                raise ScenarioError(f"{where}: {e}") from e
+            sc = with_overrides(scenario, s.overrides, where=where)
             sha = scenario_fingerprint(sc)
             if sha not in tasks_memo:
                 try:
@@ -297,13 +282,13 @@ def resolve_axes(axes: Sequence[Axis], scenario: Scenario, checkpoint: Checkpoin
                     raise CheckpointError(f"{where}: {e}") from e
             if ck is not None:
                 try:
-                    ck.load(geometry_from_scenario(sc)[0])
+                    ck.load_for(sc)
                 except CheckpointError as e:
                     raise CheckpointError(f"{where}: {e}") from e
             same_ck = (ck is None and checkpoint is None) or (
                 ck is not None and checkpoint is not None and ck.sha256 == checkpoint.sha256)
             planner_sha = scenario_fingerprint(dataclasses.replace(sc, baselines=BaselineParams()))
-            out.append(Condition(axis.name, s.label, s.override, dump_scenario(sc), sha,
+            out.append(Condition(axis.name, s.label, s.overrides, dump_scenario(sc), sha,
                                  planner_sha, ck,
                                  s.checkpoint is not None, tasks_memo[sha],
                                  sha == base_sha and same_ck, float(sc.navigation.velocity)))
@@ -343,7 +328,7 @@ def split_methods(methods: Sequence[str]) -> tuple[list[str], list[str]]:
 
 @dataclass(frozen=True)
 class SensitivityPlan(StudyPlan):
-    """A :class:`~.study.StudyPlan` whose tasks and runs are per setting.
+    """A :class:`~grop_drake.evaluation.study.StudyPlan` whose tasks and runs are per setting.
 
     Attributes:
         axes: The axes.
@@ -355,16 +340,17 @@ class SensitivityPlan(StudyPlan):
     axes: tuple[Axis, ...] = ()
     conditions: tuple[Condition, ...] = ()
     methods: tuple[str, ...] = ()
-    R: float = PAPER_R
+    R: float = field(kw_only=True)
 
     def run_specs(self, condition: Condition) -> list[RunSpec]:
         """The runs of ``condition`` (their labels are the setting's record labels)."""
-        return [RunSpec(m, condition.velocity, self.R, condition.run_label(m))
+        return [RunSpec.with_success_bonus(m, condition.velocity, self.R,
+                                           condition.run_label(m))
                 for m in self.methods]
 
 
 def plan_sensitivity(setup: StudySetup, axes: Sequence[Axis], methods: Sequence[str],
-                     num_tasks: int, num_envs: int, *, R: float = PAPER_R,
+                     num_tasks: int, num_envs: int, *, R: float,
                      name: str = "sensitivity") -> SensitivityPlan:
     """Resolves the axes against the study's scenario and checkpoint (nothing is written).
 
@@ -412,7 +398,7 @@ def run_sensitivity(setup: StudySetup, plan: SensitivityPlan) -> StudyRun:
 
     The study's checkpoint is checked against ``--train_data`` when given; a setting's own
     checkpoint against its recorded split (the fallback of
-    :func:`~.disjoint.check_eval_train_disjoint`).
+    :func:`~grop_drake.evaluation.disjoint.check_eval_train_disjoint`).
 
     Raises:
         StudyError: overlapping training/evaluation environments, or an output folder that

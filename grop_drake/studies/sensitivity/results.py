@@ -2,9 +2,9 @@
 paired difference of every GROP variant against every baseline and the best one, with a
 verdict (:func:`verdict`) and one sentence per axis (:func:`describe_axis`).
 
-A function of the records only (:class:`~.store.ResultStore`), so ``results.json`` can be
-rebuilt from ``records.jsonl`` at any time. The plan and the records' keys are
-:mod:`~.sensitivity`'s.
+A function of the records only (:class:`~grop_drake.evaluation.store.ResultStore`), so
+``results.json`` can be rebuilt from ``records.jsonl`` at any time. The plan and the records'
+keys are :mod:`~.axes`'s.
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ def _setting_result(store: ResultStore, c: Condition, variants: Sequence[str],
                          "verdict": verdict(vs[top]["completion_rate"])}
     chairs = c.chair_counts()
     ck = c.checkpoint
-    return {"label": c.label, "override": c.override, "base": c.base,
+    return {"label": c.label, "override": c.overrides, "base": c.base,
             "scenario_sha256": c.scenario_sha256,
             "checkpoint": None if ck is None else {"path": ck.path.name, "sha256": ck.sha256,
                                                    "own": c.own_checkpoint},
