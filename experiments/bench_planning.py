@@ -41,7 +41,7 @@ from grop_drake.cli import (
     scenario_from_args,
     seed_int,
 )
-from grop_drake.evaluation.methods import METHODS, Psi
+from grop_drake.evaluation.methods import METHODS, Psi, select_psi
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
 from grop_drake.planning.grop import Grop
@@ -126,7 +126,7 @@ def _run(args) -> int:
         geometry = LocationGeometry(world, targets, navigator=Navigator(world.occupancy))
         world.region_cache.clear()  # a whole planning call, regions included
         m = METHODS[method]
-        psi = evaluator if m.uses_fcn else irm if m.psi is Psi.IRM else uniform
+        psi = select_psi(m, learned=evaluator, uniform=uniform, irm=irm)
         planner = Grop(psi, cost_model, m.planner,
                        args.seed)
         t0 = time.perf_counter()

@@ -26,7 +26,8 @@ import time
 
 import numpy as np
 
-from grop_drake.evaluation.methods import METHODS, Psi
+from grop_drake.evaluation.methods import METHODS, Psi, select_psi
+from grop_drake.planning.reachability import IrmEvaluator
 
 #: The open-loop methods.
 SCALE_METHODS = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]
@@ -69,6 +70,7 @@ def run_scale_bench(scenario, checkpoint, n: int, capacity: int | None, tasks: i
         world = TrialWorld(scenario, tt.environment)
         fcn = FcnEvaluator.from_checkpoint(checkpoint, scenario, tt.environment)
         uniform = UniformEvaluator(1.0, fcn.image_geometry)
+        irm = IrmEvaluator(world)
         points = list(tt.targets.values())
         fcn.heatmaps(points[:1])  # warm-up: VTK's first render, torch's first forward
         fcn.clear()
@@ -79,7 +81,7 @@ def run_scale_bench(scenario, checkpoint, n: int, capacity: int | None, tasks: i
         geometry = LocationGeometry(world, tt.targets)
         for name in methods:
             m = METHODS[name]
-            evaluator = fcn if m.uses_fcn else uniform
+            evaluator = select_psi(m, learned=fcn, uniform=uniform, irm=irm)
             config = m.planner.replace(search="optimize",
                                                 plan_time_limit=plan_time_limit)
             t0 = time.perf_counter()

@@ -47,8 +47,10 @@ from grop_drake.planning.config import (
     RandomCloseGoals,
     StandoffGoals,
 )
+from grop_drake.planning.evaluators import FeasibilityEvaluator
 
-__all__ = ["METHODS", "NO_LEARNING_METHODS", "Method", "Psi", "get_method", "method_names"]
+__all__ = ["METHODS", "NO_LEARNING_METHODS", "Method", "Psi", "get_method", "method_names",
+           "select_psi"]
 
 
 class Psi(enum.Enum):
@@ -157,3 +159,22 @@ def get_method(name: str) -> Method:
         return METHODS[name]
     except KeyError:
         raise KeyError(f"unknown method {name!r}; known: {', '.join(METHODS)}") from None
+
+
+def select_psi(method: Method, *, learned: FeasibilityEvaluator | None = None,
+               uniform: FeasibilityEvaluator | None = None,
+               irm: FeasibilityEvaluator | None = None,
+               oracle: FeasibilityEvaluator | None = None) -> FeasibilityEvaluator:
+    """The Psi ``method`` plans with, from those the caller has: the one rule every planner
+    call site uses (a study worker, a benchmark, the scale study), so no method silently plans
+    with another method's heatmaps.
+
+    Raises:
+        ValueError: the method's Psi was not given.
+    """
+    psi = {Psi.LEARNED: learned, Psi.UNIFORM: uniform, Psi.IRM: irm,
+           Psi.ORACLE: oracle}[method.psi]
+    if psi is None:
+        raise ValueError(f"method {method.name!r} plans with the {method.psi.value} Psi, "
+                         f"which this caller did not provide")
+    return psi

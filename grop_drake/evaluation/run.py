@@ -19,7 +19,7 @@ from concurrent import futures
 from dataclasses import dataclass
 
 from grop_drake.evaluation.context import Context
-from grop_drake.evaluation.methods import Psi, get_method
+from grop_drake.evaluation.methods import Psi, get_method, select_psi
 from grop_drake.evaluation.records import RunRecord, rounded
 from grop_drake.evaluation.store import ResultStore, StudyError
 from grop_drake.evaluation.tasks import TaskSpec
@@ -124,8 +124,10 @@ def plan_and_execute(run: RunSpec, task: TaskSpec, context: Context, *,
         if method.psi is Psi.ORACLE:
             raise ValueError(f"method {method.name!r} plans with ground-truth heatmaps: pass "
                              f"them as the evaluator")
-        evaluator = (context.fcn_evaluator() if method.uses_fcn else context.irm_evaluator()
-                     if method.psi is Psi.IRM else context.uniform_evaluator())
+        evaluator = select_psi(
+            method, learned=context.fcn_evaluator() if method.uses_fcn else None,
+            uniform=context.uniform_evaluator(),
+            irm=context.irm_evaluator() if method.psi is Psi.IRM else None)
     geometry = LocationGeometry(context.world, task.target_map())
     description = TaskDescription.for_targets(task.names)
     start = time.perf_counter()
@@ -255,7 +257,7 @@ def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
     out: list[tuple[str, dict]] = []
     fcn = context.fcn_evaluator() if unit.checkpoint is not None else None
     uniform = context.uniform_evaluator()
-    irm = None
+    irm = context.irm_evaluator()  # cheap: the map's nodes are built on first use
     task_planner = TaskPlanner()
     gt = oracle = None
     if unit.gt_trials > 0:
@@ -266,20 +268,8 @@ def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
             record = task_difficulty(unit.task, context, unit.gt_trials, labels, fcn)
             out.append((difficulty_key(unit.task.index), record.to_json()))
     for run in unit.runs:
-        method = get_method(run.method)
-        if method.psi is Psi.ORACLE:
-            if oracle is None:
-                raise ValueError(f"{method.name} needs ground-truth heatmaps (gt_trials > 0)")
-            evaluator = oracle
-        elif method.psi is Psi.LEARNED:
-            if fcn is None:
-                raise ValueError(f"{method.name} needs an FCN checkpoint")
-            evaluator = fcn
-        elif method.psi is Psi.IRM:
-            irm = irm if irm is not None else context.irm_evaluator()
-            evaluator = irm
-        else:
-            evaluator = uniform
+        evaluator = select_psi(get_method(run.method), learned=fcn, uniform=uniform, irm=irm,
+                               oracle=oracle)
         record = run_task(run, unit.task, context, evaluator=evaluator, gt=gt,
                           task_planner=task_planner)
         out.append((run_key(unit.task.index, run.key), record.to_json()))

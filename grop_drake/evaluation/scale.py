@@ -16,7 +16,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from grop_drake.evaluation.methods import METHODS
+from grop_drake.evaluation.methods import METHODS, select_psi
 from grop_drake.evaluation.table_tasks import make_table_task
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.costs import CostModel
@@ -24,6 +24,7 @@ from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
 from grop_drake.planning.execution import execute_plan
 from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
+from grop_drake.planning.reachability import IrmEvaluator
 from grop_drake.task_planning import Location, TaskDescription
 from grop_drake.trials.trial import TrialWorld
 from grop_drake.world.scenario import scenario_from_yaml
@@ -71,6 +72,7 @@ def run_scale_unit(unit: ScaleUnit) -> list[dict]:
     world = TrialWorld(scenario, env)
     fcn = FcnEvaluator.from_checkpoint(CheckpointRef.from_path(unit.checkpoint), scenario, env)
     uniform = UniformEvaluator(1.0, fcn.image_geometry)
+    irm = IrmEvaluator(world)
     for n in unit.sizes:
         tt = tasks[n]
         fcn.clear()
@@ -87,7 +89,7 @@ def run_scale_unit(unit: ScaleUnit) -> list[dict]:
             task = TaskDescription.for_targets(tuple(tt.targets), capacity)
             for name in unit.methods:
                 m = METHODS[name]
-                evaluator = fcn if m.uses_fcn else uniform
+                evaluator = select_psi(m, learned=fcn, uniform=uniform, irm=irm)
                 searches = ["optimize"]
                 if name == "grop" and n <= ENUMERATE_UP_TO and capacity is None:
                     searches.append("enumerate")

@@ -73,3 +73,21 @@ def test_chunk_means_and_ellipse():
     assert w == pytest.approx(2 * math.sqrt(2)) and h == pytest.approx(0.0, abs=1e-7)
     assert angle % 180 == pytest.approx(45.0)
     assert covariance_ellipse(np.array([[3.0, 4.0]]))[1:] == (0.0, 0.0, 0.0)
+
+
+def test_select_psi_gives_each_method_its_own_heatmaps():
+    """One rule for every planner call site: a method plans with its own Psi, or the call
+    fails naming the missing one (the scale study once planned GROP-IRM with uniform Psi)."""
+    import pytest
+
+    from grop_drake.evaluation.methods import METHODS, Psi, select_psi
+
+    sources = {Psi.LEARNED: object(), Psi.UNIFORM: object(), Psi.IRM: object(),
+               Psi.ORACLE: object()}
+    kwargs = dict(learned=sources[Psi.LEARNED], uniform=sources[Psi.UNIFORM],
+                  irm=sources[Psi.IRM], oracle=sources[Psi.ORACLE])
+    for method in METHODS.values():
+        assert select_psi(method, **kwargs) is sources[method.psi]
+    with pytest.raises(ValueError, match="grop_irm.*irm Psi"):
+        select_psi(METHODS["grop_irm"], learned=sources[Psi.LEARNED],
+                   uniform=sources[Psi.UNIFORM])

@@ -34,7 +34,10 @@ def test_scale_study_writes_results(tiny_checkpoint, tmp_path):
     assert data["experiment"] == "scale_study"
     assert "| n | K | method |" in "\n".join(scale_section(data))
     opt = [r for r in rows if r["search"] == "optimize"]
-    assert len(opt) == 2 * 2 * 6  # sizes x capacities x methods
+    from experiments.bench_scale import SCALE_METHODS
+
+    assert len(opt) == 2 * 2 * len(SCALE_METHODS)  # sizes x capacities x methods
+    assert {"grop_irm", "petlon_standoff", "dvh"} <= {r["method"] for r in opt}
     assert {r["search"] for r in rows if r["method"] == "grop"} == {"optimize", "enumerate"}
     assert all(0.0 <= r["completion"] <= 1.0 and r["proved"] == 1.0 for r in opt)
     assert (out / "scale.png").stat().st_size > 0
