@@ -50,7 +50,7 @@ STUDY = "goal_rivals"
 BEST_NO_LEARNING = "irm_refined"
 
 
-def make_parser() -> ArgumentParser:
+def build_parser() -> ArgumentParser:
     p = ArgumentParser(prog=f"python -m {MODULE}", description=__doc__)
     add_output_arguments(p, help_out="output folder (a new or empty one; see --resume and "
                                      "--overwrite)")
@@ -157,7 +157,7 @@ def frontier_figure(result: dict, path: Path) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Runs (or resumes) the study; returns the exit status."""
-    args = make_parser().parse_args(argv)
+    args = build_parser().parse_args(argv)
 
     def body() -> int:
         from grop_drake.cli import scenario_from_args

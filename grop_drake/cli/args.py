@@ -77,13 +77,14 @@ MAX_COUNT = 1_000_000
 MAX_SEED = 2 ** 32 - 1
 
 
-def _int(text: str, lo: int, hi: int, what: str) -> int:
+def _int(text: str, lo: int, hi: int, what: str, too_low: str | None = None) -> int:
+    """``text`` as an integer in [lo, hi]; ``too_low`` names the lower bound's meaning."""
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
     if value < lo:
-        raise argparse.ArgumentTypeError(f"must be >= {lo}, got {value}")
+        raise argparse.ArgumentTypeError(f"{too_low or 'must be'} >= {lo}, got {value}")
     if value > hi:
         raise argparse.ArgumentTypeError(f"must be <= {hi}, got {value}")
     return value
@@ -109,15 +110,7 @@ def int_at_least(minimum: int, what: str):
     (e.g. ``int_at_least(7000, "calibration root seeds")``)."""
 
     def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-        if value < minimum:
-            raise argparse.ArgumentTypeError(f"{what} are >= {minimum}, got {value}")
-        if value > MAX_SEED:
-            raise argparse.ArgumentTypeError(f"must be <= {MAX_SEED}, got {value}")
-        return value
+        return _int(text, minimum, MAX_SEED, "an integer", too_low=f"{what} are")
 
     parse.__name__ = f"int_at_least_{minimum}"
     return parse
