@@ -29,14 +29,18 @@ from pydrake.multibody.parsing import ModelDirective
 from grop_drake.errors import UserError
 from grop_drake.resources import default_scenario_file
 
-__all__ = ["BaselineParams", "CameraParams", "EnvironmentParams", "LabelGridParams", "LoadScenario",
-           "ManipulationParams", "NavigationParams", "NoiseModel", "Scenario", "ScenarioError",
+__all__ = ["BaselineParams", "CameraParams", "EnvironmentParams", "FloorClutterParams",
+           "LabelGridParams", "LoadScenario", "ManipulationParams", "NavigationParams",
+           "NoiseModel", "POSTURES", "Scenario", "ScenarioError",
            "SimulationParams", "SIMULATED_OBJECTS", "TabletopParams", "TargetParams",
            "DEFAULT_SCENARIO_NAME", "WORLD_PARAMETERS", "dump_scenario", "parameter_overrides",
            "scenario_values", "with_overrides", "scenario_fingerprint", "scenario_from_yaml",
            "scenario_names"]
 
 DEFAULT_SCENARIO_NAME = "banquet"
+#: The seated people's postures (``environment.posture_weights``; the person model of each is
+#: ``models/sdf/person.sdf`` for ``upright``, ``person_<posture>.sdf`` otherwise).
+POSTURES = ("upright", "leaning", "reaching_left", "reaching_right", "turned", "standing")
 #: The objects the simulated robot can carry (``models/sdf/<name>.sdf``).
 SIMULATED_OBJECTS = ("cup", "plate")
 
@@ -64,6 +68,12 @@ class EnvironmentParams:
     yaw_jitter: float = 0.3
     end_chairs: bool = True
     people_probability: float = 0.0
+    #: How the seated people sit: weights over the person models of
+    #: :data:`grop_drake.world.scene.POSTURE_URIS` (``upright``, ``leaning``, ``reaching_left``,
+    #: ``reaching_right``, ``turned``, ``standing``), normalised; each occupied chair draws one
+    #: from its own seed stream. The YAML's map is merged with this default, so a family that
+    #: wants fewer upright guests sets ``upright`` explicitly.
+    posture_weights: dict[str, float] = field(default_factory=lambda: {"upright": 1.0})
 
 
 @dataclass
@@ -84,6 +94,22 @@ class TabletopParams:
     glass_edge_offset_range: list[float] = field(default_factory=lambda: [0.25, 0.45])
     centrepieces: list[int] = field(default_factory=lambda: [0, 0])
     centrepiece_jitter: float = 0.05
+
+
+@dataclass
+class FloorClutterParams:
+    """Clutter on the floor of the hall, around the chairs (none by default).
+
+    Bags (``floor_bag.sdf``): each seated guest (not a standing one) has a bag on the floor
+    behind their chair with probability ``bag_probability``. Serving carts
+    (``serving_cart.sdf``): a count in ``carts`` ([min, max]), each parked parallel to a long
+    side at a seat slot that has no chair, its centre ``cart_edge_gap_range`` from the edge.
+    Drawn from their own seed stream (the chairs of a seed do not depend on them).
+    """
+
+    bag_probability: float = 0.0
+    carts: list[int] = field(default_factory=lambda: [0, 0])
+    cart_edge_gap_range: list[float] = field(default_factory=lambda: [0.55, 0.75])
 
 
 @dataclass
@@ -230,6 +256,7 @@ class Scenario:
     )
     environment: EnvironmentParams = field(default_factory=EnvironmentParams)
     tabletop: TabletopParams = field(default_factory=TabletopParams)
+    floor_clutter: FloorClutterParams = field(default_factory=FloorClutterParams)
     targets: TargetParams = field(default_factory=TargetParams)
     baselines: BaselineParams = field(default_factory=BaselineParams)
     noise: NoiseModel = field(default_factory=NoiseModel)
@@ -270,16 +297,22 @@ class Scenario:
         _number("environment.yaw_jitter", env.yaw_jitter, 0.0, math.pi)
         _check(isinstance(env.end_chairs, bool), "environment.end_chairs must be true/false")
         _number("environment.people_probability", env.people_probability, 0.0, 1.0)
+        weights = env.posture_weights
+        _check(isinstance(weights, dict) and set(weights) <= set(POSTURES)
+               and all(_is_number(w) and math.isfinite(w) and w >= 0 for w in weights.values())
+               and sum(weights.values()) > 0,
+               f"environment.posture_weights must map postures ({', '.join(POSTURES)}) to "
+               f"weights >= 0 with a positive sum, got {weights!r}")
         top = self.tabletop
         _number("tabletop.glass_probability", top.glass_probability, 0.0, 1.0)
         _range("tabletop.glass_along_range", top.glass_along_range, 0.0, env.seat_pitch / 2)
         _range("tabletop.glass_edge_offset_range", top.glass_edge_offset_range, 0.0, 2.0)
-        _check(isinstance(top.centrepieces, list | tuple) and len(top.centrepieces) == 2
-               and all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 1000
-                       for v in top.centrepieces) and top.centrepieces[0] <= top.centrepieces[1],
-               f"tabletop.centrepieces must be [min, max] integers with 0 <= min <= max, got "
-               f"{top.centrepieces!r}")
+        _count_range("tabletop.centrepieces", top.centrepieces)
         _number("tabletop.centrepiece_jitter", top.centrepiece_jitter, 0.0, env.seat_pitch / 4)
+        floor = self.floor_clutter
+        _number("floor_clutter.bag_probability", floor.bag_probability, 0.0, 1.0)
+        _count_range("floor_clutter.carts", floor.carts)
+        _range("floor_clutter.cart_edge_gap_range", floor.cart_edge_gap_range, 0.0, 5.0)
         tg = self.targets
         _check(tg.placement in ("uniform", "seats"),
                f"targets.placement must be 'uniform' or 'seats', got {tg.placement!r}")
@@ -361,6 +394,13 @@ def _range(name: str, value, lo: float, hi: float, *, strict: bool = False) -> N
     order = "<" if strict else "<="
     _check(ok, f"{name} must be [low, high] with {lo} <= low {order} high <= {hi}, got "
                f"{value!r}")
+
+
+def _count_range(name: str, value) -> None:
+    _check(isinstance(value, list | tuple) and len(value) == 2
+           and all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 1000
+                   for v in value) and value[0] <= value[1],
+           f"{name} must be [min, max] integers with 0 <= min <= max, got {value!r}")
 
 
 def _pose(name: str, pose) -> None:

@@ -1,5 +1,6 @@
-"""Seeded environment generator: chairs (and seated people) around the banquet table, and
-clutter on it (glasses, centrepieces; ``scenario.tabletop``).
+"""Seeded environment generator: chairs (and seated people in their postures) around the
+banquet table, clutter on it (glasses, centrepieces; ``scenario.tabletop``) and on the floor
+(bags, serving carts; ``scenario.floor_clutter``).
 
 An *environment* is the scenario's static world plus a random chair configuration. It is plain
 data (picklable, hashable), so it crosses process boundaries and keys caches; the Drake models
@@ -19,11 +20,19 @@ import numpy as np
 from pydrake.common.schema import Transform
 from pydrake.multibody.parsing import AddModel, AddWeld, ModelDirective
 
-from grop_drake.world.scenario import Scenario
+from grop_drake.world.scenario import POSTURES, Scenario
 from grop_drake.world.tables import TableGeometry, table_geometry
 
 CHAIR_URI = "package://grop_drake/chair.sdf"
 PERSON_URI = "package://grop_drake/person.sdf"
+#: The person model of each posture (welded at the chair frame; ``person_link``).
+POSTURE_URIS = {p: PERSON_URI if p == "upright" else f"package://grop_drake/person_{p}.sdf"
+                for p in POSTURES}
+#: Floor clutter models by kind (frame at the bottom centre, welded on the floor).
+FLOOR_URIS = {"bag": "package://grop_drake/floor_bag.sdf",
+              "cart": "package://grop_drake/serving_cart.sdf"}
+#: Half extents (along the item's +x, along its +y) of the floor clutter, as in their SDFs.
+FLOOR_HALF_EXTENTS = {"bag": (0.07, 0.16), "cart": (0.30, 0.225)}
 #: Table clutter models by kind (frame at the bottom centre, welded on the table top).
 CLUTTER_URIS = {"glass": "package://grop_drake/table_glass.sdf",
                 "centrepiece": "package://grop_drake/centrepiece.sdf"}
@@ -34,16 +43,52 @@ CHAIR_HALF_DEPTH = 0.225
 
 @dataclass(frozen=True)
 class ChairPose:
-    """A chair on the floor: seat centre (x, y), yaw (facing direction), and whether occupied."""
+    """A chair on the floor: seat centre (x, y), yaw (facing direction), whether occupied, and
+    the posture of its person (a key of :data:`POSTURE_URIS`)."""
 
     x: float
     y: float
     yaw: float
     occupied: bool = False
+    posture: str = "upright"
+
+    def __post_init__(self):
+        if self.posture not in POSTURE_URIS:
+            raise ValueError(f"unknown posture {self.posture!r} (known: "
+                             f"{', '.join(POSTURE_URIS)})")
 
     def __repr__(self) -> str:
-        who = "+person" if self.occupied else ""
+        who = ""
+        if self.occupied:
+            who = "+person" if self.posture == "upright" else f"+person:{self.posture}"
         return f"Chair({self.x:.2f},{self.y:.2f},{math.degrees(self.yaw):.0f}deg{who})"
+
+    def to_list(self) -> list:
+        # An upright person (or none) keeps the 4-field form, so the JSON (a cache key) of
+        # every environment without postures is what it was before postures existed.
+        out = [self.x, self.y, self.yaw, bool(self.occupied)]
+        return out if self.posture == "upright" else [*out, self.posture]
+
+    @staticmethod
+    def from_list(v) -> ChairPose:
+        return ChairPose(float(v[0]), float(v[1]), float(v[2]), bool(v[3]),
+                         str(v[4]) if len(v) > 4 else "upright")
+
+
+@dataclass(frozen=True)
+class FloorItem:
+    """A clutter object on the floor: its kind (a key of :data:`FLOOR_URIS`), the (x, y) of
+    its bottom centre and its yaw."""
+
+    kind: str
+    x: float
+    y: float
+    yaw: float
+
+    def __post_init__(self):
+        if self.kind not in FLOOR_URIS:
+            raise ValueError(f"unknown floor item kind {self.kind!r} (known: "
+                             f"{', '.join(sorted(FLOOR_URIS))})")
 
 
 @dataclass(frozen=True)
@@ -70,10 +115,13 @@ class Environment:
     table: TableGeometry
     #: Clutter on the table top (empty unless the scenario's ``tabletop`` asks for it).
     tabletop: tuple[TabletopItem, ...] = ()
+    #: Clutter on the floor (empty unless the scenario's ``floor_clutter`` asks for it).
+    floor: tuple[FloorItem, ...] = ()
 
     def __repr__(self) -> str:
         people = sum(c.occupied for c in self.chairs)
         extra = f", tabletop={len(self.tabletop)}" if self.tabletop else ""
+        extra += f", floor={len(self.floor)}" if self.floor else ""
         return (f"Environment(seed={self.seed}, chairs={len(self.chairs)}, people={people}"
                 f"{extra})")
 
@@ -88,8 +136,8 @@ class Environment:
             out.append(ModelDirective(add_weld=AddWeld(
                 parent="world", child=f"chair_{i}::chair_link", X_PC=X_WC)))
             if chair.occupied:
-                out.append(ModelDirective(add_model=AddModel(name=f"person_{i}",
-                                                             file=PERSON_URI)))
+                out.append(ModelDirective(add_model=AddModel(
+                    name=f"person_{i}", file=POSTURE_URIS[chair.posture])))
                 out.append(ModelDirective(add_weld=AddWeld(
                     parent=f"chair_{i}::chair_link", child=f"person_{i}::person_link")))
         for i, item in enumerate(self.tabletop):
@@ -99,7 +147,15 @@ class Environment:
             out.append(ModelDirective(add_model=AddModel(name=name,
                                                          file=CLUTTER_URIS[item.kind])))
             out.append(ModelDirective(add_weld=AddWeld(
-                parent="world", child=f"{name}::{_clutter_link(item.kind)}", X_PC=X_WI)))
+                parent="world", child=f"{name}::{_link(CLUTTER_URIS[item.kind])}", X_PC=X_WI)))
+        for i, item in enumerate(self.floor):
+            X_WF = Transform()
+            X_WF.translation = [item.x, item.y, 0.0]
+            X_WF.set_rotation_rpy_deg([0.0, 0.0, math.degrees(item.yaw)])
+            name = f"floor_{item.kind}_{i}"
+            out.append(ModelDirective(add_model=AddModel(name=name, file=FLOOR_URIS[item.kind])))
+            out.append(ModelDirective(add_weld=AddWeld(
+                parent="world", child=f"{name}::{_link(FLOOR_URIS[item.kind])}", X_PC=X_WF)))
         return out
 
     def to_json(self) -> str:
@@ -109,27 +165,30 @@ class Environment:
     def to_dict(self) -> dict:
         """Plain-JSON description (stored in dataset shards)."""
         out = {"seed": self.seed, "table": self.table.to_dict(),
-               "chairs": [[c.x, c.y, c.yaw, bool(c.occupied)] for c in self.chairs]}
-        # Only cluttered environments carry the key, so the JSON (a cache key) of every
+               "chairs": [c.to_list() for c in self.chairs]}
+        # Only cluttered environments carry the keys, so the JSON (a cache key) of every
         # environment without clutter is what it was before clutter existed.
         if self.tabletop:
             out["tabletop"] = [[t.kind, t.x, t.y] for t in self.tabletop]
+        if self.floor:
+            out["floor"] = [[f.kind, f.x, f.y, f.yaw] for f in self.floor]
         return out
 
     @staticmethod
     def from_dict(d: dict) -> Environment:
         return Environment(
             seed=int(d["seed"]),
-            chairs=tuple(ChairPose(float(x), float(y), float(w), bool(o))
-                         for x, y, w, o in d["chairs"]),
+            chairs=tuple(ChairPose.from_list(c) for c in d["chairs"]),
             table=TableGeometry.from_dict(d["table"]),
             tabletop=tuple(TabletopItem(str(k), float(x), float(y))
-                           for k, x, y in d.get("tabletop", ())))
+                           for k, x, y in d.get("tabletop", ())),
+            floor=tuple(FloorItem(str(k), float(x), float(y), float(w))
+                        for k, x, y, w in d.get("floor", ())))
 
 
-def _clutter_link(kind: str) -> str:
-    # The SDFs name their one link after the model file ("table_glass_link", ...).
-    return CLUTTER_URIS[kind].rsplit("/", 1)[1].removesuffix(".sdf") + "_link"
+def _link(uri: str) -> str:
+    # The clutter SDFs name their one link after the model file ("table_glass_link", ...).
+    return uri.rsplit("/", 1)[1].removesuffix(".sdf") + "_link"
 
 
 def _side_slot_xs(table: TableGeometry, pitch: float) -> np.ndarray:
@@ -175,6 +234,7 @@ def make_environment(scenario: Scenario, seed: int) -> Environment:
     chosen = np.sort(rng.choice(len(slots), size=count, replace=False))
     lo, hi = params.edge_gap_range
     chairs = []
+    postures = _posture_draw(params.posture_weights, int(seed))
     for k in chosen:
         sx, sy, normal = slots[k]
         gap = rng.uniform(lo, hi)
@@ -186,9 +246,57 @@ def make_environment(scenario: Scenario, seed: int) -> Environment:
         # A chair faces the table (opposite its slot's outward normal), with some yaw jitter.
         yaw = normal + math.pi + rng.uniform(-params.yaw_jitter, params.yaw_jitter)
         occupied = bool(rng.random() < params.people_probability)
-        chairs.append(ChairPose(float(x), float(y), float(_wrap(yaw)), occupied))
-    return Environment(seed=int(seed), chairs=tuple(chairs), table=table,
-                       tabletop=_tabletop_items(scenario, table, int(seed)))
+        posture = postures() if occupied else "upright"
+        chairs.append(ChairPose(float(x), float(y), float(_wrap(yaw)), occupied, posture))
+    chairs = tuple(chairs)
+    return Environment(seed=int(seed), chairs=chairs, table=table,
+                       tabletop=_tabletop_items(scenario, table, int(seed)),
+                       floor=_floor_items(scenario, table, chairs, int(seed)))
+
+
+def _posture_draw(weights: dict[str, float], seed: int):
+    """The postures of one environment's people, one call per occupied chair in chair order,
+    from their own seed stream (the chairs and who sits do not depend on the weights). Only
+    upright (the default) draws nothing."""
+    names = [p for p in POSTURES if weights.get(p, 0.0) > 0]
+    if names == ["upright"]:
+        return lambda: "upright"
+    p = np.array([weights[n] for n in names], dtype=float)
+    rng = np.random.default_rng(np.random.SeedSequence([0x9057E, seed]))
+    return lambda: names[int(rng.choice(len(names), p=p / p.sum()))]
+
+
+def _floor_items(scenario: Scenario, table: TableGeometry, chairs: tuple[ChairPose, ...],
+                 seed: int) -> tuple[FloorItem, ...]:
+    """Bags behind seated guests' chairs and serving carts at free long-side seat slots
+    (``scenario.floor_clutter``), from their own seed stream."""
+    params = scenario.floor_clutter
+    if params.bag_probability == 0.0 and params.carts[1] == 0:
+        return ()
+    rng = np.random.default_rng(np.random.SeedSequence([0xF100E, seed]))
+    items = []
+    bag_x = -(CHAIR_HALF_DEPTH + FLOOR_HALF_EXTENTS["bag"][0] + 0.03)
+    for chair in chairs:
+        along = rng.uniform(-0.1, 0.1)
+        if chair.occupied and chair.posture != "standing" and rng.random() < params.bag_probability:
+            # Behind the chair's back (chair frame: +x faces the table), the bag's long side
+            # along the backrest.
+            c, s = math.cos(chair.yaw), math.sin(chair.yaw)
+            items.append(FloorItem("bag", float(chair.x + c * bag_x - s * along),
+                                   float(chair.y + s * bag_x + c * along), float(chair.yaw)))
+    pitch = scenario.environment.seat_pitch
+    cx, cy = table.center
+    hy = table.half[1]
+    # A long-side slot is free when no side chair stands within half a pitch of it.
+    free = [(x, side) for side in (-1.0, 1.0) for x in _side_slot_xs(table, pitch)
+            if not any(abs(ch.x - x) < pitch / 2 and (ch.y - cy) * side > hy for ch in chairs)]
+    lo, hi = params.carts
+    count = min(int(rng.integers(lo, hi + 1)), len(free))
+    for k in np.sort(rng.choice(len(free), size=count, replace=False)):
+        x, side = free[int(k)]
+        gap = rng.uniform(*params.cart_edge_gap_range)
+        items.append(FloorItem("cart", float(x), float(cy + side * (hy + gap)), 0.0))
+    return tuple(items)
 
 
 def _tabletop_items(scenario: Scenario, table: TableGeometry, seed: int

@@ -115,3 +115,29 @@ banquet_tabletop:
   tabletop:
     glass_probability: 0.8
     centrepieces: [2, 4]
+
+# Issue 20 (worlds where geometry is not enough), second family: guests at the table. Most
+# chairs are taken (70 %), pulled in (seat 0.30-0.55 m from the edge), by guests in varied
+# postures -- upright, leaning in on their forearms, reaching across to a neighbour's setting,
+# turned sideways with their legs in the gap, standing behind their chair -- with bags behind
+# some chairs and up to two serving carts parked at free seat slots. The people's arms, heads
+# and shoulders stand where the UR5e's arm passes (above the base's obstacle band), so a rule
+# that models the base footprint alone cannot see them; the camera does. Defined before any
+# GROP or FCN number for it (BUILD-notes.md, "Issue 20c").
+banquet_guests:
+  directives:
+  - add_directives:
+      file: package://grop_drake/banquet_hall.dmd.yaml
+  environment:
+    people_probability: 0.7
+    edge_gap_range: [0.30, 0.55]
+    posture_weights:
+      upright: 0.2
+      leaning: 0.25
+      reaching_left: 0.125
+      reaching_right: 0.125
+      turned: 0.15
+      standing: 0.15
+  floor_clutter:
+    bag_probability: 0.5
+    carts: [0, 2]
