@@ -30,7 +30,7 @@ from grop_drake.visualization.replay import (
     save_static_html,
 )
 from grop_drake.world.robot import Q_CARRY
-from grop_drake.world.scene import CLUTTER_RADII
+from grop_drake.world.scene import CLUTTER_RADII, FLOOR_HALF_EXTENTS
 from grop_drake.world.station import MakeGropStation
 
 __all__ = ["draw_heatmap", "episode_timeline", "replay_episode", "save_top_down_png",
@@ -146,8 +146,8 @@ def replay_episode(scenario, environment, execution: ExecutionResult,
 
 
 def draw_scene(ax, environment, occupancy=None) -> None:
-    """Draws the occupancy map (if given), the banquet table, the chairs and the table clutter
-    on a matplotlib axis in world coordinates (shared by the episode figure and Fig. 4)."""
+    """Draws the occupancy map (if given), the banquet table, the chairs, the table clutter and
+    the floor clutter on a matplotlib axis in world coordinates (shared by the episode figure and Fig. 4)."""
     from matplotlib.patches import Circle, Rectangle
     from matplotlib.transforms import Affine2D
 
@@ -170,6 +170,12 @@ def draw_scene(ax, environment, occupancy=None) -> None:
     for item in environment.tabletop:
         ax.add_patch(Circle((item.x, item.y), CLUTTER_RADII[item.kind], fc="teal"
                             if item.kind == "glass" else "forestgreen", ec="black", lw=0.5))
+    for item in environment.floor:
+        hx, hy = FLOOR_HALF_EXTENTS[item.kind]
+        patch = Rectangle((item.x - hx, item.y - hy), 2 * hx, 2 * hy, label=f"floor:{item.kind}",
+                          fc="sienna" if item.kind == "bag" else "slategrey", ec="black", lw=0.5)
+        patch.set_transform(Affine2D().rotate_around(item.x, item.y, item.yaw) + ax.transData)
+        ax.add_patch(patch)
 
 
 def draw_unloads(ax, execution: ExecutionResult) -> None:
