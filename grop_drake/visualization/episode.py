@@ -145,6 +145,10 @@ def replay_episode(scenario, environment, execution: ExecutionResult,
     return save_static_html(meshcat, html_path) if html_path is not None else None
 
 
+#: The table clutter's colours in the top-down drawing (as their SDFs' diffuse colours).
+CLUTTER_COLOURS = {"glass": "teal", "centrepiece": "forestgreen", "candelabra": "goldenrod"}
+
+
 def draw_scene(ax, environment, occupancy=None) -> None:
     """Draws the occupancy map (if given), the banquet table, the chairs, the table clutter and
     the floor clutter on a matplotlib axis in world coordinates (shared by the episode figure and Fig. 4)."""
@@ -168,8 +172,8 @@ def draw_scene(ax, environment, occupancy=None) -> None:
         ax.add_patch(patch)
 
     for item in environment.tabletop:
-        ax.add_patch(Circle((item.x, item.y), CLUTTER_RADII[item.kind], fc="teal"
-                            if item.kind == "glass" else "forestgreen", ec="black", lw=0.5))
+        ax.add_patch(Circle((item.x, item.y), CLUTTER_RADII[item.kind],
+                            fc=CLUTTER_COLOURS[item.kind], ec="black", lw=0.5))
     for item in environment.floor:
         hx, hy = FLOOR_HALF_EXTENTS[item.kind]
         patch = Rectangle((item.x - hx, item.y - hy), 2 * hx, 2 * hy, label=f"floor:{item.kind}",
