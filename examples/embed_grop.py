@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     # The planner needs the world's geometry (occupancy, collision checks) for its locations.
     geometry = LocationGeometry(TrialWorld(scenario, environment), targets)
     task = TaskDescription.for_targets(tuple(targets))
-    checkpoint = CheckpointRef.shipped()
+    checkpoint = CheckpointRef.shipped(scenario)
 
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)

@@ -71,7 +71,7 @@ def main(argv=None) -> int:
     world = TrialWorld(scenario, environment)
     geometry = LocationGeometry(world, targets)
     task = TaskDescription.for_targets(tuple(targets))
-    checkpoint = CheckpointRef.shipped()
+    checkpoint = CheckpointRef.shipped(scenario)
 
     station = MakeGropStation(scenario, environment, targets=targets, num_objects=len(targets))
     builder = DiagramBuilder()

@@ -96,7 +96,7 @@ def _run(args) -> int:
 
     quiet_drake_logging()
     scenario = scenario_from_args(args)
-    checkpoint = CheckpointRef.resolve(args.checkpoint)
+    checkpoint = CheckpointRef.resolve(args.checkpoint, scenario)
     if args.num_objects is not None:
         from experiments.bench_scale import print_summary, run_scale_bench
 

@@ -242,7 +242,7 @@ def _rerun(args: argparse.Namespace, command: str, start: float) -> int:
     if candidate is None:
         raise UserError(f"no candidate {args.rerun_fcn!r} in {path}; the best ones: "
                         f"{', '.join(result.ranked[:5])}")
-    checkpoint = CheckpointRef.resolve(args.checkpoint)
+    checkpoint = CheckpointRef.resolve(args.checkpoint, candidate.world.scenario())
     checkpoint.load_for(candidate.world.scenario())
     settings = _settings(args)
     fcn_dir = out / f"fcn_{checkpoint.sha256[:10]}"

@@ -217,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
         start = time.perf_counter()
         scenario = scenario_from_args(args)
         check_scenario_world(scenario)
-        checkpoint = CheckpointRef.resolve(args.checkpoint)
+        checkpoint = CheckpointRef.resolve(args.checkpoint, scenario)
         checkpoint.load(geometry_from_scenario(scenario)[0])
         if calibrate:
             tasks = make_tasks(scenario, args.num_tasks, args.num_envs, seed, STUDY,

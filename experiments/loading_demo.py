@@ -225,7 +225,7 @@ def _run(args, argv) -> int:
                                  scenario_text=args.scenario_text) for t, n in names.items()}
     for scenario in scenarios.values():
         check_scenario_world(scenario)
-    checkpoint = CheckpointRef.resolve(args.checkpoint)
+    checkpoint = CheckpointRef.resolve(args.checkpoint, scenarios["T1"])
     checkpoint.load_for(scenarios["T1"])
     yamls = {t: dump_scenario(s) for t, s in scenarios.items()}
     identity = {"experiment": STUDY, "checkpoint_sha256": checkpoint.sha256,

@@ -186,7 +186,7 @@ def _run(args) -> int:
 
     quiet_drake_logging()
     scenario = scenario_from_args(args)
-    checkpoint = CheckpointRef.resolve(args.checkpoint)
+    checkpoint = CheckpointRef.resolve(args.checkpoint, scenario)
     out = claim_output(args.out, args)
     units = [ScaleUnit(dump_scenario(scenario), str(checkpoint.path), args.seed, k,
                        tuple(args.sizes), tuple(args.capacities), tuple(SCALE_METHODS),

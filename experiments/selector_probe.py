@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         start = time.perf_counter()
         scenario = scenario_from_args(args)
         check_scenario_world(scenario)
-        checkpoint = CheckpointRef.resolve(args.checkpoint)
+        checkpoint = CheckpointRef.resolve(args.checkpoint, scenario)
         checkpoint.load_for(scenario)
         tasks = make_tasks(scenario, args.num_tasks, args.num_envs, args.seed, STUDY,
                            env_seed=calibration_environment_seed)

@@ -195,7 +195,7 @@ def _run(args) -> int:
     elif args.ground_truth_trials > 0:
         evaluator = GroundTruthEvaluator(world, args.ground_truth_trials, seed=args.seed)
     else:
-        checkpoint = CheckpointRef.resolve(args.checkpoint)
+        checkpoint = CheckpointRef.resolve(args.checkpoint, scenario)
         evaluator = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
         mismatch = checkpoint.scenario_mismatch(scenario_fingerprint(scenario))
         if mismatch:

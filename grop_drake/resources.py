@@ -50,9 +50,10 @@ def default_scenario_file() -> Path:
     return _on_disk(models_dir() / SCENARIO_FILE_NAME, "scenario file")
 
 
-def shipped_checkpoint() -> Path:
-    """The FCN checkpoint shipped with the package (``fcn_small``, trained by our pipeline)."""
-    return _on_disk(importlib.resources.files("grop_drake").joinpath(CHECKPOINT_NAME),
+def shipped_checkpoint(name: str = CHECKPOINT_NAME) -> Path:
+    """An FCN checkpoint shipped with the package: by default ``fcn_small`` (the default
+    world's, trained by our pipeline); ``name`` is its path inside the package."""
+    return _on_disk(importlib.resources.files("grop_drake").joinpath(name),
                     "shipped checkpoint")
 
 

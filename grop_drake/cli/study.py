@@ -66,9 +66,10 @@ def setup_from_args(args: argparse.Namespace, module: str, argv: Sequence[str] |
     Raises:
         ScenarioError, CheckpointError: naming the problem.
     """
-    ref = CheckpointRef.resolve(args.checkpoint) if checkpoint else None
+    scenario = scenario_from_args(args)
+    ref = CheckpointRef.resolve(args.checkpoint, scenario) if checkpoint else None
     return StudySetup.create(
-        scenario_from_args(args), ref, seed=int(args.seed), out=Path(args.out),
+        scenario, ref, seed=int(args.seed), out=Path(args.out),
         mode=output_mode(args),
         executor=ExecutorSettings(args.executor, args.workers, args.scheduler, not args.quiet),
         train_data=Path(args.train_data) if checkpoint and args.train_data else None,

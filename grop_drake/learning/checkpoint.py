@@ -33,8 +33,17 @@ from grop_drake.learning.config import ModelConfig, TrainConfig
 from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import MODELS, FeasibilityNet, build_model
 from grop_drake.resources import shipped_checkpoint
+from grop_drake.world.scenario import LoadScenario, Scenario, scenario_fingerprint
 
-__all__ = ["FORMAT", "CheckpointError", "CheckpointRef", "load_checkpoint", "save_checkpoint"]
+__all__ = ["FAMILY_CHECKPOINTS", "FORMAT", "CheckpointError", "CheckpointRef",
+           "load_checkpoint", "save_checkpoint"]
+
+#: The shipped checkpoints trained for a world family other than the default, by the family's
+#: name in the shipped scenario file (their provenance: BUILD-notes.md, issues 20b and 20c).
+#: :meth:`CheckpointRef.shipped` picks one for a scenario that *is* that family (the same
+#: fingerprint); every other scenario gets ``fcn_small``.
+FAMILY_CHECKPOINTS = {"banquet_tabletop": "checkpoints/fcn_tabletop.pt",
+                      "banquet_guests": "checkpoints/fcn_guests.pt"}
 
 FORMAT = "grop_drake.fcn_checkpoint/1"
 _REQUIRED = ("format", "model_config", "state_dict")
@@ -223,9 +232,16 @@ class CheckpointRef:
         return cls(path.resolve(), _file_sha256(path))
 
     @classmethod
-    def shipped(cls) -> CheckpointRef:
-        """The checkpoint shipped with the package (``fcn_small``)."""
-
+    def shipped(cls, scenario: Scenario | None = None) -> CheckpointRef:
+        """The checkpoint shipped for ``scenario``: the one trained for its world family
+        (:data:`FAMILY_CHECKPOINTS`) when the scenario is exactly that family, otherwise (and
+        for None) ``fcn_small``, the default world's. A variant of a family (any field
+        changed) gets ``fcn_small``: no shipped network was trained for it."""
+        if scenario is not None:
+            fingerprint = scenario_fingerprint(scenario)
+            for name, file in FAMILY_CHECKPOINTS.items():
+                if _family_fingerprint(name) == fingerprint:
+                    return cls.from_path(shipped_checkpoint(file))
         return cls.from_path(shipped_checkpoint())
 
     def scenario_mismatch(self, scenario_sha256: str) -> str | None:
@@ -241,16 +257,18 @@ class CheckpointRef:
                 f"feasibility predictions may be far off here")
 
     @classmethod
-    def resolve(cls, checkpoint: CheckpointRef | str | Path | None) -> CheckpointRef:
-        """The one rule for a checkpoint argument: None is the shipped checkpoint, a
-        CheckpointRef is itself, a path is :meth:`from_path` of it.
+    def resolve(cls, checkpoint: CheckpointRef | str | Path | None,
+                scenario: Scenario | None = None) -> CheckpointRef:
+        """The one rule for a checkpoint argument: None is the shipped checkpoint for
+        ``scenario`` (:meth:`shipped`), a CheckpointRef is itself, a path is
+        :meth:`from_path` of it.
 
         Raises:
             CheckpointError: the path (or the shipped file) does not exist.
             TypeError: anything else (a bug in the caller, not a user error).
         """
         if checkpoint is None:
-            return cls.shipped()
+            return cls.shipped(scenario)
         if isinstance(checkpoint, CheckpointRef):
             return checkpoint
         if isinstance(checkpoint, str | Path):
@@ -317,3 +335,9 @@ def _load_cached(path: str, sha256: str):
         raise CheckpointError(f"checkpoint {path} changed after it was referenced (sha256 "
                               f"{sha256[:12]}...): rerun with the file you want")
     return model, meta
+
+
+@functools.lru_cache(maxsize=8)
+def _family_fingerprint(name: str) -> str:
+    # A pure function of the shipped scenario file (memoised: it is parsed once per process).
+    return scenario_fingerprint(LoadScenario(scenario_name=name))

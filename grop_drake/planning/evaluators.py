@@ -172,15 +172,15 @@ class FcnEvaluator(_Cached):
     @classmethod
     def from_checkpoint(cls, checkpoint, scenario, environment,
                         num_threads: int | None = 1) -> FcnEvaluator:
-        """Loads a checkpoint (``CheckpointRef.resolve``: a ref, a path, or None for the shipped
-        one) and builds the environment's renderer.
+        """Loads a checkpoint (``CheckpointRef.resolve``: a ref, a path, or None for the one
+        shipped for the scenario) and builds the environment's renderer.
 
         Raises:
             grop_drake.learning.checkpoint.CheckpointError: missing or corrupt checkpoint, or
                 one trained for another image geometry than the scenario renders.
         """
 
-        model, meta = CheckpointRef.resolve(checkpoint).load_for(scenario)
+        model, meta = CheckpointRef.resolve(checkpoint, scenario).load_for(scenario)
         return cls(model, TopDownRenderer(scenario, environment), meta["image_geometry"],
                    num_threads)
 

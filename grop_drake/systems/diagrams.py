@@ -101,7 +101,7 @@ def MakeGropPlanningDiagram(scenario: Scenario, environment: Environment,
             trained for another image geometry than the scenario renders.
     """
 
-    model, meta = CheckpointRef.resolve(checkpoint).load_for(scenario)
+    model, meta = CheckpointRef.resolve(checkpoint, scenario).load_for(scenario)
     world = world if world is not None else TrialWorld(scenario, environment)
     geometry = LocationGeometry(world, targets)
     names = tuple(geometry.targets)

@@ -151,7 +151,8 @@ CLUTTER_COLOURS = {"glass": "teal", "centrepiece": "forestgreen", "candelabra": 
 
 def draw_scene(ax, environment, occupancy=None) -> None:
     """Draws the occupancy map (if given), the banquet table, the chairs, the table clutter and
-    the floor clutter on a matplotlib axis in world coordinates (shared by the episode figure and Fig. 4)."""
+    the floor clutter on a matplotlib axis in world coordinates (shared by the episode figure
+    and Fig. 4)."""
     from matplotlib.patches import Circle, Rectangle
     from matplotlib.transforms import Affine2D
 

@@ -5,9 +5,11 @@ from pathlib import Path
 import pytest
 
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
-from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
+from grop_drake.learning.checkpoint import FAMILY_CHECKPOINTS, CheckpointError, CheckpointRef
+from grop_drake.planning.evaluators import FcnEvaluator
 from grop_drake.resources import shipped_checkpoint
 from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scene import make_environment
 from tests.test_cli_faults import one_line_error
 
 # A camera with another pixel size than the shipped one (the checkpoints are trained on 0.025).
@@ -51,3 +53,24 @@ def test_a_checkpoint_of_another_geometry_is_one_cli_line(capsys, tmp_path, tiny
                             "--scenario_text", _COARSE_CAMERA])
     one_line_error(capsys, rc, "trained on images")
     assert not out.exists()
+
+
+def test_each_family_gets_its_own_shipped_checkpoint():
+    default = CheckpointRef.shipped()
+    assert CheckpointRef.shipped(LoadScenario()) == default
+    assert CheckpointRef.shipped(LoadScenario(scenario_name="banquet_people")) == default
+    for name, file in FAMILY_CHECKPOINTS.items():
+        scenario = LoadScenario(scenario_name=name)
+        ref = CheckpointRef.resolve(None, scenario)
+        assert ref == CheckpointRef.shipped(scenario) != default
+        assert ref.path == shipped_checkpoint(file).resolve()
+        ref.load_for(scenario)  # trained on the family's image geometry
+        # A variant of the family is another world: no shipped network was trained for it.
+        variant = LoadScenario(scenario_name=name, scenario_text="{noise: {sigma_xy: 0.07}}")
+        assert CheckpointRef.shipped(variant) == default
+        # The evaluators resolve the same way (None: the scenario's shipped checkpoint).
+        evaluator = FcnEvaluator.from_checkpoint(None, scenario, make_environment(scenario, 0))
+        expected, _ = ref.load_for(scenario)
+        assert all((a == b).all() for a, b in zip(evaluator.model.state_dict().values(),
+                                                  expected.state_dict().values(), strict=True))
+    assert len(set(FAMILY_CHECKPOINTS.values())) == len(FAMILY_CHECKPOINTS)
