@@ -9,9 +9,19 @@ does) from each pixel centre of the top-down image (0.0625 m) within reach of th
 facing it, in the *empty* world (the scenario's static world, no chairs): 1 where the unload
 succeeds. Targets lie on a lattice (:class:`IrmLattice`) in ``(d_edge, d_end)`` -- the two
 numbers that place a target relative to a box table up to its mirror symmetries -- and a
-node is computed on first use and kept for the process (:func:`irm_node` is memoised on the
-scenario's YAML; the environment does not enter). Beyond ``end_cap`` from an end, the end
-is out of reach and the map no longer depends on ``d_end``.
+node is computed on first use and kept for the process (:func:`irm_node` is memoised on
+:func:`map_key`, the scenario as the map reads it; the environment does not enter). Beyond
+``end_cap`` from an end, the end is out of reach and the map no longer depends on ``d_end``.
+
+**On disk (optional).** Given a cache folder, :func:`irm_node` also keeps each node in
+``<cache_dir>/irm_nodes/`` (:data:`NODE_FOLDER`): one ``.npz`` per node, written once through
+:func:`~grop_drake.fileio.write_atomic` (so a killed run leaves only whole files, and the next
+run computes only the missing nodes), named by the sha256 of its key -- the format, the sha256
+of :func:`map_key`, the lattice, the node index and the code and Drake versions the dataset
+manifests record (:func:`~grop_drake.dataset.collect.code_version`,
+:func:`~grop_drake.dataset.collect.drake_version`). A file is used only if it holds that key
+and a 0/1 map of the image's shape; anything else (corrupt, truncated, another key) is
+recomputed and replaced. Without a cache folder nothing is written (the default).
 
 **The heatmap of one target (per environment).** :class:`IrmEvaluator` interpolates the
 four surrounding nodes bilinearly in ``(d_edge, d_end)`` (mirrored to the target's side and
@@ -26,33 +36,31 @@ the obstacles; it does not model the arm against the obstacles, nor the heading 
 
 from __future__ import annotations
 
-import dataclasses
 import functools
+import hashlib
+import io
+import json
 import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy import ndimage
 
+from grop_drake.dataset.collect import code_version, drake_version
 from grop_drake.feasibility.heatmap import Heatmap, noise_aware
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
+from grop_drake.fileio import OutputWriteError, write_atomic
 from grop_drake.planning.evaluators import _Cached
 from grop_drake.trials.trial import TrialWorld, facing_heading, run_trial
 from grop_drake.world.robot import MAX_REACH
-from grop_drake.world.scenario import (
-    BaselineParams,
-    EnvironmentParams,
-    NoiseModel,
-    Scenario,
-    TargetParams,
-    dump_scenario,
-    scenario_from_yaml,
-)
+from grop_drake.world.scenario import Scenario, dump_scenario, scenario_from_yaml
 from grop_drake.world.scene import Environment
 from grop_drake.world.tables import table_geometry
 
-__all__ = ["IRM_TAG", "IrmEvaluator", "IrmLattice", "irm_node", "irm_reach_map", "map_key"]
+__all__ = ["IRM_TAG", "MAP_FIELDS", "NODE_FOLDER", "NODE_FORMAT", "IrmEvaluator", "IrmLattice",
+           "irm_node", "irm_reach_map", "map_key", "node_cache_key", "node_cache_path"]
 
 IRM_TAG = 0x1237
 #: How many landing-noise sigmas around a reaching pixel get the footprint check.
@@ -75,14 +83,90 @@ class IrmLattice:
                 raise ValueError(f"IrmLattice.{name} must be > 0, got {v}")
 
 
+#: The parts of a :class:`~grop_drake.world.scenario.Scenario` that a noise-free trial on the
+#: empty table reads, and the image the map is drawn on: the static world (``directives``,
+#: ``package_xmls``, ``banquet_table``: the table's pose and size), the ``room`` and
+#: ``navigation`` (the occupancy map the goal check and the path from the start use),
+#: ``robot_start`` (the path's start), ``manipulation`` (IK, placement, motion) and
+#: ``camera`` (the node's pixels). A whitelist: every other field -- the landing noise, the
+#: chairs, the table clutter, the targets, the baselines, the label grid, the simulation,
+#: the loading table and poses, and any field added later -- is at its default in
+#: :func:`map_key`.
+MAP_FIELDS = ("directives", "package_xmls", "banquet_table", "room", "robot_start",
+              "navigation", "manipulation", "camera")
+#: The folder of a cache folder that holds the nodes (:func:`node_cache_path`).
+NODE_FOLDER = "irm_nodes"
+#: The format tag of a node file (part of its key).
+NODE_FORMAT = "grop_drake.irm_node/1"
+
+
 def map_key(scenario: Scenario) -> str:
-    """The scenario as the map reads it: its robot, tables, static world and manipulation,
-    with the sections that do not enter a noise-free trial on the empty table (landing
-    noise, chairs, targets, the baselines' radius) at their defaults -- so every setting of
-    those shares one map."""
-    return dump_scenario(dataclasses.replace(
-        scenario, noise=NoiseModel(), environment=EnvironmentParams(), targets=TargetParams(),
-        baselines=BaselineParams()))
+    """The scenario as the map reads it: a default Scenario with the :data:`MAP_FIELDS` of
+    ``scenario`` (as YAML), so every setting of the other fields shares one map."""
+    return dump_scenario(Scenario(**{name: getattr(scenario, name) for name in MAP_FIELDS}))
+
+
+@functools.lru_cache(maxsize=1)
+def _versions() -> tuple[str, str]:
+    """``(code version, Drake version)`` of this process (``git describe`` runs once)."""
+    return code_version(), drake_version()
+
+
+def node_cache_key(scenario_yaml: str, lattice: IrmLattice, i_edge: int, j_end: int) -> str:
+    """The key (JSON text) a node's file must hold: the format, the sha256 of
+    ``scenario_yaml`` (:func:`map_key`), the lattice, the node and the code's versions."""
+    code, drake = _versions()
+    return json.dumps({"format": NODE_FORMAT,
+                       "map_key_sha256": hashlib.sha256(scenario_yaml.encode()).hexdigest(),
+                       "lattice": [lattice.edge_step, lattice.end_step, lattice.end_cap],
+                       "node": [int(i_edge), int(j_end)], "code_version": code,
+                       "drake_version": drake}, sort_keys=True)
+
+
+def node_cache_path(cache_dir: str | Path, key: str) -> Path:
+    """Where the node of ``key`` (:func:`node_cache_key`) lives under ``cache_dir``."""
+    return Path(cache_dir) / NODE_FOLDER / f"{hashlib.sha256(key.encode()).hexdigest()[:32]}.npz"
+
+
+def _read_node(path: Path, key: str, shape: tuple[int, int]) -> np.ndarray | None:
+    """The node stored at ``path`` (read-only floats), or None unless the file holds exactly
+    ``key`` and a 0/1 map of ``shape``."""
+    try:
+        with np.load(path, allow_pickle=False) as npz:
+            if sorted(npz.files) != ["key", "reach"] or str(npz["key"]) != key:
+                return None
+            reach = npz["reach"]
+    except FileNotFoundError:
+        return None
+    except Exception:  # zipfile.BadZipFile, ValueError, ... on truncated or foreign bytes.
+        return None
+    if reach.dtype != np.uint8 or reach.shape != shape or (reach > 1).any():
+        return None
+    out = reach.astype(float)
+    out.setflags(write=False)
+    return out
+
+
+def _write_node(path: Path, key: str, reach: np.ndarray) -> None:
+    """Writes a node's file atomically (creating its folder).
+
+    Raises:
+        OutputWriteError: the cache folder cannot be written (one line for the user).
+    """
+    buffer = io.BytesIO()
+    np.savez(buffer, key=np.asarray(key), reach=reach.astype(np.uint8))
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputWriteError(e.errno, f"cannot write {path}: {e.strerror}") from e
+    write_atomic(path, buffer.getvalue())
+
+
+@functools.lru_cache(maxsize=4)
+def _node_shape(scenario_yaml: str) -> tuple[int, int]:
+    """``(H, W)`` of a node of the scenario (its image), without building its world."""
+    image = geometry_from_scenario(scenario_from_yaml(scenario_yaml))[0]
+    return image.height, image.width
 
 
 @functools.lru_cache(maxsize=4)
@@ -99,10 +183,26 @@ def _node_target(world: TrialWorld, d_edge: float, d_end: float) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=1024)
-def irm_node(scenario_yaml: str, lattice: IrmLattice, i_edge: int, j_end: int) -> np.ndarray:
+def irm_node(scenario_yaml: str, lattice: IrmLattice, i_edge: int, j_end: int,
+             cache_dir: Path | None = None) -> np.ndarray:
     """The reach map (H, W) of lattice node ``(i_edge, j_end)``: 1 where a noise-free trial
     from that pixel's pose (facing the target) unloads, in the empty world (read-only).
-    ``scenario_yaml``: :func:`map_key` of the scenario."""
+    ``scenario_yaml``: :func:`map_key` of the scenario. ``cache_dir``: also keep the node on
+    disk there (see the module docstring; None: in this process only)."""
+    if cache_dir is not None:
+        key = node_cache_key(scenario_yaml, lattice, i_edge, j_end)
+        path = node_cache_path(cache_dir, key)
+        hit = _read_node(path, key, _node_shape(scenario_yaml))
+        if hit is not None:
+            return hit
+    out = _build_node(scenario_yaml, lattice, i_edge, j_end)
+    if cache_dir is not None:
+        _write_node(path, key, out)
+    return out
+
+
+def _build_node(scenario_yaml: str, lattice: IrmLattice, i_edge: int, j_end: int
+                ) -> np.ndarray:
     world = _empty_world(scenario_yaml)
     image = geometry_from_scenario(world.scenario)[0]
     target = _node_target(world, i_edge * lattice.edge_step,
@@ -133,17 +233,18 @@ def _lattice_weights(value: float, step: float, top: float) -> list[tuple[int, f
     return [(i, 1.0 - w), (i + 1, w)]
 
 
-def irm_reach_map(scenario_yaml: str, lattice: IrmLattice, table, target: np.ndarray
-                  ) -> np.ndarray:
+def irm_reach_map(scenario_yaml: str, lattice: IrmLattice, table, target: np.ndarray,
+                  cache_dir: Path | None = None) -> np.ndarray:
     """``R0`` on ``target``'s image (H, W): the nodes around the target's ``(d_edge, d_end)``,
-    interpolated and mirrored to its side (columns run along +y) and end (rows along +x)."""
+    interpolated and mirrored to its side (columns run along +y) and end (rows along +x).
+    ``cache_dir``: :func:`irm_node`'s."""
     (cx, cy), (hx, hy) = table.center, table.half
     dy, dx = float(target[1]) - cy, float(target[0]) - cx
     d_edge, d_end = hy - abs(dy), hx - abs(dx)
     out = None
     for i, wi in _lattice_weights(d_edge, lattice.edge_step, hy):
         for j, wj in _lattice_weights(d_end, lattice.end_step, min(lattice.end_cap, hx)):
-            m = wi * wj * irm_node(scenario_yaml, lattice, i, j)
+            m = wi * wj * irm_node(scenario_yaml, lattice, i, j, cache_dir)
             out = m if out is None else out + m
     if dy >= 0:  # north: mirror across the long axis
         out = out[:, ::-1]
@@ -158,15 +259,19 @@ class IrmEvaluator(_Cached):
     Args:
         world: The environment's trial world (its collision checker knows the obstacles).
         lattice: The map's nodes.
+        cache_dir: A folder that keeps the nodes on disk across processes and runs
+            (:func:`irm_node`; None: this process only).
 
     :attr:`seconds` counts everything a heatmap costs here, including the nodes this process
     computes on first use; :attr:`node_seconds` is that one-off part alone.
     """
 
-    def __init__(self, world: TrialWorld, lattice: IrmLattice | None = None):
+    def __init__(self, world: TrialWorld, lattice: IrmLattice | None = None,
+                 cache_dir: str | Path | None = None):
         super().__init__()
         self.world = world
         self.lattice = lattice if lattice is not None else IrmLattice()
+        self.cache_dir = Path(cache_dir) if cache_dir is not None else None
         self.image_geometry = geometry_from_scenario(world.scenario)[0]
         self._yaml = map_key(world.scenario)
         #: Seconds spent computing lattice nodes (the map's one-off build, part of seconds).
@@ -179,7 +284,8 @@ class IrmEvaluator(_Cached):
         """``R0`` on the target's image (computing missing nodes, timed)."""
         before = irm_node.cache_info().misses
         start = time.perf_counter()
-        out = irm_reach_map(self._yaml, self.lattice, self.world.environment.table, target)
+        out = irm_reach_map(self._yaml, self.lattice, self.world.environment.table, target,
+                            self.cache_dir)
         if irm_node.cache_info().misses != before:
             self.node_seconds += time.perf_counter() - start
         return out
