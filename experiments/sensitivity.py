@@ -2,7 +2,8 @@
 
     python -m experiments.sensitivity --out DIR [--axes noise,chairs,reach --num_tasks 180
         --num_envs 30 --seed 0 --workers 2 --methods grop,grop_sharp,satisficing,petlon,dvh,
-        fcn_planning] [--noise_sigmas 0.05,0.10,0.15 --noise_checkpoints CK1,CK2,CK3]
+        fcn_planning[,grop_irm,petlon_standoff]] [--noise_sigmas 0.05,0.10,0.15
+        --noise_checkpoints CK1,CK2,CK3]
         [--chair_ranges 1-5,3-10,6-14 --reach_radii 0.65,0.85,1.05] [--checkpoint CKPT
         --train_data DATASET] [--executor process|dask|serial] [--resume | --overwrite]
         [--scenario_file F --scenario_name N --scenario_text YAML]
@@ -34,9 +35,17 @@ defaults. Measured with 1 worker on a shared 2-core machine (load ~5): 4.3 s per
 builds included (about 2.2 s of CPU); so the defaults take about 1.5 h with 1 worker on such a
 machine and about 25 min with --workers 2 on two free cores.
 
+The no-learning rivals (issue 20) run only when ``--methods`` names them (the default list is
+the paper's comparison): ``grop_irm`` (GROP with the inverse-reachability Psi) and
+``petlon_standoff``. Each variant is then also compared, per setting, with the best rival (the
+same paired interval, the best chosen after the fact in the same way). GROP-IRM builds its
+reach map's lattice nodes (~50, 1-3 s each) once per worker process; ``--cache_dir DIR`` keeps
+them in ``DIR/irm_nodes`` for every later process and run.
+
 Writes ``DIR/results.json`` (per axis and setting: completion / time per method, each variant's
-paired differences vs every baseline and vs the best one, the verdict), ``DIR/results.md``
-(table and one sentence per axis and variant) and ``DIR/sensitivity.png``.
+paired differences vs every baseline and vs the best one, the verdict, and with rivals the same
+against them), ``DIR/results.md`` (table and one sentence per axis and variant) and
+``DIR/sensitivity.png``.
 """
 
 from __future__ import annotations
@@ -110,7 +119,9 @@ class Sensitivity(Study):
                             help="evaluation environments per setting")
         parser.add_argument("--methods", type=name_list(list(METHODS)),
                             default=list(DEFAULT_METHODS),
-                            help="comma-separated methods: GROP variants and baselines")
+                            help="comma-separated methods: GROP variants, baselines and, "
+                                 "optionally, the no-learning rivals (grop_irm, "
+                                 "petlon_standoff)")
         parser.add_argument("--noise_sigmas", type=float_list, default=list(NOISE_SIGMAS),
                             help="the noise axis' sigma_xy values (m)")
         parser.add_argument("--noise_checkpoints", type=path_list, default=None,
@@ -168,6 +179,11 @@ class Sensitivity(Study):
                 out.append(f"{name} {s['label']:>16}: " + "  ".join(
                     f"{METHODS[v].label} - best {ci(p['best_baseline']['completion_rate'])}"
                     for v, p in s["paired"].items()))
+                if s["paired_vs_no_learning"]:
+                    out.append(f"{'':>{len(name) + 19}}" + "  ".join(
+                        f"{METHODS[v].label} - best no-learning "
+                        f"{ci(p['best_no_learning']['completion_rate'])}"
+                        for v, p in s["paired_vs_no_learning"].items()))
         return out
 
 
@@ -225,6 +241,30 @@ def _psi(s: dict) -> str:
     return f"`{ck['path']}` {ck['sha256'][:12]} ({source})"
 
 
+def _no_learning_lines(results: dict, entry: dict) -> list[str]:
+    """An axis' comparison with the no-learning rivals: per setting the best rival and each
+    variant minus it, then against every rival."""
+    variants, rivals = results["variants"], results["no_learning"]
+    rows = [[s["label"], f"{METHODS[s['best_no_learning']].label} "
+             f"({s['by_method'][s['best_no_learning']]['completion_rate']:.3f})",
+             *(f"{ci(s['paired_vs_no_learning'][v]['best_no_learning']['completion_rate'])} "
+               f"{VERDICT_TEXT[s['paired_vs_no_learning'][v]['verdict']]}" for v in variants)]
+            for s in entry["settings"]]
+    every = [[s["label"], METHODS[v].label] +
+             [ci(s["paired_vs_no_learning"][v]["vs"][r]["completion_rate"]) for r in rivals]
+             for s in entry["settings"] for v in variants]
+    return ["Does the learning pay? Each variant minus the best no-learning rival of the "
+            "setting (completion, mean [95% CI]; the best rival chosen after the fact, as the "
+            "best baseline):", "",
+            markdown_table(["setting", "best no-learning (CR)",
+                            *(f"{METHODS[v].label} - best no-learning" for v in variants)],
+                           rows), "",
+            *(line for v in variants for line in (entry["summary_no_learning"][v], "")),
+            "Against every no-learning rival (completion, variant minus rival):", "",
+            markdown_table(["setting", "variant", *(METHODS[r].label for r in rivals)],
+                           every), ""]
+
+
 def markdown(results: dict, run, info: dict) -> str:
     """results.md."""
     st = results["settings"]
@@ -265,6 +305,8 @@ def markdown(results: dict, run, info: dict) -> str:
         lines += ["Against every baseline (completion, variant minus baseline, mean [95% CI]):",
                   "", markdown_table(["setting", "variant", *(METHODS[b].label
                                                             for b in baselines)], rows), ""]
+        if results["no_learning"]:
+            lines += _no_learning_lines(results, entry)
     lines += ["How to read it: within a setting every method runs the same tasks with the same "
               "landing noise, so differences are paired (paired t interval over the setting's "
               "tasks). The best baseline is the one with the highest mean completion in that "

@@ -43,7 +43,8 @@ __all__ = ["Study", "add_study_arguments", "setup_from_args", "study_main"]
 
 def add_study_arguments(parser: argparse.ArgumentParser, *, seed: int = 0,
                         checkpoint: bool = True) -> None:
-    """The flags every study has: output, seed, executor, checkpoint, scenario, --quiet."""
+    """The flags every study has: output, seed, executor, checkpoint, cache folder, scenario,
+    --quiet."""
     add_output_arguments(parser, help_out="output folder (a new or empty one; see --resume "
                                           "and --overwrite)")
     parser.add_argument("--seed", type=seed_int, default=seed, help="root seed")
@@ -55,6 +56,10 @@ def add_study_arguments(parser: argparse.ArgumentParser, *, seed: int = 0,
                             help="the checkpoint's training dataset folder, if available: "
                                  "evaluation/training disjointness is then checked against "
                                  "its shards")
+    parser.add_argument("--cache_dir", default=None,
+                        help="a folder (outside --out) for caches shared between runs: the "
+                             "no-learning rival GROP-IRM's lattice nodes, built once and kept "
+                             "in CACHE_DIR/irm_nodes (default: none, built in every worker)")
     add_quiet_argument(parser)
     add_scenario_arguments(parser)
 
@@ -72,7 +77,8 @@ def setup_from_args(args: argparse.Namespace, module: str, argv: Sequence[str] |
         mode=output_mode(args),
         executor=ExecutorSettings(args.executor, args.workers, args.scheduler, not args.quiet),
         train_data=Path(args.train_data) if checkpoint and args.train_data else None,
-        command=command_line(module, argv))
+        command=command_line(module, argv),
+        cache_dir=Path(args.cache_dir) if args.cache_dir else None)
 
 
 class Study:

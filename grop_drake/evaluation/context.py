@@ -9,6 +9,7 @@ the FCN once per process (cached by path and digest).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
@@ -32,6 +33,8 @@ class Context:
         checkpoint: The FCN checkpoint (None: no FCN; FCN methods then fail).
         scenario_yaml: The scenario's YAML (the cache key).
         environment_json: The environment's JSON (the cache key).
+        cache_dir: The study's cache folder (the IRM's lattice nodes on disk,
+            :func:`~grop_drake.planning.reachability.irm_node`); None: no disk cache.
     """
 
     scenario: Scenario
@@ -40,14 +43,15 @@ class Context:
     checkpoint: CheckpointRef | None
     scenario_yaml: str
     environment_json: str
+    cache_dir: Path | None = None
 
     @classmethod
     def get(cls, scenario_yaml: str, environment_json: str,
-            checkpoint: CheckpointRef | None) -> Context:
+            checkpoint: CheckpointRef | None, cache_dir: Path | None = None) -> Context:
         """This process's context (world and renderer come from grop_drake.trials.cache)."""
         world = cached_trial_world(scenario_yaml, environment_json)
         return cls(cached_scenario(scenario_yaml), world.environment, world, checkpoint,
-                   scenario_yaml, environment_json)
+                   scenario_yaml, environment_json, cache_dir)
 
     def fcn_evaluator(self) -> FcnEvaluator:
         """A fresh FCN evaluator (empty heatmap cache) sharing this process's model and the
@@ -64,11 +68,11 @@ class Context:
         renderer = cached_renderer(self.scenario_yaml, self.environment_json)
         return FcnEvaluator(model, renderer, meta["image_geometry"], num_threads=1)
 
-    def irm_evaluator(self):
+    def irm_evaluator(self) -> IrmEvaluator:
         """A fresh inverse-reachability evaluator of this environment (the map's nodes are
-        shared by the process)."""
+        shared by the process, and kept in :attr:`cache_dir` when it is set)."""
 
-        return IrmEvaluator(self.world)
+        return IrmEvaluator(self.world, cache_dir=self.cache_dir)
 
     def uniform_evaluator(self) -> UniformEvaluator:
         """Feasibility 1 everywhere (the baselines without Psi)."""

@@ -17,6 +17,7 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from concurrent import futures
 from dataclasses import dataclass
+from pathlib import Path
 
 from grop_drake.evaluation.context import Context
 from grop_drake.evaluation.methods import Psi, get_method, select_psi
@@ -225,6 +226,8 @@ class TaskUnit:
         gt_trials: Trials per cell of the ground-truth heatmaps (0: none). They give the
             difficulty, the oracle methods' Psi and the ``gt_*`` fields of records.
         need_difficulty: Also return the difficulty record.
+        cache_dir: The study's cache folder (:attr:`~.context.Context.cache_dir`; None: none).
+            Caches change no record, so it is no part of the study's identity.
     """
 
     scenario_yaml: str
@@ -233,6 +236,7 @@ class TaskUnit:
     runs: tuple[RunSpec, ...] = ()
     gt_trials: int = 0
     need_difficulty: bool = False
+    cache_dir: Path | None = None
 
 
 def run_key(task_index: int, label: str) -> str:
@@ -253,7 +257,8 @@ def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
     the world's memo (:func:`~grop_drake.trials.cached_trial`), every trial two methods both run
     (the same goal with the same seed) -- so sharing changes no record.
     """
-    context = Context.get(unit.scenario_yaml, unit.task.environment_json, unit.checkpoint)
+    context = Context.get(unit.scenario_yaml, unit.task.environment_json, unit.checkpoint,
+                          unit.cache_dir)
     out: list[tuple[str, dict]] = []
     fcn = context.fcn_evaluator() if unit.checkpoint is not None else None
     uniform = context.uniform_evaluator()
@@ -278,14 +283,16 @@ def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
 
 def pending_units(store: ResultStore, tasks: Sequence[TaskSpec], runs: Sequence[RunSpec],
                   scenario_yaml: str, checkpoint: CheckpointRef | None, gt_trials: int = 0,
-                  difficulty: bool = False) -> list[TaskUnit]:
-    """One unit per task with something missing in ``store``, sorted by environment."""
+                  difficulty: bool = False, cache_dir: Path | None = None) -> list[TaskUnit]:
+    """One unit per task with something missing in ``store``, sorted by environment
+    (``cache_dir``: the units' :attr:`TaskUnit.cache_dir`)."""
     units = []
     for task in tasks:
         todo = tuple(r for r in runs if run_key(task.index, r.key) not in store)
         need_diff = difficulty and gt_trials > 0 and difficulty_key(task.index) not in store
         if todo or need_diff:
-            units.append(TaskUnit(scenario_yaml, checkpoint, task, todo, gt_trials, need_diff))
+            units.append(TaskUnit(scenario_yaml, checkpoint, task, todo, gt_trials, need_diff,
+                                  cache_dir))
     units.sort(key=lambda u: (u.task.env_index, u.task.index))
     return units
 

@@ -23,7 +23,7 @@ from typing import Any
 
 from grop_drake.evaluation.disjoint import check_eval_train_disjoint
 from grop_drake.evaluation.run import ExecutorSettings, RunSpec, pending_units, run_units
-from grop_drake.evaluation.store import OutputMode, ResultStore
+from grop_drake.evaluation.store import OutputMode, ResultStore, StudyError
 from grop_drake.evaluation.tasks import TaskSpec
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.trials.trial import check_scenario_world
@@ -35,7 +35,7 @@ from grop_drake.world.scenario import (
     scenario_values,
 )
 
-__all__ = ["StudyPlan", "StudyRun", "StudySetup", "open_store", "run_study",
+__all__ = ["StudyPlan", "StudyRun", "StudySetup", "check_cache_dir", "open_store", "run_study",
            "world_summary"]
 
 
@@ -53,6 +53,9 @@ class StudySetup:
         executor: Where the work units run.
         train_data: The checkpoint's training data folder, if given.
         command: The command line that reproduces the run.
+        cache_dir: A folder for caches that outlive the run and are shared between runs
+            (the IRM's lattice nodes, ``cache_dir/irm_nodes``); None: none. It changes no
+            record, so it is no part of the study's identity.
     """
 
     scenario: Scenario
@@ -64,17 +67,22 @@ class StudySetup:
     executor: ExecutorSettings
     train_data: Path | None
     command: str
+    cache_dir: Path | None = None
 
     @classmethod
     def create(cls, scenario: Scenario, checkpoint: CheckpointRef | None, *, seed: int,
                out: Path, mode: OutputMode, executor: ExecutorSettings,
-               train_data: Path | None, command: str) -> StudySetup:
-        """Checks the scenario's world and the checkpoint (against the scenario's image
-        geometry) before anything is written.
+               train_data: Path | None, command: str,
+               cache_dir: Path | None = None) -> StudySetup:
+        """Checks the scenario's world, the checkpoint (against the scenario's image
+        geometry) and the cache folder before anything is written.
 
         Raises:
             ScenarioError, ModelError, CheckpointError: naming the problem.
+            StudyError: a cache folder that is a file, or lies inside ``out``.
         """
+        if cache_dir is not None:
+            check_cache_dir(Path(cache_dir), Path(out))
         check_scenario_world(scenario)
         if checkpoint is not None:
             checkpoint.load_for(scenario)
@@ -82,7 +90,8 @@ class StudySetup:
             if mismatch:
                 print(mismatch, file=sys.stderr)
         return cls(scenario, dump_scenario(scenario), checkpoint, int(seed), Path(out), mode,
-                   executor, train_data, command)
+                   executor, train_data, command,
+                   Path(cache_dir) if cache_dir is not None else None)
 
     def identity(self, study: str, **extra) -> dict:
         """The study identity for :class:`~.store.ResultStore`."""
@@ -141,6 +150,21 @@ class StudyRun:
         self.close()
 
 
+def check_cache_dir(cache_dir: Path, out: Path) -> None:
+    """A cache folder must be a folder (or not exist yet) outside the output folder: it
+    outlives the run, and ``--overwrite`` deletes what the output folder holds.
+
+    Raises:
+        StudyError: naming the problem.
+    """
+    if cache_dir.exists() and not cache_dir.is_dir():
+        raise StudyError(f"--cache_dir {cache_dir} exists and is not a folder")
+    cache, output = cache_dir.resolve(), out.resolve()
+    if cache == output or output in cache.parents:
+        raise StudyError(f"--cache_dir {cache_dir} lies inside --out {out}; choose a folder "
+                         f"outside it (the cache outlives the run)")
+
+
 def open_store(setup: StudySetup, plan: StudyPlan) -> ResultStore:
     """The plan's result store, opened (locked, claimed, records read)."""
     store = ResultStore(setup.out, setup.identity(plan.name, **plan.identity), setup.mode,
@@ -163,7 +187,7 @@ def run_study(setup: StudySetup, plan: StudyPlan) -> StudyRun:
     try:
         units = pending_units(store, plan.tasks, plan.runs, setup.scenario_yaml,
                               setup.checkpoint, gt_trials=plan.gt_trials,
-                              difficulty=plan.difficulty)
+                              difficulty=plan.difficulty, cache_dir=setup.cache_dir)
         wall = run_units(store, units, setup.executor, plan.name)
     except BaseException:
         store.close()

@@ -12,12 +12,19 @@ from experiments import sensitivity
 from grop_drake.evaluation.study import StudySetup
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.config import PAPER_R
-from grop_drake.studies.sensitivity.axes import make_axes, plan_sensitivity
+from grop_drake.studies.sensitivity.axes import (
+    MethodGroups,
+    make_axes,
+    plan_sensitivity,
+    split_methods,
+)
 from grop_drake.studies.sensitivity.results import VERDICTS, verdict
 from grop_drake.world.scenario import LoadScenario, scenario_fingerprint
 
 SIGMAS = (0.05, 0.10)
 METHODS = ("grop", "petlon")
+#: The rivals' tiny run: a variant, a baseline and both no-learning rivals.
+RIVAL_METHODS = ("grop", "petlon", "petlon_standoff", "grop_irm")
 
 
 @pytest.fixture(scope="module")
@@ -204,3 +211,89 @@ def test_report_renders_the_study(study, tmp_path):
         assert f"PETLON ({s['by_method']['petlon']['completion_rate']:.3f})" in row
     assert res["axes"]["noise"]["summary"]["grop"] in section
     assert (doc.parent / "figures" / "sensitivity.png").is_file()
+
+
+# ------------------------------------------------------------------------------ rivals
+def test_split_methods_accepts_the_no_learning_rivals():
+    groups = split_methods(["grop_irm", "grop", "petlon", "petlon_standoff", "grop_sharp"])
+    assert groups == MethodGroups(("grop", "grop_sharp"), ("petlon",),
+                                  ("grop_irm", "petlon_standoff"))
+    assert split_methods(["grop", "petlon"]).no_learning == ()
+    with pytest.raises(ValueError, match="one GROP variant and one baseline"):
+        split_methods(["grop", "grop_irm"])  # a rival is no baseline
+    with pytest.raises(ValueError, match="ground-truth"):
+        split_methods(["grop", "petlon", "grop_oracle"])
+
+
+@pytest.fixture(scope="module")
+def rivals_study(tiny_checkpoint, tmp_path_factory):
+    """2 tasks in 1 environment at two reach settings: GROP, PETLON and both rivals, with a
+    cache folder for the IRM's nodes."""
+    root = tmp_path_factory.mktemp("sens_rivals")
+    out, cache = root / "run", root / "cache"
+    ck = str(tiny_checkpoint)
+    argv = ["--out", str(out), "--axes", "reach", "--reach_radii", "0.85,1.05",
+            "--methods", ",".join(RIVAL_METHODS), "--num_tasks", "2", "--num_envs", "1",
+            "--checkpoint", ck, "--cache_dir", str(cache), "--executor", "serial",
+            "--workers", "1", "--quiet"]
+    assert sensitivity.main(argv) == 0
+    return out, cache
+
+
+@pytest.mark.slow
+def test_a_run_with_rivals_reports_each_variant_against_the_best_rival(rivals_study):
+    out, cache = rivals_study
+    res = _strict((out / "results.json").read_text())
+    assert res["variants"] == ["grop"] and res["baselines"] == ["petlon"]
+    assert res["no_learning"] == ["petlon_standoff", "grop_irm"]
+    records = _records(out)
+    settings = res["axes"]["reach"]["settings"]
+    # The rivals read no baselines section: like GROP, one record per task for both radii.
+    for m in ("grop", "petlon_standoff", "grop_irm"):
+        assert settings[0]["record_labels"][m] == settings[1]["record_labels"][m]
+    assert settings[0]["record_labels"]["petlon"] != settings[1]["record_labels"]["petlon"]
+    assert len(records) == 2 * (3 + 2)
+    for s in settings:
+        rec = {m: [records[f"run/{k}/{s['record_labels'][m]}"] for k in range(2)]
+               for m in RIVAL_METHODS}
+        for m in RIVAL_METHODS:
+            assert all(r["method"] == m for r in rec[m])
+            assert s["by_method"][m]["completion_rate"] == pytest.approx(
+                np.mean([r["completion_rate"] for r in rec[m]]), abs=1e-4)
+        # GROP-IRM planned with the IRM Psi (its records carry Fea^t), PETLON-standoff with
+        # the uniform one (no Fea^t recorded).
+        assert all(r["side_feasibility"] for r in rec["grop_irm"])
+        assert not any(r["side_feasibility"] for r in rec["petlon_standoff"])
+        rivals = ["petlon_standoff", "grop_irm"]
+        best = max(rivals, key=lambda r: (s["by_method"][r]["completion_rate"],
+                                          -rivals.index(r)))
+        assert s["best_no_learning"] == best
+        p = s["paired_vs_no_learning"]["grop"]
+        for r in rivals:
+            for field in ("completion_rate", "time_s"):
+                got = p["vs"][r][field]
+                m, lo, hi = _paired([x[field] for x in rec["grop"]],
+                                    [x[field] for x in rec[r]])
+                assert got["n"] == 2 and got["mean"] == pytest.approx(m, abs=1e-4)
+                assert got["ci95"] == pytest.approx([lo, hi], abs=1e-4)
+        assert p["best_no_learning"] == {"method": best, **p["vs"][best]}
+        assert p["verdict"] == verdict(p["best_no_learning"]["completion_rate"])
+        # The baseline comparison is as without rivals.
+        assert s["paired"]["grop"]["best_baseline"]["baseline"] == "petlon"
+    md = (out / "results.md").read_text()
+    summary = res["axes"]["reach"]["summary_no_learning"]["grop"]
+    assert "GROP minus the best no-learning rival" in summary and summary in md
+    assert "Does the learning pay?" in md and "GROP-IRM" in md
+    # The IRM's nodes were kept in the cache folder.
+    assert list((cache / "irm_nodes").glob("*.npz"))
+
+
+@pytest.mark.slow
+def test_without_rivals_the_results_say_so(study):
+    out = study[0]
+    res = _strict((out / "results.json").read_text())
+    assert res["no_learning"] == []
+    for s in res["axes"]["noise"]["settings"]:
+        assert s["best_no_learning"] is None and s["paired_vs_no_learning"] == {}
+    assert res["axes"]["noise"]["summary_no_learning"] == {}
+    assert "Does the learning pay?" not in (out / "results.md").read_text()

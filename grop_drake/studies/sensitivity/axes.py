@@ -45,6 +45,17 @@ baseline" is biased downwards. Its interval is conservative for a claim that GRO
 holds, and slightly liberal for a claim that it vanishes or reverses. No correction is made for
 the number of settings compared. The results (``results.json``) are made from the records by
 :mod:`~.sensitivity_results`.
+
+No-learning rivals (issue 20: "does the learning pay?"). Besides the GROP variants and the
+baselines, ``methods`` may hold the rivals flagged :attr:`~grop_drake.evaluation.methods.Method.
+no_learning` (:func:`split_methods`' third group): GROP-IRM (the inverse-reachability Psi) and
+PETLON-standoff (uniform Psi, standoff goals). They run in every setting like the others, each
+with the Psi :func:`~grop_drake.evaluation.methods.select_psi` gives it; neither reads
+``baselines`` (their records are shared across the reach settings, like GROP's). The IRM's map
+depends on neither the noise nor the chairs (:func:`~grop_drake.planning.reachability.map_key`),
+so its lattice nodes are shared by every setting (and, with ``--cache_dir``, by every run). The
+results add, per setting, each variant minus the best rival (the same paired interval and the
+same after-the-fact choice of the best, which favours the rival's side).
 """
 
 from __future__ import annotations
@@ -77,7 +88,7 @@ from grop_drake.world.scenario import (
 from grop_drake.world.scene import seat_slot_count
 
 __all__ = ["AXIS_NAMES", "CHAIR_NAMES", "CHAIR_RANGES", "NOISE_SIGMAS", "REACH_RADII", "Axis",
-           "Condition", "SensitivityPlan", "Setting", "chairs_axis",
+           "Condition", "MethodGroups", "SensitivityPlan", "Setting", "chairs_axis",
            "make_axes", "noise_axis", "pending_condition_units", "plan_sensitivity",
            "reach_axis", "reads_baselines", "resolve_axes", "run_sensitivity", "split_methods"]
 
@@ -302,28 +313,46 @@ def reads_baselines(method: str) -> bool:
     return isinstance(goals, RandomCloseGoals) and goals.reach_radius is None
 
 
-def split_methods(methods: Sequence[str]) -> tuple[list[str], list[str]]:
-    """``(GROP variants, baselines)`` among ``methods``.
+@dataclass(frozen=True)
+class MethodGroups:
+    """The methods of a sensitivity study by role (each in the order given).
+
+    Attributes:
+        variants: The GROP variants (each is compared with the baselines and the rivals).
+        baselines: The paper's baselines.
+        no_learning: The no-learning rivals (:attr:`~grop_drake.evaluation.methods.Method.
+            no_learning`: GROP-IRM, PETLON-standoff); may be empty.
+    """
+
+    variants: tuple[str, ...]
+    baselines: tuple[str, ...]
+    no_learning: tuple[str, ...] = ()
+
+
+def split_methods(methods: Sequence[str]) -> MethodGroups:
+    """The GROP variants, baselines and no-learning rivals among ``methods``.
 
     Raises:
         ValueError: no variant, no baseline, a duplicate, an oracle method (this study has
-            no ground truth), or a method that is neither.
+            no ground truth), or a method that is none of the three.
     """
     if len(set(methods)) != len(methods):
         raise ValueError(f"a method is listed twice: {', '.join(methods)}")
-    variants = [m for m in methods if get_method(m).grop_variant]
-    baselines = [m for m in methods if get_method(m).baseline]
+    variants = tuple(m for m in methods if get_method(m).grop_variant)
+    baselines = tuple(m for m in methods if get_method(m).baseline)
+    rivals = tuple(m for m in methods if get_method(m).no_learning)
     oracle = [m for m in methods if get_method(m).psi is Psi.ORACLE]
     if oracle:
         raise ValueError(f"{', '.join(oracle)} plans with ground-truth heatmaps, which this "
                          f"study does not compute")
-    other = [m for m in methods if m not in variants and m not in baselines]
+    other = [m for m in methods if m not in (*variants, *baselines, *rivals)]
     if other:
-        raise ValueError(f"{', '.join(other)} is neither a GROP variant nor a baseline")
+        raise ValueError(f"{', '.join(other)} is neither a GROP variant, a baseline nor a "
+                         f"no-learning rival")
     if not variants or not baselines:
         raise ValueError(f"need at least one GROP variant and one baseline, got "
                          f"{', '.join(methods)}")
-    return variants, baselines
+    return MethodGroups(variants, baselines, rivals)
 
 
 @dataclass(frozen=True)
@@ -367,9 +396,11 @@ def plan_sensitivity(setup: StudySetup, axes: Sequence[Axis], methods: Sequence[
 
 
 # ------------------------------------------------------------------------------ running
-def pending_condition_units(store: ResultStore, plan: SensitivityPlan) -> list[TaskUnit]:
+def pending_condition_units(store: ResultStore, plan: SensitivityPlan,
+                            cache_dir: Path | None = None) -> list[TaskUnit]:
     """One unit per (distinct configuration, task) with something missing; each record is
-    scheduled once even where settings share it. Sorted by scenario, then environment."""
+    scheduled once even where settings share it. Sorted by scenario, then environment.
+    ``cache_dir``: the units' :attr:`~grop_drake.evaluation.run.TaskUnit.cache_dir`."""
     scheduled: set[str] = set()
     order: dict[str, int] = {}
     units = []
@@ -384,7 +415,8 @@ def pending_condition_units(store: ResultStore, plan: SensitivityPlan) -> list[T
                     scheduled.add(key)
                     todo.append(spec)
             if todo:
-                units.append(TaskUnit(c.scenario_yaml, c.checkpoint, task, tuple(todo)))
+                units.append(TaskUnit(c.scenario_yaml, c.checkpoint, task, tuple(todo),
+                                      cache_dir=cache_dir))
     units.sort(key=lambda u: (order[_sha(u.scenario_yaml)], u.task.env_index, u.task.index))
     return units
 
@@ -420,7 +452,7 @@ def run_sensitivity(setup: StudySetup, plan: SensitivityPlan) -> StudyRun:
                 "per_checkpoint": per}
     store = open_store(setup, plan)  # held until the caller closes the run
     try:
-        units = pending_condition_units(store, plan)
+        units = pending_condition_units(store, plan, setup.cache_dir)
         wall = run_units(store, units, setup.executor, plan.name)
     except BaseException:
         store.close()

@@ -1,6 +1,8 @@
 """The sensitivity study's results: per axis and setting, completion and time per method and the
 paired difference of every GROP variant against every baseline and the best one, with a
-verdict (:func:`verdict`) and one sentence per axis (:func:`describe_axis`).
+verdict (:func:`verdict`) and one sentence per axis (:func:`describe_axis`); with no-learning
+rivals among the methods, also against every rival and the best one (``paired_vs_no_learning``,
+the same intervals and verdicts).
 
 A function of the records only (:class:`~grop_drake.evaluation.store.ResultStore`), so
 ``results.json`` can be rebuilt from ``records.jsonl`` at any time. The plan and the records'
@@ -19,7 +21,12 @@ from grop_drake.evaluation.records import RunRecord
 from grop_drake.evaluation.run import run_key
 from grop_drake.evaluation.stats import paired_difference, summarize
 from grop_drake.evaluation.store import ResultStore
-from grop_drake.studies.sensitivity.axes import Condition, SensitivityPlan, split_methods
+from grop_drake.studies.sensitivity.axes import (
+    Condition,
+    MethodGroups,
+    SensitivityPlan,
+    split_methods,
+)
 
 __all__ = ["VERDICTS", "describe_axis", "sensitivity_results", "verdict"]
 
@@ -48,10 +55,15 @@ def _time(r: RunRecord) -> float:
     return r.time_s
 
 
-def _setting_result(store: ResultStore, c: Condition, variants: Sequence[str],
-                    baselines: Sequence[str]) -> dict:
+def _best(group: Sequence[str], by_method: Mapping[str, dict]) -> str:
+    """The method of ``group`` with the highest mean completion (ties: the first listed)."""
+    return max(group, key=lambda m: (by_method[m]["completion_rate"], -group.index(m)))
+
+
+def _setting_result(store: ResultStore, c: Condition, groups: MethodGroups) -> dict:
+    variants, baselines, rivals = groups.variants, groups.baselines, groups.no_learning
     ids = [t.index for t in c.tasks]
-    methods = [*variants, *baselines]
+    methods = [*variants, *baselines, *rivals]
     rec = {m: [RunRecord.from_json(store.get(run_key(k, c.run_label(m)))) for k in ids]
            for m in methods}
     by_method = {m: summarize(rec[m]) for m in methods}
@@ -60,12 +72,19 @@ def _setting_result(store: ResultStore, c: Condition, variants: Sequence[str],
         return {"completion_rate": paired_difference(rec[a], rec[b], _completion),
                 "time_s": paired_difference(rec[a], rec[b], _time)}
 
-    top = max(baselines, key=lambda b: (by_method[b]["completion_rate"], -baselines.index(b)))
-    out_paired = {}
-    for v in variants:
-        vs = {b: paired(v, b) for b in baselines}
-        out_paired[v] = {"vs": vs, "best_baseline": {"baseline": top, **vs[top]},
-                         "verdict": verdict(vs[top]["completion_rate"])}
+    def against(group: Sequence[str], best_key: str, name_key: str) -> tuple[str, dict]:
+        """The best of ``group`` and every variant minus each of ``group`` and that best."""
+        top = _best(group, by_method)
+        out = {}
+        for v in variants:
+            vs = {b: paired(v, b) for b in group}
+            out[v] = {"vs": vs, best_key: {name_key: top, **vs[top]},
+                      "verdict": verdict(vs[top]["completion_rate"])}
+        return top, out
+
+    top, out_paired = against(baselines, "best_baseline", "baseline")
+    top_rival, vs_rivals = against(rivals, "best_no_learning", "method") if rivals \
+        else (None, {})
     chairs = c.chair_counts()
     ck = c.checkpoint
     return {"label": c.label, "override": c.overrides, "base": c.base,
@@ -76,20 +95,25 @@ def _setting_result(store: ResultStore, c: Condition, variants: Sequence[str],
             "tasks": len(ids), "envs": len(chairs),
             "chairs": {"min": min(chairs), "max": max(chairs),
                        "mean": round(float(np.mean(chairs)), 3)},
-            "by_method": by_method, "best_baseline": top, "paired": out_paired}
+            "by_method": by_method, "best_baseline": top, "paired": out_paired,
+            "best_no_learning": top_rival, "paired_vs_no_learning": vs_rivals}
 
 
 def sensitivity_results(store: ResultStore, plan: SensitivityPlan) -> dict:
     """results.json's content (a function of the records only; strict JSON)."""
-    variants, baselines = split_methods(plan.methods)
-    out: dict = {"experiment": plan.name, "methods": list(plan.methods), "variants": variants,
-                 "baselines": baselines, "axis_order": [a.name for a in plan.axes], "axes": {}}
+    groups = split_methods(plan.methods)
+    out: dict = {"experiment": plan.name, "methods": list(plan.methods),
+                 "variants": list(groups.variants), "baselines": list(groups.baselines),
+                 "no_learning": list(groups.no_learning),
+                 "axis_order": [a.name for a in plan.axes], "axes": {}}
     for axis in plan.axes:
-        settings = [_setting_result(store, c, variants, baselines)
+        settings = [_setting_result(store, c, groups)
                     for c in plan.conditions if c.axis == axis.name]
         entry = {"title": axis.title, "parameter": axis.parameter, "note": axis.note,
                  "settings": settings}
-        entry["summary"] = {v: describe_axis(entry, v) for v in variants}
+        entry["summary"] = {v: describe_axis(entry, v) for v in groups.variants}
+        entry["summary_no_learning"] = {v: describe_axis(entry, v, "no_learning")
+                                        for v in groups.variants} if groups.no_learning else {}
         out["axes"][axis.name] = entry
     return out
 
@@ -98,25 +122,34 @@ def _join(items: Sequence[str]) -> str:
     return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " and " + items[-1]
 
 
-def describe_axis(axis: Mapping, variant: str) -> str:
+#: What :func:`describe_axis` compares with: the setting entry's key, the best's entry and
+#: name keys, and its words.
+_VERSUS = {"baselines": ("paired", "best_baseline", "baseline", "baseline"),
+           "no_learning": ("paired_vs_no_learning", "best_no_learning", "method",
+                           "no-learning rival")}
+
+
+def describe_axis(axis: Mapping, variant: str, versus: str = "baselines") -> str:
     """One sentence: at which settings of ``axis`` (a :func:`sensitivity_results` axis entry)
-    the variant's advantage over the best baseline holds, is unresolved or reverses."""
+    the variant's advantage over the best baseline (``versus="no_learning"``: the best
+    no-learning rival) holds, is unresolved or reverses."""
+    entry_key, best_key, name_key, words = _VERSUS[versus]
     label = METHODS[variant].label
     groups: dict[str, list[str]] = {k: [] for k in VERDICTS}
     for s in axis["settings"]:
-        p = s["paired"][variant]
-        d = p["best_baseline"]["completion_rate"]
+        p = s[entry_key][variant]
+        d = p[best_key]["completion_rate"]
         lo, hi = d["ci95"] if d["ci95"] else (math.nan, math.nan)
         groups[p["verdict"]].append(
             f"{s['label']} ({d['mean']:+.3f} [{lo:+.3f}, {hi:+.3f}] vs "
-            f"{METHODS[p['best_baseline']['baseline']].label})")
+            f"{METHODS[p[best_key][name_key]].label})")
     phrases = {"holds": "holds (95% CI above 0) at",
                "unresolved": "is unresolved (CI includes 0) at",
-               "reverses": "reverses (CI below 0: the best baseline completes more) at"}
+               "reverses": f"reverses (CI below 0: the best {words} completes more) at"}
     parts = [f"{phrases[k]} {_join(v)}" for k, v in groups.items() if v]
     everywhere = [k for k, v in groups.items() if len(v) == len(axis["settings"])]
     if everywhere:
         parts = [f"{phrases[everywhere[0]].removesuffix(' at')} at every setting: "
                  f"{_join(groups[everywhere[0]])}"]
-    return (f"{label} minus the best baseline, completion, along {axis['title']}: the "
+    return (f"{label} minus the best {words}, completion, along {axis['title']}: the "
             f"advantage " + "; ".join(parts) + ".")
