@@ -230,6 +230,8 @@ def _lattice_weights(value: float, step: float, top: float) -> list[tuple[int, f
     w = x - i
     if n_top == 0 or w <= 1e-9:
         return [(i, 1.0)]
+    if w >= 1.0 - 1e-9:  # at the top node: its neighbour would weigh 0 (and cost a node)
+        return [(i + 1, 1.0)]
     return [(i, 1.0 - w), (i + 1, w)]
 
 

@@ -204,3 +204,13 @@ def test_the_evaluator_reads_its_nodes_from_its_cache_folder(scenario, cached, t
     np.testing.assert_array_equal(irm.reach_map(SOUTH), node)  # SOUTH is node (2, 1)
     with pytest.raises(AssertionError, match="a trial ran"):
         IrmEvaluator(world, LATTICE, cache_dir=tmp_path / "empty").reach_map(SOUTH)
+
+
+def test_lattice_weights_never_name_a_zero_weight_node():
+    for value, step, top in [(0.45, 0.05, 0.45), (2.0, 0.1, 1.3), (1.3, 0.1, 1.3),
+                             (0.0, 0.05, 0.45), (0.12, 0.05, 0.45), (0.3, 0.1, 1.3)]:
+        nodes = reachability._lattice_weights(value, step, top)
+        assert all(w > 0 for _, w in nodes), (value, nodes)
+        assert sum(w for _, w in nodes) == pytest.approx(1.0)
+        # The weights interpolate the clamped value.
+        assert sum(i * step * w for i, w in nodes) == pytest.approx(min(max(value, 0), top))
