@@ -72,7 +72,9 @@ from grop_drake.studies.sensitivity.results import sensitivity_results
 
 from .markdown import ci, disjointness_line, markdown_table
 
-DEFAULT_METHODS = ("grop", "grop_sharp", "satisficing", "petlon", "dvh", "fcn_planning")
+#: The paper's methods, GROP-sharp and the no-learning rivals (issue 20: in every study).
+DEFAULT_METHODS = ("grop", "grop_sharp", "satisficing", "petlon", "dvh", "fcn_planning",
+                   "grop_irm", "petlon_standoff")
 #: What a verdict means in the table.
 VERDICT_TEXT = {"holds": "holds", "unresolved": "unresolved (CI includes 0)",
                 "reverses": "reverses"}

@@ -35,7 +35,8 @@ from grop_drake.planning.config import PAPER_R
 
 from .markdown import ci, fmt, markdown_table
 
-DEFAULT_METHODS = ("grop", "grop_sharp", "petlon", "dvh")
+#: The paper's Table I methods and the no-learning rivals (issue 20: in every study).
+DEFAULT_METHODS = ("grop", "grop_sharp", "petlon", "dvh", "grop_irm", "petlon_standoff")
 
 
 class Table1(Study):

@@ -93,9 +93,13 @@ def fig3_argv(out: Path, checkpoint: Path, *extra: str) -> list[str]:
 
 
 def table1_argv(out: Path, checkpoint: Path, *extra: str) -> list[str]:
-    """Table I on 2 tasks of evaluation environment 0, at the paper's three velocities."""
+    """Table I on 2 tasks of evaluation environment 0, at the paper's three velocities (the
+    methods pinned: the no-learning rivals, issue 20, joined the default list after the golden
+    file)."""
+    methods = [] if "--methods" in extra else ["--methods", "grop,grop_sharp,petlon,dvh"]
     return ["--out", str(out), "--num_tasks", "2", "--checkpoint", str(checkpoint),
-            "--executor", "serial", "--quiet", "--scenario_text", SCENARIO_TEXT, *extra]
+            "--executor", "serial", "--quiet", "--scenario_text", SCENARIO_TEXT, *methods,
+            *extra]
 
 
 def tradeoff_argv(out: Path, checkpoint: Path, *extra: str) -> list[str]:
