@@ -32,7 +32,7 @@ from grop_drake.evaluation.execution_check import (
     compare_environment,
     summarize,
 )
-from grop_drake.world.scenario import dump_scenario, scenario_from_yaml
+from grop_drake.world.scenario_io import dump_scenario, scenario_from_yaml
 
 
 def main(argv: list[str] | None = None) -> int:

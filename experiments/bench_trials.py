@@ -36,7 +36,7 @@ from grop_drake.parallel import make_executor
 from grop_drake.trials.cache import cached_trial_world, warm_worlds
 from grop_drake.trials.monte_carlo import WorkUnit, run_unit, scenario_label_grid
 from grop_drake.trials.trial import FailureReason, facing_heading, run_trial
-from grop_drake.world.scenario import dump_scenario
+from grop_drake.world.scenario_io import dump_scenario
 
 #: Outcomes of trials that reached the arm (where the IK modes can differ).
 _ARM_STAGE = (FailureReason.NONE, FailureReason.UNREACHABLE, FailureReason.NO_MOTION)

@@ -147,7 +147,7 @@ def decision_line(result) -> str:
 
 def markdown(result, command: str, info: dict, stage_wall: dict) -> str:
     from grop_drake.studies.calibration.candidates import BASE_SCENARIO, PAPER_TARGETS
-    from grop_drake.world.scenario import LoadScenario, dump_scenario
+    from grop_drake.world.scenario_io import LoadScenario, dump_scenario
 
     st = result.settings
     lines = ["# World calibration on the baselines (never GROP)", "",

@@ -187,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
             selector_seconds,
         )
         from grop_drake.trials.trial import check_scenario_world
-        from grop_drake.world.scenario import dump_scenario, scenario_fingerprint
+        from grop_drake.world.scenario_io import dump_scenario, scenario_fingerprint
 
         calibrate = args.mode == "calibrate"
         seed = args.seed if args.seed is not None else (MIN_ROOT_SEED if calibrate else 0)

@@ -71,7 +71,7 @@ from grop_drake.studies.loading import (
     paper_values,
     run_loading_unit,
 )
-from grop_drake.world.scenario import LoadScenario, dump_scenario, scenario_fingerprint
+from grop_drake.world.scenario_io import LoadScenario, dump_scenario, scenario_fingerprint
 
 from .markdown import markdown_table
 

@@ -180,7 +180,7 @@ def _run(args) -> int:
     from grop_drake.evaluation.table_tasks import table_targets  # noqa: F401 (fail early)
     from grop_drake.learning.checkpoint import CheckpointRef
     from grop_drake.parallel import make_executor
-    from grop_drake.world.scenario import dump_scenario
+    from grop_drake.world.scenario_io import dump_scenario
 
     from .bench_scale import SCALE_METHODS
 

@@ -105,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
             run_probe_unit,
         )
         from grop_drake.trials.trial import check_scenario_world
-        from grop_drake.world.scenario import dump_scenario, scenario_fingerprint
+        from grop_drake.world.scenario_io import dump_scenario, scenario_fingerprint
 
         quiet_drake_logging(args.verbose)
         command = command_line(MODULE, argv)

@@ -8,7 +8,7 @@ Those names are resolved on first use (importing ``grop_drake`` alone loads neit
 torch), each from the module below, which documents it:
 
 * the world: `grop_drake.world.scenario.Scenario`, `grop_drake.world.scenario.ScenarioError`,
-  `grop_drake.world.scenario.LoadScenario`, `grop_drake.world.scenario.dump_scenario`,
+  `grop_drake.world.scenario_io.LoadScenario`, `grop_drake.world.scenario_io.dump_scenario`,
   `grop_drake.world.scene.Environment`, `grop_drake.world.scene.make_environment`,
   `grop_drake.world.scene.sample_targets`, `grop_drake.world.tables.TableGeometry`,
   `grop_drake.world.tables.AddWorld`, `grop_drake.world.tables.table_geometry`,
@@ -54,7 +54,7 @@ __version__ = "0.1.0"
 #: Public name -> defining module (relative to the package).
 _EXPORTS = {
     "Scenario": "world.scenario", "ScenarioError": "world.scenario",
-    "LoadScenario": "world.scenario", "dump_scenario": "world.scenario",
+    "LoadScenario": "world.scenario_io", "dump_scenario": "world.scenario_io",
     "Environment": "world.scene", "make_environment": "world.scene",
     "sample_targets": "world.scene",
     "TableGeometry": "world.tables", "AddWorld": "world.tables", "table_geometry": "world.tables",

@@ -63,7 +63,7 @@ from grop_drake.task_planning import TaskDescription
 from grop_drake.trials.trial import TrialWorld, check_scenario_world
 from grop_drake.visualization.episode import replay_episode, save_top_down_png
 from grop_drake.visualization.simulated import record_simulated_episode
-from grop_drake.world.scenario import scenario_fingerprint
+from grop_drake.world.scenario_io import scenario_fingerprint
 from grop_drake.world.scene import make_environment
 from grop_drake.world.tables import table_geometry
 

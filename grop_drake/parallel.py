@@ -36,7 +36,8 @@ or SIGTERM under :func:`grop_drake.cli.run_main`) inside the ``with`` block kill
 workers instead of waiting for their running calls.
 
 Drake diagrams do not pickle, so work units carry plain data (the scenario as YAML text from
-:func:`grop_drake.world.scenario.dump_scenario`, the environment as ``Environment.to_json()``) and
+:func:`grop_drake.world.scenario_io.dump_scenario`, the environment as
+``Environment.to_json()``) and
 workers rebuild the world through :mod:`grop_drake.trials.cache`'s per-process cache, once per
 process (per thread) and environment.
 """

@@ -22,6 +22,7 @@ FLOORS = [
     ["feasibility.image_geometry"],
     ["feasibility"],
     ["world.scenario", "world.ur5e_dh"],
+    ["world.scenario_io"],
     ["world.tables", "world.robot"],
     ["world.scene", "world.camera"],
     ["world.station.control"],
@@ -159,6 +160,7 @@ def test_every_package_is_in_the_wheel():
 #: 1.0 s). Everything else imports at module top (:data:`FUNCTION_LEVEL_IMPORTS` lists the
 #: few imports of the project's own modules made inside a function, and why).
 LIGHT = {"grop_drake": ("torch", "pydrake"), "grop_drake.world.scenario": ("torch",),
+         "grop_drake.world.scenario_io": ("torch",),
          "grop_drake.cli": ("torch",), "grop_drake.feasibility": ("torch", "pydrake"),
          "grop_drake.dataset": ("torch", "pydrake"),
          "grop_drake.learning.synthetic": ("torch", "pydrake")}

@@ -21,7 +21,8 @@ from grop_drake import demo, view
 from grop_drake.dataset.store import DatasetError, load_dataset
 from grop_drake.evaluation.store import ResultStore, StudyError
 from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef, load_checkpoint
-from grop_drake.world.scenario import LoadScenario, ScenarioError
+from grop_drake.world.scenario import ScenarioError
+from grop_drake.world.scenario_io import LoadScenario
 
 TINY_COLLECT = ["--num_envs", "3", "--tasks_per_env", "1", "--grid", "2x2", "--trials", "1",
                 "--executor", "serial", "--quiet"]

@@ -18,12 +18,8 @@ from grop_drake.learning import checkpoint as checkpoint_module
 from grop_drake.learning.checkpoint import CheckpointError, load_checkpoint
 from grop_drake.resources import default_scenario_file
 from grop_drake.trials.trial import check_scenario_world
-from grop_drake.world.scenario import (
-    MAX_SCENARIO_BYTES,
-    LoadScenario,
-    ScenarioError,
-    scenario_names,
-)
+from grop_drake.world.scenario import ScenarioError
+from grop_drake.world.scenario_io import MAX_SCENARIO_BYTES, LoadScenario, scenario_names
 from tests.test_cli_faults import TINY_COLLECT, one_line_error
 
 BANQUET_SDF = default_scenario_file().parent / "banquet_table.sdf"

@@ -21,7 +21,7 @@ def test_scene_trial_and_render_leave_an_empty_cache_empty(tmp_path):
     cache.mkdir()
     code = (
         "import numpy as np\n"
-        "from grop_drake.world.scenario import LoadScenario\n"
+        "from grop_drake.world.scenario_io import LoadScenario\n"
         "from grop_drake.world.scene import make_environment\n"
         "from grop_drake.trials.trial import TrialWorld, run_trial\n"
         "from grop_drake.world.camera import TopDownRenderer\n"

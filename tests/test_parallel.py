@@ -8,12 +8,8 @@ import pytest
 
 from grop_drake.parallel import SerialExecutor, make_executor, map_grouped
 from grop_drake.trials.cache import cached_renderer, cached_scenario, cached_trial_world
-from grop_drake.world.scenario import (
-    LoadScenario,
-    ScenarioError,
-    dump_scenario,
-    scenario_fingerprint,
-)
+from grop_drake.world.scenario import ScenarioError
+from grop_drake.world.scenario_io import LoadScenario, dump_scenario, scenario_fingerprint
 from grop_drake.world.scene import make_environment
 
 

@@ -26,7 +26,7 @@ from grop_drake.task_planning import TaskDescription
 from grop_drake.trials import trial as trial_module
 from grop_drake.trials.trial import TrialOutcome, TrialWorld
 from grop_drake.world.robot import Q_CARRY
-from grop_drake.world.scenario import LoadScenario, with_overrides
+from grop_drake.world.scenario_io import LoadScenario, with_overrides
 from grop_drake.world.scene import make_environment
 
 TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}

@@ -16,7 +16,8 @@ from grop_drake.errors import UserError
 from grop_drake.fileio import claim_folder
 from grop_drake.parallel import EXECUTOR_KINDS, set_drake_log_level
 from grop_drake.trials.trial import check_scenario_world
-from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME, LoadScenario, Scenario
+from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME, Scenario
+from grop_drake.world.scenario_io import LoadScenario
 
 __all__ = ["ArgumentParser", "add_executor_arguments", "add_output_arguments",
            "add_quiet_argument", "add_scenario_arguments", "claim_output", "finite_float",

@@ -51,7 +51,8 @@ from grop_drake.trials.monte_carlo import (
     scenario_label_grid,
 )
 from grop_drake.trials.trial import FailureReason
-from grop_drake.world.scenario import Scenario, dump_scenario
+from grop_drake.world.scenario import Scenario
+from grop_drake.world.scenario_io import dump_scenario
 from grop_drake.world.scene import Environment, make_environment, sample_targets
 
 # Domain tags keep the environment and target seed streams apart (SeedSequence ignores

@@ -27,7 +27,7 @@ from grop_drake.planning.locations import LocationGeometry
 from grop_drake.planning.reachability import IrmEvaluator
 from grop_drake.task_planning import Location, TaskDescription
 from grop_drake.trials.trial import TrialWorld
-from grop_drake.world.scenario import scenario_from_yaml
+from grop_drake.world.scenario_io import scenario_from_yaml
 
 #: GROP is also planned by enumeration up to this many objects (5: 3,840 plans).
 ENUMERATE_UP_TO = 5

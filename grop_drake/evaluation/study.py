@@ -27,9 +27,9 @@ from grop_drake.evaluation.store import OutputMode, ResultStore, StudyError
 from grop_drake.evaluation.tasks import TaskSpec
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.trials.trial import check_scenario_world
-from grop_drake.world.scenario import (
+from grop_drake.world.scenario import Scenario
+from grop_drake.world.scenario_io import (
     WORLD_PARAMETERS,
-    Scenario,
     dump_scenario,
     scenario_fingerprint,
     scenario_values,

@@ -33,7 +33,8 @@ from grop_drake.learning.config import ModelConfig, TrainConfig
 from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import MODELS, FeasibilityNet, build_model
 from grop_drake.resources import shipped_checkpoint
-from grop_drake.world.scenario import LoadScenario, Scenario, scenario_fingerprint
+from grop_drake.world.scenario import Scenario
+from grop_drake.world.scenario_io import LoadScenario, scenario_fingerprint
 
 __all__ = ["FAMILY_CHECKPOINTS", "FORMAT", "CheckpointError", "CheckpointRef",
            "load_checkpoint", "save_checkpoint"]
@@ -68,7 +69,7 @@ def save_checkpoint(path: str | Path, model: torch.nn.Module, model_config: Mode
         image_geometry: The image geometry the model was trained for.
         label_grid: The label grid of the training data.
         scenario_sha256: The fingerprint of the scenario the training data was collected in
-            (:func:`grop_drake.world.scenario.scenario_fingerprint`): a run in another
+            (:func:`grop_drake.world.scenario_io.scenario_fingerprint`): a run in another
             scenario is warned about (:meth:`CheckpointRef.scenario_mismatch`).
 
     Returns:

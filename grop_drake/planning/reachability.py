@@ -55,7 +55,8 @@ from grop_drake.fileio import OutputWriteError, write_atomic
 from grop_drake.planning.evaluators import _Cached
 from grop_drake.trials.trial import TrialWorld, facing_heading, run_trial
 from grop_drake.world.robot import MAX_REACH
-from grop_drake.world.scenario import Scenario, dump_scenario, scenario_from_yaml
+from grop_drake.world.scenario import Scenario
+from grop_drake.world.scenario_io import dump_scenario, scenario_from_yaml
 from grop_drake.world.scene import Environment
 from grop_drake.world.tables import table_geometry
 

@@ -1,7 +1,8 @@
 """The per-process cache of Drake worlds that workers use (one per thread and environment).
 
 Drake diagrams do not pickle, so work units carry plain data (the scenario as YAML text from
-:func:`grop_drake.world.scenario.dump_scenario`, the environment as ``Environment.to_json()``) and
+:func:`grop_drake.world.scenario_io.dump_scenario`, the environment as
+``Environment.to_json()``) and
 workers rebuild the :class:`~grop_drake.trials.TrialWorld` and the
 :class:`~grop_drake.world.camera.TopDownRenderer` here, once per process (per thread) and
 environment. A Drake world is not thread-safe, so the cache is thread-local: run one thread
@@ -18,7 +19,8 @@ from collections.abc import Iterable
 
 from grop_drake.trials.trial import TrialWorld
 from grop_drake.world.camera import TopDownRenderer
-from grop_drake.world.scenario import Scenario, scenario_from_yaml
+from grop_drake.world.scenario import Scenario
+from grop_drake.world.scenario_io import scenario_from_yaml
 from grop_drake.world.scene import Environment
 
 __all__ = ["cached_renderer", "cached_scenario", "cached_trial_world", "warm_worlds"]
@@ -37,7 +39,7 @@ _CACHE = _WorldCache()
 
 
 def cached_scenario(scenario_yaml: str) -> Scenario:
-    """:func:`grop_drake.world.scenario.scenario_from_yaml`, cached in this process (thread).
+    """:func:`grop_drake.world.scenario_io.scenario_from_yaml`, cached in this process (thread).
 
     Raises:
         ScenarioError: on YAML that does not parse as a Scenario or is inconsistent.

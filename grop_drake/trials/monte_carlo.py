@@ -26,7 +26,8 @@ from grop_drake.parallel import map_grouped
 from grop_drake.trials.cache import cached_renderer, cached_trial_world
 from grop_drake.trials.trial import FailureReason, TrialWorld, facing_heading, run_trial
 from grop_drake.world.navigation import NavigationError
-from grop_drake.world.scenario import LabelGridParams, Scenario, dump_scenario
+from grop_drake.world.scenario import LabelGridParams, Scenario
+from grop_drake.world.scenario_io import dump_scenario
 from grop_drake.world.scene import Environment, validate_target
 
 __all__ = ["TrialHeatmap", "UnitResult", "WorkUnit", "compute_heatmap", "ground_truth_heatmap",

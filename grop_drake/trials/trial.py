@@ -36,7 +36,8 @@ from grop_drake.world.robot import (
     arm_joint_indices,
     base_joint_indices,
 )
-from grop_drake.world.scenario import Scenario, ScenarioError, dump_scenario, scenario_from_yaml
+from grop_drake.world.scenario import Scenario, ScenarioError
+from grop_drake.world.scenario_io import dump_scenario, scenario_from_yaml
 from grop_drake.world.scene import Environment, validate_target
 from grop_drake.world.station import MakeCollisionChecker, MakePlanningDiagram
 from grop_drake.world.tables import table_geometry

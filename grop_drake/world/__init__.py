@@ -6,6 +6,8 @@ Floors inside the package (each imports only from those above it in this list):
 * :mod:`~grop_drake.world.scenario`: the typed :class:`Scenario`, the single source of truth;
 * :mod:`~grop_drake.world.ur5e_dh`: the UR5e's DH table (the model and the closed-form IK
   both read it);
+* :mod:`~grop_drake.world.scenario_io`: loading, dumping, fingerprinting and overriding it
+  (:func:`LoadScenario`, :func:`with_overrides`);
 * :mod:`~grop_drake.world.tables`: the scenario's directives into a plant, the tables read
   back from the plant (:class:`TableGeometry`);
 * :mod:`~grop_drake.world.robot`: the UR5e on the RMP 110 base (:func:`AddMobileManipulator`);
@@ -24,15 +26,16 @@ from grop_drake.world.camera import (
 )
 from grop_drake.world.navigation import GridSpec, NavigationError, Navigator, OccupancyMap, Path2D
 from grop_drake.world.robot import MAX_REACH, Q_CARRY, AddMobileManipulator, RobotModels
-from grop_drake.world.scenario import (
-    DEFAULT_SCENARIO_NAME,
+from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME, NoiseModel, Scenario, ScenarioError
+from grop_drake.world.scenario_io import (
+    WORLD_PARAMETERS,
     LoadScenario,
-    NoiseModel,
-    Scenario,
-    ScenarioError,
     dump_scenario,
+    parameter_overrides,
+    scenario_fingerprint,
     scenario_from_yaml,
     scenario_names,
+    scenario_values,
     with_overrides,
 )
 from grop_drake.world.scene import Environment, make_environment, sample_targets
@@ -52,6 +55,9 @@ __all__ = ["DEFAULT_SCENARIO_NAME", "MAX_REACH", "Q_CARRY", "AddMobileManipulato
            "TableGeometry", "TopDownRenderer", "X_WCamera", "dump_scenario", "make_environment",
            "sample_targets", "scenario_from_yaml", "scenario_names", "table_geometry",
            "with_overrides"]
+#: The rest of what ``grop_drake.world.scenario`` exported before its loading half moved to
+#: :mod:`~grop_drake.world.scenario_io` (so ``from grop_drake.world import ...`` finds it).
+__all__ += ["WORLD_PARAMETERS", "parameter_overrides", "scenario_fingerprint", "scenario_values"]
 #: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
-__all__ += ["camera", "navigation", "robot", "scenario", "scene", "station", "tables",
-            "ur5e_dh"]
+__all__ += ["camera", "navigation", "robot", "scenario", "scenario_io", "scene", "station",
+            "tables", "ur5e_dh"]

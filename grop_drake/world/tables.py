@@ -31,7 +31,8 @@ from pydrake.systems.framework import DiagramBuilder
 
 from grop_drake.errors import UserError
 from grop_drake.resources import AddGropPackage, MakeParser, resolve_model_uri
-from grop_drake.world.scenario import Scenario, ScenarioError, dump_scenario, scenario_from_yaml
+from grop_drake.world.scenario import Scenario, ScenarioError
+from grop_drake.world.scenario_io import dump_scenario, scenario_from_yaml
 
 __all__ = ["MAX_INCLUDE_DEPTH", "AddWorld", "ModelError", "TableGeometry", "check_directives",
            "table_geometry"]

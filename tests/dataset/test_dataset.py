@@ -32,7 +32,8 @@ from grop_drake.fileio import OWNER_MARKER
 from grop_drake.parallel import make_executor
 from grop_drake.trials.monte_carlo import ground_truth_heatmap
 from grop_drake.trials.trial import FailureReason, TrialWorld, facing_heading, run_trial
-from grop_drake.world.scenario import LoadScenario, ScenarioError
+from grop_drake.world.scenario import ScenarioError
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import Environment
 
 REPO = Path(__file__).resolve().parents[2]
@@ -94,7 +95,8 @@ def test_seeds_derive_from_indices_only(scenario):
     assert dataset_environment(scenario, 3, 2).to_json() != env.to_json()
     assert task_seed_key(3, 1, 0) == (3, 1, 0)
     code = ("import json, sys; from grop_drake.dataset.collect import dataset_environment, "
-            "dataset_target, environment_seed; from grop_drake.world.scenario import LoadScenario; "
+            "dataset_target, environment_seed; "
+            "from grop_drake.world.scenario_io import LoadScenario; "
             "sc = LoadScenario(scenario_text=sys.argv[1]); env = dataset_environment(sc, 3, 1); "
             "print(json.dumps({'seeds': [environment_seed(s, e) for s in range(3) "
             "for e in range(5)], 'env': env.to_json(), "

@@ -20,7 +20,7 @@ from grop_drake.planning.config import PAPER_R
 from grop_drake.planning.reachability import IrmEvaluator
 from grop_drake.studies.sensitivity import axes as axes_module
 from grop_drake.studies.sensitivity.axes import make_axes, plan_sensitivity, run_sensitivity
-from grop_drake.world.scenario import LoadScenario, dump_scenario
+from grop_drake.world.scenario_io import LoadScenario, dump_scenario
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import pytest
 
 from grop_drake.evaluation.table_tasks import make_table_task, table_targets
 from grop_drake.evaluation.tasks import TaskError
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment
 
 

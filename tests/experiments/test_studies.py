@@ -50,7 +50,7 @@ def test_eval_environments_are_not_training_environments():
 def test_disjointness_check_reads_the_training_dataset(tmp_path, make_tiny_checkpoint):
     from grop_drake.dataset.collect import CollectParams, collect_dataset, environment_seed
     from grop_drake.dataset.store import manifest_digest
-    from grop_drake.world.scenario import LoadScenario
+    from grop_drake.world.scenario_io import LoadScenario
 
     data = tmp_path / "ds"
     collect_dataset(data, LoadScenario(), CollectParams(2, 1, (2, 2), 1, 7))
@@ -76,7 +76,7 @@ def test_disjointness_without_dataset_checks_the_seed_roots(checkpoint):
 
 
 def test_tasks_are_deterministic_and_paired(checkpoint):
-    from grop_drake.world.scenario import LoadScenario
+    from grop_drake.world.scenario_io import LoadScenario
 
     sc = LoadScenario()
     a = make_tasks(sc, 4, 2, 0, "fig3")
@@ -247,7 +247,7 @@ def test_fig3_refuses_another_configuration(fig3_run, capsys):
 
 @pytest.mark.slow
 def test_run_task_record_is_paired_across_methods(checkpoint):
-    from grop_drake.world.scenario import LoadScenario, dump_scenario
+    from grop_drake.world.scenario_io import LoadScenario, dump_scenario
 
     sc = LoadScenario()
     task = make_tasks(sc, 1, 1, 5, "unit")[0]
@@ -284,7 +284,7 @@ def test_closed_loop_retries_once_and_follows_scene_changes():
     from grop_drake.planning.replanning import ClosedLoopGrop
     from grop_drake.task_planning import TaskDescription
     from grop_drake.trials.trial import TrialWorld
-    from grop_drake.world.scenario import LoadScenario
+    from grop_drake.world.scenario_io import LoadScenario
     from grop_drake.world.scene import ChairPose, Environment, make_environment
 
     sc = LoadScenario()

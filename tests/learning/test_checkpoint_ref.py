@@ -8,7 +8,7 @@ from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import FAMILY_CHECKPOINTS, CheckpointError, CheckpointRef
 from grop_drake.planning.evaluators import FcnEvaluator
 from grop_drake.resources import shipped_checkpoint
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment
 from tests.test_cli_faults import one_line_error
 

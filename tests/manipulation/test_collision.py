@@ -8,7 +8,7 @@ import pytest
 from grop_drake.manipulation.collision import CollisionQueries
 from grop_drake.trials.trial import TrialWorld
 from grop_drake.world.robot import Q_CARRY
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment
 from grop_drake.world.station import MakeCollisionChecker, MakePlanningDiagram
 

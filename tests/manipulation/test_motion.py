@@ -7,7 +7,7 @@ import pytest
 from grop_drake.manipulation.motion import MakeArmTrajectory
 from grop_drake.trials.trial import TrialWorld, run_trial
 from grop_drake.world.robot import Q_CARRY
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import Environment
 from grop_drake.world.tables import table_geometry
 from grop_drake.world.ur5e_dh import V_MAX

@@ -14,7 +14,7 @@ from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.task_planning import TaskDescription
 from grop_drake.trials.trial import TrialWorld, facing_heading
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment
 
 TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}

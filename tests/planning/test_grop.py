@@ -22,7 +22,7 @@ from grop_drake.planning.grop import Grop, plan_motions, rank_plans, score_plan
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.task_planning import GEOMETRY_FUNCTIONS, Location, TaskDescription
 from grop_drake.trials.trial import TrialWorld, facing_heading
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment
 from tests.helpers import red_channel_heatmap, red_channel_model
 

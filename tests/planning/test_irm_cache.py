@@ -24,7 +24,8 @@ from grop_drake.planning.reachability import (
     node_cache_path,
 )
 from grop_drake.trials.trial import TrialWorld
-from grop_drake.world.scenario import LoadScenario, Scenario, scenario_from_yaml
+from grop_drake.world.scenario import Scenario
+from grop_drake.world.scenario_io import LoadScenario, scenario_from_yaml
 from grop_drake.world.scene import Environment
 from grop_drake.world.tables import table_geometry
 
@@ -133,7 +134,7 @@ def test_another_process_reads_the_node_without_a_trial(cached):
     code = textwrap.dedent(f"""
         import numpy as np
         from grop_drake.planning import reachability as r
-        from grop_drake.world.scenario import LoadScenario
+        from grop_drake.world.scenario_io import LoadScenario
 
         def refuse(*a, **k):
             raise SystemExit("a trial ran")

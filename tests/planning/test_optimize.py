@@ -21,7 +21,7 @@ from grop_drake.planning.locations import LocationGeometry
 from grop_drake.planning.optimize import SECONDS_SCALE, plan_weights
 from grop_drake.task_planning import TaskDescription
 from grop_drake.trials.trial import TrialWorld
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment, sample_targets
 
 #: Every open-loop method (the closed loop re-plans with the same machinery).

@@ -20,7 +20,7 @@ from grop_drake.planning.reachability import (
 from grop_drake.task_planning import Location, TaskDescription
 from grop_drake.trials.trial import TrialWorld, facing_heading, run_trial
 from grop_drake.world.robot import MAX_REACH
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import ChairPose, Environment
 from grop_drake.world.tables import table_geometry
 
@@ -136,7 +136,7 @@ def test_the_rivals_run_as_study_methods(scenario):
     from grop_drake.evaluation.run import RunSpec, TaskUnit, run_task_unit
     from grop_drake.evaluation.tasks import make_tasks
     from grop_drake.planning.goals.standoff import standoff_goal
-    from grop_drake.world.scenario import dump_scenario
+    from grop_drake.world.scenario_io import dump_scenario
 
     task = make_tasks(scenario, 1, 1, 0, "rivals_test")[0]
     runs = (RunSpec("grop_irm", 0.6), RunSpec("petlon_standoff", 0.6))

@@ -19,7 +19,7 @@ from grop_drake.evaluation.tasks import TaskSpec, study_tag
 from grop_drake.planning.evaluators import GroundTruthEvaluator
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.task_planning import Location
-from grop_drake.world.scenario import LoadScenario, dump_scenario
+from grop_drake.world.scenario_io import LoadScenario, dump_scenario
 from grop_drake.world.scene import Environment
 from grop_drake.world.tables import table_geometry
 from tests.helpers import SCENARIO_TEXT

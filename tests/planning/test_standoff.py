@@ -14,7 +14,7 @@ from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.task_planning import Location, TaskDescription
 from grop_drake.trials.trial import TrialWorld, facing_heading, run_trial
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import ChairPose, Environment
 from grop_drake.world.tables import table_geometry
 

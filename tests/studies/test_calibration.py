@@ -24,7 +24,8 @@ from grop_drake.studies.calibration.candidates import (
 )
 from grop_drake.studies.calibration.oracle import CalibrationRecord
 from grop_drake.studies.selector_probe import evaluate_selectors, selectors
-from grop_drake.world.scenario import LoadScenario, ScenarioError, dump_scenario
+from grop_drake.world.scenario import ScenarioError
+from grop_drake.world.scenario_io import LoadScenario, dump_scenario
 
 SEAT_05 = BASELINE_WORLD.replace(placement="seats", sigma_xy=0.05)
 #: The world the research run chose (the shipped ``banquet`` at r = 0.85 m).

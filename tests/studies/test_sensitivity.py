@@ -19,7 +19,7 @@ from grop_drake.studies.sensitivity.axes import (
     split_methods,
 )
 from grop_drake.studies.sensitivity.results import VERDICTS, verdict
-from grop_drake.world.scenario import LoadScenario, scenario_fingerprint
+from grop_drake.world.scenario_io import LoadScenario, scenario_fingerprint
 
 SIGMAS = (0.05, 0.10)
 METHODS = ("grop", "petlon")

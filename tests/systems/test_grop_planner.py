@@ -12,7 +12,7 @@ from grop_drake.systems.diagrams import MakeGropPlanningDiagram
 from grop_drake.systems.grop_planner import GropPlanner
 from grop_drake.task_planning import TaskDescription
 from grop_drake.trials.trial import TrialWorld
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment
 
 TARGETS = {"t1": [-1.2, -0.1], "t2": [0.0, 0.1], "t3": [1.2, -0.05]}

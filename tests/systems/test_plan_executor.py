@@ -16,7 +16,7 @@ from grop_drake.systems.plan_executor import (
 )
 from grop_drake.task_planning.symbols import ActionPair, Load, Location, Navigate
 from grop_drake.world.robot import Q_CARRY
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 
 START = np.array([-1.2, -2.4, -math.pi / 2])
 GOAL = np.array([0.0, -1.0, math.pi / 2])

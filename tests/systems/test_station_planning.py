@@ -16,7 +16,7 @@ from grop_drake.systems import FeasibilityPredictor, GropPlanner
 from grop_drake.task_planning import TaskDescription
 from grop_drake.trials.trial import TrialWorld
 from grop_drake.world.robot import Q_CARRY
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment
 from grop_drake.world.station import MakeGropStation
 

@@ -14,7 +14,7 @@ from grop_drake.trials.trial import (
     run_trial,
 )
 from grop_drake.world.navigation import NavigationError
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment, sample_targets
 from grop_drake.world.tables import table_geometry
 

@@ -5,7 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometry, bilinear_sample
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import ChairPose, Environment
 from grop_drake.world.tables import table_geometry
 

@@ -12,7 +12,8 @@ import pytest
 
 from grop_drake.trials.trial import FailureReason, TrialWorld, facing_heading, run_trial
 from grop_drake.world.camera import TopDownRenderer
-from grop_drake.world.scenario import POSTURES, LoadScenario, ScenarioError
+from grop_drake.world.scenario import POSTURES, ScenarioError
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import (
     CHAIR_HALF_DEPTH,
     FLOOR_URIS,

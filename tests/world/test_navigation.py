@@ -5,7 +5,7 @@ import pytest
 
 from grop_drake.trials.trial import TrialWorld
 from grop_drake.world.navigation import NavigationError
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import ChairPose, Environment
 from grop_drake.world.tables import table_geometry
 

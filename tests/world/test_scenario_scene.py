@@ -5,12 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from grop_drake.world.scenario import (
-    LoadScenario,
-    ScenarioError,
-    dump_scenario,
-    scenario_fingerprint,
-)
+from grop_drake.world.scenario import ScenarioError
+from grop_drake.world.scenario_io import LoadScenario, dump_scenario, scenario_fingerprint
 from grop_drake.world.scene import make_environment, sample_targets, validate_target
 
 

@@ -11,7 +11,8 @@ from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.analysis import Simulator
 
 from grop_drake.world.robot import GRIPPER_BODY, Q_CARRY
-from grop_drake.world.scenario import LoadScenario, ScenarioError
+from grop_drake.world.scenario import ScenarioError
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment
 from grop_drake.world.station import STATION_INPUT_PORTS, STATION_OUTPUT_PORTS, MakeGropStation
 from grop_drake.world.station.control import (

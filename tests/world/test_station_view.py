@@ -2,7 +2,7 @@
 
 import pytest
 
-from grop_drake.world.scenario import LoadScenario
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment
 from grop_drake.world.station import MakeGropStation, MakePlanningDiagram
 from grop_drake.world.tables import ModelError

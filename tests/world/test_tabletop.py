@@ -9,7 +9,8 @@ import pytest
 
 from grop_drake.trials.trial import FailureReason, TrialWorld, facing_heading, run_trial
 from grop_drake.world.camera import TopDownRenderer
-from grop_drake.world.scenario import LoadScenario, ScenarioError
+from grop_drake.world.scenario import ScenarioError
+from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import (
     CLUTTER_RADII,
     Environment,

@@ -45,10 +45,10 @@ from grop_drake.evaluation.paper import PAPER_TABLE1
 from grop_drake.evaluation.store import StudyError
 from grop_drake.evaluation.tasks import MIN_ROOT_SEED, seed_of
 from grop_drake.studies.calibration.oracle import CalibrationRecord
-from grop_drake.world.scenario import (
+from grop_drake.world.scenario import Scenario
+from grop_drake.world.scenario_io import (
     WORLD_PARAMETERS,
     LoadScenario,
-    Scenario,
     parameter_overrides,
     scenario_values,
     with_overrides,
@@ -180,7 +180,7 @@ class CandidateWorld:
         return hashlib.sha256(self.scenario_text().encode()).hexdigest()[:10]
 
     def to_json(self) -> dict[str, Any]:
-        """The world's :data:`~grop_drake.world.scenario.WORLD_PARAMETERS` (the fields are
+        """The world's :data:`~grop_drake.world.scenario_io.WORLD_PARAMETERS` (the fields are
         named after them)."""
         return {name: (list(v) if isinstance(v := getattr(self, name), tuple) else v)
                 for name in WORLD_PARAMETERS}

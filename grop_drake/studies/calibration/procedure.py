@@ -54,7 +54,7 @@ from grop_drake.studies.calibration.oracle import (
     record_key,
     run_calibration_unit,
 )
-from grop_drake.world.scenario import LoadScenario, dump_scenario, scenario_fingerprint
+from grop_drake.world.scenario_io import LoadScenario, dump_scenario, scenario_fingerprint
 
 __all__ = ["CalibrationResult", "CalibrationRun", "CalibrationSettings", "FcnRerun",
            "calibrate", "rerun_fcn"]

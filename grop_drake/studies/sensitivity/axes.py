@@ -77,14 +77,8 @@ from grop_drake.evaluation.tasks import TaskSpec, make_tasks
 from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
 from grop_drake.planning.config import RandomCloseGoals
 from grop_drake.trials.trial import check_scenario_world
-from grop_drake.world.scenario import (
-    BaselineParams,
-    Scenario,
-    ScenarioError,
-    dump_scenario,
-    scenario_fingerprint,
-    with_overrides,
-)
+from grop_drake.world.scenario import BaselineParams, Scenario, ScenarioError
+from grop_drake.world.scenario_io import dump_scenario, scenario_fingerprint, with_overrides
 from grop_drake.world.scene import seat_slot_count
 
 __all__ = ["AXIS_NAMES", "CHAIR_NAMES", "CHAIR_RANGES", "NOISE_SIGMAS", "REACH_RADII", "Axis",
@@ -109,7 +103,8 @@ class Setting:
     Attributes:
         label: Display name (``0.10``, ``high 6-14``); unique within its axis.
         overrides: Scenario overrides layered on the study's scenario
-            (``{"noise": {"sigma_xy": 0.1}}``, :func:`~grop_drake.world.scenario.with_overrides`).
+            (``{"noise": {"sigma_xy": 0.1}}``,
+            :func:`~grop_drake.world.scenario_io.with_overrides`).
         checkpoint: The FCN checkpoint of this setting (None: the study's ``--checkpoint``).
     """
 
