@@ -48,9 +48,8 @@ from grop_drake.cli import (
     quiet_drake_logging,
     run_main,
 )
+from grop_drake.evaluation.report.markdown import fmt, markdown_table
 from grop_drake.evaluation.tasks import MIN_ROOT_SEED
-
-from .markdown import fmt, markdown_table
 
 MODULE = "experiments.calibrate_world"
 

@@ -32,11 +32,10 @@ from grop_drake.cli import UserError, name_list, non_negative_float, positive_in
 from grop_drake.cli.study import Study, study_main
 from grop_drake.evaluation import METHODS, RunSpec, StudyPlan, make_tasks
 from grop_drake.evaluation.aggregate import GROUPS, fig3_results
+from grop_drake.evaluation.report.markdown import ci, disjointness_line, fmt, markdown_table
 from grop_drake.fileio import save_figure
 from grop_drake.planning.config import PAPER_R
 from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME
-
-from .markdown import ci, disjointness_line, fmt, markdown_table
 
 #: Methods run by default: the paper's five, our variants, the oracle diagnostic and the
 #: no-learning rivals (issue 20).

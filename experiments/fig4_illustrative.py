@@ -29,11 +29,10 @@ from grop_drake.cli import positive_int
 from grop_drake.cli.study import Study, study_main
 from grop_drake.evaluation import METHODS, RunRecord, RunSpec, StudyError, StudyPlan, make_tasks
 from grop_drake.evaluation.context import Context
+from grop_drake.evaluation.report.markdown import markdown_table
 from grop_drake.evaluation.run import plan_and_execute, record_of
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.fileio import save_figure
-
-from .markdown import markdown_table
 
 METHODS_SHOWN = ("grop", "grop_sharp", "petlon", "dvh")
 

@@ -38,10 +38,9 @@ from grop_drake.cli import (
     quiet_drake_logging,
     run_main,
 )
+from grop_drake.evaluation.report.markdown import fmt, markdown_table
 from grop_drake.evaluation.tasks import MIN_ROOT_SEED
 from grop_drake.fileio import save_figure
-
-from .markdown import fmt, markdown_table
 
 MODULE = "experiments.goal_rivals"
 STUDY = "goal_rivals"

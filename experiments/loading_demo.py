@@ -52,6 +52,7 @@ from grop_drake.cli import (
     seed_int,
 )
 from grop_drake.evaluation.paper import PAPER_FIG5, PAPER_FIG5_DECISION, PAPER_FIG5_UTILITY
+from grop_drake.evaluation.report.markdown import markdown_table
 from grop_drake.evaluation.run import ExecutorSettings, run_units
 from grop_drake.evaluation.store import (
     ResultStore,
@@ -72,8 +73,6 @@ from grop_drake.studies.loading import (
     run_loading_unit,
 )
 from grop_drake.world.scenario_io import LoadScenario, dump_scenario, scenario_fingerprint
-
-from .markdown import markdown_table
 
 STUDY = "loading_demo"
 

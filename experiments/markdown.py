@@ -1,38 +1,9 @@
-"""Markdown helpers shared by the experiment reports."""
+"""Markdown helpers shared by the experiment reports: they live in
+:mod:`grop_drake.evaluation.report.markdown` (the report's computed text uses them too);
+re-exported here for code that imports them from ``experiments.markdown``."""
 
 from __future__ import annotations
 
-import math
-from collections.abc import Iterable, Sequence
+from grop_drake.evaluation.report.markdown import ci, disjointness_line, fmt, markdown_table
 
 __all__ = ["ci", "disjointness_line", "fmt", "markdown_table"]
-
-
-def markdown_table(header: Sequence[str], rows: Iterable[Sequence]) -> str:
-    """A GitHub markdown table."""
-    lines = ["| " + " | ".join(str(h) for h in header) + " |",
-             "|" + "|".join("---" for _ in header) + "|"]
-    for row in rows:
-        lines.append("| " + " | ".join(str(c) for c in row) + " |")
-    return "\n".join(lines)
-
-
-def fmt(x, nd: int = 2) -> str:
-    """A number for tables (``-`` for None/nan)."""
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "-"
-    return f"{x:.{nd}f}"
-
-
-def ci(d: dict | None, nd: int = 3) -> str:
-    """``+0.012 [-0.010, +0.034]`` of a paired difference ``{"mean", "ci95"}``."""
-    if not d or d.get("mean") is None:
-        return "-"
-    lo, hi = d["ci95"]
-    return f"{d['mean']:+.{nd}f} [{lo:+.{nd}f}, {hi:+.{nd}f}]"
-
-
-def disjointness_line(d: dict) -> str:
-    """The results' train/evaluation disjointness check, as one sentence."""
-    return (f"Evaluation vs. training environments: disjoint = {d['disjoint']}; "
-            f"{d['namespace']}; checked {d['eval_seeds']} evaluation seeds: {d['method']}.")

@@ -18,9 +18,8 @@ from collections.abc import Sequence
 from grop_drake.evaluation.aggregate import GROUPS
 from grop_drake.evaluation.methods import METHODS
 from grop_drake.evaluation.paper import PAPER_TABLE1
+from grop_drake.evaluation.report.markdown import markdown_table
 from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME
-
-from .markdown import markdown_table
 
 #: The GROP variants the report answers for (the paper's sampler first).
 VARIANTS = ("grop", "grop_sharp")

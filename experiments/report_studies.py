@@ -8,8 +8,7 @@ results (the verdicts are :func:`grop_drake.studies.sensitivity.results.verdict`
 from __future__ import annotations
 
 from grop_drake.evaluation.methods import METHODS
-
-from .markdown import ci, fmt, markdown_table
+from grop_drake.evaluation.report.markdown import ci, fmt, markdown_table
 
 __all__ = ["calibration_section", "decision_text", "scale_section", "sensitivity_section"]
 

@@ -33,9 +33,8 @@ from grop_drake.cli import (
     run_main,
     seed_int,
 )
+from grop_drake.evaluation.report.markdown import markdown_table
 from grop_drake.fileio import json_safe, save_figure, write_json, write_text
-
-from .markdown import markdown_table
 
 DEFAULT_SIZES = (3, 5, 8, 12, 16)
 

@@ -57,6 +57,7 @@ import numpy as np
 from grop_drake.cli import UserError, float_list, name_list, non_negative_float, positive_int
 from grop_drake.cli.study import Study, study_main
 from grop_drake.evaluation import METHODS
+from grop_drake.evaluation.report.markdown import ci, disjointness_line, markdown_table
 from grop_drake.fileio import save_figure
 from grop_drake.planning.config import PAPER_R
 from grop_drake.studies.sensitivity.axes import (
@@ -69,8 +70,6 @@ from grop_drake.studies.sensitivity.axes import (
     split_methods,
 )
 from grop_drake.studies.sensitivity.results import sensitivity_results
-
-from .markdown import ci, disjointness_line, markdown_table
 
 DEFAULT_METHODS = ("grop", "grop_sharp", "satisficing", "petlon", "dvh", "fcn_planning")
 #: What a verdict means in the table.

@@ -30,10 +30,9 @@ from grop_drake.cli.study import Study, study_main
 from grop_drake.evaluation import METHODS, RunSpec, StudyPlan, make_tasks
 from grop_drake.evaluation.aggregate import table1_results, velocity_label
 from grop_drake.evaluation.paper import PAPER_VELOCITY_NAMES
+from grop_drake.evaluation.report.markdown import ci, fmt, markdown_table
 from grop_drake.fileio import save_figure
 from grop_drake.planning.config import PAPER_R
-
-from .markdown import ci, fmt, markdown_table
 
 DEFAULT_METHODS = ("grop", "grop_sharp", "petlon", "dvh")
 

@@ -23,9 +23,8 @@ from grop_drake.cli import float_list, name_list, positive_int
 from grop_drake.cli.study import Study, study_main
 from grop_drake.evaluation import METHODS, RunSpec, StudyPlan, make_tasks
 from grop_drake.evaluation.aggregate import tradeoff_label, tradeoff_results
+from grop_drake.evaluation.report.markdown import fmt, markdown_table
 from grop_drake.fileio import save_figure
-
-from .markdown import fmt, markdown_table
 
 BASELINES = ("petlon", "dvh")
 VARIANTS = [n for n, m in METHODS.items() if m.grop_variant and not m.closed_loop]

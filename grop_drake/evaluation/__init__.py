@@ -15,7 +15,10 @@ Modules, by concern:
 * :mod:`~.study`: a study's validated inputs, plan and resumable run (:class:`StudySetup`,
   :class:`StudyPlan`, :func:`run_study`; the command-line runner is
   :mod:`grop_drake.cli.study`);
-* :mod:`~.paper`: the paper's published numbers.
+* :mod:`~.paper`: the paper's published numbers;
+* :mod:`~.report`: the results report's computed text (markdown helpers, Fig. 3's section
+  with the paper's claims checked, the discussion of where and why we differ from the paper;
+  the command line is ``experiments.report``).
 
 The particular studies built on it (calibration, sensitivity, selector probe, loading) are
 in :mod:`grop_drake.studies`.
@@ -33,4 +36,4 @@ __all__ = ["METHODS", "DifficultyRecord", "ExecutorSettings", "Method", "Psi", "
            "get_method", "make_tasks", "method_names", "run_study", "run_task"]
 #: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
 __all__ += ["aggregate", "context", "disjoint", "execution_check", "methods", "paper", "records",
-            "run", "scale", "stats", "store", "study", "table_tasks", "tasks", "truth"]
+            "report", "run", "scale", "stats", "store", "study", "table_tasks", "tasks", "truth"]

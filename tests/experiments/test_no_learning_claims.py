@@ -5,9 +5,10 @@ import json
 
 import pytest
 
-from experiments import report, report_claims
+from experiments import report_claims
 from grop_drake.evaluation.aggregate import GROUPS, learned_variants, no_learning_rivals
 from grop_drake.evaluation.methods import METHODS
+from grop_drake.evaluation.report.fig3 import no_learning_lines
 
 
 def test_rivals_are_the_deployable_methods_without_a_learned_psi():
@@ -61,10 +62,10 @@ def test_claim_rows_name_the_family_and_the_best_rival():
     assert report_claims.no_learning_claims(d)[0][2] == "**no** (reversed)"
     # Runs made before the family existed are the default world's.
     assert report_claims.family({"settings": {}}) == "banquet"
-    lines = report.no_learning_lines(d)
+    lines = no_learning_lines(d)
     assert lines[1].startswith("Does the learning pay?")
     assert "| GROP-sharp | best no-learning | -0.050 [-0.090, -0.010] (PETLON) |" in lines[3]
-    assert report.no_learning_lines({"paired_vs_no_learning": {}}) == []
+    assert no_learning_lines({"paired_vs_no_learning": {}}) == []
 
 
 @pytest.mark.slow
