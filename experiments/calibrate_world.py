@@ -48,9 +48,8 @@ from grop_drake.cli import (
     quiet_drake_logging,
     run_main,
 )
+from grop_drake.evaluation.report.markdown import fmt, markdown_table
 from grop_drake.evaluation.tasks import MIN_ROOT_SEED
-
-from .markdown import fmt, markdown_table
 
 MODULE = "experiments.calibrate_world"
 
@@ -147,7 +146,7 @@ def decision_line(result) -> str:
 
 def markdown(result, command: str, info: dict, stage_wall: dict) -> str:
     from grop_drake.studies.calibration.candidates import BASE_SCENARIO, PAPER_TARGETS
-    from grop_drake.world.scenario import LoadScenario, dump_scenario
+    from grop_drake.world.scenario_io import LoadScenario, dump_scenario
 
     st = result.settings
     lines = ["# World calibration on the baselines (never GROP)", "",

@@ -38,10 +38,9 @@ from grop_drake.cli import (
     quiet_drake_logging,
     run_main,
 )
+from grop_drake.evaluation.report.markdown import fmt, markdown_table
 from grop_drake.evaluation.tasks import MIN_ROOT_SEED
 from grop_drake.fileio import save_figure
-
-from .markdown import fmt, markdown_table
 
 MODULE = "experiments.goal_rivals"
 STUDY = "goal_rivals"
@@ -187,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
             selector_seconds,
         )
         from grop_drake.trials.trial import check_scenario_world
-        from grop_drake.world.scenario import dump_scenario, scenario_fingerprint
+        from grop_drake.world.scenario_io import dump_scenario, scenario_fingerprint
 
         calibrate = args.mode == "calibrate"
         seed = args.seed if args.seed is not None else (MIN_ROOT_SEED if calibrate else 0)

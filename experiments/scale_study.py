@@ -33,9 +33,8 @@ from grop_drake.cli import (
     run_main,
     seed_int,
 )
+from grop_drake.evaluation.report.markdown import markdown_table
 from grop_drake.fileio import json_safe, save_figure, write_json, write_text
-
-from .markdown import markdown_table
 
 DEFAULT_SIZES = (3, 5, 8, 12, 16)
 
@@ -180,7 +179,7 @@ def _run(args) -> int:
     from grop_drake.evaluation.table_tasks import table_targets  # noqa: F401 (fail early)
     from grop_drake.learning.checkpoint import CheckpointRef
     from grop_drake.parallel import make_executor
-    from grop_drake.world.scenario import dump_scenario
+    from grop_drake.world.scenario_io import dump_scenario
 
     from .bench_scale import SCALE_METHODS
 

@@ -32,9 +32,8 @@ from grop_drake.cli import (
     quiet_drake_logging,
     run_main,
 )
+from grop_drake.evaluation.report.markdown import fmt, markdown_table
 from grop_drake.evaluation.tasks import MIN_ROOT_SEED
-
-from .markdown import fmt, markdown_table
 
 MODULE = "experiments.selector_probe"
 
@@ -105,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
             run_probe_unit,
         )
         from grop_drake.trials.trial import check_scenario_world
-        from grop_drake.world.scenario import dump_scenario, scenario_fingerprint
+        from grop_drake.world.scenario_io import dump_scenario, scenario_fingerprint
 
         quiet_drake_logging(args.verbose)
         command = command_line(MODULE, argv)
