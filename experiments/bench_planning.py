@@ -48,7 +48,10 @@ from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
 
 #: The open-loop methods whose planning time is measured.
-BENCH_METHODS = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]
+#: (Not ``grop_calibrated``: it needs a checkpoint calibrated for the world, and it plans in
+#: ``grop_sharp``'s time -- the calibration is one interpolation per (target, side).)
+BENCH_METHODS = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE
+                 and not m.planner.calibrated_fea]
 
 
 def build_parser() -> ArgumentParser:

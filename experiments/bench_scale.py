@@ -30,7 +30,8 @@ from grop_drake.evaluation.methods import METHODS, Psi, select_psi
 from grop_drake.planning.reachability import IrmEvaluator
 
 #: The open-loop methods.
-SCALE_METHODS = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]
+SCALE_METHODS = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE
+                 and not m.planner.calibrated_fea]  # as bench_planning.BENCH_METHODS
 
 
 def enumeration_is_run(n: int, capacity: int | None) -> bool:

@@ -3,6 +3,10 @@
     # 1. choose the standoff rule and the refinement radii on calibration seeds (>= 7000):
     python -m experiments.goal_rivals --mode calibrate --out runs/rivals_calib \\
         [--num_tasks 30 --num_envs 10 --trials 20 --seed 7000 --workers 2]
+    # 1b. fit the checkpoint's task-level Fea^t calibration on calibration seeds (writes
+    #     DIR/fea_calibration.json; ship it as grop_drake/checkpoints/<stem>.fea_calibration.json):
+    python -m experiments.goal_rivals --mode calibrate_fea --out runs/fea_calib \\
+        [--num_tasks 90 --num_envs 30 --trials 20 --seed 7000 --workers 1]
     # 2. score every selector with the decided rules on evaluation seeds (< 7000):
     python -m experiments.goal_rivals --mode evaluate --out runs/rivals_eval \\
         --decision runs/rivals_calib/results.json [--num_tasks 40 --num_envs 20 --trials 30
@@ -10,7 +14,9 @@
 
 Selectors: the baselines' uniform-close rule, the standoff rule, the FCN's Smp / argmax /
 refined argmax, the IRM's argmax / refined argmax, and the argmax of a Monte-Carlo Psi
-computed at planning time with 1, 3 and 10 trials per cell. Every goal gets --trials fresh
+computed at planning time with 1, 3 and 10 trials per cell; where the checkpoint has a Fea^t
+calibration for the world, the FCN rules again with calibrated Fea^t (``*_cal``, planned as
+``grop_calibrated`` plans; same goals). Every goal gets --trials fresh
 noisy trials with the same draws for every selector. Reports, per (target, side) class (own-
 side interior, far side, end seat): mean truth and the paired difference to ``standoff``
 (task-clustered 95 % CIs); the error of each Psi selector's own Fea^t; and the speed-quality
@@ -54,8 +60,10 @@ def build_parser() -> ArgumentParser:
     p = ArgumentParser(prog=f"python -m {MODULE}", description=__doc__)
     add_output_arguments(p, help_out="output folder (a new or empty one; see --resume and "
                                      "--overwrite)")
-    p.add_argument("--mode", choices=("calibrate", "evaluate"), required=True,
-                   help="calibrate: candidates on calibration seeds; evaluate: every selector")
+    p.add_argument("--mode", choices=("calibrate", "calibrate_fea", "evaluate"), required=True,
+                   help="calibrate: candidates on calibration seeds; calibrate_fea: the FCN "
+                        "rules on calibration seeds, fitting the checkpoint's Fea^t "
+                        "calibration; evaluate: every selector")
     p.add_argument("--decision", default=None,
                    help="evaluate: the calibration's results.json (its decided rules)")
     p.add_argument("--checkpoint", default=None,
@@ -108,6 +116,30 @@ def markdown(result: dict, command: str, wall_s: float) -> str:
             for name, v in sel.items() if psi[name] != "uniform"]
     lines += ["", "Fea^t (the selector's own expectation of its goal) minus truth:", "",
               markdown_table(["selector", "mean |Fea^t - truth|", "bias"], rows)]
+    if result.get("fea_diagnostics"):
+        rows = [[name, fmt(sel[name]["all"]["fea_abs_err"], 3), fmt(v["noise_floor"], 3),
+                 fmt(v["isotonic_in_sample"], 3)]
+                for name, v in result["fea_diagnostics"].items()]
+        lines += ["", "Where the Fea^t error comes from: the error a perfect Fea^t would still "
+                  "show against a truth of this many trials (noise floor), and the error of "
+                  "the best monotone map of this Fea^t fitted on these very pairs (in-sample, "
+                  "optimistic: the floor of any calibration g(Fea^t)):", "",
+                  markdown_table(["selector", "mean |Fea^t - truth|", "noise floor",
+                                  "isotonic in-sample"], rows)]
+    if result["mode"] != "evaluate" and result.get("fea_calibration"):
+        methods = None
+        rows = []
+        for name, c in result["fea_calibration"].items():
+            fit = c["fit"]
+            methods = methods or list(fit["cv_mae"])
+            rows.append([name, fit["method"], *(fmt(fit["cv_mae"][m], 4) for m in methods),
+                         len(c["x"]), fit["pairs"]])
+        lines += ["", "Task-level Fea^t calibration (fitted on these calibration records; "
+                  "mean |g(Fea^t) - truth| on held-out tasks, 5-fold, per candidate):", "",
+                  markdown_table(["selector", "chosen", *methods, "knots", "pairs"], rows)]
+        if result.get("fea_calibration_file"):
+            lines += ["", f"Written to `{result['fea_calibration_file']}`; ship it beside the "
+                      f"checkpoint as `{result['install_as']}`."]
     if result.get("calibrated_fea"):
         rows = [[name, fmt(v["fea_abs_err"], 3), fmt(v["fea_bias"], 3), v["n"]]
                 for name, v in result["calibrated_fea"].items()]
@@ -170,17 +202,21 @@ def main(argv: list[str] | None = None) -> int:
             write_text,
         )
         from grop_drake.evaluation.tasks import make_tasks
+        from grop_drake.feasibility.calibration import FeaCalibration, FeaCalibrationFile
         from grop_drake.feasibility.image_geometry import geometry_from_scenario
         from grop_drake.learning.checkpoint import CheckpointRef
+        from grop_drake.learning.fea_calibration import CheckpointCalibrations, world_sha256
         from grop_drake.planning.config import StandoffGoals
         from grop_drake.studies.calibration.candidates import calibration_environment_seed
         from grop_drake.studies.goal_rivals import (
             Decision,
             RivalsUnit,
             calibrated_fea_errors,
+            calibrated_selectors,
             decide,
             evaluate_selectors,
-            fit_fea_calibration,
+            fea_diagnostics,
+            fit_calibrations,
             psi_of_selectors,
             rivals_key,
             run_rivals_unit,
@@ -189,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
         from grop_drake.trials.trial import check_scenario_world
         from grop_drake.world.scenario import dump_scenario, scenario_fingerprint
 
-        calibrate = args.mode == "calibrate"
+        calibrate = args.mode in ("calibrate", "calibrate_fea")
         seed = args.seed if args.seed is not None else (MIN_ROOT_SEED if calibrate else 0)
         if calibrate and seed < MIN_ROOT_SEED:
             raise UserError(f"--seed: calibration uses root seeds >= {MIN_ROOT_SEED}")
@@ -205,6 +241,9 @@ def main(argv: list[str] | None = None) -> int:
                 calibration = json.loads(Path(args.decision).read_text())
                 d = calibration["decision"]
                 fea_maps = calibration.get("fea_calibration", {})
+                if any("goal_rule" not in m for m in fea_maps.values()):
+                    fea_maps = {}  # maps from before FeaCalibration (issue 20A): not read
+                fea_maps = {n: FeaCalibration.from_json(m) for n, m in fea_maps.items()}
                 decision = Decision(StandoffGoals(standoff=d["standoff"],
                                                   nudge_step=d["nudge_step"],
                                                   max_nudge=d["max_nudge"]),
@@ -219,6 +258,9 @@ def main(argv: list[str] | None = None) -> int:
         check_scenario_world(scenario)
         checkpoint = CheckpointRef.resolve(args.checkpoint)
         checkpoint.load(geometry_from_scenario(scenario)[0])
+        world = world_sha256(scenario)
+        calibrations = CheckpointCalibrations(checkpoint, scenario)
+        calibrated = () if calibrate else calibrated_selectors(decision, calibrations.find)
         if calibrate:
             tasks = make_tasks(scenario, args.num_tasks, args.num_envs, seed, STUDY,
                                env_seed=calibration_environment_seed)
@@ -229,11 +271,15 @@ def main(argv: list[str] | None = None) -> int:
                     "checkpoint_sha256": checkpoint.sha256, "seed": seed,
                     "num_envs": args.num_envs, "trials": args.trials,
                     "decision": decision.to_json() if decision else None}
+        if calibrated:  # only then: evaluation stores from before item 4 resume as they were
+            identity.update(calibrated=list(calibrated),
+                            fea_calibration_sha256=calibrations.sha256)
         out = Path(args.out)
         yaml = dump_scenario(scenario)
         executor = ExecutorSettings(args.executor, args.workers, args.scheduler, not args.quiet)
         with ResultStore(out, identity, output_mode(args)) as store:
-            units = sorted((RivalsUnit(yaml, checkpoint, t, args.trials, args.mode, decision)
+            units = sorted((RivalsUnit(yaml, checkpoint, t, args.trials, args.mode, decision,
+                                       calibrated)
                             for t in tasks if rivals_key(t.index) not in store),
                            key=lambda u: (u.task.env_index, u.task.index))
             run_units(store, units, executor, STUDY, fn=run_rivals_unit)
@@ -242,16 +288,25 @@ def main(argv: list[str] | None = None) -> int:
             for r in records:
                 for s in r["sides"]:
                     counts[s["class"]] = counts.get(s["class"], 0) + 1
-            psi_of = psi_of_selectors(args.mode, decision)
+            psi_of = psi_of_selectors(args.mode, decision, calibrated)
             result = {"experiment": STUDY, "mode": args.mode, "tasks": len(tasks),
                       "seed": seed, "trials": args.trials,
                       "sides": sum(counts.values()), "class_counts": counts,
                       "psi_of": psi_of}
-            if calibrate:
+            if args.mode == "calibrate":
                 chosen, means = decide(records)
+                fitted = fit_calibrations(records, args.mode, chosen, world)
                 result.update(selectors=evaluate_selectors(records), decision=chosen.to_json(),
                               candidate_means=means,
-                              fea_calibration=fit_fea_calibration(records, chosen))
+                              fea_calibration={n: c.to_json() for n, c in fitted.items()})
+            elif args.mode == "calibrate_fea":
+                fitted = fit_calibrations(records, args.mode, None, world)
+                result.update(selectors=evaluate_selectors(records),
+                              fea_calibration={n: c.to_json() for n, c in fitted.items()},
+                              fea_calibration_file="fea_calibration.json",
+                              install_as=checkpoint.fea_calibration_path.name)
+                FeaCalibrationFile(checkpoint.sha256, tuple(fitted.values())).save(
+                    out / "fea_calibration.json")
             else:
                 best = BEST_NO_LEARNING
                 vs_best = evaluate_selectors(records, best)
@@ -265,7 +320,9 @@ def main(argv: list[str] | None = None) -> int:
                                                                  "mc10")}},
                               seconds=selector_seconds(records, psi_of),
                               decision=decision.to_json(),
-                              calibrated_fea=calibrated_fea_errors(records, fea_maps))
+                              calibrated_fea=calibrated_fea_errors(records, fea_maps),
+                              fea_diagnostics=fea_diagnostics(
+                                  records, [n for n, p in psi_of.items() if p != "uniform"]))
                 frontier_figure(result, out / "frontier.png")
             write_json(out / "results.json", result)
             wall = time.perf_counter() - start

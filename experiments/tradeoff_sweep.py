@@ -29,6 +29,9 @@ from .markdown import fmt, markdown_table
 
 BASELINES = ("petlon", "dvh")
 VARIANTS = [n for n, m in METHODS.items() if m.grop_variant and not m.closed_loop]
+#: The default variants (not ``grop_calibrated``: it needs a checkpoint calibrated for the
+#: world; ``--variants`` adds it).
+DEFAULT_VARIANTS = [n for n in VARIANTS if not METHODS[n].planner.calibrated_fea]
 
 
 class Tradeoff(Study):
@@ -45,7 +48,7 @@ class Tradeoff(Study):
                             help="comma-separated success bonuses")
         parser.add_argument("--velocities", type=float_list, default=[0.2, 0.4, 0.8],
                             help="comma-separated velocities, m/s")
-        parser.add_argument("--variants", type=name_list(VARIANTS), default=list(VARIANTS),
+        parser.add_argument("--variants", type=name_list(VARIANTS), default=list(DEFAULT_VARIANTS),
                             help="GROP variants whose R is swept")
 
     def plan(self, setup, args) -> StudyPlan:

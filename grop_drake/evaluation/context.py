@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
+from grop_drake.learning.fea_calibration import CheckpointCalibrations
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
 from grop_drake.planning.reachability import IrmEvaluator
 from grop_drake.trials.cache import cached_renderer, cached_scenario, cached_trial_world
@@ -62,7 +63,9 @@ class Context:
             raise CheckpointError("this method needs an FCN checkpoint")
         model, meta = self.checkpoint.load_for(self.scenario)
         renderer = cached_renderer(self.scenario_yaml, self.environment_json)
-        return FcnEvaluator(model, renderer, meta["image_geometry"], num_threads=1)
+        return FcnEvaluator(model, renderer, meta["image_geometry"], num_threads=1,
+                            calibrations=CheckpointCalibrations(self.checkpoint,
+                                                                self.scenario))
 
     def irm_evaluator(self):
         """A fresh inverse-reachability evaluator of this environment (the map's nodes are

@@ -18,11 +18,20 @@ grop_irm       U = R F - C                 IRM (no      argmax h, refined   plan
                                            learning)    off the grid
 petlon_stand-  -C (ignores feasibility)    uniform 1    standoff (no        planner order
 off                                                     learning)
+grop_cali-     U = R F - C, F from the     FCN          argmax h (as        planner order
+brated         calibrated Fea^t                         grop_sharp)
 =============  ==========================  ===========  ==================  =================
 
-The last two are the no-learning rivals (issue 20): GROP with the inverse-reachability Psi
-(:mod:`grop_drake.planning.reachability`) and PETLON's plan rule with the standoff goal rule
-(:mod:`grop_drake.planning.goals.standoff`).
+``grop_calibrated`` (issue 20 item 4) is ``grop_sharp`` with every Fea^t passed through the
+checkpoint's task-level calibration ``g`` (fitted on calibration seeds, stored beside the
+checkpoint: :mod:`grop_drake.learning.fea_calibration`), so U ranks by an F that estimates the
+chosen goals' true success; it needs a checkpoint with a calibration for the world (the
+shipped one has it for ``banquet``), so the registry-wide default lists of the benchmarks and
+the R sweep leave it out (``--methods`` / ``--variants`` add it).
+
+``grop_irm`` and ``petlon_standoff`` are the no-learning rivals (issue 20): GROP with the
+inverse-reachability Psi (:mod:`grop_drake.planning.reachability`) and PETLON's plan rule with
+the standoff goal rule (:mod:`grop_drake.planning.goals.standoff`).
 
 "All baselines select navigation goals by randomly sampling an obstacle-free position that is
 close to the unloading position": a uniformly random cell of ``near(t, side)``'s region within
@@ -137,6 +146,9 @@ METHODS: dict[str, Method] = {m.name: m for m in (
     Method("petlon_standoff", "PETLON-standoff", "tab:cyan",
            PlannerConfig(name="petlon_standoff", objective="cost", goals=StandoffGoals()),
            psi=Psi.UNIFORM, no_learning=True),
+    Method("grop_calibrated", "GROP-calibrated", "darkred",
+           PlannerConfig(name="grop_calibrated", goals=SHARP_GOALS, calibrated_fea=True),
+           grop_variant=True),
 )}
 
 

@@ -25,7 +25,10 @@ from grop_drake.evaluation.disjoint import check_eval_train_disjoint
 from grop_drake.evaluation.run import ExecutorSettings, RunSpec, pending_units, run_units
 from grop_drake.evaluation.store import OutputMode, ResultStore
 from grop_drake.evaluation.tasks import TaskSpec
+from grop_drake.feasibility.calibration import FeaCalibrationError
 from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.learning.fea_calibration import CheckpointCalibrations
+from grop_drake.planning.config import goal_rule_key
 from grop_drake.trials.trial import check_scenario_world
 from grop_drake.world.scenario import (
     WORLD_PARAMETERS,
@@ -35,8 +38,8 @@ from grop_drake.world.scenario import (
     scenario_values,
 )
 
-__all__ = ["StudyPlan", "StudyRun", "StudySetup", "open_store", "run_study",
-           "world_summary"]
+__all__ = ["StudyPlan", "StudyRun", "StudySetup", "calibration_identity", "open_store",
+           "run_study", "world_summary"]
 
 
 @dataclass(frozen=True)
@@ -141,10 +144,30 @@ class StudyRun:
         self.close()
 
 
+def calibration_identity(setup: StudySetup, plan: StudyPlan) -> dict:
+    """For a plan with runs that calibrate Fea^t (``calibrated_fea``): the calibration file's
+    digest, after checking that it holds every goal rule they use in this world (so a
+    missing calibration fails before any work, and a refit is another run); else nothing.
+
+    Raises:
+        FeaCalibrationError: no checkpoint, no file, or no entry for a rule in this world.
+    """
+    rules = sorted({goal_rule_key(r.config.goals) for r in plan.runs if r.config.calibrated_fea})
+    if not rules:
+        return {}
+    if setup.checkpoint is None:
+        raise FeaCalibrationError("methods with calibrated Fea^t need an FCN checkpoint")
+    calibrations = CheckpointCalibrations(setup.checkpoint, setup.scenario)
+    for rule in rules:
+        calibrations.get(rule)
+    return {"fea_calibration_sha256": calibrations.sha256}
+
+
 def open_store(setup: StudySetup, plan: StudyPlan) -> ResultStore:
     """The plan's result store, opened (locked, claimed, records read)."""
-    store = ResultStore(setup.out, setup.identity(plan.name, **plan.identity), setup.mode,
-                        setup.command)
+    store = ResultStore(setup.out, setup.identity(plan.name, **plan.identity,
+                                                  **calibration_identity(setup, plan)),
+                        setup.mode, setup.command)
     store.open()
     return store
 

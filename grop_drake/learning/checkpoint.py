@@ -34,9 +34,13 @@ from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import MODELS, FeasibilityNet, build_model
 from grop_drake.resources import shipped_checkpoint
 
-__all__ = ["FORMAT", "CheckpointError", "CheckpointRef", "load_checkpoint", "save_checkpoint"]
+__all__ = ["FEA_CALIBRATION_SUFFIX", "FORMAT", "CheckpointError", "CheckpointRef",
+           "load_checkpoint", "save_checkpoint"]
 
 FORMAT = "grop_drake.fcn_checkpoint/1"
+#: The name of a checkpoint's calibration file, after its stem (:attr:`CheckpointRef.
+#: fea_calibration_path`).
+FEA_CALIBRATION_SUFFIX = ".fea_calibration.json"
 _REQUIRED = ("format", "model_config", "state_dict")
 
 
@@ -221,6 +225,13 @@ class CheckpointRef:
             raise CheckpointError(f"checkpoint not found: {path} (train one with "
                                   f"'python -m experiments.train_fcn', or pass --checkpoint)")
         return cls(path.resolve(), _file_sha256(path))
+
+    @property
+    def fea_calibration_path(self) -> Path:
+        """Where this checkpoint's task-level Fea^t calibrations live: beside it, named
+        ``<stem>.fea_calibration.json`` (a :class:`~grop_drake.feasibility.calibration.
+        FeaCalibrationFile`; :mod:`~grop_drake.learning.fea_calibration` reads it)."""
+        return self.path.with_name(self.path.stem + FEA_CALIBRATION_SUFFIX)
 
     @classmethod
     def shipped(cls) -> CheckpointRef:

@@ -10,6 +10,7 @@ has one default, :data:`PAPER_R`.
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field, replace
 
@@ -17,7 +18,7 @@ from grop_drake.world.robot import MAX_REACH
 
 __all__ = ["DEFAULT_REACH_RADIUS", "FEASIBILITY_COMBINATIONS", "OBJECTIVES", "PAPER_R",
            "SEARCHES", "TIE_BREAKS", "GoalRule", "HeatmapGoals", "PlannerConfig",
-           "RandomCloseGoals", "StandoffGoals"]
+           "RandomCloseGoals", "StandoffGoals", "goal_rule_key"]
 
 #: The paper's success bonus R (Sec. V: "Reward R has a value of 40").
 PAPER_R = 40.0
@@ -124,6 +125,27 @@ class StandoffGoals:
 GoalRule = HeatmapGoals | RandomCloseGoals | StandoffGoals
 
 
+def _goals_json(g: GoalRule) -> dict:
+    """The goal rule as plain JSON (part of :meth:`PlannerConfig.to_json`)."""
+    if isinstance(g, HeatmapGoals):
+        goals = {"heatmap": {"power": "inf" if math.isinf(g.power) else g.power,
+                             "smooth_sigma": g.smooth_sigma}}
+        if g.refines:  # only then: older stores' descriptions stay as they were
+            goals["heatmap"].update(refine_radius=g.refine_radius, refine_step=g.refine_step)
+        return goals
+    if isinstance(g, StandoffGoals):
+        return {"standoff": {"standoff": g.standoff, "nudge_step": g.nudge_step,
+                             "max_nudge": g.max_nudge, "ends": g.ends}}
+    return {"random_close": {"reach_radius": g.reach_radius or "scenario"}}
+
+
+def goal_rule_key(goals: GoalRule) -> str:
+    """The goal rule's name in a Fea^t calibration file (its JSON description, keys sorted):
+    Fea^t means something else under every rule (Eq. 4's expectation for Smp, ``h`` at the
+    goal for the argmax), so a calibration is fitted, and looked up, per rule."""
+    return json.dumps(_goals_json(goals), sort_keys=True, separators=(",", ":"))
+
+
 @dataclass(frozen=True)
 class PlannerConfig:
     """How a planner scores, ranks and grounds task plans.
@@ -147,6 +169,10 @@ class PlannerConfig:
             combination, whose F is a sum of per-pair terms).
         plan_time_limit: ``optimize``'s anytime budget in seconds (the best plan so far when
             it ends, with a bound); None: until proven optimal.
+        calibrated_fea: Fea^t of every unload through the Psi's task-level calibration
+            ``g`` (:mod:`~grop_drake.feasibility.calibration`; the evaluator supplies the
+            one for this checkpoint, world and goal rule), so F and U = R F - C use the
+            calibrated value; False (every method before issue 20 item 4): the raw Fea^t.
     """
 
     name: str = "grop"
@@ -161,8 +187,12 @@ class PlannerConfig:
     max_plans: int = 100_000
     search: str = "enumerate"
     plan_time_limit: float | None = 2.0
+    calibrated_fea: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.calibrated_fea, bool):
+            raise ValueError(f"calibrated_fea must be True or False, got "
+                             f"{self.calibrated_fea!r}")
         if not (isinstance(self.R, int | float) and math.isfinite(self.R) and self.R >= 0):
             raise ValueError(f"R must be a finite number >= 0, got {self.R!r}")
         if self.objective not in OBJECTIVES:
@@ -198,23 +228,14 @@ class PlannerConfig:
 
     def to_json(self) -> dict:
         """A plain-JSON description (for result stores and reports)."""
-        g = self.goals
-        if isinstance(g, HeatmapGoals):
-            goals = {"heatmap": {"power": "inf" if math.isinf(g.power) else g.power,
-                                 "smooth_sigma": g.smooth_sigma}}
-            if g.refines:  # only then: older stores' descriptions stay as they were
-                goals["heatmap"].update(refine_radius=g.refine_radius,
-                                        refine_step=g.refine_step)
-        elif isinstance(g, StandoffGoals):
-            goals = {"standoff": {"standoff": g.standoff, "nudge_step": g.nudge_step,
-                                  "max_nudge": g.max_nudge, "ends": g.ends}}
-        else:
-            goals = {"random_close": {"reach_radius": g.reach_radius or "scenario"}}
-        return {"name": self.name, "R": self.R, "objective": self.objective, "goals": goals,
+        return {"name": self.name, "R": self.R, "objective": self.objective,
+                "goals": _goals_json(self.goals),
                 "tie_break": self.tie_break, "n_samples": self.n_samples,
                 "feasibility_combination": self.feasibility_combination,
                 "load_feasibility": self.load_feasibility, "max_plans": self.max_plans,
                 # Only when optimising, so that the enumerating configurations (and the
                 # stores keyed by them) describe themselves as before.
                 **({"search": self.search, "plan_time_limit": self.plan_time_limit}
-                   if self.search != "enumerate" else {})}
+                   if self.search != "enumerate" else {}),
+                # Only when calibrating (the other methods' descriptions are unchanged).
+                **({"calibrated_fea": True} if self.calibrated_fea else {})}

@@ -20,9 +20,11 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from grop_drake.feasibility.calibration import FeaCalibration, FeaCalibrationError
 from grop_drake.feasibility.heatmap import Heatmap
 from grop_drake.feasibility.image_geometry import TopDownImageGeometry, geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.learning.fea_calibration import CheckpointCalibrations
 from grop_drake.trials.monte_carlo import compute_heatmap
 from grop_drake.world.camera import TopDownRenderer
 
@@ -157,15 +159,20 @@ class FcnEvaluator(_Cached):
             restored afterwards); None keeps the caller's. Default 1: for this small input a
             single thread is fastest, and with two threads on a busy 2-core machine a
             ``fcn_small`` forward pass took ~220 ms instead of ~2 ms (OpenMP contention).
+        calibrations: The checkpoint's task-level Fea^t calibrations in this world
+            (:meth:`fea_calibration`; a planner with ``calibrated_fea`` asks for them);
+            None: a model without them.
     """
 
     def __init__(self, model, renderer, image_geometry: TopDownImageGeometry,
-                 num_threads: int | None = 1):
+                 num_threads: int | None = 1, *,
+                 calibrations: CheckpointCalibrations | None = None):
         super().__init__()
         self.model = model
         self.renderer = renderer
         self.image_geometry = image_geometry
         self.num_threads = num_threads
+        self.calibrations = calibrations
         #: Seconds spent rendering (part of :attr:`seconds`).
         self.render_seconds = 0.0
 
@@ -180,9 +187,24 @@ class FcnEvaluator(_Cached):
                 one trained for another image geometry than the scenario renders.
         """
 
-        model, meta = CheckpointRef.resolve(checkpoint).load_for(scenario)
+        ref = CheckpointRef.resolve(checkpoint)
+        model, meta = ref.load_for(scenario)
         return cls(model, TopDownRenderer(scenario, environment), meta["image_geometry"],
-                   num_threads)
+                   num_threads, calibrations=CheckpointCalibrations(ref, scenario))
+
+    def fea_calibration(self, goal_rule: str) -> FeaCalibration:
+        """The task-level calibration of this Psi's Fea^t under ``goal_rule`` in its world.
+
+        Raises:
+            FeaCalibrationError: the evaluator has no checkpoint calibrations, or they hold
+                none for this goal rule and world.
+        """
+        if self.calibrations is None:
+            raise FeaCalibrationError(
+                "this FcnEvaluator was built from a bare model, so it has no Fea^t "
+                "calibration; build it with FcnEvaluator.from_checkpoint (or "
+                "Context.fcn_evaluator)")
+        return self.calibrations.get(goal_rule)
 
     def __repr__(self) -> str:
         name = getattr(getattr(self.model, "config", None), "name", type(self.model).__name__)

@@ -37,6 +37,10 @@ Design decisions (also in BUILD-notes.md):
   are the nominal unloads the costs already planned; the base paths are planned on first
   use of :attr:`TaskMotionPlan.base_paths` (an evaluation that only executes p* never
   needs them: each drive is planned again from where the robot really is).
+* ``config.calibrated_fea`` (``grop_calibrated``): every unload's Fea^t goes through the
+  Psi's task-level calibration ``g`` (:mod:`~grop_drake.feasibility.calibration`, fitted on
+  calibration seeds for this checkpoint, world and goal rule) before it enters F and U; the
+  goals do not change (``g`` is monotone and applied after the goal is chosen).
 * Everything random comes from ``seed`` and ids: Fea^t's samples and the goal of
   ``near(t, side)`` use ``SeedSequence((seed, tag, *target_key(t), crc32(side)))``.
 * Baselines are this class with another :class:`~grop_drake.planning.config.PlannerConfig`
@@ -61,6 +65,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from grop_drake.feasibility.calibration import FeaCalibration, FeaCalibrationError
 from grop_drake.feasibility.heatmap import Heatmap, fea_t, smp
 from grop_drake.planning.config import (
     FEASIBILITY_COMBINATIONS,
@@ -69,6 +74,7 @@ from grop_drake.planning.config import (
     HeatmapGoals,
     PlannerConfig,
     StandoffGoals,
+    goal_rule_key,
 )
 from grop_drake.planning.costs import CostModel, NominalUnloads, pose_key
 from grop_drake.planning.evaluators import FeasibilityEvaluator, target_key
@@ -561,6 +567,9 @@ class _Session:
         self._dist: dict[tuple, float] = {}
         self._nominal = grop.nominal_unloads(geometry) if grop.cost_model.plans_unloads \
             else None
+        #: g of ``config.calibrated_fea`` (None: Fea^t as Psi gives it).
+        self.calibration = (_fea_calibration(grop.config, evaluator)
+                            if grop.config.calibrated_fea else None)
 
     def _rng(self, tag: int, target: np.ndarray, side: str) -> np.random.Generator:
         return np.random.default_rng(np.random.SeedSequence(
@@ -611,14 +620,15 @@ class _Session:
                                                 and goals.refines):
             # One deterministic goal off the grid: Fea^t is Psi's value there (the expected
             # success of the goal actually chosen, as for every selector).
-            goal, self.fea[key] = _off_grid_goal(h, geometry, location, goals)
+            goal, fea = _off_grid_goal(h, geometry, location, goals)
+            self.fea[key] = self._calibrated(fea)
             self._finish_side(key, target, h, goal)
             return
         # Eq. 4 with the sampler that picks the goal (the paper's Smp when goals are random).
         sampler = goals if isinstance(goals, HeatmapGoals) else HeatmapGoals()
-        self.fea[key] = fea_t(h, region.xy, grop.config.n_samples,
-                              self._rng(_FEA_TAG, target, side), power=sampler.power,
-                              smooth_sigma=sampler.smooth_sigma)  # line 10 (Eq. 4)
+        self.fea[key] = self._calibrated(fea_t(
+            h, region.xy, grop.config.n_samples, self._rng(_FEA_TAG, target, side),
+            power=sampler.power, smooth_sigma=sampler.smooth_sigma))  # line 10 (Eq. 4)
         rng = self._rng(_GOAL_TAG, target, side)
         if isinstance(goals, HeatmapGoals):  # line 11: x' = Smp(l', h)
             xy = smp(h, region.xy, 1, rng, power=goals.power,
@@ -630,12 +640,32 @@ class _Session:
             goal = _random_close_goal(geometry, location, radius, rng)
         self._finish_side(key, target, h, goal)
 
+    def _calibrated(self, fea: float) -> float:
+        """Fea^t as U uses it: ``g(Fea^t)`` when the configuration calibrates, else itself."""
+        return fea if self.calibration is None else self.calibration(fea)
+
     def _finish_side(self, key: tuple[str, str], target: np.ndarray, h: Heatmap,
                      goal: np.ndarray) -> None:
         self.goals[key] = goal
         self.goal_fea[key] = float(h.fea_m(goal[:2]))
         nominal = self._nominal(target, goal) if self._nominal is not None else None
         self.manip[key] = self.grop.cost_model.unload_cost(nominal)
+
+
+def _fea_calibration(config: PlannerConfig, evaluator: FeasibilityEvaluator) -> FeaCalibration:
+    """The calibration ``config.calibrated_fea`` asks for: the evaluator's, for the goal rule.
+
+    Raises:
+        FeaCalibrationError: the evaluator has none (only a checkpoint's FCN evaluator can),
+            or none for this goal rule and world.
+    """
+    lookup = getattr(evaluator, "fea_calibration", None)
+    if lookup is None:
+        raise FeaCalibrationError(
+            f"{config.name} plans with calibrated Fea^t (calibrated_fea=True), but its Psi "
+            f"({type(evaluator).__name__}) has no task-level calibration: only an FCN "
+            f"evaluator of a checkpoint with a calibration file has")
+    return lookup(goal_rule_key(config.goals))
 
 
 def _off_grid_goal(h: Heatmap, geometry: LocationGeometry, location: Location,

@@ -10,12 +10,17 @@ seat), its paired difference to ``standoff`` with task-clustered 95 % intervals,
 of its own expectation ``Fea^t - truth`` (item 4), and its time per target (the Psi's
 heatmap and the goal selection of both sides; the speed-quality frontier).
 
-Two modes. ``calibrate`` (calibration seeds only, :data:`~grop_drake.evaluation.tasks.
+Three modes. ``calibrate`` (calibration seeds only, :data:`~grop_drake.evaluation.tasks.
 MIN_ROOT_SEED` and up, the world calibration's environment namespace) scores the candidate
 parameters of the standoff rule (:data:`STANDOFF_CANDIDATES`) and of the refinement
 (:data:`REFINE_RADII`); :func:`decide` picks, per rule, the candidate with the highest mean
-truth over all (target, side) pairs (ties: the first in candidate order). ``evaluate`` scores
-the decided rules and every other selector (:func:`evaluate_selectors`) on evaluation seeds.
+truth over all (target, side) pairs (ties: the first in candidate order). ``calibrate_fea``
+(the same seeds) scores only the FCN's goal rules (:data:`FEA_SELECTORS`), the data the
+task-level Fea^t calibration of the checkpoint is fitted on (:func:`fit_from_records`, item
+4). ``evaluate`` scores the decided rules and every other selector (:func:`evaluate_selectors`)
+on evaluation seeds -- and, where the checkpoint has a calibration for the world, the FCN
+rules again with calibrated Fea^t through the planner (``<selector>_cal``: the F that
+``grop_calibrated``'s U uses; same goals, so same trials).
 """
 
 from __future__ import annotations
@@ -23,16 +28,32 @@ from __future__ import annotations
 import contextlib
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
 from grop_drake.evaluation.context import Context
-from grop_drake.evaluation.tasks import TaskSpec, seed_of
+from grop_drake.evaluation.methods import REFINED_GOALS, SHARP_GOALS
+from grop_drake.evaluation.tasks import MIN_ROOT_SEED, TaskSpec, seed_of
+from grop_drake.feasibility.calibration import (
+    FeaCalibration,
+    FeaCalibrationError,
+    fit_fea_calibration,
+    fit_knots,
+    mean_abs_error,
+)
 from grop_drake.learning.checkpoint import CheckpointRef
-from grop_drake.planning.config import HeatmapGoals, PlannerConfig, RandomCloseGoals, StandoffGoals
+from grop_drake.planning.config import (
+    GoalRule,
+    HeatmapGoals,
+    PlannerConfig,
+    RandomCloseGoals,
+    StandoffGoals,
+    goal_rule_key,
+)
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import GroundTruthEvaluator
 from grop_drake.planning.grop import Grop
@@ -41,15 +62,18 @@ from grop_drake.task_planning import Location, TaskDescription
 from grop_drake.trials.trial import run_trial
 from grop_drake.world.navigation import NavigationError
 
-__all__ = ["CLASSES", "END_SEAT_DISTANCE", "MC_TRIALS", "MODES", "REFINE_RADII", "REFINE_STEP",
-           "RIVALS_TAG", "STANDOFF_CANDIDATES", "Decision", "RivalsUnit", "clustered_mean",
-           "apply_fea_calibration", "calibrated_fea_errors", "calibration_selectors", "decide",
-           "evaluate_selectors", "fit_fea_calibration", "rivals_key", "run_rivals_unit",
-           "side_class", "standoff_name"]
+__all__ = ["CALIBRATED_SUFFIX", "CALIBRATION_MODES", "CLASSES", "END_SEAT_DISTANCE",
+           "FEA_SELECTORS", "MC_TRIALS", "MODES", "REFINE_RADII", "REFINE_STEP", "RIVALS_TAG",
+           "STANDOFF_CANDIDATES", "Decision", "RivalsUnit", "Selector", "calibrated_fea_errors",
+           "calibrated_selectors", "calibration_selectors", "clustered_mean", "decide",
+           "evaluate_selectors", "fea_diagnostics", "fit_calibrations", "fit_from_records",
+           "rivals_key", "run_rivals_unit", "side_class", "standoff_name"]
 
 RIVALS_TAG = 0x41FA15
 MC_TAG = 0x3C0A1
-MODES = ("calibrate", "evaluate")
+MODES = ("calibrate", "calibrate_fea", "evaluate")
+#: The modes that run on calibration seeds.
+CALIBRATION_MODES = ("calibrate", "calibrate_fea")
 #: Planning-time Monte-Carlo Psi: trials per label cell.
 MC_TRIALS = (1, 3, 10)
 #: A target this close to a table end (m) is an end seat (the default table's end seat slots
@@ -63,6 +87,12 @@ STANDOFF_CANDIDATES = tuple(StandoffGoals(standoff=s, nudge_step=n)
 REFINE_RADII = (0.0, 0.0625, 0.125, 0.25)
 REFINE_STEP = 0.03125
 SIDES = ("south", "north")
+#: The FCN's goal rules whose Fea^t gets a task-level calibration (item 4): Smp (``grop``),
+#: the argmax (``grop_sharp``, ``grop_calibrated``) and the refined argmax (``grop_refined``).
+FEA_SELECTORS = {"fcn_smp": HeatmapGoals(), "fcn_argmax": SHARP_GOALS,
+                 "fcn_refined": REFINED_GOALS}
+#: ``<selector><suffix>``: the same rule planned with calibrated Fea^t (evaluate mode).
+CALIBRATED_SUFFIX = "_cal"
 
 
 def standoff_name(rule: StandoffGoals) -> str:
@@ -89,8 +119,24 @@ class Decision:
 
 
 @dataclass(frozen=True)
+class Selector:
+    """One goal selector: a Psi, a goal rule, and whether its Fea^t is calibrated."""
+
+    name: str
+    psi: str
+    goals: GoalRule
+    calibrated: bool = False
+
+    def config(self) -> PlannerConfig:
+        return PlannerConfig(name=self.name, goals=self.goals, calibrated_fea=self.calibrated)
+
+
+@dataclass(frozen=True)
 class RivalsUnit:
-    """Plain-data work unit: one task's selectors and their scoring."""
+    """Plain-data work unit: one task's selectors and their scoring.
+
+    ``calibrated``: the :data:`FEA_SELECTORS` to plan again with calibrated Fea^t (evaluate
+    mode; the checkpoint must have a calibration for each in the world)."""
 
     scenario_yaml: str
     checkpoint: CheckpointRef
@@ -98,12 +144,17 @@ class RivalsUnit:
     trials: int
     mode: str
     decision: Decision | None = None
+    calibrated: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got {self.mode!r}")
         if self.mode == "evaluate" and self.decision is None:
             raise ValueError("evaluate needs the calibrated Decision")
+        unknown = set(self.calibrated) - set(FEA_SELECTORS)
+        if unknown or (self.calibrated and self.mode != "evaluate"):
+            raise ValueError(f"calibrated: evaluate mode, names of {sorted(FEA_SELECTORS)}; "
+                             f"got {self.calibrated} in {self.mode}")
 
 
 def rivals_key(task_index: int) -> str:
@@ -118,21 +169,27 @@ def side_class(table, target: np.ndarray, side: str) -> str:
     return "own_interior" if table.side_of(target) == side else "far_side"
 
 
-def _selectors(mode: str, decision: Decision | None) -> list[tuple[str, str, Any]]:
-    """(name, Psi, goal rule) of the mode's selectors."""
+def _selectors(mode: str, decision: Decision | None, calibrated: Sequence[str] = ()
+               ) -> list[Selector]:
+    """The mode's selectors."""
     if mode == "calibrate":
-        out = [(standoff_name(r), "uniform", r) for r in STANDOFF_CANDIDATES]
+        out = [Selector(standoff_name(r), "uniform", r) for r in STANDOFF_CANDIDATES]
         for psi in ("fcn", "irm"):
-            out += [(f"{psi}_refine_{r:.4f}", psi, _refined(r)) for r in REFINE_RADII]
+            out += [Selector(f"{psi}_refine_{r:.4f}", psi, _refined(r)) for r in REFINE_RADII]
         return out
-    out = [("uniform_close", "uniform", RandomCloseGoals()),
-           ("standoff", "uniform", decision.standoff),
-           ("fcn_smp", "fcn", HeatmapGoals()),
-           ("fcn_argmax", "fcn", HeatmapGoals(math.inf)),
-           ("fcn_refined", "fcn", _refined(decision.fcn_refine)),
-           ("irm_argmax", "irm", HeatmapGoals(math.inf)),
-           ("irm_refined", "irm", _refined(decision.irm_refine))]
-    out += [(f"mc{k}_argmax", f"mc{k}", HeatmapGoals(math.inf)) for k in MC_TRIALS]
+    if mode == "calibrate_fea":
+        return [Selector(name, "fcn", rule) for name, rule in FEA_SELECTORS.items()]
+    out = [Selector("uniform_close", "uniform", RandomCloseGoals()),
+           Selector("standoff", "uniform", decision.standoff),
+           Selector("fcn_smp", "fcn", HeatmapGoals()),
+           Selector("fcn_argmax", "fcn", HeatmapGoals(math.inf)),
+           Selector("fcn_refined", "fcn", _refined(decision.fcn_refine)),
+           Selector("irm_argmax", "irm", HeatmapGoals(math.inf)),
+           Selector("irm_refined", "irm", _refined(decision.irm_refine))]
+    out += [Selector(f"mc{k}_argmax", f"mc{k}", HeatmapGoals(math.inf)) for k in MC_TRIALS]
+    rules = {sel.name: sel.goals for sel in out}
+    out += [Selector(name + CALIBRATED_SUFFIX, "fcn", rules[name], calibrated=True)
+            for name in calibrated]
     return out
 
 
@@ -156,7 +213,7 @@ def run_rivals_unit(unit: RivalsUnit) -> list[tuple[str, dict]]:
     world = context.world
     table = world.environment.table
     cost = CostModel.from_scenario(context.scenario)
-    selectors = _selectors(unit.mode, unit.decision)
+    selectors = _selectors(unit.mode, unit.decision, unit.calibrated)
     sides_out, targets_out = [], []
     for j, (name, target) in enumerate(task.target_map().items()):
         geometry = LocationGeometry(world, {name: target})
@@ -164,20 +221,19 @@ def run_rivals_unit(unit: RivalsUnit) -> list[tuple[str, dict]]:
         psi_s: dict[str, float] = {}
         node_s = 0.0
         evaluators = {}
-        for psi in dict.fromkeys(p for _, p, _ in selectors):
+        for psi in dict.fromkeys(sel.psi for sel in selectors):
             ev = evaluators[psi] = _evaluator(psi, context, task)
             start = time.perf_counter()
             ev.heatmap(target)
             psi_s[psi] = time.perf_counter() - start
             node_s += float(getattr(ev, "node_seconds", 0.0))
         picks, select_s = {}, {}
-        for sel, psi, rule in selectors:
-            planner = Grop(evaluators[psi], cost, PlannerConfig(name=sel, goals=rule),
-                           task.plan_seed)
+        for sel in selectors:
+            planner = Grop(evaluators[sel.psi], cost, sel.config(), task.plan_seed)
             start = time.perf_counter()
             result = planner.plan(description, geometry)
-            select_s[sel] = time.perf_counter() - start
-            picks[sel] = result
+            select_s[sel.name] = time.perf_counter() - start
+            picks[sel.name] = result
         targets_out.append({"target": name, "psi_s": {k: round(v, 5) for k, v in psi_s.items()},
                             "irm_node_s": round(node_s, 4),
                             "select_s": {k: round(v, 5) for k, v in select_s.items()}})
@@ -186,7 +242,7 @@ def run_rivals_unit(unit: RivalsUnit) -> list[tuple[str, dict]]:
                 continue
             memo: dict[bytes, int] = {}
             rows = {}
-            for sel, _, _ in selectors:
+            for sel in (s.name for s in selectors):
                 goal = picks[sel].side_goals[(name, side)]
                 key = goal.tobytes()
                 if key not in memo:
@@ -202,6 +258,7 @@ def run_rivals_unit(unit: RivalsUnit) -> list[tuple[str, dict]]:
             sides_out.append({"target": name, "side": side,
                               "class": side_class(table, target, side), "selectors": rows})
     return [(rivals_key(task.index), {"task": task.index, "env_index": task.env_index,
+                                      "root_seed": task.seed_key[1],
                                       "mode": unit.mode, "trials": unit.trials,
                                       "sides": sides_out, "targets": targets_out,
                                       "unit_s": round(time.perf_counter() - t0, 3)})]
@@ -279,58 +336,140 @@ def selector_seconds(records: Sequence[Mapping[str, Any]], psi_of: Mapping[str, 
     return out
 
 
-def psi_of_selectors(mode: str, decision: Decision | None) -> dict[str, str]:
+def psi_of_selectors(mode: str, decision: Decision | None, calibrated: Sequence[str] = ()
+                     ) -> dict[str, str]:
     """Selector name -> its Psi's name."""
-    return {sel: psi for sel, psi, _ in _selectors(mode, decision)}
+    return {sel.name: sel.psi for sel in _selectors(mode, decision, calibrated)}
 
 
-def calibration_selectors(decision: Decision) -> dict[str, str]:
-    """Evaluation selector -> the calibration selector that is the same rule."""
-    return {"fcn_argmax": "fcn_refine_0.0000", "irm_argmax": "irm_refine_0.0000",
-            "fcn_refined": f"fcn_refine_{decision.fcn_refine:.4f}",
-            "irm_refined": f"irm_refine_{decision.irm_refine:.4f}"}
+def calibrated_selectors(decision: Decision, find: Callable[[str], FeaCalibration | None]
+                         ) -> tuple[str, ...]:
+    """The :data:`FEA_SELECTORS` whose evaluation rule has a calibration (``find``: goal-rule
+    key -> the checkpoint's entry in this world, or None): those the evaluation also plans
+    with calibrated Fea^t."""
+    rules = {sel.name: sel.goals for sel in _selectors("evaluate", decision)}
+    return tuple(n for n in FEA_SELECTORS if find(goal_rule_key(rules[n])) is not None)
 
 
-def fit_fea_calibration(records: Sequence[Mapping[str, Any]], decision: Decision
-                        ) -> dict[str, dict[str, list[float]]]:
-    """Task-level calibration of Fea^t (item 4), fitted on the calibration's records: per
-    evaluation selector, the isotonic (non-decreasing) regression of the goal's true success
-    on its Fea^t (:func:`scipy.optimize.isotonic_regression`), as knots ``x`` -> ``y``
-    (:func:`apply_fea_calibration` interpolates linearly, constant beyond the ends)."""
-    from scipy.optimize import isotonic_regression
-
+def calibration_selectors(decision: Decision) -> dict[str, Selector]:
+    """Evaluation selector -> the calibrate mode's selector that is the same rule."""
     out = {}
-    for sel, calib in calibration_selectors(decision).items():
-        pairs = sorted((row["fea"], row["wins"] / rec["trials"]) for rec in records
-                       for side in rec["sides"] for name, row in side["selectors"].items()
-                       if name == calib)
-        if not pairs:
-            continue
-        x = np.array([p[0] for p in pairs])
-        y = isotonic_regression(np.array([p[1] for p in pairs])).x
-        ux = np.unique(x)
-        uy = np.array([y[x == v].mean() for v in ux])
-        out[sel] = {"x": np.round(ux, 6).tolist(), "y": np.round(uy, 6).tolist()}
+    for psi, radius in (("fcn", decision.fcn_refine), ("irm", decision.irm_refine)):
+        out[f"{psi}_argmax"] = Selector(f"{psi}_refine_0.0000", psi, HeatmapGoals(math.inf))
+        out[f"{psi}_refined"] = Selector(f"{psi}_refine_{radius:.4f}", psi, _refined(radius))
     return out
 
 
-def apply_fea_calibration(fea: float, knots: Mapping[str, Sequence[float]]) -> float:
-    return float(np.interp(fea, knots["x"], knots["y"]))
+def fit_calibrations(records: Sequence[Mapping[str, Any]], mode: str,
+                     decision: Decision | None, world_sha256: str) -> dict[str, FeaCalibration]:
+    """Per evaluation selector, its Fea^t calibration fitted on a calibration run's records
+    (``calibrate``: the FCN's and the IRM's argmax and refined rules, reported by the
+    study; ``calibrate_fea``: :data:`FEA_SELECTORS`, the entries of the checkpoint's file)."""
+    if mode == "calibrate_fea":
+        pairs = {name: (name, rule) for name, rule in FEA_SELECTORS.items()}
+    elif mode == "calibrate":
+        pairs = {name: (sel.name, sel.goals)
+                 for name, sel in calibration_selectors(decision).items()}
+    else:
+        raise FeaCalibrationError(f"a calibration is fitted on calibration records, not on a "
+                                  f"{mode!r} run")
+    return {name: fit_from_records(records, sel, goals, world_sha256)
+            for name, (sel, goals) in pairs.items()}
+
+
+def _calibration_pairs(records: Sequence[Mapping[str, Any]], selector: str
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(raw Fea^t, truth, task) of ``selector`` over calibration records only.
+
+    Raises:
+        FeaCalibrationError: a record of an evaluation run (its mode or its root seed): a
+            calibration is never fitted on evaluation seeds.
+    """
+    fea, truth, task = [], [], []
+    for rec in records:
+        seed = rec.get("root_seed")
+        if rec.get("mode") not in CALIBRATION_MODES or seed is None or seed < MIN_ROOT_SEED:
+            raise FeaCalibrationError(
+                f"task {rec.get('task')}: a {rec.get('mode')!r} record with root seed {seed}; "
+                f"a Fea^t calibration is fitted on calibration records only (modes "
+                f"{CALIBRATION_MODES}, root seeds >= {MIN_ROOT_SEED})")
+        for side in rec["sides"]:
+            row = side["selectors"].get(selector)
+            if row is not None:
+                fea.append(row["fea"])
+                truth.append(row["wins"] / rec["trials"])
+                task.append(rec["task"])
+    return np.asarray(fea, dtype=float), np.asarray(truth, dtype=float), np.asarray(task)
+
+
+def fit_from_records(records: Sequence[Mapping[str, Any]], selector: str, goals: GoalRule,
+                     world_sha256: str) -> FeaCalibration:
+    """The task-level calibration of ``selector``'s Fea^t (goal rule ``goals``), fitted on
+    calibration records by :func:`~grop_drake.feasibility.calibration.fit_fea_calibration`
+    (the procedure of BUILD-notes.md, "Issue 20A item 4").
+
+    Raises:
+        FeaCalibrationError: an evaluation record among ``records``, or no pairs.
+    """
+    fea, truth, task = _calibration_pairs(records, selector)
+    trials = sorted({int(r["trials"]) for r in records})
+    seeds = sorted({int(r["root_seed"]) for r in records})
+    return fit_fea_calibration(fea, truth, task, goal_rule=goal_rule_key(goals),
+                               world_sha256=world_sha256, trials=trials[0] if trials else 0,
+                               root_seed=seeds[0] if seeds else MIN_ROOT_SEED,
+                               source=f"goal_rivals/{records[0]['mode'] if records else '-'}/"
+                                      f"{selector}")
 
 
 def calibrated_fea_errors(records: Sequence[Mapping[str, Any]],
-                          maps: Mapping[str, Mapping[str, Sequence[float]]]
+                          calibrations: Mapping[str, FeaCalibration]
                           ) -> dict[str, dict[str, float]]:
-    """Per calibrated selector: mean |g(Fea^t) - truth| and its bias on ``records``."""
+    """Per selector with a calibration: mean |g(Fea^t) - truth| and its bias on ``records``
+    (``g`` applied to the recorded raw Fea^t, as the planner applies it)."""
     out = {}
-    for sel, knots in maps.items():
-        err = [apply_fea_calibration(side["selectors"][sel]["fea"], knots)
-               - side["selectors"][sel]["wins"] / rec["trials"]
-               for rec in records for side in rec["sides"] if sel in side["selectors"]]
-        if err:
-            e = np.asarray(err)
-            out[sel] = {"fea_abs_err": round(float(np.abs(e).mean()), 4),
-                        "fea_bias": round(float(e.mean()), 4), "n": int(e.size)}
+    for sel, calibration in calibrations.items():
+        pairs = [(side["selectors"][sel]["fea"], side["selectors"][sel]["wins"] / rec["trials"])
+                 for rec in records for side in rec["sides"] if sel in side["selectors"]]
+        if pairs:
+            mae, bias = mean_abs_error(calibration, *zip(*pairs, strict=True))
+            out[sel] = {"fea_abs_err": round(mae, 4), "fea_bias": round(bias, 4),
+                        "n": len(pairs)}
+    return out
+
+
+def _binomial_mean_abs_dev(p: np.ndarray, n: int) -> np.ndarray:
+    """E|Bin(n, p)/n - p| for every p."""
+    k = np.arange(n + 1)
+    pmf = stats.binom.pmf(k[None, :], n, p[:, None])
+    return (pmf * np.abs(k[None, :] / n - p[:, None])).sum(axis=1)
+
+
+def fea_diagnostics(records: Sequence[Mapping[str, Any]], selectors: Sequence[str]
+                    ) -> dict[str, dict[str, float]]:
+    """Why a selector's Fea^t error is what it is, per selector:
+
+    * ``noise_floor``: the mean |truth - Fea^t| that a *perfect* Fea^t would still show,
+      because the truth is a rate of ``trials`` trials (E|Bin(n, p)/n - p| at p = Fea^t);
+    * ``isotonic_in_sample``: the mean error of the best monotone map of this Fea^t fitted
+      on these very records (optimistic: the floor of any ``g(Fea^t)``, i.e. what the Psi's
+      ranking of the goals allows, whatever the calibration data).
+    """
+    out = {}
+    for sel in selectors:
+        rows = [(side["selectors"][sel]["fea"], side["selectors"][sel]["wins"], rec["trials"])
+                for rec in records for side in rec["sides"] if sel in side["selectors"]]
+        if not rows:
+            continue
+        fea = np.clip(np.array([r[0] for r in rows], dtype=float), 0.0, 1.0)
+        truth = np.array([r[1] / r[2] for r in rows])
+        floor = np.concatenate([_binomial_mean_abs_dev(fea[[i for i, r in enumerate(rows)
+                                                            if r[2] == n]], n)
+                                for n in sorted({r[2] for r in rows})])
+        x, y = fit_knots(fea, truth, "isotonic_step")
+        out[sel] = {"noise_floor": round(float(floor.mean()), 4),
+                    "isotonic_in_sample": round(float(np.abs(np.interp(fea, x, y)
+                                                             - truth).mean()), 4),
+                    "n": len(rows)}
     return out
 
 

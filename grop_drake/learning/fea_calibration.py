@@ -1,0 +1,116 @@
+"""A checkpoint's task-level Fea^t calibrations, found for the world a planner works in.
+
+The calibrations of a checkpoint live beside it
+(:attr:`~grop_drake.learning.checkpoint.CheckpointRef.fea_calibration_path`,
+``fcn_small.fea_calibration.json`` for the shipped one), one entry per (world, goal rule). A
+calibration belongs to (checkpoint, scenario family): the file records the checkpoint's
+sha256, every entry the :func:`world_sha256` of the scenario it was fitted in -- the
+scenario's fingerprint with the sections that change no trial's outcome and no Fea^t at
+their defaults (the navigation velocity, the baselines' "close" radius, the simulated
+station), so an R or velocity sweep keeps its calibration while a change of the noise, the
+chairs, the targets or the clutter (another family) has none.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+from grop_drake.feasibility.calibration import (
+    FeaCalibration,
+    FeaCalibrationError,
+    FeaCalibrationFile,
+)
+from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.world.scenario import (
+    BaselineParams,
+    NavigationParams,
+    Scenario,
+    SimulationParams,
+    dump_scenario,
+)
+
+__all__ = ["CheckpointCalibrations", "world_sha256"]
+
+
+def world_sha256(scenario: Scenario) -> str:
+    """The scenario family a calibration belongs to: the sha256 of the scenario's YAML with
+    ``navigation.velocity``, ``baselines`` and ``simulation`` at their defaults."""
+    reduced = dataclasses.replace(
+        scenario, baselines=BaselineParams(), simulation=SimulationParams(),
+        navigation=dataclasses.replace(scenario.navigation,
+                                       velocity=NavigationParams().velocity))
+    return hashlib.sha256(dump_scenario(reduced).encode()).hexdigest()
+
+
+@dataclass(frozen=True, eq=False)
+class CheckpointCalibrations:
+    """The calibrations of ``checkpoint`` in ``scenario``'s world, read on first use (a
+    planner that does not calibrate never opens the file).
+
+    Attributes:
+        checkpoint: The checkpoint.
+        scenario: The world the planner works in.
+    """
+
+    checkpoint: CheckpointRef
+    scenario: Scenario
+
+    @property
+    def path(self) -> Path:
+        return self.checkpoint.fea_calibration_path
+
+    @functools.cached_property
+    def world_sha256(self) -> str:
+        return world_sha256(self.scenario)
+
+    @functools.cached_property
+    def file(self) -> FeaCalibrationFile | None:
+        """The checkpoint's calibration file (None: it has none).
+
+        Raises:
+            FeaCalibrationError: a malformed file, or one fitted for another checkpoint.
+        """
+        if not self.path.is_file():
+            return None
+        data = FeaCalibrationFile.load(self.path)
+        if data.checkpoint_sha256 != self.checkpoint.sha256:
+            raise FeaCalibrationError(
+                f"{self.path}: calibrates checkpoint sha256 {data.checkpoint_sha256[:12]}..., "
+                f"not {self.checkpoint.path.name} ({self.checkpoint.sha256[:12]}...): refit it "
+                f"(BUILD-notes.md, 'Issue 20A item 4') or remove it")
+        return data
+
+    @property
+    def sha256(self) -> str | None:
+        """The digest of the calibration file's bytes (None: no file): a study that plans
+        with calibrated Fea^t records it in its identity (a refit is another run)."""
+        if not self.path.is_file():
+            return None
+        return hashlib.sha256(self.path.read_bytes()).hexdigest()
+
+    def find(self, goal_rule: str) -> FeaCalibration | None:
+        """The entry for ``goal_rule`` in this world, or None."""
+        return self.file.find(self.world_sha256, goal_rule) if self.file is not None else None
+
+    def get(self, goal_rule: str) -> FeaCalibration:
+        """The entry for ``goal_rule`` in this world.
+
+        Raises:
+            FeaCalibrationError: none (the message says what the file holds and how to fit
+                one).
+        """
+        hit = self.find(goal_rule)
+        if hit is not None:
+            return hit
+        held = ([f"{e.goal_rule} in world {e.world_sha256[:12]}..." for e in self.file.entries]
+                if self.file is not None else [])
+        raise FeaCalibrationError(
+            f"no Fea^t calibration of {self.checkpoint.path.name} for goal rule {goal_rule} in "
+            f"this world ({self.world_sha256[:12]}...); {self.path.name} "
+            + (f"holds: {'; '.join(held)}" if held else "does not exist")
+            + ". Fit one on calibration seeds: python -m experiments.goal_rivals --mode "
+              "calibrate_fea (BUILD-notes.md, 'Issue 20A item 4')")
