@@ -131,8 +131,9 @@ def markdown(result: dict, command: str, wall_s: float) -> str:
         rows = []
         for name, c in result["fea_calibration"].items():
             fit = c["fit"]
-            methods = methods or list(fit["cv_mae"])
-            rows.append([name, fit["method"], *(fmt(fit["cv_mae"][m], 4) for m in methods),
+            cv = dict(fit["cv_mae"])
+            methods = methods or list(cv)
+            rows.append([name, fit["method"], *(fmt(cv[m], 4) for m in methods),
                          len(c["x"]), fit["pairs"]])
         lines += ["", "Task-level Fea^t calibration (fitted on these calibration records; "
                   "mean |g(Fea^t) - truth| on held-out tasks, 5-fold, per candidate):", "",

@@ -74,14 +74,14 @@ class CalibrationFit:
     source: str
 
     def to_json(self) -> dict[str, Any]:
-        return {"method": self.method, "cv_mae": {k: v for k, v in self.cv_mae},
+        return {"method": self.method, "cv_mae": [[k, v] for k, v in self.cv_mae],
                 "pairs": self.pairs, "tasks": self.tasks, "trials": self.trials,
                 "root_seed": self.root_seed, "source": self.source}
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> CalibrationFit:
         return cls(str(data["method"]),
-                   tuple((str(k), float(v)) for k, v in dict(data["cv_mae"]).items()),
+                   tuple((str(k), float(v)) for k, v in data["cv_mae"]),
                    int(data["pairs"]), int(data["tasks"]), int(data["trials"]),
                    int(data["root_seed"]), str(data["source"]))
 
@@ -226,7 +226,8 @@ def fit_knots(fea: Sequence[float] | np.ndarray, truth: Sequence[float] | np.nda
     """The knots ``(x, y)`` of candidate ``method`` fitted on pairs ``(fea, truth)``.
 
     ``isotonic_step``: the least-squares non-decreasing fit (pool adjacent violators, every
-    pair weighted 1) with a knot at every distinct Fea^t (equal Fea^t: their mean).
+    pair weighted 1; equal Fea^t pooled first, so they get one value) with a knot at every
+    distinct Fea^t.
     ``isotonic_centred``: one knot per pooled block at (its mean Fea^t, its value).
     ``identity``: ``g(f) = f``.
     """
@@ -238,20 +239,17 @@ def fit_knots(fea: Sequence[float] | np.ndarray, truth: Sequence[float] | np.nda
     t = np.clip(np.asarray(truth, dtype=float), 0.0, 1.0)
     if f.size == 0 or f.shape != t.shape:
         raise ValueError(f"need as many Fea^t as truths (>= 1), got {f.size} and {t.size}")
-    order = np.lexsort((t, f))  # by Fea^t (ties: truth ascending, a valid monotone order)
-    f, t = f[order], t[order]
-    fitted = isotonic_regression(t)
+    # Equal Fea^t must get one value: pool them first (mean truth, weighted by their count).
+    ux, inverse, counts = np.unique(f, return_inverse=True, return_counts=True)
+    mean_t = np.bincount(inverse, weights=t) / counts
+    fitted = isotonic_regression(mean_t, weights=counts.astype(float))
     if method == "isotonic_step":
-        x = np.unique(f)
-        y = np.array([fitted.x[f == v].mean() for v in x])
+        x, y = ux, fitted.x
     else:
         edges = fitted.blocks
-        x = np.array([f[a:b].mean() for a, b in zip(edges[:-1], edges[1:], strict=True)])
+        x = np.array([np.average(ux[a:b], weights=counts[a:b])
+                      for a, b in zip(edges[:-1], edges[1:], strict=True)])
         y = np.array([fitted.x[a] for a in edges[:-1]])
-        # Blocks made only of one tied Fea^t can share a mean: merge them.
-        ux = np.unique(x)
-        y = np.array([y[x == v].mean() for v in ux])
-        x = ux
     return x, np.maximum.accumulate(np.clip(y, 0.0, 1.0))
 
 
