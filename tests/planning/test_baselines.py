@@ -32,9 +32,10 @@ def setup(tiny_checkpoint):
 
 
 #: The paper's methods and GROP's (the no-learning rivals have their own tests:
-#: tests/planning/test_standoff.py, test_reachability.py).
+#: tests/planning/test_standoff.py, test_reachability.py; so has grop_calibrated, which needs
+#: a calibrated checkpoint: tests/planning/test_calibrated_fea.py).
 OPEN_LOOP = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE
-             and not m.no_learning]
+             and not m.no_learning and not m.planner.calibrated_fea]
 
 
 def make_planner(name, fcn, cost, seed=0):
@@ -62,6 +63,10 @@ def test_registry():
     # feasibility" ones.
     assert {n for n, m in METHODS.items() if m.psi is Psi.UNIFORM} == {
         "petlon", "satisficing", "petlon_standoff"}
+    # grop_calibrated (issue 20 item 4) is grop_sharp with calibrated Fea^t, nothing else.
+    cal, sharp = get_method("grop_calibrated").planner, get_method("grop_sharp").planner
+    assert cal.calibrated_fea and cal.replace(name=sharp.name, calibrated_fea=False) == sharp
+    assert [n for n, m in METHODS.items() if m.planner.calibrated_fea] == ["grop_calibrated"]
     # The no-learning rivals (issue 20) are neither baselines nor GROP variants.
     assert {n for n, m in METHODS.items() if m.no_learning} == {"grop_irm", "petlon_standoff"}
     assert get_method("grop_irm").psi is Psi.IRM and not get_method("grop_irm").uses_fcn

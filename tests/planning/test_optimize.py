@@ -24,8 +24,11 @@ from grop_drake.trials.trial import TrialWorld
 from grop_drake.world.scenario import LoadScenario
 from grop_drake.world.scene import make_environment, sample_targets
 
-#: Every open-loop method (the closed loop re-plans with the same machinery).
-OPEN_LOOP = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE]
+#: Every open-loop method (the closed loop re-plans with the same machinery; grop_calibrated,
+#: which needs a calibrated checkpoint, scores its pairs through the same session: its
+#: search is grop_sharp's).
+OPEN_LOOP = [n for n, m in METHODS.items() if not m.closed_loop and m.psi is not Psi.ORACLE
+             and not m.planner.calibrated_fea]
 
 
 @pytest.fixture(scope="module")

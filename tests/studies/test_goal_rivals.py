@@ -108,6 +108,22 @@ def test_tiny_evaluation_end_to_end(tmp_path):
     assert rc == 0
     result = json.loads((out / "results.json").read_text())
     assert set(result["selectors"]) >= {"standoff", "irm_argmax", "fcn_refined", "mc1_argmax"}
+    # The shipped checkpoint has a calibration for this world: the FCN rules are planned again
+    # with calibrated Fea^t, the same goals, and Fea^t = g(raw Fea^t).
+    from grop_drake.learning.checkpoint import CheckpointRef
+    from grop_drake.learning.fea_calibration import CheckpointCalibrations
+    from grop_drake.planning.config import goal_rule_key
+    from grop_drake.studies.goal_rivals import FEA_SELECTORS
+    from grop_drake.world.scenario import LoadScenario
+
+    assert {"fcn_smp_cal", "fcn_argmax_cal"} <= set(result["selectors"])
+    g = CheckpointCalibrations(CheckpointRef.shipped(), LoadScenario()).get(
+        goal_rule_key(FEA_SELECTORS["fcn_argmax"]))
+    record = json.loads((out / "records.jsonl").read_text().splitlines()[0])["data"]
+    for side in record["sides"]:
+        raw, cal = side["selectors"]["fcn_argmax"], side["selectors"]["fcn_argmax_cal"]
+        assert raw["goal"] == cal["goal"] and raw["wins"] == cal["wins"]
+        assert cal["fea"] == pytest.approx(g(raw["fea"]), abs=2e-6)
     assert (out / "frontier.png").stat().st_size > 0
     # More planning-time trials cost more.
     s = result["seconds"]
@@ -134,27 +150,58 @@ def test_selector_probe_scores_the_irm_with_its_own_expectation():
                                                                       0.95)["selectors"]
 
 
-def test_task_level_fea_calibration_is_isotonic_and_fitted_on_its_records():
+def _calibration_record(task, fea, wins, mode="calibrate_fea", seed=7000, trials=10):
+    return {**_record(task, {"fcn_argmax": wins}, {"fcn_argmax": fea}, trials=trials),
+            "mode": mode, "root_seed": seed}
+
+
+def test_the_fea_calibration_is_fitted_on_calibration_records_only():
+    from grop_drake.feasibility.calibration import FeaCalibrationError, fit_fea_calibration
+    from grop_drake.planning.config import goal_rule_key
     from grop_drake.studies.goal_rivals import (
-        Decision,
-        apply_fea_calibration,
+        FEA_SELECTORS,
         calibrated_fea_errors,
-        fit_fea_calibration,
+        fit_calibrations,
+        fit_from_records,
     )
 
-    decision = Decision(STANDOFF_CANDIDATES[0], 0.125, 0.0)
-    # The FCN's argmax is over-confident: Fea^t 0.9 succeeds 5/10, 0.5 succeeds 2/10.
-    calib = [_record(0, {"fcn_refine_0.0000": 5}, {"fcn_refine_0.0000": 0.9}),
-             _record(1, {"fcn_refine_0.0000": 2}, {"fcn_refine_0.0000": 0.5}),
-             _record(2, {"fcn_refine_0.0000": 3}, {"fcn_refine_0.0000": 0.4})]
-    maps = fit_fea_calibration(calib, decision)
-    knots = maps["fcn_argmax"]
-    assert knots["x"] == [0.4, 0.5, 0.9]
-    assert knots["y"] == pytest.approx([0.25, 0.25, 0.5])  # 0.3 > 0.2 pooled: monotone
-    assert apply_fea_calibration(0.7, knots) == pytest.approx(0.375)
-    assert apply_fea_calibration(1.0, knots) == pytest.approx(0.5)
+    # The FCN's argmax is over-confident: Fea^t 0.9 succeeds 5/10, 0.5 succeeds 2/10, ...
+    rng = np.random.default_rng(0)
+    fea = rng.uniform(0.3, 1.0, 40)
+    calib = [_calibration_record(k, float(f), int(round(10 * f ** 3))) for k, f in
+             enumerate(fea)]
+    g = fit_from_records(calib, "fcn_argmax", FEA_SELECTORS["fcn_argmax"], "w" * 64)
+    # The one procedure, on exactly the records' pairs, for the rule's key.
+    truth = [r["sides"][0]["selectors"]["fcn_argmax"]["wins"] / 10 for r in calib]
+    same = fit_fea_calibration(fea, truth, np.arange(40), goal_rule=g.goal_rule,
+                               world_sha256="w" * 64, trials=10, root_seed=7000, source="x")
+    assert (g.x, g.y, g.fit.method) == (same.x, same.y, same.fit.method)
+    assert g.goal_rule == goal_rule_key(FEA_SELECTORS["fcn_argmax"])
+    assert g.fit.method != "identity" and g.fit.root_seed == 7000 and g.fit.pairs == 40
+    assert all(np.diff(g.y) >= 0)
+    # An evaluation record among them -- by its mode or by its seed -- is refused.
+    for bad in (_calibration_record(99, 0.9, 5, mode="evaluate", seed=0),
+                _calibration_record(99, 0.9, 5, mode="calibrate_fea", seed=3)):
+        with pytest.raises(FeaCalibrationError, match="calibration records only"):
+            fit_from_records([*calib, bad], "fcn_argmax", FEA_SELECTORS["fcn_argmax"], "w")
+    with pytest.raises(FeaCalibrationError, match="calibration records"):
+        fit_calibrations(calib, "evaluate", None, "w")
+    # Applied to evaluation records exactly as the planner applies it: g(raw Fea^t).
     evaluation = [_record(5, {"fcn_argmax": 5}, {"fcn_argmax": 0.9})]
-    err = calibrated_fea_errors(evaluation, maps)
-    assert err == {"fcn_argmax": {"fea_abs_err": 0.0, "fea_bias": 0.0, "n": 1}}
+    err = calibrated_fea_errors(evaluation, {"fcn_argmax": g})
+    assert err["fcn_argmax"]["fea_abs_err"] == pytest.approx(abs(g(0.9) - 0.5), abs=1e-4)
     raw = evaluate_selectors(evaluation)["fcn_argmax"]["all"]
     assert raw["fea_abs_err"] == pytest.approx(0.4)
+
+
+def test_fea_diagnostics_by_hand():
+    from grop_drake.studies.goal_rivals import fea_diagnostics
+
+    # Fea^t 0 and 1 with matching truths: a perfect F has no noise to show, and the
+    # in-sample isotonic fit is exact.
+    records = [_record(0, {"s": 0}, {"s": 0.0}), _record(1, {"s": 10}, {"s": 1.0})]
+    d = fea_diagnostics(records, ["s"])["s"]
+    assert d == {"noise_floor": 0.0, "isotonic_in_sample": 0.0, "n": 2}
+    # At p = 0.5 with 10 trials: E|Bin(10, .5)/10 - .5| = 0.123046875.
+    d = fea_diagnostics([_record(0, {"s": 5}, {"s": 0.5})], ["s"])["s"]
+    assert d["noise_floor"] == pytest.approx(0.123, abs=1e-3)
