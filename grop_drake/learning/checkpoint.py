@@ -36,7 +36,8 @@ from grop_drake.resources import shipped_checkpoint
 from grop_drake.world.scenario import Scenario
 from grop_drake.world.scenario_io import LoadScenario, scenario_fingerprint
 
-__all__ = ["FAMILY_CHECKPOINTS", "FORMAT", "CheckpointError", "CheckpointRef",
+__all__ = ["FAMILY_CHECKPOINTS", "FEA_CALIBRATION_SUFFIX", "FORMAT",
+           "CheckpointError", "CheckpointRef",
            "load_checkpoint", "save_checkpoint"]
 
 #: The shipped checkpoints trained for a world family other than the default, by the family's
@@ -47,6 +48,9 @@ FAMILY_CHECKPOINTS = {"banquet_tabletop": "checkpoints/fcn_tabletop.pt",
                       "banquet_guests": "checkpoints/fcn_guests.pt"}
 
 FORMAT = "grop_drake.fcn_checkpoint/1"
+#: The name of a checkpoint's calibration file, after its stem (:attr:`CheckpointRef.
+#: fea_calibration_path`).
+FEA_CALIBRATION_SUFFIX = ".fea_calibration.json"
 _REQUIRED = ("format", "model_config", "state_dict")
 
 
@@ -231,6 +235,13 @@ class CheckpointRef:
             raise CheckpointError(f"checkpoint not found: {path} (train one with "
                                   f"'python -m experiments.train_fcn', or pass --checkpoint)")
         return cls(path.resolve(), _file_sha256(path))
+
+    @property
+    def fea_calibration_path(self) -> Path:
+        """Where this checkpoint's task-level Fea^t calibrations live: beside it, named
+        ``<stem>.fea_calibration.json`` (a :class:`~grop_drake.feasibility.calibration.
+        FeaCalibrationFile`; :mod:`~grop_drake.learning.fea_calibration` reads it)."""
+        return self.path.with_name(self.path.stem + FEA_CALIBRATION_SUFFIX)
 
     @classmethod
     def shipped(cls, scenario: Scenario | None = None) -> CheckpointRef:
