@@ -28,6 +28,7 @@ evaluating); DIR/records.jsonl holds one record per task (--resume computes what
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
 from pathlib import Path
@@ -47,6 +48,7 @@ from grop_drake.cli import (
 from grop_drake.evaluation.report.markdown import fmt, markdown_table
 from grop_drake.evaluation.tasks import MIN_ROOT_SEED
 from grop_drake.fileio import save_figure
+from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME
 
 MODULE = "experiments.goal_rivals"
 STUDY = "goal_rivals"
@@ -89,7 +91,9 @@ def markdown(result: dict, command: str, wall_s: float) -> str:
 
     sel = result["selectors"]
     classes = [c for c in (*CLASSES, "all")]
-    lines = [f"# Goal rivals ({result['mode']})", "", f"Command: `{command}`", "",
+    world = result.get("world", DEFAULT_SCENARIO_NAME)
+    lines = [f"# Goal rivals ({result['mode']}, world {world})",
+             "", f"Command: `{command}`", "",
              f"{result['tasks']} tasks, {result['sides']} (target, side) pairs "
              f"({', '.join(f'{c}: {n}' for c, n in result['class_counts'].items())}); "
              f"{result['trials']} trials per goal, the same draws for every selector.", "",
@@ -163,6 +167,17 @@ def markdown(result: dict, command: str, wall_s: float) -> str:
     return "\n".join(lines)
 
 
+def world_label(args: argparse.Namespace, scenario) -> str:
+    """The world the run scored, for its title: the scenario's name, marked when a file or
+    YAML text changed it from the shipped entry of that name."""
+    from grop_drake.world.scenario_io import LoadScenario, scenario_fingerprint
+
+    name = args.scenario_name or DEFAULT_SCENARIO_NAME
+    shipped = LoadScenario(scenario_name=name) if args.scenario_file is None else None
+    same = shipped is not None and scenario_fingerprint(shipped) == scenario_fingerprint(scenario)
+    return name if same else f"{name}, modified"
+
+
 def frontier_figure(result: dict, path: Path) -> None:
     import matplotlib
 
@@ -180,7 +195,7 @@ def frontier_figure(result: dict, path: Path) -> None:
     ax.set_xscale("log")
     ax.set_xlabel("seconds per target (Psi + goal selection, both sides; IRM map built)")
     ax.set_ylabel("true success of the chosen goal")
-    ax.set_title("Speed-quality frontier (default world)")
+    ax.set_title(f"Speed-quality frontier ({result.get('world', DEFAULT_SCENARIO_NAME)})")
     ax.grid(alpha=0.3)
     fig.tight_layout()
     save_figure(fig, path, dpi=130)
@@ -289,7 +304,8 @@ def main(argv: list[str] | None = None) -> int:
                 for s in r["sides"]:
                     counts[s["class"]] = counts.get(s["class"], 0) + 1
             psi_of = psi_of_selectors(args.mode, decision, calibrated)
-            result = {"experiment": STUDY, "mode": args.mode, "tasks": len(tasks),
+            result = {"experiment": STUDY, "mode": args.mode, "world": world_label(args, scenario),
+                      "tasks": len(tasks),
                       "seed": seed, "trials": args.trials,
                       "sides": sum(counts.values()), "class_counts": counts,
                       "psi_of": psi_of}

@@ -108,6 +108,9 @@ def test_tiny_evaluation_end_to_end(tmp_path):
     assert rc == 0
     result = json.loads((out / "results.json").read_text())
     assert set(result["selectors"]) >= {"standoff", "irm_argmax", "fcn_refined", "mc1_argmax"}
+    # The report and the frontier's title name the world they scored.
+    assert result["world"] == "banquet"
+    assert (out / "results.md").read_text().startswith("# Goal rivals (evaluate, world banquet)")
     # The shipped checkpoint has a calibration for this world: the FCN rules are planned again
     # with calibrated Fea^t, the same goals, and Fea^t = g(raw Fea^t).
     from grop_drake.learning.checkpoint import CheckpointRef
@@ -205,3 +208,18 @@ def test_fea_diagnostics_by_hand():
     # At p = 0.5 with 10 trials: E|Bin(10, .5)/10 - .5| = 0.123046875.
     d = fea_diagnostics([_record(0, {"s": 5}, {"s": 0.5})], ["s"])["s"]
     assert d["noise_floor"] == pytest.approx(0.123, abs=1e-3)
+
+
+def test_the_world_label_marks_a_changed_scenario():
+    from grop_drake.cli import scenario_from_args
+
+    parser = goal_rivals.build_parser()
+
+    def label(*extra):
+        args = parser.parse_args(["--out", "x", "--mode", "evaluate", *extra])
+        return goal_rivals.world_label(args, scenario_from_args(args))
+
+    assert label() == "banquet"
+    assert label("--scenario_name", "banquet_guests") == "banquet_guests"
+    assert label("--scenario_name", "banquet_guests", "--scenario_text",
+                 "{noise: {sigma_xy: 0.07}}") == "banquet_guests, modified"
