@@ -25,9 +25,10 @@ brated         calibrated Fea^t                         grop_sharp)
 ``grop_calibrated`` (issue 20 item 4) is ``grop_sharp`` with every Fea^t passed through the
 checkpoint's task-level calibration ``g`` (fitted on calibration seeds, stored beside the
 checkpoint: :mod:`grop_drake.learning.fea_calibration`), so U ranks by an F that estimates the
-chosen goals' true success; it needs a checkpoint with a calibration for the world (the
-shipped one has it for ``banquet``), so the registry-wide default lists of the benchmarks and
-the R sweep leave it out (``--methods`` / ``--variants`` add it).
+chosen goals' true success; it needs a checkpoint with a calibration for the world (each
+shipped family's checkpoint has one for its family, a variant of a family has none), so the
+registry-wide default lists of the benchmarks and the R sweep leave it out (``--methods`` /
+``--variants`` add it).
 
 ``grop_irm`` and ``petlon_standoff`` are the no-learning rivals (issue 20): GROP with the
 inverse-reachability Psi (:mod:`grop_drake.planning.reachability`) and PETLON's plan rule with

@@ -182,15 +182,19 @@ def test_a_study_of_an_uncalibrated_checkpoint_stops_before_its_folder(setup, tm
     assert not out.exists()
 
 
-def test_the_shipped_checkpoint_has_its_calibration_for_the_default_world():
-    """grop_calibrated runs out of the box: the shipped file belongs to the shipped checkpoint,
-    holds the default world's entry for its goal rule, was fitted on calibration seeds only,
-    and is monotone."""
+@pytest.mark.parametrize("family,stem", [(None, "fcn_small"),
+                                         ("banquet_tabletop", "fcn_tabletop"),
+                                         ("banquet_guests", "fcn_guests")])
+def test_the_shipped_checkpoint_has_its_calibration_for_its_world(family, stem):
+    """grop_calibrated runs out of the box in every shipped world family: the shipped file
+    belongs to the family's shipped checkpoint, holds that world's entry for its goal rule, was
+    fitted on calibration seeds only, and is monotone."""
     from grop_drake.evaluation.tasks import MIN_ROOT_SEED
     from grop_drake.learning.fea_calibration import CheckpointCalibrations
 
-    calibrations = CheckpointCalibrations(CheckpointRef.shipped(), LoadScenario())
+    scenario = LoadScenario(scenario_name=family)
+    calibrations = CheckpointCalibrations(CheckpointRef.shipped(scenario), scenario)
     g = calibrations.get(goal_rule_key(get_method("grop_calibrated").planner.goals))
-    assert calibrations.path.name == "fcn_small.fea_calibration.json"
+    assert calibrations.path.name == f"{stem}.fea_calibration.json"
     assert g.fit.root_seed >= MIN_ROOT_SEED and g.fit.source.startswith("goal_rivals/calibrate")
     assert all(np.diff(g.y) >= 0) and g.fit.pairs >= 100
