@@ -170,11 +170,11 @@ def markdown(result: dict, command: str, wall_s: float) -> str:
 def world_label(args: argparse.Namespace, scenario) -> str:
     """The world the run scored, for its title: the scenario's name, marked when a file or
     YAML text changed it from the shipped entry of that name."""
-    from grop_drake.world.scenario_io import LoadScenario, scenario_fingerprint
+    from grop_drake.world.scenario_io import scenario_fingerprint, shipped_fingerprint
 
     name = args.scenario_name or DEFAULT_SCENARIO_NAME
-    shipped = LoadScenario(scenario_name=name) if args.scenario_file is None else None
-    same = shipped is not None and scenario_fingerprint(shipped) == scenario_fingerprint(scenario)
+    same = (args.scenario_file is None
+            and shipped_fingerprint(name) == scenario_fingerprint(scenario))
     return name if same else f"{name}, modified"
 
 

@@ -34,7 +34,7 @@ from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import MODELS, FeasibilityNet, build_model
 from grop_drake.resources import shipped_checkpoint
 from grop_drake.world.scenario import Scenario
-from grop_drake.world.scenario_io import LoadScenario, scenario_fingerprint
+from grop_drake.world.scenario_io import scenario_fingerprint, shipped_fingerprint
 
 __all__ = ["FAMILY_CHECKPOINTS", "FEA_CALIBRATION_SUFFIX", "FORMAT",
            "CheckpointError", "CheckpointRef",
@@ -252,7 +252,7 @@ class CheckpointRef:
         if scenario is not None:
             fingerprint = scenario_fingerprint(scenario)
             for name, file in FAMILY_CHECKPOINTS.items():
-                if _family_fingerprint(name) == fingerprint:
+                if shipped_fingerprint(name) == fingerprint:
                     return cls.from_path(shipped_checkpoint(file))
         return cls.from_path(shipped_checkpoint())
 
@@ -347,9 +347,3 @@ def _load_cached(path: str, sha256: str):
         raise CheckpointError(f"checkpoint {path} changed after it was referenced (sha256 "
                               f"{sha256[:12]}...): rerun with the file you want")
     return model, meta
-
-
-@functools.lru_cache(maxsize=8)
-def _family_fingerprint(name: str) -> str:
-    # A pure function of the shipped scenario file (memoised: it is parsed once per process).
-    return scenario_fingerprint(LoadScenario(scenario_name=name))

@@ -36,6 +36,7 @@ from grop_drake.world.scenario_io import (
     scenario_from_yaml,
     scenario_names,
     scenario_values,
+    shipped_fingerprint,
     with_overrides,
 )
 from grop_drake.world.scene import Environment, make_environment, sample_targets
@@ -57,7 +58,8 @@ __all__ = ["DEFAULT_SCENARIO_NAME", "MAX_REACH", "Q_CARRY", "AddMobileManipulato
            "with_overrides"]
 #: The rest of what ``grop_drake.world.scenario`` exported before its loading half moved to
 #: :mod:`~grop_drake.world.scenario_io` (so ``from grop_drake.world import ...`` finds it).
-__all__ += ["WORLD_PARAMETERS", "parameter_overrides", "scenario_fingerprint", "scenario_values"]
+__all__ += ["WORLD_PARAMETERS", "parameter_overrides", "scenario_fingerprint", "scenario_values",
+            "shipped_fingerprint"]
 #: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
 __all__ += ["camera", "navigation", "robot", "scenario", "scenario_io", "scene", "station",
             "tables", "ur5e_dh"]

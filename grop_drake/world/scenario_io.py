@@ -9,6 +9,7 @@ scenario YAML is checked against before Drake's loader sees it (:func:`check_yam
 :data:`WORLD_PARAMETERS`).
 """
 
+import functools
 import hashlib
 import json
 from collections.abc import Mapping
@@ -24,7 +25,7 @@ from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME, Scenario, ScenarioE
 __all__ = ["LoadScenario", "MAX_SCENARIO_BYTES", "MAX_YAML_ALIASES", "MAX_YAML_DEPTH",
            "WORLD_PARAMETERS", "check_yaml_bounds", "dump_scenario", "parameter_overrides",
            "scenario_fingerprint", "scenario_from_yaml", "scenario_names", "scenario_values",
-           "with_overrides"]
+           "shipped_fingerprint", "with_overrides"]
 
 
 # ------------------------------------------------------------------------------ loading
@@ -157,6 +158,17 @@ def scenario_from_yaml(text: str) -> Scenario:
 def scenario_fingerprint(scenario: Scenario) -> str:
     """A stable sha256 of the scenario's YAML (for dataset manifests and result stores)."""
     return hashlib.sha256(dump_scenario(scenario).encode()).hexdigest()
+
+
+@functools.lru_cache(maxsize=8)
+def shipped_fingerprint(name: str) -> str:
+    """The fingerprint of the shipped scenario file's entry ``name``: a scenario *is* that
+    shipped world when its own fingerprint equals it (parsed once per process).
+
+    Raises:
+        ScenarioError: no such entry.
+    """
+    return scenario_fingerprint(LoadScenario(scenario_name=name))
 
 
 def with_overrides(scenario: Scenario, overrides: Mapping[str, Any] | str, *,

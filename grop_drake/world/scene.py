@@ -41,6 +41,12 @@ CLUTTER_RADII = {"glass": 0.04, "centrepiece": 0.10}
 CHAIR_HALF_DEPTH = 0.225
 
 
+def _check_known(what: str, value: str, known: list[str]) -> None:
+    """Refuses a model name the scene cannot build, naming the ones it can."""
+    if value not in known:
+        raise ValueError(f"unknown {what} {value!r} (known: {', '.join(known)})")
+
+
 @dataclass(frozen=True)
 class ChairPose:
     """A chair on the floor: seat centre (x, y), yaw (facing direction), whether occupied, and
@@ -53,9 +59,7 @@ class ChairPose:
     posture: str = "upright"
 
     def __post_init__(self):
-        if self.posture not in POSTURE_URIS:
-            raise ValueError(f"unknown posture {self.posture!r} (known: "
-                             f"{', '.join(POSTURE_URIS)})")
+        _check_known("posture", self.posture, list(POSTURE_URIS))
 
     def __repr__(self) -> str:
         who = ""
@@ -86,9 +90,7 @@ class FloorItem:
     yaw: float
 
     def __post_init__(self):
-        if self.kind not in FLOOR_URIS:
-            raise ValueError(f"unknown floor item kind {self.kind!r} (known: "
-                             f"{', '.join(sorted(FLOOR_URIS))})")
+        _check_known("floor item kind", self.kind, sorted(FLOOR_URIS))
 
 
 @dataclass(frozen=True)
@@ -101,9 +103,7 @@ class TabletopItem:
     y: float
 
     def __post_init__(self):
-        if self.kind not in CLUTTER_URIS:
-            raise ValueError(f"unknown tabletop item kind {self.kind!r} (known: "
-                             f"{', '.join(sorted(CLUTTER_URIS))})")
+        _check_known("tabletop item kind", self.kind, sorted(CLUTTER_URIS))
 
 
 @dataclass(frozen=True)
