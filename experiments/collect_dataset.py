@@ -1,13 +1,14 @@
 """Collects the feasibility dataset of paper Sec. IV-B (or dense ground truth with more trials).
 
     python -m experiments.collect_dataset --out DIR [--num_envs 10 --tasks_per_env 10
-        --grid 24x8 --trials 5 --seed 0] [--workers 2 --executor process|dask|serial
+        --grid 24x8 --trials 5 --seed 0 --subcell_shift] [--workers 2 --executor process|dask|serial
         --scheduler ADDRESS] [--resume | --overwrite]
         [--scenario_file F --scenario_name N --scenario_text YAML] [--json]
 
 ``--resume`` continues a dataset in DIR: verified shards are kept, missing or damaged ones
 are computed again, and the result is byte-identical to an uninterrupted run. ``--trials 50``
-gives dense ground-truth heatmaps of the same tasks. Exit status: 0 done, 1 stopped (the
+gives dense ground-truth heatmaps of the same tasks. ``--subcell_shift`` translates each
+task's grid by its own draw within half a cell (labels off the cell centres). Exit status: 0 done, 1 stopped (the
 message says why; ``--resume`` continues), 2 bad arguments, scenario or output directory,
 130 interrupted (SIGINT), 143 terminated (SIGTERM): finished shards are kept.
 """
@@ -71,6 +72,9 @@ def build_parser() -> ArgumentParser:
                         help="label grid COLSxROWS (default: the scenario's, 24x8)")
     parser.add_argument("--trials", type=positive_int, default=5, help="trials per cell (N)")
     parser.add_argument("--seed", type=seed_int, default=0, help="root seed")
+    parser.add_argument("--subcell_shift", action="store_true",
+                        help="translate each task's label grid by its own uniform draw within "
+                             "half a cell along and across (supervision off the cell centres)")
     add_executor_arguments(parser)
     parser.add_argument("--json", action="store_true",
                         help="print one JSON summary object on stdout at the end")
@@ -97,7 +101,7 @@ def _run(args) -> int:
     grid = args.grid or (scenario.label_grid.cols, scenario.label_grid.rows)
     try:
         params = CollectParams(args.num_envs, args.tasks_per_env, grid, args.trials,
-                               args.seed).validate()
+                               args.seed, args.subcell_shift).validate()
     except ValueError as e:
         raise UserError(str(e)) from e
     try:

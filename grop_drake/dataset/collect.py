@@ -7,7 +7,10 @@ Randomness derives from ``seed`` and indices only:
 * environment ``e``: ``make_environment(scenario, environment_seed(seed, e))``;
 * target of task ``t``: ``sample_targets(scenario, env, 1, target_seed(seed, e, t))[0]``;
 * trial ``k`` at cell ``(r, c)``: ``run_trial(..., seed=(seed, e, t, r, c, k))``, i.e.
-  ``(*seed_key, r, c, k)`` with ``seed_key = task_seed_key(seed, e, t)``.
+  ``(*seed_key, r, c, k)`` with ``seed_key = task_seed_key(seed, e, t)``;
+* with ``CollectParams.subcell_shift``, the grid of task ``t``: translated by
+  ``subcell_shift(seed, e, t, grid)``, uniform within half a cell along and across (its own
+  stream), so the labels of many tasks sample every sub-cell phase, not only cell centres.
 
 So results never depend on which worker ran what, and any subset (a resumed run) is
 reproducible. The work unit is one task (render IM^y + rows x cols x N trials), or a block of
@@ -59,6 +62,7 @@ from grop_drake.world.scene import Environment, make_environment, sample_targets
 # trailing zero words, so (seed, e) alone would equal (seed, e, 0)).
 _ENV_TAG = 0xE7A1
 _TARGET_TAG = 0x7A26
+_SHIFT_TAG = 0x5F17
 #: Successes are stored as int16.
 MAX_TRIALS = 32767
 
@@ -77,6 +81,9 @@ class CollectParams:
         grid: Label grid (cols, rows); the pitches come from the scenario.
         trials: Trials N per cell.
         seed: Root seed (>= 0).
+        subcell_shift: Translate each task's grid by its own :func:`subcell_shift` (labels
+            off the cell centres: supervision for a Psi read between cells); False: the
+            paper's grid, centred on the target.
     """
 
     num_envs: int = 10
@@ -84,6 +91,7 @@ class CollectParams:
     grid: tuple[int, int] = (24, 8)
     trials: int = 5
     seed: int = 0
+    subcell_shift: bool = False
 
     def validate(self) -> CollectParams:
         """Raises ValueError naming the first bad value; returns self."""
@@ -96,13 +104,18 @@ class CollectParams:
             raise ValueError(f"trials must be <= {MAX_TRIALS}, got {self.trials}")
         if int(self.seed) != self.seed or self.seed < 0:
             raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if not isinstance(self.subcell_shift, bool):
+            raise ValueError(f"subcell_shift must be true or false, got {self.subcell_shift!r}")
         return self
 
     def to_manifest(self) -> dict:
         cols, rows = self.grid
-        return {"num_envs": int(self.num_envs), "tasks_per_env": int(self.tasks_per_env),
-                "grid": {"cols": int(cols), "rows": int(rows)}, "trials": int(self.trials),
-                "seed": int(self.seed)}
+        out = {"num_envs": int(self.num_envs), "tasks_per_env": int(self.tasks_per_env),
+               "grid": {"cols": int(cols), "rows": int(rows)}, "trials": int(self.trials),
+               "seed": int(self.seed)}
+        if self.subcell_shift:  # absent when off: every earlier manifest still matches
+            out["subcell_shift"] = True
+        return out
 
 
 def environment_seed(seed: int, env_index: int) -> int:
@@ -115,6 +128,16 @@ def target_seed(seed: int, env_index: int, task_index: int) -> int:
     """The ``sample_targets`` seed of task ``task_index`` of environment ``env_index``."""
     return int(np.random.SeedSequence((_TARGET_TAG, int(seed), int(env_index), int(task_index)))
                .generate_state(1)[0])
+
+
+def subcell_shift(seed: int, env_index: int, task_index: int, grid: LabelGrid) -> np.ndarray:
+    """The grid translation [dx, dy] (world metres) of a task collected with
+    ``subcell_shift``: uniform in [-pitch/2, pitch/2) along (x) and across (y), from its own
+    seed stream (the environment, target and trial draws are those of the unshifted dataset).
+    """
+    u = np.random.default_rng(np.random.SeedSequence(
+        (_SHIFT_TAG, int(seed), int(env_index), int(task_index)))).random(2)
+    return (u - 0.5) * np.array([grid.pitch_along, grid.pitch_across])
 
 
 def task_seed_key(seed: int, env_index: int, task_index: int) -> tuple[int, int, int]:
@@ -240,16 +263,20 @@ def drake_version() -> str:
 
 def _task_units(scenario: Scenario, params: CollectParams) -> list[WorkUnit]:
     scenario_yaml = dump_scenario(scenario)
-    grid = dataclasses.astuple(scenario_label_grid(scenario, params.grid))
+    label_grid = scenario_label_grid(scenario, params.grid)
+    grid = dataclasses.astuple(label_grid)
     units = []
     for e in range(params.num_envs):
         env = dataset_environment(scenario, params.seed, e)
         env_json = env.to_json()
         for t in range(params.tasks_per_env):
             target = dataset_target(scenario, env, params.seed, e, t)
+            shift = (subcell_shift(params.seed, e, t, label_grid) if params.subcell_shift
+                     else np.zeros(2))
             units.append(WorkUnit(scenario_yaml, env_json, tuple(map(float, target)), grid,
                                   params.trials, task_seed_key(params.seed, e, t), render=True,
-                                  env_index=e, task_index=t))
+                                  env_index=e, task_index=t,
+                                  shift=(float(shift[0]), float(shift[1]))))
     return units
 
 
@@ -356,7 +383,7 @@ def _shard_arrays(unit: WorkUnit, result: UnitResult, image_geometry) -> dict:
     grid = LabelGrid(*unit.grid)
     return {
         "image": result.image, "label": h.label,
-        "label_uv": grid.cell_uv(image_geometry), "cell_xy": h.cell_xy,
+        "label_uv": grid.cell_uv(image_geometry, np.asarray(unit.shift)), "cell_xy": h.cell_xy,
         "target": np.asarray(unit.target), "env_index": unit.env_index,
         "task_index": unit.task_index, "trials": unit.trials, "successes": h.successes,
         "trial_success": h.trial_success, "trial_reason": h.trial_reason,

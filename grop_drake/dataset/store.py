@@ -5,7 +5,8 @@ A dataset directory holds ``task_{env:03d}_{task:03d}.npz`` shards (keys in
 
     {"format": "grop_drake.dataset/1",
      "shards": [{"file", "sha256", "env_index", "task_index", "bytes"}, ...],
-     "params": {"num_envs", "tasks_per_env", "grid": {"cols", "rows"}, "trials", "seed"},
+     "params": {"num_envs", "tasks_per_env", "grid": {"cols", "rows"}, "trials", "seed"
+                [, "subcell_shift": true]},
      "scenario_yaml", "scenario_sha256", "code_version", "drake_version", "created"}
 
 Shard bytes are a pure function of their arrays (``np.savez`` writes fixed zip dates and the
@@ -204,6 +205,8 @@ def _parse_manifest(raw: bytes, path: Path) -> dict:
     for key in ("num_envs", "tasks_per_env", "trials"):
         need(isinstance(params[key], int) and params[key] > 0, f"params.{key} must be > 0")
     need(isinstance(params["seed"], int) and params["seed"] >= 0, "params.seed must be >= 0")
+    need(params.get("subcell_shift", True) is True,
+         "params.subcell_shift is written only as true (absent: the unshifted grid)")
     yaml_text = manifest.get("scenario_yaml")
     need(isinstance(yaml_text, str), "scenario_yaml missing")
     need(manifest.get("scenario_sha256") == sha256_hex(yaml_text.encode()),

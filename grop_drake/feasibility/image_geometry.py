@@ -80,13 +80,19 @@ class LabelGrid:
         dx, dy = np.meshgrid(r, c, indexing="ij")
         return np.stack([dx, dy], -1)
 
-    def cell_positions(self, target: np.ndarray) -> np.ndarray:
-        """World [x, y] of every cell centre, shape (rows, cols, 2)."""
-        return self.offsets() + np.asarray(target, dtype=float)[:2]
+    def cell_positions(self, target: np.ndarray, shift: np.ndarray | None = None) -> np.ndarray:
+        """World [x, y] of every cell centre, shape (rows, cols, 2).
 
-    def cell_uv(self, image: TopDownImageGeometry) -> np.ndarray:
-        """Continuous pixel coordinates of every cell centre in IM^y, shape (rows, cols, 2)."""
-        return image.world_to_pixel(self.offsets(), np.zeros(2))
+        ``shift`` ([dx, dy], world metres) translates the whole grid: the cells of a dataset
+        collected with sub-cell shifts (``CollectParams.subcell_shift``) lie at
+        ``cell_positions(target, shift)``.
+        """
+        return self.offsets() + np.asarray(target, dtype=float)[:2] + _shift(shift)
+
+    def cell_uv(self, image: TopDownImageGeometry, shift: np.ndarray | None = None) -> np.ndarray:
+        """Continuous pixel coordinates of every cell centre in IM^y, shape (rows, cols, 2)
+        (of the grid translated by ``shift``, see :meth:`cell_positions`)."""
+        return image.world_to_pixel(self.offsets() + _shift(shift), np.zeros(2))
 
     def cell_index(self, p_W: np.ndarray, target: np.ndarray) -> tuple[int, int] | None:
         """The (row, col) of the cell whose square contains ``p_W``, or None if outside."""
@@ -96,6 +102,15 @@ class LabelGrid:
         if 0 <= r < self.rows and 0 <= c < self.cols:
             return r, c
         return None
+
+
+def _shift(shift: np.ndarray | None) -> np.ndarray:
+    if shift is None:
+        return np.zeros(2)
+    out = np.asarray(shift, dtype=float).reshape(-1)
+    if out.shape != (2,) or not np.all(np.isfinite(out)):
+        raise ValueError(f"a grid shift is two finite numbers [dx, dy], got {shift!r}")
+    return out
 
 
 def bilinear_sample(image: np.ndarray, uv: np.ndarray) -> np.ndarray:

@@ -17,6 +17,7 @@ from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometr
 __all__ = [
     "dense_targets",
     "flip_batch",
+    "grid_shifts",
     "infer_geometry",
     "sample_at_uv",
     "select",
@@ -33,7 +34,9 @@ def infer_geometry(arrays: dict[str, np.ndarray]) -> tuple[TopDownImageGeometry,
     """The image geometry and label grid consistent with the stacked arrays.
 
     The image size comes from ``image``; metres per pixel and the grid pitches are fitted from
-    ``cell_xy``, ``target`` and ``label_uv`` (``world = target + (uv - size/2) * s``).
+    ``cell_xy``, ``target`` and ``label_uv`` (``world = target + (uv - size/2) * s``). Each
+    sample's cells may be the grid translated by up to half a cell (a dataset collected with
+    ``CollectParams.subcell_shift``; :func:`grid_shifts` gives the translations).
 
     Raises:
         DatasetError: If the arrays are not consistent with one such geometry.
@@ -42,10 +45,14 @@ def infer_geometry(arrays: dict[str, np.ndarray]) -> tuple[TopDownImageGeometry,
     _, rows, cols = arrays["label"].shape
     d = arrays["cell_xy"][0].astype(float) - arrays["target"][0, :2]
     uv = arrays["label_uv"][0].astype(float)
-    du = (uv[..., 0] - w / 2).ravel()
-    dv = (uv[..., 1] - h / 2).ravel()
-    s_u = float(du @ d[..., 1].ravel() / max(du @ du, 1e-12))
-    s_v = float(dv @ d[..., 0].ravel() / max(dv @ dv, 1e-12))
+    # Centred: a sample's own translation drops out of the fit.
+    du = (uv[..., 0] - uv[..., 0].mean()).ravel()
+    dv = (uv[..., 1] - uv[..., 1].mean()).ravel()
+    dy = (d[..., 1] - d[..., 1].mean()).ravel()
+    dx = (d[..., 0] - d[..., 0].mean()).ravel()
+    s_u = float(du @ dy / (du @ du)) if du @ du > 1e-12 else None
+    s_v = float(dv @ dx / (dv @ dv)) if dv @ dv > 1e-12 else None
+    s_u, s_v = (s_u or s_v or 0.0), (s_v or s_u or 0.0)  # one row or column: one axis fits
     if not (s_u > 0 and abs(s_u - s_v) <= 1e-4 * s_u):
         raise DatasetError(f"label_uv and cell_xy imply non-square or invalid pixels "
                                f"({s_u:.6g} vs {s_v:.6g} m/px)")
@@ -53,10 +60,40 @@ def infer_geometry(arrays: dict[str, np.ndarray]) -> tuple[TopDownImageGeometry,
     pitch_across = float(np.mean(np.diff(d[0, :, 1]))) if cols > 1 else 2 * s_u
     geometry = TopDownImageGeometry(int(w), int(h), _round7(s_u))
     grid = LabelGrid(int(rows), int(cols), _round7(pitch_along), _round7(pitch_across))
-    expected = grid.cell_uv(geometry)
-    if not np.allclose(expected, arrays["label_uv"], atol=1e-3):
-        raise DatasetError("label_uv is not the cell_uv of a regular label grid")
+    grid_shifts(arrays, geometry, grid)  # every sample: a translated grid, or refused
     return geometry, grid
+
+
+def grid_shifts(arrays: dict[str, np.ndarray], geometry: TopDownImageGeometry,
+                grid: LabelGrid) -> np.ndarray:
+    """Per-sample translation [dx, dy] (world metres) of the label grid, shape (B, 2).
+
+    Zero for the paper's grid (centred on the target); within half a cell along and across
+    for a dataset collected with ``CollectParams.subcell_shift``. The truth heatmap of sample
+    ``i`` is ``Heatmap.from_label_grid(label[i], grid, geometry, target[i] + shift[i])``.
+
+    Raises:
+        DatasetError: A sample's ``label_uv`` is not the grid's ``cell_uv`` up to one such
+            translation, or its ``cell_xy`` disagrees with it.
+    """
+    uv = np.asarray(arrays["label_uv"], dtype=float)
+    resid = uv - grid.cell_uv(geometry)[None]
+    shift_uv = resid.mean(axis=(1, 2))  # (B, 2) [u, v] pixels
+    if not np.allclose(resid, shift_uv[:, None, None], atol=1e-3):
+        raise DatasetError("label_uv is not the cell_uv of a regular label grid (up to a "
+                           "translation per sample)")
+    s = geometry.meters_per_pixel
+    shift = np.stack([shift_uv[:, 1] * s, shift_uv[:, 0] * s], -1)  # [dx, dy] metres
+    half = np.array([grid.pitch_along, grid.pitch_across]) / 2
+    if np.any(np.abs(shift) > half + 1e-3 * s):
+        raise DatasetError(f"label_uv is a grid translated by more than half a cell "
+                           f"(largest |shift| {np.abs(shift).max(axis=0).round(4).tolist()} m, "
+                           f"half a cell {half.tolist()} m)")
+    cells = grid.offsets()[None] + np.asarray(arrays["target"], dtype=float)[:, None, None, :2] \
+        + shift[:, None, None]
+    if not np.allclose(cells, arrays["cell_xy"], atol=1e-4 + 1e-3 * s):
+        raise DatasetError("cell_xy is not the label grid at the position label_uv implies")
+    return shift
 
 
 def _round7(x: float) -> float:

@@ -36,7 +36,7 @@ from grop_drake.feasibility.heatmap import Heatmap, fea_t, fea_t_expected, side_
 from grop_drake.feasibility.image_geometry import LabelGrid, TopDownImageGeometry
 from grop_drake.fileio import json_safe, save_figure, write_json
 from grop_drake.learning.checkpoint import load_checkpoint
-from grop_drake.learning.data import infer_geometry, select
+from grop_drake.learning.data import grid_shifts, infer_geometry, select
 from grop_drake.learning.models import FeasibilityNet
 from grop_drake.learning.train import predict_cells
 
@@ -105,8 +105,8 @@ def _table_split_y(environment_json: str) -> float:
 
 
 def _fea_t_table(dense: np.ndarray, grids: dict[str, np.ndarray], arrays: dict[str, np.ndarray],
-                 geometry: TopDownImageGeometry, grid: LabelGrid, n_samples: int, seed: int,
-                 has: dict[str, np.ndarray]) -> list[dict[str, Any]]:
+                 geometry: TopDownImageGeometry, grid: LabelGrid, shifts: np.ndarray,
+                 n_samples: int, seed: int, has: dict[str, np.ndarray]) -> list[dict[str, Any]]:
     rows = []
     for i in range(len(dense)):
         side_split_y = _table_split_y(arrays["environment_json"][i])
@@ -114,7 +114,11 @@ def _fea_t_table(dense: np.ndarray, grids: dict[str, np.ndarray], arrays: dict[s
         task = int(arrays["task_index"][i])
         env = int(arrays["env_index"][i])
         pred = Heatmap(dense[i], geometry, target)
-        truths = {k: Heatmap.from_label_grid(g[i], grid, geometry, target)
+        # A label grid collected with sub-cell shifts is centred on target + shift: its
+        # lookups must interpolate between the cells where the trials ran.
+        grid_centre = np.asarray(target, dtype=float).copy()
+        grid_centre[:2] += shifts[i]
+        truths = {k: Heatmap.from_label_grid(g[i], grid, geometry, grid_centre)
                   for k, g in grids.items() if has[k][i]}
         for s, side in enumerate(SIDES):
             cands = side_candidates(arrays["cell_xy"][i], side, side_split_y)
@@ -167,17 +171,19 @@ def _plot_reliability(bins: dict[str, list], title: str, path: Path) -> None:
 
 
 def _plot_example(image: np.ndarray, dense: np.ndarray, truths: dict[str, np.ndarray],
-                  geometry: TopDownImageGeometry, grid: LabelGrid, title: str,
-                  path: Path) -> None:
+                  geometry: TopDownImageGeometry, grid: LabelGrid, shift: np.ndarray,
+                  title: str, path: Path) -> None:
     from matplotlib.figure import Figure
 
     h, w = geometry.height, geometry.width
     s = geometry.meters_per_pixel
-    # Grid extent in pixel units: cells span +-pitch/2 around their centres.
+    # Grid extent in pixel units: cells span +-pitch/2 around their centres (the grid's centre
+    # is the image centre moved by the sample's shift [dx, dy]).
     gv = grid.rows * grid.pitch_along / s / 2
     gu = grid.cols * grid.pitch_across / s / 2
+    cv, cu = h / 2 + shift[0] / s, w / 2 + shift[1] / s
     panels = [("image IM^y", image, (0, h, 0, w)), ("predicted h^y", dense, (0, h, 0, w))]
-    panels += [(f"true ({k})", v, (h / 2 - gv, h / 2 + gv, w / 2 - gu, w / 2 + gu))
+    panels += [(f"true ({k})", v, (cv - gv, cv + gv, cu - gu, cu + gu))
                for k, v in truths.items()]
     fig = Figure(figsize=(2.0 * len(panels) + 0.8, 3.6), dpi=120)
     axes = fig.subplots(1, len(panels))
@@ -214,6 +220,9 @@ def _match_mc(arrays: dict[str, np.ndarray], mc: dict[str, np.ndarray]) -> np.nd
         if mc["label"].shape[1:] != arrays["label"].shape[1:]:
             raise ValueError(f"mc_data label grid {mc['label'].shape[1:]} != "
                              f"{arrays['label'].shape[1:]}")
+        if not np.allclose(arrays["cell_xy"][ok], mc["cell_xy"][rows[ok]], atol=1e-5):
+            raise ValueError("mc_data cells lie elsewhere than the data's cells of the same "
+                             "tasks (another subcell_shift setting): not the same labels")
     return rows
 
 
@@ -306,7 +315,8 @@ def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
     has = {"labels": np.ones(len(label), bool)}
     if "mc" in grids:  # only tasks with an mc ground truth count for the mc errors
         has["mc"] = mc_rows >= 0
-    rows = _fea_t_table(dense, grids, test, geometry, grid, n_samples, seed, has)
+    shifts = grid_shifts(test, geometry, grid)
+    rows = _fea_t_table(dense, grids, test, geometry, grid, shifts, n_samples, seed, has)
     metrics.update({
         "fea_t_mae": _mae(rows, "fea_t", "labels"),
         "fea_t_mae_south": _mae(rows, "fea_t", "labels", "south"),
@@ -340,7 +350,7 @@ def evaluate(checkpoint: str | Path | tuple[FeasibilityNet, dict[str, Any]],
                           out / "reliability.png")
         for i in range(min(num_examples, len(label))):
             truths = {k: g[i] for k, g in grids.items() if has[k][i]}
-            _plot_example(test["image"][i], dense[i], truths, geometry, grid,
+            _plot_example(test["image"][i], dense[i], truths, geometry, grid, shifts[i],
                           f"env {int(test['env_index'][i])} task {int(test['task_index'][i])}",
                           out / "examples" / f"task_{int(test['task_index'][i]):05d}.png")
         write_json(out / "fea_t.json", json_safe(rows))

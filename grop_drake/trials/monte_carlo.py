@@ -78,12 +78,13 @@ class TrialHeatmap:
 
 
 def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, trials: int,
-                   seed_key: Sequence[int], rows: Iterable[int] | None = None) -> TrialHeatmap:
+                   seed_key: Sequence[int], rows: Iterable[int] | None = None,
+                   shift: Sequence[float] | None = None) -> TrialHeatmap:
     """Runs ``trials`` trials at every cell (or at the given grid rows only).
 
-    Cell ``(r, c)``'s goal is its centre, facing the target; trial ``k`` is seeded with
-    ``(*seed_key, r, c, k)``. A goal outside the navigation map counts as
-    NAVIGATION_BLOCKED (landed = goal), so grids of any extent work.
+    Cell ``(r, c)``'s goal is its centre (``grid.cell_positions(target, shift)``), facing the
+    target; trial ``k`` is seeded with ``(*seed_key, r, c, k)``. A goal outside the navigation
+    map counts as NAVIGATION_BLOCKED (landed = goal), so grids of any extent work.
 
     Args:
         world: The environment's TrialWorld.
@@ -92,6 +93,7 @@ def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, tria
         trials: N >= 1.
         seed_key: Prefix of every trial seed (e.g. ``task_seed_key(seed, env, task)``).
         rows: Grid rows to compute (a block, for parallel ground truth); default all.
+        shift: Translation [dx, dy] of the whole grid (world metres); default none.
 
     Returns:
         The heatmap of the selected rows, in the order given.
@@ -101,7 +103,7 @@ def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, tria
     target = validate_target(world.environment, target)
     rows = list(range(grid.rows)) if rows is None else [int(r) for r in rows]
     key = tuple(int(v) for v in seed_key)
-    cells = grid.cell_positions(target)[rows]
+    cells = grid.cell_positions(target, None if shift is None else np.asarray(shift))[rows]
     n_rows, n_cols = len(rows), grid.cols
     success = np.zeros((n_rows, n_cols, trials), dtype=bool)
     reason = np.zeros((n_rows, n_cols, trials), dtype=np.int8)
@@ -157,6 +159,7 @@ class WorkUnit:
         rows: Grid rows to run (None: all).
         render: Also render IM^y.
         env_index, task_index: Identify the task.
+        shift: Translation [dx, dy] of the grid's cells (world metres).
     """
 
     scenario_yaml: str
@@ -169,6 +172,7 @@ class WorkUnit:
     render: bool = False
     env_index: int = 0
     task_index: int = 0
+    shift: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -192,7 +196,7 @@ def run_unit(unit: WorkUnit) -> UnitResult:
         image = cached_renderer(unit.scenario_yaml, unit.environment_json).render(
             np.asarray(unit.target))
     heatmap = compute_heatmap(world, np.asarray(unit.target), LabelGrid(*unit.grid),
-                             unit.trials, unit.seed_key, unit.rows)
+                             unit.trials, unit.seed_key, unit.rows, unit.shift)
     return UnitResult(heatmap, image, os.getpid(), _peak_rss_mib(), time.perf_counter() - start,
                       time.process_time() - cpu)
 
