@@ -24,6 +24,7 @@ from grop_drake.dataset.collect import (
     dataset_target,
     environment_seed,
     prepare_collection,
+    subcell_shift,
     task_seed_key,
 )
 from grop_drake.dataset.store import encode_shard
@@ -146,6 +147,53 @@ def test_stored_trials_replay_with_their_seeds(reference, scenario):
         assert o.success == task["trial_success"][r, c, k]
         assert int(o.reason) == task["trial_reason"][r, c, k]
         np.testing.assert_allclose(o.landed, task["trial_landed"][r, c, k], atol=1e-6)
+
+
+def test_subcell_shift_moves_only_the_cells(reference, scenario, tmp_path):
+    """--subcell_shift translates each task's grid by its own draw (within half a cell) and
+    changes nothing else: the same environments, targets and images; the trials ran at the
+    shifted cells with the stored seeds; the manifest says so, and the two never mix."""
+    from grop_drake.learning.data import grid_shifts, infer_geometry
+
+    out = tmp_path / "shifted"
+    shifted_params = CollectParams(**{**PARAMS.__dict__, "subcell_shift": True})
+    collect_dataset(out, scenario, shifted_params)
+    grid = LabelGrid(2, 6, 0.6, 0.5)
+    image_geometry, _ = geometry_from_scenario(scenario)
+    plain, moved = load_dataset(reference), load_dataset(out)
+    assert "subcell_shift" not in plain.params and moved.params["subcell_shift"] is True
+    shifts = []
+    for a, b in zip(plain.tasks(), moved.tasks(), strict=True):
+        for key in ("image", "target", "environment_json", "seed_key"):
+            np.testing.assert_array_equal(a[key], b[key])
+        shift = subcell_shift(3, int(b["env_index"]), int(b["task_index"]), grid)
+        assert np.all(np.abs(shift) <= [0.3, 0.25])
+        np.testing.assert_allclose(b["cell_xy"], a["cell_xy"] + shift, atol=1e-6)
+        np.testing.assert_allclose(b["label_uv"], grid.cell_uv(image_geometry, shift),
+                                   atol=1e-5)
+        shifts.append(shift)
+    assert len({tuple(np.round(s, 6)) for s in shifts}) == 4  # one draw per task
+    task = moved.task(2)
+    world = TrialWorld(scenario, Environment.from_dict(json.loads(str(task["environment_json"]))))
+    y = task["target"]
+    for r, c, k in [(0, 0, 0), (1, 3, 1), (0, 5, 1)]:
+        xy = task["cell_xy"][r, c].astype(float)
+        goal = np.array([xy[0], xy[1], facing_heading(xy, y)])
+        np.testing.assert_allclose(goal[2], task["goal_theta"][r, c], atol=1e-5)
+        o = run_trial(world, y, goal, (*task["seed_key"].tolist(), r, c, k))
+        assert o.success == task["trial_success"][r, c, k]
+        assert int(o.reason) == task["trial_reason"][r, c, k]
+        np.testing.assert_allclose(o.landed, task["trial_landed"][r, c, k], atol=1e-6)
+    # Training reads the same geometry from both, and recovers the shifts.
+    arrays = moved.stacked()
+    assert infer_geometry(arrays) == infer_geometry(plain.stacked()) == (image_geometry, grid)
+    np.testing.assert_allclose(grid_shifts(arrays, image_geometry, grid), shifts, atol=1e-5)
+    np.testing.assert_allclose(grid_shifts(plain.stacked(), image_geometry, grid), 0,
+                               atol=1e-6)
+    with pytest.raises(DatasetError, match="other params"):
+        prepare_collection(out, scenario, PARAMS, "resume")
+    with pytest.raises(DatasetError, match="other params"):
+        prepare_collection(reference, scenario, shifted_params, "resume")
 
 
 def test_encoding_is_deterministic_and_strict(reference):

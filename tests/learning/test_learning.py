@@ -25,6 +25,7 @@ from grop_drake.learning.config import ModelConfig, TrainConfig, default_model_c
 from grop_drake.learning.data import (
     dense_targets,
     flip_batch,
+    grid_shifts,
     infer_geometry,
     sample_at_uv,
     split_by_environment,
@@ -71,6 +72,62 @@ def test_synthetic_dataset_reads_through_the_verifying_reader(dataset):
         (data / "manifest.json").read_bytes()).hexdigest()
     geometry, grid = infer_geometry(a)
     assert geometry == TopDownImageGeometry() and grid == LabelGrid()
+
+
+def _translated(a: dict, shift: np.ndarray, geometry: TopDownImageGeometry) -> dict:
+    """The arrays with sample i's cells moved by shift[i] = [dx, dy] (what subcell_shift
+    collects): cell_xy in metres, label_uv in pixels ([u, v] = [dy, dx] / s)."""
+    s = geometry.meters_per_pixel
+    out = dict(a)
+    out["cell_xy"] = (a["cell_xy"] + shift[:, None, None]).astype(np.float32)
+    out["label_uv"] = (a["label_uv"] + shift[:, None, None, ::-1] / s).astype(np.float32)
+    return out
+
+
+def test_infer_geometry_takes_one_translation_per_sample_and_nothing_else(dataset):
+    a = read_shards(dataset[0])
+    geometry, grid = infer_geometry(a)
+    half = np.array([grid.pitch_along, grid.pitch_across]) / 2
+    shift = np.random.default_rng(0).uniform(-0.95, 0.95, (len(a["label"]), 2)) * half
+    moved = _translated(a, shift, geometry)
+    assert infer_geometry(moved) == (geometry, grid)
+    np.testing.assert_allclose(grid_shifts(moved, geometry, grid), shift, atol=1e-5)
+    np.testing.assert_allclose(grid_shifts(a, geometry, grid), 0, atol=1e-6)
+    bent = dict(moved, label_uv=moved["label_uv"].copy())
+    bent["label_uv"][3, 2, 5, 0] += 0.2  # one cell off its grid
+    with pytest.raises(DatasetError, match="regular label grid"):
+        infer_geometry(bent)
+    with pytest.raises(DatasetError, match="more than half a cell"):
+        infer_geometry(_translated(a, np.tile(1.2 * half, (len(a["label"]), 1)), geometry))
+    with pytest.raises(DatasetError, match="cell_xy"):
+        infer_geometry(dict(moved, cell_xy=a["cell_xy"]))  # the trials ran elsewhere
+
+
+def test_fea_t_truth_is_read_at_the_shifted_cells():
+    """evaluate's truth heatmap of a shifted task is centred on target + shift: the exact
+    Eq. 4 expectation over the task's own cells is then sum(l^2) / sum(l) of its labels."""
+    from grop_drake.learning.evaluate import _fea_t_table
+
+    geometry, grid = TopDownImageGeometry(), LabelGrid()
+    target = np.array([1.0, 2.0, 0.75])
+    shift = np.array([0.09, -0.05])
+    label = np.random.default_rng(1).uniform(0, 1, grid.shape)
+    arrays = {"target": target[None], "env_index": np.array([0]), "task_index": np.array([0]),
+              "cell_xy": grid.cell_positions(target, shift)[None],
+              "label_uv": grid.cell_uv(geometry, shift)[None],
+              # The table's long axis far below: every cell is on the "north" side.
+              "environment_json": np.array(['{"table": {"center": [0.0, -10.0]}}'])}
+    shifts = grid_shifts(arrays, geometry, grid)
+    np.testing.assert_allclose(shifts[0], shift, atol=1e-9)
+    dense = np.full((1, geometry.height, geometry.width), 0.5)
+    (row,) = _fea_t_table(dense, {"labels": label[None]}, arrays, geometry, grid, shifts, 16, 0,
+                          {"labels": np.ones(1, bool)})
+    assert row["side"] == "north" and row["num_candidates"] == label.size
+    expected = float((label ** 2).sum() / label.sum())
+    assert row["fea_t_expected_labels"] == pytest.approx(expected, abs=1e-9)
+    (unshifted,) = _fea_t_table(dense, {"labels": label[None]}, arrays, geometry, grid,
+                                np.zeros_like(shifts), 16, 0, {"labels": np.ones(1, bool)})
+    assert abs(unshifted["fea_t_expected_labels"] - expected) > 1e-3  # the test can fail
 
 
 def test_dataset_read_errors(dataset, tmp_path):
