@@ -8,9 +8,9 @@
 ``--resume`` continues a dataset in DIR: verified shards are kept, missing or damaged ones
 are computed again, and the result is byte-identical to an uninterrupted run. ``--trials 50``
 gives dense ground-truth heatmaps of the same tasks. ``--subcell_shift`` translates each
-task's grid by its own draw within half a cell (labels off the cell centres). Exit status: 0 done, 1 stopped (the
-message says why; ``--resume`` continues), 2 bad arguments, scenario or output directory,
-130 interrupted (SIGINT), 143 terminated (SIGTERM): finished shards are kept.
+task's grid by its own draw within half a cell (labels off the cell centres). Exit status:
+0 done, 1 stopped (the message says why; ``--resume`` continues), 2 bad arguments, scenario
+or output directory, 130 interrupted (SIGINT), 143 terminated (SIGTERM): finished shards are kept.
 """
 
 from __future__ import annotations
