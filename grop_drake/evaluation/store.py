@@ -49,7 +49,8 @@ from grop_drake.fileio import (
 )
 
 __all__ = ["OutputMode", "ResultStore", "StudyError", "command_line", "prepare_output",
-           "read_run_info", "record_run_info", "run_identity", "write_json", "write_text"]
+           "read_records", "read_run_info", "record_run_info", "run_identity", "write_json",
+           "write_text"]
 
 OutputMode = Literal["new", "resume", "overwrite"]
 OUTPUT_MODES = ("new", "resume", "overwrite")
@@ -171,7 +172,7 @@ class ResultStore:
                              f"in {diff}); refusing to mix them: choose another --out or pass "
                              f"--overwrite (nothing was changed)")
 
-    def _read_records(self) -> None:
+    def _read_records(self, *, repair: bool = True) -> None:
         path = self.out_dir / self.RECORDS
         if path.is_symlink():
             raise StudyError(f"{path} is a symlink, not a file this project wrote; choose "
@@ -205,7 +206,7 @@ class ResultStore:
                                  f"it, or pass --overwrite")
             self.records[key] = data
             good += len(line)
-        if good != len(raw):
+        if good != len(raw) and repair:
             with open(path, "r+b") as f:
                 f.truncate(good)
 
@@ -251,6 +252,25 @@ class ResultStore:
 
 
 # ------------------------------------------------------------------------------ run info
+def read_records(out_dir: str | Path) -> dict[str, dict]:
+    """The records of a run folder (finished or not), verified and read only: the identity
+    from its ``config.json``, every line's run id and checksum checked as a resume does, a torn
+    last line left out (and left on disk).
+
+    Raises:
+        StudyError: the folder holds no run, or a record is corrupt or from another run.
+    """
+    out = Path(out_dir)
+    config = out / ResultStore.CONFIG
+    try:
+        identity = json.loads(config.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise StudyError(f"{out} holds no readable run ({config}: {e})") from None
+    store = ResultStore(out, identity, "resume")
+    store._read_records(repair=False)
+    return store.records
+
+
 def command_line(module: str, argv: Sequence[str] | None) -> str:
     """The command that reproduces this run (for reports)."""
     args = list(sys.argv[1:] if argv is None else argv)
