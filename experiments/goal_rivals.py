@@ -52,9 +52,6 @@ from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME
 
 MODULE = "experiments.goal_rivals"
 STUDY = "goal_rivals"
-#: The no-learning selector the learned and simulated ones are also compared with (fixed
-#: with the procedure: the refined IRM, GROP-IRM's goal rule).
-BEST_NO_LEARNING = "irm_refined"
 
 
 def build_parser() -> ArgumentParser:
@@ -224,6 +221,7 @@ def main(argv: list[str] | None = None) -> int:
         from grop_drake.planning.config import StandoffGoals
         from grop_drake.studies.calibration.candidates import calibration_environment_seed
         from grop_drake.studies.goal_rivals import (
+            BEST_NO_LEARNING,
             Decision,
             RivalsUnit,
             calibrated_fea_errors,

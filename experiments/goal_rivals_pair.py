@@ -7,8 +7,8 @@ Both runs must be ``goal_rivals --mode evaluate`` on the same tasks, seeds and t
 selector that reads no FCN must agree exactly, the check that the draws are the same). The
 other run's FCN selectors join the base run's under ``--prefix``; the report gives every FCN
 selector's mean true success with its paired, task-clustered difference to the refined IRM
-(the best no-learning selector) and to the base checkpoint's same selector, overall and per
-(target, side) class. Writes DIR/results.json and DIR/results.md. Library:
+(``BEST_NO_LEARNING``, the best no-learning selector) and to the base checkpoint's same
+selector, overall and per (target, side) class. Writes DIR/results.json and DIR/results.md. Library:
 grop_drake.studies.rival_pairs.
 """
 
@@ -21,7 +21,6 @@ from grop_drake.cli import ArgumentParser, UserError, add_output_arguments, clai
 from grop_drake.evaluation.report.markdown import ci, fmt, markdown_table
 
 MODULE = "experiments.goal_rivals_pair"
-BEST_NO_LEARNING = "irm_refined"  # experiments.goal_rivals' reference
 CLASSES = ("all", "own_interior", "far_side", "end_seat")
 
 
@@ -63,7 +62,7 @@ def markdown(out: dict) -> str:
                          ci(out["vs_irm"][name].get(cls)),
                          ci(vs_base) if base_name else "-"])
         lines += [f"## {cls.replace('_', ' ')}", "",
-                  markdown_table(["selector", "truth", f"− `{BEST_NO_LEARNING}`",
+                  markdown_table(["selector", "truth", f"− `{out['reference']}`",
                                   "− base checkpoint's same rule"], rows), ""]
     return "\n".join(lines)
 
@@ -72,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
 
     def body() -> int:
-        from grop_drake.studies.goal_rivals import evaluate_selectors
+        from grop_drake.studies.goal_rivals import BEST_NO_LEARNING, evaluate_selectors
         from grop_drake.studies.rival_pairs import pair_runs
 
         base, base_result = _load(args.base)
@@ -94,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
                 vs_base[name] = {c: v[f"minus_{base_name}"] for c, v in diff.items()}
         out_dir = claim_output(args.out, args)
         result = {"base": args.base, "other": args.other, "prefix": args.prefix,
+                  "reference": BEST_NO_LEARNING,
                   "world": base_result.get("world"), "tasks": len(merged),
                   "trials": base_result.get("trials"),
                   "sides": sum(len(r["sides"]) for r in merged), "rows": rows,

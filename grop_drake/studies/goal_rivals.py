@@ -62,8 +62,9 @@ from grop_drake.task_planning import Location, TaskDescription
 from grop_drake.trials.trial import run_trial
 from grop_drake.world.navigation import NavigationError
 
-__all__ = ["CALIBRATED_SUFFIX", "CALIBRATION_MODES", "CLASSES", "END_SEAT_DISTANCE",
-           "FEA_SELECTORS", "MC_TRIALS", "MODES", "REFINE_RADII", "REFINE_STEP", "RIVALS_TAG",
+__all__ = ["BEST_NO_LEARNING", "CALIBRATED_SUFFIX", "CALIBRATION_MODES", "CLASSES",
+           "END_SEAT_DISTANCE", "FEA_SELECTORS", "MC_TRIALS", "MODES", "REFINE_RADII",
+           "REFINE_STEP", "RIVALS_TAG",
            "STANDOFF_CANDIDATES", "Decision", "RivalsUnit", "Selector", "calibrated_fea_errors",
            "calibrated_selectors", "calibration_selectors", "clustered_mean", "decide",
            "evaluate_selectors", "fea_diagnostics", "fit_calibrations", "fit_from_records",
@@ -85,6 +86,9 @@ STANDOFF_CANDIDATES = tuple(StandoffGoals(standoff=s, nudge_step=n)
                             for s in (0.30, 0.35, 0.40, 0.45, 0.50) for n in (0.05, 0.10))
 #: The refinement's candidate radii (m; 0: the grid argmax) and its lattice pitch.
 REFINE_RADII = (0.0, 0.0625, 0.125, 0.25)
+#: The no-learning selector the learned and simulated ones are also compared with (fixed with
+#: the procedure: the refined IRM, GROP-IRM's goal rule).
+BEST_NO_LEARNING = "irm_refined"
 REFINE_STEP = 0.03125
 SIDES = ("south", "north")
 #: The FCN's goal rules whose Fea^t gets a task-level calibration (item 4): Smp (``grop``),
