@@ -34,9 +34,7 @@ def build_parser() -> ArgumentParser:
     return p
 
 
-def _load(folder: str) -> tuple[list[dict], dict]:
-    from grop_drake.evaluation.store import read_records
-
+def _load(folder: str, read_records) -> tuple[list[dict], dict]:
     try:
         result = json.loads((Path(folder) / "results.json").read_text())
     except (OSError, json.JSONDecodeError) as e:
@@ -59,7 +57,7 @@ def markdown(out: dict) -> str:
                 continue
             vs_base = out["vs_base"].get(name, {}).get(cls)
             rows.append([f"`{name}`", fmt(entry["truth"]["mean"], 3),
-                         ci(out["vs_irm"][name].get(cls)),
+                         ci(entry[f"minus_{out['reference']}"]),
                          ci(vs_base) if base_name else "-"])
         lines += [f"## {cls.replace('_', ' ')}", "",
                   markdown_table(["selector", "truth", f"− `{out['reference']}`",
@@ -71,13 +69,14 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
 
     def body() -> int:
+        from grop_drake.evaluation.store import read_records, write_json, write_text
         from grop_drake.studies.goal_rivals import BEST_NO_LEARNING, evaluate_selectors
         from grop_drake.studies.rival_pairs import pair_runs
 
-        base, base_result = _load(args.base)
-        other, other_result = _load(args.other)
         if not args.prefix or not args.prefix.replace("_", "").isalnum():
             raise UserError(f"--prefix: letters, digits and _ only, got {args.prefix!r}")
+        base, base_result = _load(args.base, read_records)
+        other, other_result = _load(args.other, read_records)
         psi_of = base_result["psi_of"]
         merged = pair_runs(base, other, psi_of, args.prefix)
         fcn = [n for n, p in psi_of.items() if p == "fcn"]
@@ -97,12 +96,9 @@ def main(argv: list[str] | None = None) -> int:
                   "world": base_result.get("world"), "tasks": len(merged),
                   "trials": base_result.get("trials"),
                   "sides": sum(len(r["sides"]) for r in merged), "rows": rows,
+                  # per selector and class: truth and minus_<reference> (paired)
                   "table": {n: vs_irm[n] for n, _ in rows},
-                  "vs_irm": {n: {c: v[f"minus_{BEST_NO_LEARNING}"] for c, v in vs_irm[n].items()}
-                             for n, _ in rows},
                   "vs_base": vs_base}
-        from grop_drake.evaluation.store import write_json, write_text
-
         write_json(out_dir / "results.json", result)
         text = markdown(result)
         write_text(out_dir / "results.md", text)

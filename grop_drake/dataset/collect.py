@@ -383,7 +383,7 @@ def _shard_arrays(unit: WorkUnit, result: UnitResult, image_geometry) -> dict:
     grid = LabelGrid(*unit.grid)
     return {
         "image": result.image, "label": h.label,
-        "label_uv": grid.cell_uv(image_geometry, np.asarray(unit.shift)), "cell_xy": h.cell_xy,
+        "label_uv": grid.cell_uv(image_geometry, unit.shift), "cell_xy": h.cell_xy,
         "target": np.asarray(unit.target), "env_index": unit.env_index,
         "task_index": unit.task_index, "trials": unit.trials, "successes": h.successes,
         "trial_success": h.trial_success, "trial_reason": h.trial_reason,

@@ -14,6 +14,7 @@ Conventions (documented in BUILD-notes.md):
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -80,7 +81,8 @@ class LabelGrid:
         dx, dy = np.meshgrid(r, c, indexing="ij")
         return np.stack([dx, dy], -1)
 
-    def cell_positions(self, target: np.ndarray, shift: np.ndarray | None = None) -> np.ndarray:
+    def cell_positions(self, target: np.ndarray,
+                       shift: Sequence[float] | np.ndarray | None = None) -> np.ndarray:
         """World [x, y] of every cell centre, shape (rows, cols, 2).
 
         ``shift`` ([dx, dy], world metres) translates the whole grid: the cells of a dataset
@@ -89,7 +91,8 @@ class LabelGrid:
         """
         return self.offsets() + np.asarray(target, dtype=float)[:2] + _shift(shift)
 
-    def cell_uv(self, image: TopDownImageGeometry, shift: np.ndarray | None = None) -> np.ndarray:
+    def cell_uv(self, image: TopDownImageGeometry,
+                shift: Sequence[float] | np.ndarray | None = None) -> np.ndarray:
         """Continuous pixel coordinates of every cell centre in IM^y, shape (rows, cols, 2)
         (of the grid translated by ``shift``, see :meth:`cell_positions`)."""
         return image.world_to_pixel(self.offsets() + _shift(shift), np.zeros(2))
@@ -104,7 +107,7 @@ class LabelGrid:
         return None
 
 
-def _shift(shift: np.ndarray | None) -> np.ndarray:
+def _shift(shift: Sequence[float] | np.ndarray | None) -> np.ndarray:
     if shift is None:
         return np.zeros(2)
     out = np.asarray(shift, dtype=float).reshape(-1)

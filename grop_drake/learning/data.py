@@ -52,7 +52,10 @@ def infer_geometry(arrays: dict[str, np.ndarray]) -> tuple[TopDownImageGeometry,
     dx = (d[..., 0] - d[..., 0].mean()).ravel()
     s_u = float(du @ dy / (du @ du)) if du @ du > 1e-12 else None
     s_v = float(dv @ dx / (dv @ dv)) if dv @ dv > 1e-12 else None
-    s_u, s_v = (s_u or s_v or 0.0), (s_v or s_u or 0.0)  # one row or column: one axis fits
+    # One row or one column: only the other axis fits (the pixels are square); a single
+    # cell: neither does (refused below).
+    s_u = s_u if s_u is not None else (s_v if s_v is not None else 0.0)
+    s_v = s_v if s_v is not None else s_u
     if not (s_u > 0 and abs(s_u - s_v) <= 1e-4 * s_u):
         raise DatasetError(f"label_uv and cell_xy imply non-square or invalid pixels "
                                f"({s_u:.6g} vs {s_v:.6g} m/px)")

@@ -86,11 +86,11 @@ STANDOFF_CANDIDATES = tuple(StandoffGoals(standoff=s, nudge_step=n)
                             for s in (0.30, 0.35, 0.40, 0.45, 0.50) for n in (0.05, 0.10))
 #: The refinement's candidate radii (m; 0: the grid argmax) and its lattice pitch.
 REFINE_RADII = (0.0, 0.0625, 0.125, 0.25)
+REFINE_STEP = 0.03125
+SIDES = ("south", "north")
 #: The no-learning selector the learned and simulated ones are also compared with (fixed with
 #: the procedure: the refined IRM, GROP-IRM's goal rule).
 BEST_NO_LEARNING = "irm_refined"
-REFINE_STEP = 0.03125
-SIDES = ("south", "north")
 #: The FCN's goal rules whose Fea^t gets a task-level calibration (item 4): Smp (``grop``),
 #: the argmax (``grop_sharp``, ``grop_calibrated``) and the refined argmax (``grop_refined``).
 FEA_SELECTORS = {"fcn_smp": HeatmapGoals(), "fcn_argmax": SHARP_GOALS,

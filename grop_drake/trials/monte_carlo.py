@@ -103,7 +103,7 @@ def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, tria
     target = validate_target(world.environment, target)
     rows = list(range(grid.rows)) if rows is None else [int(r) for r in rows]
     key = tuple(int(v) for v in seed_key)
-    cells = grid.cell_positions(target, None if shift is None else np.asarray(shift))[rows]
+    cells = grid.cell_positions(target, shift)[rows]
     n_rows, n_cols = len(rows), grid.cols
     success = np.zeros((n_rows, n_cols, trials), dtype=bool)
     reason = np.zeros((n_rows, n_cols, trials), dtype=np.int8)
