@@ -25,7 +25,7 @@ torch), each from the module below, which documents it:
 * trials and feasibility: `grop_drake.trials.trial.TrialWorld`,
   `grop_drake.trials.trial.run_trial`, `grop_drake.feasibility.heatmap.Heatmap`,
   `grop_drake.manipulation.collision.CollisionQueries`;
-* planning: `grop_drake.planning.grop.Grop`, `grop_drake.planning.grop.GropResult`,
+* planning: `grop_drake.planning.grop.Grop`, `grop_drake.planning.plans.GropResult`,
   `grop_drake.planning.config.PlannerConfig`, `grop_drake.planning.config.HeatmapGoals`,
   `grop_drake.planning.config.RandomCloseGoals`, `grop_drake.planning.config.StandoffGoals`,
   `grop_drake.planning.config.PAPER_R`, `grop_drake.planning.reachability.IrmEvaluator`,
@@ -70,7 +70,7 @@ _EXPORTS = {
     "TrialWorld": "trials.trial", "run_trial": "trials.trial",
     "Heatmap": "feasibility.heatmap",
     "CollisionQueries": "manipulation.collision",
-    "Grop": "planning.grop", "GropResult": "planning.grop",
+    "Grop": "planning.grop", "GropResult": "planning.plans",
     "PlannerConfig": "planning.config", "HeatmapGoals": "planning.config",
     "RandomCloseGoals": "planning.config", "PAPER_R": "planning.config",
     "StandoffGoals": "planning.config", "IrmEvaluator": "planning.reachability",

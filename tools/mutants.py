@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 MUTANTS = {
-    "utility sign (U = R F + C)": ("grop_drake/planning/grop.py",
+    "utility sign (U = R F + C)": ("grop_drake/planning/scoring.py",
         "U = R * F - C if math.isfinite(C)", "U = R * F + C if math.isfinite(C)"),
     "Eq. 4 expectation (mean h, not E_p[h])": ("grop_drake/feasibility/heatmap.py",
         "return float((p * h).sum()) if h.sum() > 0 else 0.0",

@@ -36,8 +36,9 @@ from grop_drake.planning.config import PlannerConfig
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FeasibilityEvaluator, FixedEvaluator
 from grop_drake.planning.execution import ExecutionResult, execute_plan
-from grop_drake.planning.grop import Grop, GropResult
+from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
+from grop_drake.planning.plans import GropResult
 from grop_drake.planning.replanning import ClosedLoopGrop, ClosedLoopResult
 from grop_drake.task_planning import TaskDescription, TaskPlanner
 

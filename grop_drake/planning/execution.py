@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grop_drake.planning.grop import GropResult, PairScore, ScoredPlan, TaskMotionPlan
+from grop_drake.planning.plans import GropResult, PairScore, ScoredPlan, TaskMotionPlan
 from grop_drake.task_planning import ActionPair, Load
 from grop_drake.trials.trial import FailureReason, TrialWorld, cached_trial
 from grop_drake.world.navigation import NavigationError

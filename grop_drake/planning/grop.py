@@ -12,10 +12,14 @@ Line by line (``Grop.plan``)::
     11      x' <- Smp(l', h); X^seq += x'       smp(h, region(l'), 1, rng)  (or random)
     12      tmp_c += Cst(a^n) + Cst(a^m)        CostModel: geodesic(x_prev, x')/v + arm time
     14-17 p^m <- Plnr^m(x_i, x_{i+1})          plan_motions(): for p* only (see below)
-    19-20 F, C, U                               score_plan(...)
-    22    p* <- argmax U                        rank_plans(...)
+    19-20 F, C, U                               scoring.score_plan(...)
+    22    p* <- argmax U                        scoring.rank_plans(...)
     3-21  with config.search="optimize": computed without enumeration, clingo optimises the
           same per-pair terms (planning/optimize.py); 4-21 then score its improving plans
+
+Eq. 1 and the ranking live in :mod:`~grop_drake.planning.scoring`, the value objects this
+planner returns (``PairScore``, ``ScoredPlan``, ``TaskMotionPlan``, ``GropResult``) in
+:mod:`~grop_drake.planning.plans`.
 
 Design decisions (also in BUILD-notes.md):
 
@@ -55,12 +59,9 @@ Design decisions (also in BUILD-notes.md):
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 import zlib
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from types import MappingProxyType
 
 import numpy as np
@@ -68,9 +69,6 @@ import numpy as np
 from grop_drake.feasibility.calibration import FeaCalibration, FeaCalibrationError
 from grop_drake.feasibility.heatmap import Heatmap, fea_t, smp
 from grop_drake.planning.config import (
-    FEASIBILITY_COMBINATIONS,
-    OBJECTIVES,
-    TIE_BREAKS,
     HeatmapGoals,
     PlannerConfig,
     StandoffGoals,
@@ -81,7 +79,9 @@ from grop_drake.planning.evaluators import FeasibilityEvaluator, target_key
 from grop_drake.planning.goals.refine import refine_goal
 from grop_drake.planning.goals.standoff import standoff_goal
 from grop_drake.planning.locations import LocationGeometry, Region
-from grop_drake.planning.optimize import SearchSummary, optimized_plans
+from grop_drake.planning.optimize import optimized_plans
+from grop_drake.planning.plans import GropResult, PairScore, ScoredPlan, TaskMotionPlan
+from grop_drake.planning.scoring import objective_value, rank_plans, score_plan
 from grop_drake.task_planning import (
     ActionPair,
     Load,
@@ -90,305 +90,16 @@ from grop_drake.task_planning import (
     TaskDescriptionError,
     TaskPlan,
     TaskPlanner,
-    Unload,
 )
 from grop_drake.task_planning.optimizer import OptimizingTaskPlanner
-from grop_drake.trials.trial import TrialOutcome, facing_heading
-from grop_drake.world.navigation import Navigator, Path2D
+from grop_drake.trials.trial import facing_heading
 
-__all__ = [
-    "Grop",
-    "GropResult",
-    "plan_motions",
-    "PairScore",
-    "PlanScore",
-    "ScoredPlan",
-    "TaskMotionPlan",
-    "objective_value",
-    "rank_plans",
-    "score_plan",
-]
+__all__ = ["Grop", "plan_motions"]
 
 _FEA_TAG = 0xFEA7
 _GOAL_TAG = 0x60A1
-_TIE_TAG = 0x71E5
 #: At most this many random close candidates get the exact-footprint check.
 _MAX_FOOTPRINT_CHECKS = 64
-
-
-# --------------------------------------------------------------------------- scoring (Eq. 1)
-@dataclass(frozen=True)
-class PlanScore:
-    """F(p), C(p) and U(p) = R F(p) - C(p)."""
-
-    F: float
-    C: float
-    U: float
-
-    def __repr__(self) -> str:
-        return f"PlanScore(F={self.F:.3f}, C={self.C:.2f}, U={self.U:.2f})"
-
-
-def score_plan(pair_feasibilities: Sequence[float], pair_costs: Sequence[float],
-               R: float, combination: str = "sum") -> PlanScore:
-    """Eq. 1 over a plan's action pairs (Algorithm 1, lines 10, 12, 19-20).
-
-    Args:
-        pair_feasibilities: Fea^t of every pair.
-        pair_costs: Cst(a^n) + Cst(a^m) of every pair (seconds).
-        R: Success bonus.
-        combination: ``sum`` (Algorithm 1: tmp_f += Fea^t) or ``product`` (probability that
-            every pair succeeds).
-
-    Returns:
-        The plan's F, C and U; C (and so -U) is inf when any pair is unreachable.
-    """
-    f = [float(v) for v in pair_feasibilities]
-    c = [float(v) for v in pair_costs]
-    # Correctly rounded sums (and a product in a fixed order): a plan's F and C do not depend
-    # on the order of its pairs. With plain left-to-right sums, two orders of the same pairs
-    # differ in the last bit, so "ties" (DVH maximises F alone: every order of the best side
-    # assignment ties) were decided by rounding, i.e. by the last bits of Psi, which differ
-    # between CPUs; the seeded random tie break then chose among whichever orders happened to
-    # round alike.
-    if combination == "sum":
-        F = math.fsum(f)
-    elif combination == "product":
-        F = float(math.prod(sorted(f)))
-    else:
-        raise ValueError(f"combination must be one of {FEASIBILITY_COMBINATIONS}, got "
-                         f"{combination!r}")
-    C = math.fsum(c)  # inf if any pair is unreachable (costs are >= 0)
-    U = R * F - C if math.isfinite(C) else -math.inf
-    return PlanScore(F, C, U)
-
-
-def objective_value(score: PlanScore, objective: str) -> float:
-    """What a planner maximises: U (GROP), -C (PETLON), F (DVH) or nothing (Satisficing).
-
-    A plan with infinite cost (some pair has no reachable goal: it has no motion plan) is not
-    a task-motion plan at all, so it ranks last (-inf) for every objective.
-    """
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-    if not math.isfinite(score.C):
-        return -math.inf
-    if objective == "utility":
-        return score.U
-    if objective == "cost":
-        return -score.C
-    if objective == "feasibility":
-        return score.F
-    return 0.0  # "none": every satisficing plan is as good as any other
-
-
-def rank_plans(scores: Sequence[PlanScore], objective: str = "utility",
-               tie_break: str = "first", seed: int = 0) -> list[int]:
-    """Indices of ``scores`` best first (Algorithm 1, line 22: p* = argmax).
-
-    Ties (equal objective values) keep the planner's order (``first``) or follow a
-    permutation seeded by ``seed`` (``random``: an arbitrary but reproducible choice).
-    """
-    if tie_break == "first":
-        order = np.arange(len(scores))
-    elif tie_break == "random":
-        order = np.random.default_rng(np.random.SeedSequence((_TIE_TAG, int(seed)))) \
-            .permutation(len(scores))
-    else:
-        raise ValueError(f"tie_break must be one of {TIE_BREAKS}, got {tie_break!r}")
-    rank_of = np.empty(len(scores), dtype=int)
-    rank_of[order] = np.arange(len(scores))
-    values = [objective_value(s, objective) for s in scores]
-    return sorted(range(len(scores)), key=lambda i: (-values[i], rank_of[i]))
-
-
-# ------------------------------------------------------------------------------ value objects
-def _fmt_xy(p: np.ndarray | None) -> str:
-    return "-" if p is None else f"({p[0]:.2f},{p[1]:.2f})"
-
-
-@dataclass(frozen=True, eq=False)
-class PairScore:
-    """One evaluated action pair <a^n_{l,l'}, a^m_{o,l'}>.
-
-    Attributes:
-        pair: The task-level pair.
-        feasibility: Fea^t (Eq. 4) for unloads, ``load_feasibility`` for loads.
-        goal: The navigation goal x' [x, y, theta] (None: no candidate pose at l').
-        nav_cost: Cst(Plnr^m(a^n)) in seconds (0 for ``stay``).
-        manip_cost: Cst(Plnr^m(a^m)) in seconds.
-        goal_feasibility: Fea^m(x', y) (Eq. 2) at the chosen goal (1 for loads).
-        target: The unloading target y (None for loads).
-    """
-
-    pair: ActionPair
-    feasibility: float
-    goal: np.ndarray | None
-    nav_cost: float
-    manip_cost: float
-    goal_feasibility: float = 1.0
-    target: np.ndarray | None = None
-
-    @property
-    def cost(self) -> float:
-        return self.nav_cost + self.manip_cost
-
-    @property
-    def is_unload(self) -> bool:
-        return isinstance(self.pair.manipulate, Unload)
-
-    def __repr__(self) -> str:
-        return (f"{self.pair.manipulate!r}@{self.pair.location!r} Fea={self.feasibility:.3f} "
-                f"x'={_fmt_xy(self.goal)} c={self.nav_cost:.1f}+{self.manip_cost:.1f}")
-
-
-@dataclass(frozen=True, eq=False)
-class ScoredPlan:
-    """A task plan with its per-pair evaluation and score.
-
-    Attributes:
-        index: Position in the task planner's list of plans.
-        plan: The task plan p^t.
-        pairs: One PairScore per action pair.
-        score: F, C, U.
-        objective: The value the planner ranked by.
-    """
-
-    index: int
-    plan: TaskPlan
-    pairs: tuple[PairScore, ...]
-    score: PlanScore
-    objective: float
-
-    @property
-    def F(self) -> float:
-        return self.score.F
-
-    @property
-    def C(self) -> float:
-        return self.score.C
-
-    @property
-    def U(self) -> float:
-        return self.score.U
-
-    @property
-    def unload_sides(self) -> tuple[tuple[str, str], ...]:
-        """(target, side) of the unloads, in execution order."""
-        return tuple((p.manipulate.target, p.location.side) for p in self.plan.unload_pairs)
-
-    def summary(self) -> str:
-        """The unload sequence, e.g. ``t2:S t1:N t3:S``."""
-        return " ".join(f"{t}:{s[0].upper()}" for t, s in self.unload_sides)
-
-    def __repr__(self) -> str:
-        return (f"ScoredPlan(#{self.index} U={self.U:.2f} F={self.F:.3f} C={self.C:.2f} "
-                f"[{self.summary()}])")
-
-
-@dataclass(frozen=True, eq=False)
-class TaskMotionPlan:
-    """p = <p^t, p^m>: a scored task plan and its motion plan.
-
-    Attributes:
-        scored: The scored task plan (goals, costs, feasibilities).
-        arm_motions: Per pair, the nominal (noise-free) unload at the goal, whose
-            ``arm_waypoints`` / ``arm_times`` are the arm trajectory (None for loads).
-        navigator: Plans :attr:`base_paths`.
-        x_init: Where the first pair drives from.
-    """
-
-    scored: ScoredPlan
-    arm_motions: tuple[TrialOutcome | None, ...]
-    navigator: Navigator
-    x_init: np.ndarray
-
-    @functools.cached_property
-    def base_paths(self) -> tuple[Path2D | None, ...]:
-        """Per pair, the base path from the previous goal to this goal (None for ``stay`` or
-        an unreachable goal). Planned on first use: executing a plan needs only the goals
-        (each drive is planned again from where the robot really is), so batch evaluations
-        never pay for the paths of plans nobody draws."""
-        x_prev, paths = self.x_init, []
-        for ps in self.scored.pairs:
-            goal = ps.goal
-            if goal is None or ps.pair.navigate.is_stay:
-                paths.append(None)
-            else:
-                paths.append(self.navigator.plan(x_prev, goal))
-            if goal is not None:
-                x_prev = goal
-        return tuple(paths)
-
-    @property
-    def goals(self) -> tuple[np.ndarray | None, ...]:
-        return tuple(p.goal for p in self.scored.pairs)
-
-    def __repr__(self) -> str:
-        n = sum(p is not None for p in self.base_paths)
-        length = sum(p.length for p in self.base_paths if p is not None)
-        arms = sum(a is not None and a.success for a in self.arm_motions)
-        return f"TaskMotionPlan({self.scored!r}, {n} paths {length:.1f} m, {arms} arm plans)"
-
-
-@dataclass(frozen=True, eq=False)
-class GropResult:
-    """Everything one planning call produced.
-
-    Attributes:
-        method: The planner's name (``grop``, ``petlon``, ...).
-        ranked: All scored plans, best first.
-        best: p*, the best task-motion plan.
-        heatmaps: Target name -> h^y.
-        regions: (target, side) -> the candidate region of ``near(target, side)``.
-        side_feasibility: (target, side) -> Fea^t.
-        side_goals: (target, side) -> x' (None: empty region).
-        timings: Seconds per phase: ``task_planning``, ``feasibility`` (one-off heatmap
-            work: render + network, or trials), ``evaluation`` (Fea^t, goals, costs),
-            ``scoring``, ``motion`` (p*'s arm motions; base paths are lazy), ``total``,
-            ``total_excl_feasibility``.
-        search: How the optimising search ended (``config.search == "optimize"``; its
-            ``ranked`` holds only the improving plans the search found), else None.
-    """
-
-    method: str
-    ranked: tuple[ScoredPlan, ...]
-    best: TaskMotionPlan
-    heatmaps: Mapping[str, Heatmap]
-    regions: Mapping[tuple[str, str], Region]
-    side_feasibility: Mapping[tuple[str, str], float]
-    side_goals: Mapping[tuple[str, str], np.ndarray | None]
-    timings: Mapping[str, float] = field(default_factory=dict)
-    search: SearchSummary | None = None
-
-    @property
-    def best_plan(self) -> ScoredPlan:
-        return self.ranked[0]
-
-    @property
-    def is_feasible(self) -> bool:
-        """True when p* can be executed (finite cost: every pair has a reachable goal)."""
-        return bool(self.ranked) and math.isfinite(self.ranked[0].C)
-
-    def infeasible_pairs(self) -> list[str]:
-        """Why p* cannot be executed: its pairs without a reachable goal (empty if it can)."""
-        return [repr(ps.pair) for ps in self.ranked[0].pairs if not math.isfinite(ps.cost)]
-
-    def __repr__(self) -> str:
-        b = self.ranked[0]
-        return (f"GropResult({self.method}, {len(self.ranked)} plans, best #{b.index} "
-                f"U={b.U:.2f} [{b.summary()}], {self.timings.get('total', 0.0):.3f} s)")
-
-    def table(self, top: int = 10) -> str:
-        """The ranked plans as text: rank, index, F (a probability), C and U (seconds of
-        execution time), unload order."""
-        n = len(self.ranked)
-        lines = [f"{n} task plans ({self.method}); top {min(top, n)}:",
-                 f"{'rank':>4} {'plan':>5} {'F':>7} {'C [s]':>8} {'U [s]':>8}  unloads"]
-        for r, s in enumerate(self.ranked[:top], 1):
-            lines.append(f"{r:>4} {'#' + str(s.index):>5} {s.F:7.3f} {s.C:8.2f} {s.U:8.2f}  "
-                         f"{s.summary()}")
-        return "\n".join(lines)
 
 
 # ---------------------------------------------------------------------------------- planner

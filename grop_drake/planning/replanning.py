@@ -46,8 +46,9 @@ from grop_drake.planning.execution import (
     execute_load,
     execute_unload,
 )
-from grop_drake.planning.grop import Grop, GropResult
+from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
+from grop_drake.planning.plans import GropResult
 from grop_drake.task_planning import IN_HAND, Load, TaskDescription, TaskPlanner
 from grop_drake.trials.trial import TrialWorld
 

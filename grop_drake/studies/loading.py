@@ -35,7 +35,7 @@ from grop_drake.feasibility.heatmap import Heatmap, fea_t, fea_t_expected, smp
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.costs import CostModel
-from grop_drake.planning.grop import rank_plans, score_plan
+from grop_drake.planning.scoring import rank_plans, score_plan
 from grop_drake.task_planning import IN_HAND, TaskDescription, TaskPlanner
 from grop_drake.trials.cache import cached_scenario
 from grop_drake.trials.monte_carlo import compute_heatmap

@@ -2,7 +2,7 @@
 
 * :class:`FeasibilityPredictor`: ``color_image`` + ``target`` -> ``feasibility_map`` (Psi, Eq. 3);
 * :class:`GropPlanner`: ``feasibility_map_i`` (one per target) + ``robot_pose`` -> ``plan``
-  (the :class:`~grop_drake.planning.grop.GropResult`) and ``base_goals`` (Algorithm 1);
+  (the :class:`~grop_drake.planning.plans.GropResult`) and ``base_goals`` (Algorithm 1);
 * :func:`MakeGropPlanningDiagram`: top-down cameras -> a FeasibilityPredictor per target ->
   GropPlanner, as one Diagram (:class:`GropPlanningDiagram`);
 * :class:`PlanExecutor`: plays an :class:`ExecutionSchedule` (:func:`MakeExecutionSchedule` of

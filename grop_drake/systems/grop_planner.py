@@ -7,7 +7,7 @@ Ports:
   from :class:`~grop_drake.systems.feasibility_predictor.FeasibilityPredictor`) and
   ``robot_pose`` (3-vector x^init = [x, y, theta]; when unconnected the geometry's start
   pose is used);
-* outputs ``plan`` (abstract :class:`~grop_drake.planning.grop.GropResult`) and
+* outputs ``plan`` (abstract :class:`~grop_drake.planning.plans.GropResult`) and
   ``base_goals`` (3n-vector: the goal of target i's unload in p* at ``[3i:3i+3]``, NaN when p*
   has no goal for it).
 
@@ -26,8 +26,9 @@ from grop_drake.feasibility.heatmap import Heatmap
 from grop_drake.planning.config import PlannerConfig
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FixedEvaluator, target_key
-from grop_drake.planning.grop import Grop, GropResult
+from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
+from grop_drake.planning.plans import GropResult
 from grop_drake.task_planning import TaskDescription
 
 __all__ = ["GropPlanner"]

@@ -22,7 +22,7 @@ from grop_drake.feasibility.heatmap import Heatmap
 from grop_drake.feasibility.image_geometry import LabelGrid, geometry_from_scenario
 from grop_drake.fileio import save_figure
 from grop_drake.planning.execution import ExecutionResult
-from grop_drake.planning.grop import GropResult
+from grop_drake.planning.plans import GropResult
 from grop_drake.visualization.replay import (
     RobotTimeline,
     mark_point,

@@ -8,7 +8,7 @@ U = 13.3, so GROP loads from the south.
 import pytest
 
 from grop_drake.planning.costs import CostModel
-from grop_drake.planning.grop import rank_plans, score_plan
+from grop_drake.planning.scoring import rank_plans, score_plan
 
 R = 40.0
 COST = CostModel(velocity=0.6, manipulation="none")

@@ -18,8 +18,9 @@ from grop_drake.planning.evaluators import (
     GroundTruthEvaluator,
     UniformEvaluator,
 )
-from grop_drake.planning.grop import Grop, plan_motions, rank_plans, score_plan
+from grop_drake.planning.grop import Grop, plan_motions
 from grop_drake.planning.locations import LocationGeometry
+from grop_drake.planning.scoring import rank_plans, score_plan
 from grop_drake.task_planning import GEOMETRY_FUNCTIONS, Location, TaskDescription
 from grop_drake.trials.trial import TrialWorld, facing_heading
 from grop_drake.world.scenario_io import LoadScenario
