@@ -44,6 +44,7 @@ from typing import Final
 import clingo
 import numpy as np
 
+from grop_drake.task_planning.description import TaskDescription
 from grop_drake.task_planning.planner import (
     _PROGRAM_DIR,
     _PROGRAM_FILES,
@@ -56,7 +57,6 @@ from grop_drake.task_planning.symbols import (
     Load,
     Location,
     Navigate,
-    TaskDescription,
     TaskPlan,
     Unload,
     UnsatisfiableTaskError,

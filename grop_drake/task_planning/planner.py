@@ -65,6 +65,7 @@ from typing import Final
 
 import clingo
 
+from grop_drake.task_planning.description import TaskDescription
 from grop_drake.task_planning.symbols import (
     IN_HAND,
     LOADING_TABLE,
@@ -73,7 +74,6 @@ from grop_drake.task_planning.symbols import (
     Location,
     Manipulation,
     Navigate,
-    TaskDescription,
     TaskPlan,
     Unload,
     UnsatisfiableTaskError,
