@@ -71,8 +71,8 @@ COMMANDS = {
         "collect_dataset", "show_dataset", "train_fcn", "evaluate_fcn", "fcn_data_scaling",
         "bench_trials", "bench_fcn", "bench_planning", "bench_execution", "fig3_methods",
         "table1_velocity", "fig4_illustrative", "loading_demo", "tradeoff_sweep", "sensitivity",
-        "calibrate_world", "selector_probe", "goal_rivals", "goal_rivals_pair", "report",
-        "scale_study")},
+        "calibrate_world", "selector_probe", "goal_rivals", "goal_rivals_pair",
+        "goal_rivals_draws", "report", "scale_study")},
 }
 
 

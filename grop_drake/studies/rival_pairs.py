@@ -9,16 +9,26 @@ both -- the check that the two runs really are the same tasks and draws -- and t
 FCN selectors are added under ``prefix + name``. :func:`~grop_drake.studies.goal_rivals.
 evaluate_selectors` then gives paired, task-clustered differences between the checkpoints and
 against every rival.
+
+A checkpoint is one draw of training noise (a seed, and across CPUs the same seed too), so one
+pair cannot say whether one *way of training* beats another. :func:`compare_draws` takes
+groups of runs (e.g. three seeds of each dataset size), each run's paired difference of one
+FCN selector to the best no-learning one, and compares the groups' means with a Welch
+interval (``scipy.stats.ttest_ind``, unequal variances): the spread within a group is the
+training noise.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
+
+from scipy import stats
 
 from grop_drake.errors import UserError
 
-__all__ = ["RivalRunsError", "pair_runs"]
+__all__ = ["DrawGroup", "RivalRunsError", "compare_draws", "pair_runs"]
 
 
 class RivalRunsError(UserError, ValueError):
@@ -77,3 +87,89 @@ def pair_runs(base: Sequence[Mapping[str, Any]], other: Sequence[Mapping[str, An
             sides.append({**sb, "selectors": selectors})
         merged.append({**b, "sides": sides})
     return merged
+
+
+@dataclass(frozen=True)
+class DrawGroup:
+    """One group of runs (training draws of one way of training) and its statistic.
+
+    Attributes:
+        name: The group's label (e.g. ``"1x"``).
+        runs: The runs' folders, in the order given.
+        values: Per run, the selector's paired mean difference to the reference (all pairs).
+        mean: Mean of ``values``.
+        sd: Their sample standard deviation (None for one run): the training noise.
+    """
+
+    name: str
+    runs: tuple[str, ...]
+    values: tuple[float, ...]
+    mean: float
+    sd: float | None
+
+
+def _same_draws(results: Mapping[str, Mapping[str, Any]]) -> None:
+    """Every run has the same world, tasks, seed and trials, and every selector that reads no
+    FCN has identical results: the same draws (a run's records are not needed)."""
+    (first, ref), *rest = results.items()
+    for folder, r in rest:
+        for key in ("world", "tasks", "seed", "trials", "sides"):
+            if r.get(key) != ref.get(key):
+                raise RivalRunsError(f"{folder}: {key} {r.get(key)!r} differs from {first}'s "
+                                     f"{ref.get(key)!r}")
+        for name, psi in ref["psi_of"].items():
+            if psi != "fcn" and r["selectors"].get(name) != ref["selectors"][name]:
+                raise RivalRunsError(f"{folder}: {name} (reads no FCN) differs from {first}'s: "
+                                     f"not the same tasks and draws")
+
+
+def compare_draws(groups: Mapping[str, Sequence[tuple[str, Mapping[str, Any]]]],
+                  selector: str = "fcn_refined") -> tuple[list[DrawGroup], dict[str, Any]]:
+    """Groups of goal-rivals evaluations (``results.json`` of each), compared by ``selector``'s
+    paired difference to the best no-learning selector (``vs_best_no_learning``).
+
+    Args:
+        groups: Name -> ``(folder, results)`` of each run; exactly two groups, each with at
+            least one run (the Welch interval needs two runs in each).
+        selector: The FCN selector compared (``fcn_refined``: GROP-refined's goal rule).
+
+    Returns:
+        The two groups, and the comparison: ``reference`` (the no-learning selector),
+        ``difference`` (second group's mean minus the first's) and ``ci95`` (Welch; None when
+        a group has one run).
+
+    Raises:
+        RivalRunsError: not two groups, a run that is not an evaluation, lacks the selector,
+            or was not made on the same tasks and draws as the others.
+    """
+    if len(groups) != 2 or any(not runs for runs in groups.values()):
+        raise RivalRunsError(f"compare_draws needs two non-empty groups, got "
+                             f"{ {k: len(v) for k, v in groups.items()} }")
+    results = {folder: r for runs in groups.values() for folder, r in runs}
+    if len(results) != sum(len(runs) for runs in groups.values()):
+        raise RivalRunsError("a run is named twice")
+    references = set()
+    for folder, r in results.items():
+        if r.get("mode") != "evaluate":
+            raise RivalRunsError(f"{folder}: not a goal_rivals --mode evaluate run")
+        if r.get("psi_of", {}).get(selector) != "fcn":
+            raise RivalRunsError(f"{folder}: {selector!r} is not one of its FCN selectors")
+        references.add(r["vs_best_no_learning"]["reference"])
+    if len(references) != 1:
+        raise RivalRunsError(f"the runs compare with different references: {sorted(references)}")
+    _same_draws(results)
+    out = []
+    for name, runs in groups.items():
+        values = tuple(float(r["vs_best_no_learning"]["selectors"][selector]["all"]["mean"])
+                       for _, r in runs)
+        sd = float(stats.tstd(values)) if len(values) > 1 else None
+        out.append(DrawGroup(name, tuple(f for f, _ in runs), values,
+                             float(sum(values) / len(values)), sd))
+    a, b = out
+    ci = None
+    if len(a.values) > 1 and len(b.values) > 1:
+        test = stats.ttest_ind(b.values, a.values, equal_var=False)
+        low, high = test.confidence_interval(0.95)
+        ci = [float(low), float(high)]
+    return out, {"reference": references.pop(), "selector": selector,
+                 "difference": b.mean - a.mean, "ci95": ci}

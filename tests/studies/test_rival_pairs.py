@@ -3,12 +3,14 @@
 import copy
 import json
 
+import numpy as np
 import pytest
+from scipy import stats
 
-from experiments import goal_rivals_pair
+from experiments import goal_rivals_draws, goal_rivals_pair
 from grop_drake.evaluation.store import ResultStore, StudyError, read_records
 from grop_drake.studies.goal_rivals import evaluate_selectors
-from grop_drake.studies.rival_pairs import RivalRunsError, pair_runs
+from grop_drake.studies.rival_pairs import RivalRunsError, compare_draws, pair_runs
 
 PSI_OF = {"fcn_argmax": "fcn", "fcn_refined": "fcn", "irm_refined": "irm",
           "standoff": "uniform"}
@@ -109,3 +111,76 @@ def test_cli_pairs_two_runs_and_refuses_bad_input(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("error: ") and message in err[0]
     assert not (tmp_path / "o2").exists()  # refused before anything was written
+
+
+def _result(fcn_minus_irm: float, irm: float = 0.70, world: str = "banquet") -> dict:
+    """A goal-rivals evaluate results.json, reduced to what compare_draws reads."""
+    return {"mode": "evaluate", "world": world, "tasks": 30, "seed": 0, "trials": 30,
+            "sides": 178, "psi_of": PSI_OF,
+            "selectors": {"fcn_refined": {"all": {"truth": {"mean": irm + fcn_minus_irm}}},
+                          "fcn_argmax": {"all": {"truth": {"mean": 0.6}}},
+                          "irm_refined": {"all": {"truth": {"mean": irm}}},
+                          "standoff": {"all": {"truth": {"mean": 0.63}}}},
+            "vs_best_no_learning": {"reference": "irm_refined", "selectors": {
+                "fcn_refined": {"all": {"mean": fcn_minus_irm}},
+                "fcn_argmax": {"all": {"mean": 0.6 - irm}}}}}
+
+
+def test_compare_draws_gives_each_groups_spread_and_a_welch_interval():
+    a = [-0.007, -0.011, -0.010]
+    b = [-0.002, -0.004, 0.000]
+    groups, cmp = compare_draws({"1x": [(f"a{i}", _result(v)) for i, v in enumerate(a)],
+                                 "3x": [(f"b{i}", _result(v)) for i, v in enumerate(b)]})
+    assert [g.name for g in groups] == ["1x", "3x"]
+    assert groups[0].values == tuple(a) and groups[1].runs == ("b0", "b1", "b2")
+    assert groups[0].mean == pytest.approx(np.mean(a))
+    assert groups[0].sd == pytest.approx(np.std(a, ddof=1))
+    assert cmp["difference"] == pytest.approx(np.mean(b) - np.mean(a))
+    expected = stats.ttest_ind(b, a, equal_var=False).confidence_interval(0.95)
+    assert cmp["ci95"] == pytest.approx([expected.low, expected.high])
+    assert cmp["ci95"][0] > 0  # these groups differ beyond their spread
+    assert cmp["reference"] == "irm_refined"
+    _, argmax = compare_draws({"1x": [("a", _result(-0.01))], "3x": [("b", _result(-0.02))]},
+                              selector="fcn_argmax")
+    assert argmax["difference"] == pytest.approx(0.0) and argmax["ci95"] is None  # one run each
+
+
+def test_compare_draws_refuses_runs_that_are_not_the_same_draws():
+    ok = [("a", _result(-0.01))]
+    with pytest.raises(RivalRunsError, match="irm_refined .* differs"):
+        compare_draws({"1x": ok, "3x": [("b", _result(-0.01, irm=0.71))]})
+    with pytest.raises(RivalRunsError, match="world"):
+        compare_draws({"1x": ok, "3x": [("b", _result(-0.01, world="banquet_guests"))]})
+    with pytest.raises(RivalRunsError, match="two non-empty groups"):
+        compare_draws({"1x": ok})
+    with pytest.raises(RivalRunsError, match="named twice"):
+        compare_draws({"1x": ok, "3x": ok})
+    with pytest.raises(RivalRunsError, match="not one of its FCN selectors"):
+        compare_draws({"1x": ok, "3x": [("b", _result(-0.01))]}, selector="standoff")
+    calibrate = [("b", {**_result(-0.01), "mode": "calibrate"})]
+    with pytest.raises(RivalRunsError, match="evaluate"):
+        compare_draws({"1x": ok, "3x": calibrate})
+
+
+def test_draws_cli_writes_the_comparison_and_refuses_bad_input(tmp_path, capsys):
+    for name, v in (("a0", -0.007), ("a1", -0.011), ("b0", -0.002), ("b1", -0.004)):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "results.json").write_text(json.dumps(_result(v)))
+    out = tmp_path / "draws"
+    run = [str(tmp_path / n) for n in ("a0", "a1", "b0", "b1")]
+    argv = ["--group", "1x", *run[:2], "--group", "3x", *run[2:], "--out", str(out)]
+    assert goal_rivals_draws.main(argv) == 0
+    result = json.loads((out / "results.json").read_text())
+    assert result["comparison"]["difference"] == pytest.approx(0.006)
+    assert [g["sd"] for g in result["groups"]] == pytest.approx([0.002 * 2 ** 0.5,
+                                                                  0.002 / 2 ** 0.5])
+    assert "`3x` − `1x`: +0.0060" in (out / "results.md").read_text()
+    capsys.readouterr()
+    for bad, message in ((["--group", "1x", run[0], "--group", "3x"], "at least one run"),
+                         (["--group", "1x", run[0], "--group", "1x", run[1]], "twice"),
+                         (["--group", "1x", run[0], "--group", "3x", str(tmp_path / "no")],
+                          "no goal_rivals result")):
+        assert goal_rivals_draws.main([*bad, "--out", str(tmp_path / "o2")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("error: ") and message in err[0]
+    assert not (tmp_path / "o2").exists()
