@@ -71,13 +71,16 @@ def _run(args) -> int:
                     for a, b in zip(fa, ra, strict=True))
     trials = sum(h[0].size for h in outcomes["fast"][0]) * args.repeats
     speedup = seconds["reference"] / seconds["fast"]
-    result = {"fast_s": round(seconds["fast"], 4), "reference_s": round(seconds["reference"], 4),
+    # Seconds to 4 significant digits, not 4 decimals: on a fast machine the tiny runs take
+    # ~1 ms, where 4 decimals left the reported ratio 10 % away from the reported speedup.
+    result = {"fast_s": float(f"{seconds['fast']:.4g}"),
+              "reference_s": float(f"{seconds['reference']:.4g}"),
               "speedup": round(speedup, 2), "trials": trials, "identical": identical}
     if args.json:
         print(json.dumps(result))
     else:
-        print(f"{trials} trials per mode: fast {seconds['fast']:.1f} s, reference (Drake's "
-              f"checker) {seconds['reference']:.1f} s: {speedup:.2f}x; outcomes "
+        print(f"{trials} trials per mode: fast {seconds['fast']:.3g} s, reference (Drake's "
+              f"checker) {seconds['reference']:.3g} s: {speedup:.2f}x; outcomes "
               f"{'identical' if identical else 'DIFFER'}")
     if not identical:
         print("error: the fast and the reference collision checks gave different outcomes",
