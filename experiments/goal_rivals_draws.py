@@ -13,9 +13,6 @@ and DIR/results.md. Library: grop_drake.studies.rival_pairs.compare_draws.
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 from grop_drake.cli import ArgumentParser, UserError, add_output_arguments, claim_output, run_main
 from grop_drake.evaluation.report.markdown import ci, fmt, markdown_table
 
@@ -31,13 +28,6 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--selector", default="fcn_refined",
                    help="the FCN selector compared (default fcn_refined)")
     return p
-
-
-def _read(folder: str) -> dict:
-    try:
-        return json.loads((Path(folder) / "results.json").read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise UserError(f"{folder}: no goal_rivals result ({e})") from None
 
 
 def markdown(out: dict) -> str:
@@ -63,7 +53,7 @@ def main(argv: list[str] | None = None) -> int:
 
     def body() -> int:
         from grop_drake.evaluation.store import write_json, write_text
-        from grop_drake.studies.rival_pairs import compare_draws
+        from grop_drake.studies.rival_pairs import compare_draws, read_evaluation
 
         groups = {}
         for name, *runs in args.group:
@@ -71,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise UserError(f"--group {name}: name at least one run folder after the name")
             if name in groups:
                 raise UserError(f"--group {name} is given twice")
-            groups[name] = [(run, _read(run)) for run in runs]
+            groups[name] = [(run, read_evaluation(run)) for run in runs]
         found, comparison = compare_draws(groups, args.selector)
         out_dir = claim_output(args.out, args)
         result = {"groups": [{"name": g.name, "runs": list(g.runs), "values": list(g.values),

@@ -14,9 +14,6 @@ grop_drake.studies.rival_pairs.
 
 from __future__ import annotations
 
-import json
-from pathlib import Path
-
 from grop_drake.cli import ArgumentParser, UserError, add_output_arguments, claim_output, run_main
 from grop_drake.evaluation.report.markdown import ci, fmt, markdown_table
 
@@ -32,16 +29,6 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--prefix", default="other_",
                    help="prefix of the other run's FCN selectors (default other_)")
     return p
-
-
-def _load(folder: str, read_records) -> tuple[list[dict], dict]:
-    try:
-        result = json.loads((Path(folder) / "results.json").read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise UserError(f"{folder}: no goal_rivals result ({e})") from None
-    if result.get("mode") != "evaluate":
-        raise UserError(f"{folder}: not a goal_rivals --mode evaluate run")
-    return list(read_records(folder).values()), result
 
 
 def markdown(out: dict) -> str:
@@ -71,12 +58,13 @@ def main(argv: list[str] | None = None) -> int:
     def body() -> int:
         from grop_drake.evaluation.store import read_records, write_json, write_text
         from grop_drake.studies.goal_rivals import BEST_NO_LEARNING, evaluate_selectors
-        from grop_drake.studies.rival_pairs import pair_runs
+        from grop_drake.studies.rival_pairs import pair_runs, read_evaluation
 
         if not args.prefix or not args.prefix.replace("_", "").isalnum():
             raise UserError(f"--prefix: letters, digits and _ only, got {args.prefix!r}")
-        base, base_result = _load(args.base, read_records)
-        other, other_result = _load(args.other, read_records)
+        base_result, other_result = read_evaluation(args.base), read_evaluation(args.other)
+        base = list(read_records(args.base).values())
+        other = list(read_records(args.other).values())
         psi_of = base_result["psi_of"]
         merged = pair_runs(base, other, psi_of, args.prefix)
         fcn = [n for n, p in psi_of.items() if p == "fcn"]

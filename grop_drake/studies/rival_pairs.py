@@ -20,19 +20,36 @@ training noise.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from scipy import stats
 
 from grop_drake.errors import UserError
 
-__all__ = ["DrawGroup", "RivalRunsError", "compare_draws", "pair_runs"]
+__all__ = ["DrawGroup", "RivalRunsError", "compare_draws", "pair_runs", "read_evaluation"]
 
 
 class RivalRunsError(UserError, ValueError):
     """Two runs cannot be paired; the message says where they differ."""
+
+
+def read_evaluation(folder: str | Path) -> dict[str, Any]:
+    """The ``results.json`` of a ``goal_rivals --mode evaluate`` run in ``folder``.
+
+    Raises:
+        RivalRunsError: no readable result there, or a run of another mode.
+    """
+    try:
+        result = json.loads((Path(folder) / "results.json").read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise RivalRunsError(f"{folder}: no goal_rivals result ({e})") from None
+    if not isinstance(result, dict) or result.get("mode") != "evaluate":
+        raise RivalRunsError(f"{folder}: not a goal_rivals --mode evaluate run")
+    return result
 
 
 def _pair_key(record: Mapping[str, Any]) -> tuple[int, int]:
@@ -97,15 +114,21 @@ class DrawGroup:
         name: The group's label (e.g. ``"1x"``).
         runs: The runs' folders, in the order given.
         values: Per run, the selector's paired mean difference to the reference (all pairs).
-        mean: Mean of ``values``.
-        sd: Their sample standard deviation (None for one run): the training noise.
     """
 
     name: str
     runs: tuple[str, ...]
     values: tuple[float, ...]
-    mean: float
-    sd: float | None
+
+    @property
+    def mean(self) -> float:
+        """Mean of :attr:`values`."""
+        return float(sum(self.values) / len(self.values))
+
+    @property
+    def sd(self) -> float | None:
+        """Their sample standard deviation (None for one run): the training noise."""
+        return float(stats.tstd(self.values)) if len(self.values) > 1 else None
 
 
 def _same_draws(results: Mapping[str, Mapping[str, Any]]) -> None:
@@ -162,9 +185,7 @@ def compare_draws(groups: Mapping[str, Sequence[tuple[str, Mapping[str, Any]]]],
     for name, runs in groups.items():
         values = tuple(float(r["vs_best_no_learning"]["selectors"][selector]["all"]["mean"])
                        for _, r in runs)
-        sd = float(stats.tstd(values)) if len(values) > 1 else None
-        out.append(DrawGroup(name, tuple(f for f, _ in runs), values,
-                             float(sum(values) / len(values)), sd))
+        out.append(DrawGroup(name, tuple(f for f, _ in runs), values))
     a, b = out
     ci = None
     if len(a.values) > 1 and len(b.values) > 1:
