@@ -1,23 +1,24 @@
-"""The kinematic trial model checked against physics (issue 21).
+"""The kinematic trial model checked against physics, and the fast physics mode against the
+full one.
 
-    python -m experiments.bench_execution [--envs 40 --trials_per_env 5] [--workers 1] [--json]
+    python -m experiments.bench_execution [--envs 40 --trials_per_env 5] [--seed 21000]
+        [--workers 1] [--json] [--markdown FILE]
 
-Runs ``--envs`` x ``--trials_per_env`` trials both ways -- the kinematic ``run_trial`` and the
-same trial (goal, landing-noise draw, arm path) executed by the simulated station -- and
-prints their agreement, the placement error of the released objects against the
-``unload_tolerance``, the cost per trial both ways and every disagreement with its class
-(procedure: :mod:`grop_drake.evaluation.execution_check`). ``--json`` prints the figures as
-JSON (per-trial rows included); ``--workers`` runs environments in that many processes.
+Runs ``--envs`` x ``--trials_per_env`` trials three ways -- the kinematic ``run_trial``, the
+closed-loop station from the start (``full``) and the fast mode (``unload_only``: swept drive
+check, simulation from the landing, kinematic failures skipped) -- and prints their
+agreement, the placement error, CPU and wall seconds per trial in each mode and the real-time
+factor (procedure: :mod:`grop_drake.station.check`). ``--json`` prints the figures as JSON
+(per-trial rows included); ``--workers`` runs environments in that many processes.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
+import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from pathlib import Path
+from concurrent.futures import as_completed
 
 from grop_drake.cli import (
     ArgumentParser,
@@ -27,11 +28,9 @@ from grop_drake.cli import (
     run_main,
     scenario_from_args,
 )
-from grop_drake.evaluation.execution_check import (
-    TrialComparison,
-    compare_environment,
-    summarize,
-)
+from grop_drake.fileio import write_text
+from grop_drake.parallel import make_executor
+from grop_drake.station.check import SEED_BASE, compare_environment, summarize
 from grop_drake.world.scenario_io import dump_scenario, scenario_from_yaml
 
 
@@ -40,89 +39,63 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--envs", type=positive_int, default=40, help="environments")
     parser.add_argument("--trials_per_env", type=positive_int, default=5,
                         help="trials (targets) per environment")
+    parser.add_argument("--seed", type=positive_int, default=SEED_BASE,
+                        help="seed of the environments, targets, goals and trials")
     parser.add_argument("--workers", type=positive_int, default=1, help="processes")
     parser.add_argument("--json", action="store_true", help="print JSON")
-    parser.add_argument("--rows", default=None,
-                        help="also append each environment's rows to this JSON-lines file as "
-                             "they finish (a long run can be summarised part-way with "
-                             "--summarize)")
     parser.add_argument("--markdown", default=None,
                         help="also write the figures as a markdown page to this file")
-    parser.add_argument("--summarize", default=None,
-                        help="summarise the rows of a --rows file instead of running")
     add_scenario_arguments(parser)
     args = parser.parse_args(argv)
     return run_main(lambda: _run(args))
 
 
 def _environment(job):
-    scenario_yaml, e, n = job
+    scenario_yaml, e, n, seed = job
     quiet_drake_logging()
-    return compare_environment(scenario_from_yaml(scenario_yaml), e, n)
+    return compare_environment(scenario_from_yaml(scenario_yaml), e, n, seed)
+
+
+def _fmt(s: dict | None, digits: int = 2) -> str:
+    if s is None:
+        return "n/a"
+    return f"median {s['median']:.{digits}f}, p95 {s['p95']:.{digits}f}"
+
+
+def _lines(summary: dict) -> list[str]:
+    m = summary["modes"]
+    return [
+        f"trials | {summary['trials']} ({summary['kinematic_successes']} kinematic successes, "
+        f"{summary['physics_successes']} physics successes)",
+        f"agreement physics (full) / kinematic | {summary['agreement']:.3f}",
+        f"... on kinematic successes | {summary['agreement_on_kinematic_successes']:.3f}",
+        f"... on kinematic failures | {summary['agreement_on_kinematic_failures']:.3f}",
+        f"agreement unload_only / full | {summary['agreement_fast_full']:.3f}",
+        f"disagreements with the kinematic model | {summary['disagreements'] or 'none'}",
+        f"unload_only / full disagreements | {summary['fast_full_disagreements'] or 'none'}",
+        f"full: CPU s per trial | {_fmt(m['full']['cpu_s'])}",
+        f"full: wall s per trial | {_fmt(m['full']['wall_s'])}",
+        f"unload_only: CPU s per trial | {_fmt(m['unload_only']['cpu_s'])}",
+        f"unload_only: wall s per trial | {_fmt(m['unload_only']['wall_s'])}",
+        f"real-time factor (full: simulated s / CPU s) | {summary['realtime_factor']:.1f}",
+        f"placement error of released objects (m) | {_fmt(summary['placement_error_m'], 4)}",
+        f"trials with robot-world contact | {summary['robot_contact_trials']}",
+    ]
 
 
 def _markdown(summary: dict, args) -> str:
-    """The figures as a page (docs/execution_check.md)."""
-    e, k, r = (summary["placement_error_m"], summary["kinematic_cost_s"],
-               summary["simulated_release_time_s"])
-    lines = [
-        "# The kinematic trial model checked against physics",
-        "",
-        f"Generated by `python -m experiments.bench_execution --envs {args.envs} "
-        f"--trials_per_env {args.trials_per_env}` (procedure: "
-        "`grop_drake/evaluation/execution_check.py`; explanation: BUILD-notes.md, issue 21). "
-        f"Time step {summary['time_step']} s.",
-        "",
-        "| figure | value |", "|---|---|",
-        f"| trials | {summary['trials']} |",
-        f"| agreement (outcome equal) | {summary['agreement']:.3f} |",
-        f"| kinematic successes | {summary['kinematic_successes']} |",
-        f"| agreement on kinematic successes | "
-        f"{summary['agreement_on_kinematic_successes']:.3f} |",
-        f"| simulated successes | {summary['simulated_successes']} |",
-        f"| kinematic outcomes | {summary['kinematic_reasons']} |",
-        f"| disagreements by class | {summary['disagreements'] or 'none'} |",
-    ]
-    if e is not None:
-        lines.append(f"| placement error of released objects (m) | mean {e['mean']:.4f}, "
-                     f"median {e['median']:.4f}, p95 {e['p95']:.4f}, max {e['max']:.4f} |")
-        lines.append(f"| released objects within {summary['tolerance_m']} m | "
-                     f"{summary['within_tolerance']:.3f} |")
-    if k is not None and r is not None:
-        lines.append(f"| cost per kinematic success: trial model (s) | mean {k['mean']:.2f}, "
-                     f"median {k['median']:.2f} |")
-        lines.append(f"| ... simulated, start to release (s) | mean {r['mean']:.2f}, "
-                     f"median {r['median']:.2f} |")
-    lines.append(f"| trials with robot-world contact (of them kinematic successes) | "
-                 f"{summary['robot_contact_trials']} "
-                 f"({summary['robot_contact_trials_kinematic_success']}) |")
-    lines.append(f"| simulated / wall time (s) | {summary['sim_time_s']:.0f} / "
-                 f"{summary['wall_time_s']:.0f} |")
-    lines += ["", "Disagreements:", ""]
-    lines += [f"- env {row['env']} trial {row['index']}: {row['disagreement']} (kinematic "
-              f"{row['kinematic_reason']}; contacts: {', '.join(row['contacts']) or 'none'})"
-              for row in summary["rows"] if row["disagreement"]] or ["- none"]
+    lines = ["# The kinematic trial model checked against physics", "",
+             f"Generated by `python -m experiments.bench_execution --envs {args.envs} "
+             f"--trials_per_env {args.trials_per_env} --seed {args.seed}` (procedure: "
+             "`grop_drake/station/check.py`). Time step "
+             f"{summary['time_step']} s; {summary['workers']} workers; load "
+             f"{summary['load_average']}.", "", "| figure | value |", "|---|---|"]
+    lines += [f"| {line} |" for line in _lines(summary)]
+    lines += ["", "Disagreements with the kinematic model:", ""]
+    lines += [f"- env {r['env']} trial {r['index']}: {r['disagreement']} (kinematic "
+              f"{r['kinematic_reason']}; contacts: {', '.join(r['contacts']) or 'none'})"
+              for r in summary["rows"] if r["disagreement"]] or ["- none"]
     return "\n".join(lines) + "\n"
-
-
-def _keep(rows, path):
-    if path is not None:
-        with open(path, "a") as f:
-            for r in rows:
-                f.write(json.dumps(_finite(dataclasses.asdict(r))) + "\n")
-    return rows
-
-
-def _read_rows(path) -> list[TrialComparison]:
-    out = []
-    for line in Path(path).read_text().splitlines():
-        d = json.loads(line)
-        d["contacts"] = tuple(d["contacts"])
-        for key in ("error", "tilt", "simulated_release_time"):
-            d[key] = math.inf if d[key] is None and key == "error" else (
-                math.nan if d[key] is None else d[key])
-        out.append(TrialComparison(**d))
-    return sorted(out, key=lambda r: (r.env, r.index))
 
 
 def _finite(value):
@@ -139,52 +112,28 @@ def _run(args) -> int:
     quiet_drake_logging()
     scenario = scenario_from_args(args)
     start = time.perf_counter()
-    if args.summarize is not None:
-        rows = _read_rows(args.summarize)
+    jobs = [(dump_scenario(scenario), e, args.trials_per_env, args.seed)
+            for e in range(args.envs)]
+    rows = []
+    if args.workers > 1:
+        with make_executor("process", args.workers) as pool:
+            for future in as_completed([pool.submit(_environment, job) for job in jobs]):
+                rows += future.result()
     else:
-        jobs = [(dump_scenario(scenario), e, args.trials_per_env) for e in range(args.envs)]
-        rows = []
-        if args.workers > 1:
-            with ProcessPoolExecutor(args.workers) as pool:
-                futures = [pool.submit(_environment, job) for job in jobs]
-                for future in as_completed(futures):
-                    rows += _keep(future.result(), args.rows)
-        else:
-            for job in jobs:
-                rows += _keep(_environment(job), args.rows)
-        rows.sort(key=lambda r: (r.env, r.index))
+        for job in jobs:
+            rows += _environment(job)
+    rows.sort(key=lambda r: (r.env, r.index))
     summary = summarize(rows, scenario.manipulation.unload_tolerance)
-    summary["elapsed_s"] = time.perf_counter() - start
-    summary["time_step"] = scenario.simulation.time_step
+    summary.update(elapsed_s=time.perf_counter() - start, seed=args.seed,
+                   time_step=scenario.simulation.time_step, workers=args.workers,
+                   load_average=[round(v, 2) for v in os.getloadavg()])
     if args.markdown is not None:
-        from grop_drake.fileio import write_text
-
         write_text(args.markdown, _markdown(summary, args))
     if args.json:
         print(json.dumps(_finite(summary), indent=1))
         return 0
-    print(f"{summary['trials']} trials: agreement {summary['agreement']:.3f} "
-          f"({summary['kinematic_successes']} kinematic successes, agreement on them "
-          f"{summary['agreement_on_kinematic_successes']:.3f})")
-    print("kinematic outcomes:", summary["kinematic_reasons"])
-    print("disagreements:", summary["disagreements"] or "none")
-    e = summary["placement_error_m"]
-    if e is not None:
-        print(f"placement error (m): mean {e['mean']:.4f}, median {e['median']:.4f}, p95 "
-              f"{e['p95']:.4f}, max {e['max']:.4f}; within {summary['tolerance_m']} m: "
-              f"{summary['within_tolerance']:.3f}")
-    for name in ("kinematic_cost_s", "simulated_release_time_s"):
-        c = summary[name]
-        if c is not None:
-            print(f"{name}: mean {c['mean']:.2f}, median {c['median']:.2f}")
-    print(f"robot contact in {summary['robot_contact_trials']} trials "
-          f"({summary['robot_contact_trials_kinematic_success']} kinematic successes); "
-          f"{summary['sim_time_s']:.0f} s simulated in {summary['wall_time_s']:.0f} s")
-    for r in summary["rows"]:
-        if r["disagreement"]:
-            print(f"  env {r['env']} trial {r['index']}: {r['disagreement']} (kinematic "
-                  f"{r['kinematic_reason']}, error {r['error']} m, tilt {r['tilt']}, "
-                  f"contacts {r['contacts']})")
+    for line in _lines(summary):
+        print(line.replace(" | ", ": "))
     return 0
 
 

@@ -48,7 +48,7 @@ def test_each_noise_axis_has_its_own_sigma_and_its_own_draw(sigma_xy, sigma_thet
                                                          "sigma_theta": sigma_theta}})
     goal = np.array([0.5, -1.0, 1.2])
     rng = np.random.default_rng(0)
-    e = np.array([trial_module._noisy_landing(goal, scenario, rng) for _ in range(20_000)])
+    e = np.array([trial_module.noisy_landing(goal, scenario, rng) for _ in range(20_000)])
     e -= goal
     want = np.array([sigma_xy, sigma_xy, sigma_theta])
     np.testing.assert_allclose(e.mean(axis=0), 0.0, atol=0.03 * max(want.max(), 1e-9))
@@ -57,7 +57,7 @@ def test_each_noise_axis_has_its_own_sigma_and_its_own_draw(sigma_xy, sigma_thet
         if want[i] > 0 and want[j] > 0:
             assert abs(np.corrcoef(e[:, i], e[:, j])[0, 1]) < 0.03, (i, j)
     off = with_overrides(scenario, {"noise": {"kind": "none"}})
-    assert np.array_equal(trial_module._noisy_landing(goal, off, rng), goal)
+    assert np.array_equal(trial_module.noisy_landing(goal, off, rng), goal)
 
 
 # ---------------------------------------------------------------- cost terms

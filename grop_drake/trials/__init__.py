@@ -24,16 +24,22 @@ from grop_drake.trials.trial import (
     FailureReason,
     TrialOutcome,
     TrialWorld,
+    UnloadMotion,
     X_WBase,
     cached_trial,
     check_scenario_world,
     facing_heading,
+    noisy_landing,
+    plan_reach,
+    plan_unload,
     run_trial,
+    trial_rng,
 )
 
-__all__ = ["FailureReason", "TrialHeatmap", "TrialOutcome", "TrialWorld", "X_WBase",
-           "cached_renderer", "cached_scenario", "cached_trial", "cached_trial_world",
+__all__ = ["FailureReason", "TrialHeatmap", "TrialOutcome", "TrialWorld", "UnloadMotion",
+           "X_WBase", "cached_renderer", "cached_scenario", "cached_trial", "cached_trial_world",
            "check_scenario_world", "compute_heatmap", "facing_heading", "ground_truth_heatmap",
-           "run_trial", "scenario_label_grid", "warm_worlds"]
+           "noisy_landing", "plan_reach", "plan_unload", "run_trial", "scenario_label_grid",
+           "trial_rng", "warm_worlds"]
 #: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
 __all__ += ["cache", "monte_carlo", "trial"]

@@ -39,7 +39,7 @@ from grop_drake.world.robot import (
 from grop_drake.world.scenario import Scenario, ScenarioError
 from grop_drake.world.scenario_io import dump_scenario, scenario_from_yaml
 from grop_drake.world.scene import Environment, validate_target
-from grop_drake.world.station import MakeCollisionChecker, MakePlanningDiagram
+from grop_drake.world.planning_model import MakeCollisionChecker, MakePlanningDiagram
 from grop_drake.world.tables import table_geometry
 
 
@@ -121,13 +121,17 @@ class TrialWorld:
         reference_checks: Answer the collision checks with Drake's checker itself instead of
             :class:`~grop_drake.manipulation.collision.CollisionQueries`' faster query (the
             same answers; for comparisons and benchmarks).
+        num_objects: Carried-object obstacles of the arm's checks (parked until
+            :meth:`place_object` puts one where physics left it; a closed-loop executor's
+            world).
     """
 
     def __init__(self, scenario: Scenario, environment: Environment,
-                 start: np.ndarray | None = None, *, reference_checks: bool = False):
+                 start: np.ndarray | None = None, *, reference_checks: bool = False,
+                 num_objects: int = 0):
         self.scenario = scenario
         self.environment = environment
-        self.model = MakePlanningDiagram(scenario, environment)
+        self.model = MakePlanningDiagram(scenario, environment, num_objects=num_objects)
         plant = self.model.plant
         self.plant = plant
         man = scenario.manipulation
@@ -165,6 +169,21 @@ class TrialWorld:
     def __repr__(self) -> str:
         return f"TrialWorld({self.environment!r}, {self.occupancy!r})"
 
+    @property
+    def num_objects(self) -> int:
+        return len(self.model.objects)
+
+    def place_object(self, k: int, X_WO: RigidTransform | None) -> None:
+        """Makes object obstacle ``k`` stand at ``X_WO`` in every later check (None: parked
+        out of the world again)."""
+        body = self.model.objects[k]
+        X = self.model.X_WParked(k) if X_WO is None else X_WO
+        q = X.rotation().ToQuaternion()
+        start = body.floating_positions_start()
+        self.q_template[start:start + 7] = [q.w(), q.x(), q.y(), q.z(), *X.translation()]
+        for cache in (self._goal_cache, self.region_cache, self.trial_cache):
+            cache.clear()
+
     def q_full(self, base_pose: np.ndarray, q_arm: np.ndarray = Q_CARRY) -> np.ndarray:
         q = self.q_template.copy()
         q[self.base_indices] = base_pose
@@ -191,12 +210,76 @@ class TrialWorld:
         return hit
 
 
-def _noisy_landing(goal: np.ndarray, scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
+def trial_rng(seed) -> np.random.Generator:
+    """The one random stream of a trial seeded ``seed`` (an int or a sequence of ints): its
+    landing-noise draw comes first, then the motion planner's seeds."""
+    key = [int(v) for v in seed] if isinstance(seed, tuple | list) else [int(seed)]
+    # SeedSequence ignores trailing zeros; the length and a tag keep (a, b) != (a, b, 0).
+    return np.random.default_rng(np.random.SeedSequence([*key, len(key), 0x7B1A1]))
+
+
+def noisy_landing(goal: np.ndarray, scenario: Scenario, rng: np.random.Generator) -> np.ndarray:
+    """x' = x + e with the scenario's landing noise e (the first draw of a trial's stream)."""
     noise = scenario.noise
     if noise.kind == "none":
         return goal.copy()
     e = rng.standard_normal(3) * (noise.sigma_xy, noise.sigma_xy, noise.sigma_theta)
     return goal + e
+
+
+@dataclass(frozen=True, eq=False)
+class UnloadMotion:
+    """A planned unload: where the object is released and the arm path carry -> pre-place ->
+    place with its time stamps (s, from 0)."""
+
+    placed: np.ndarray
+    waypoints: np.ndarray
+    times: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] - self.times[0])
+
+
+def plan_unload(world: TrialWorld, target: np.ndarray, base_pose: np.ndarray,
+                rng: np.random.Generator, ik_mode: str | None = None
+                ) -> UnloadMotion | FailureReason:
+    """The unload from a base standing at ``base_pose``: placement IK and a collision-free
+    arm path (stages 3 and 4 of a trial), or the reason there is none (``UNREACHABLE``,
+    ``NO_MOTION``). The trial model calls it at the noisy landing x'; the closed-loop executor
+    at the pose where the simulated base stopped."""
+    target = np.asarray(target, dtype=float)
+    base_pose = np.asarray(base_pose, dtype=float)
+    X_W0 = X_WBase(base_pose).multiply(world.X_BaseArm)
+    world.motion.set_base(world.q_full(base_pose))
+    mode = ik_mode or world.scenario.manipulation.ik_mode
+    solve = _fast_placement if mode == "fast" else _reference_placement
+    result = solve(world, target, base_pose, X_W0, rng)
+    if isinstance(result, FailureReason):
+        return result
+    placed, waypoints = result
+    traj = MakeArmTrajectory(waypoints, world.scenario.manipulation.velocity_scale)
+    return UnloadMotion(placed, np.asarray(waypoints), np.asarray(traj.get_segment_times()))
+
+
+def plan_reach(world: TrialWorld, p_tcp: np.ndarray, base_pose: np.ndarray,
+               rng: np.random.Generator) -> UnloadMotion | FailureReason:
+    """A top-down reach of the TCP to ``p_tcp`` (world frame) from a base at ``base_pose``:
+    the same closed-form IK screen, collision checks and motion stage as an unload, for one
+    point (the closed-loop executor's pick from the carry rack)."""
+    base_pose = np.asarray(base_pose, dtype=float)
+    p_tcp = np.asarray(p_tcp, dtype=float)
+    X_W0 = X_WBase(base_pose).multiply(world.X_BaseArm)
+    world.motion.set_base(world.q_full(base_pose))
+    pairs = _free_pairs(world, p_tcp, X_W0.inverse().multiply(p_tcp))
+    if pairs is None or not pairs:
+        return FailureReason.UNREACHABLE
+    result = _motion_stage(world, pairs, rng)
+    if isinstance(result, FailureReason):
+        return result
+    _, waypoints = result
+    traj = MakeArmTrajectory(waypoints, world.scenario.manipulation.velocity_scale)
+    return UnloadMotion(p_tcp, np.asarray(waypoints), np.asarray(traj.get_segment_times()))
 
 
 def _placement_candidates(world: TrialWorld, target: np.ndarray, X_W0: RigidTransform):
@@ -246,10 +329,7 @@ def run_trial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
     if goal.shape != (3,):
         raise NavigationError(f"goal must be [x, y, theta], got {goal}")
     start = world.start if start is None else world.occupancy.check_pose(start)
-    mode = ik_mode or world.scenario.manipulation.ik_mode
-    key = [int(v) for v in seed] if isinstance(seed, tuple | list) else [int(seed)]
-    # SeedSequence ignores trailing zeros; the length and a tag keep (a, b) != (a, b, 0).
-    rng = np.random.default_rng(np.random.SeedSequence([*key, len(key), 0x7B1A1]))
+    rng = trial_rng(seed)
 
     free, distance = world.goal_check(start, goal)
     if not free or not math.isfinite(distance):
@@ -259,23 +339,18 @@ def run_trial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
         path = world.navigator.plan(start, goal)
         base_path = None if path is None else path.waypoints
 
-    landed = _noisy_landing(goal, world.scenario, rng) if noise else goal.copy()
+    landed = noisy_landing(goal, world.scenario, rng) if noise else goal.copy()
     if not world.base_free(landed):
         return TrialOutcome(False, FailureReason.BASE_COLLISION, goal, landed,
                             nav_distance=distance, base_path=base_path)
 
-    X_W0 = X_WBase(landed).multiply(world.X_BaseArm)
-    world.motion.set_base(world.q_full(landed))
-    solve = _fast_placement if mode == "fast" else _reference_placement
-    result = solve(world, target, landed, X_W0, rng)
-    if isinstance(result, FailureReason):
-        return TrialOutcome(False, result, goal, landed, nav_distance=distance,
+    motion = plan_unload(world, target, landed, rng, ik_mode)
+    if isinstance(motion, FailureReason):
+        return TrialOutcome(False, motion, goal, landed, nav_distance=distance,
                             base_path=base_path)
-    placed, waypoints = result
-    traj = MakeArmTrajectory(waypoints, world.scenario.manipulation.velocity_scale)
-    return TrialOutcome(True, FailureReason.NONE, goal, landed, placed=placed,
-                        nav_distance=distance, arm_waypoints=np.asarray(waypoints),
-                        arm_times=np.asarray(traj.get_segment_times()), base_path=base_path)
+    return TrialOutcome(True, FailureReason.NONE, goal, landed, placed=motion.placed,
+                        nav_distance=distance, arm_waypoints=motion.waypoints,
+                        arm_times=motion.times, base_path=base_path)
 
 
 #: Bound of :attr:`TrialWorld.trial_cache` (entries; cleared when full).
@@ -325,33 +400,35 @@ def _finish(world: TrialWorld, q_place, q_pre, rng, simple_only: bool = False):
 
 def _fast_placement(world: TrialWorld, target, landed, X_W0, rng):
     """Closed-form IK screen + collision checks (the default, fast path)."""
-    man = world.scenario.manipulation
-    any_ik = False
-    free_pairs = []
     for p_W, p_0 in _placement_candidates(world, target, X_W0):
-        yaw = ur5e_ik.top_down_yaw(p_0)
-        sols = ur5e_ik.select_solutions(ur5e_ik.ik_top_down(p_0, yaw), Q_CARRY)
-        if len(sols) == 0:
-            continue
-        p_pre = p_0 + (0.0, 0.0, man.approach_height)
-        pres = ur5e_ik.ik_top_down(p_pre, yaw)
-        if len(pres) == 0:
-            continue
-        any_ik = True
-        for q in sols:
-            pre = ur5e_ik.select_solutions(pres, q)
-            if len(pre) == 0:
-                continue
-            q_pre = pre[0]
-            if np.max(np.abs(q_pre - q)) > 0.6:
-                continue  # not the same IK branch
-            if world.motion.config_free(q) and world.motion.config_free(q_pre):
-                free_pairs.append((p_W, q, q_pre))
+        free_pairs = _free_pairs(world, p_W, p_0)
         if free_pairs:
-            break
-    if not any_ik or not free_pairs:
-        return FailureReason.UNREACHABLE
-    return _motion_stage(world, free_pairs, rng)
+            return _motion_stage(world, free_pairs, rng)
+    return FailureReason.UNREACHABLE
+
+
+def _free_pairs(world: TrialWorld, p_W, p_0) -> list | None:
+    """Collision-free (place, pre-place) IK pairs of one TCP point on the same branch (None:
+    no IK at all)."""
+    man = world.scenario.manipulation
+    yaw = ur5e_ik.top_down_yaw(p_0)
+    sols = ur5e_ik.select_solutions(ur5e_ik.ik_top_down(p_0, yaw), Q_CARRY)
+    if len(sols) == 0:
+        return None
+    pres = ur5e_ik.ik_top_down(p_0 + (0.0, 0.0, man.approach_height), yaw)
+    if len(pres) == 0:
+        return None
+    free_pairs = []
+    for q in sols:
+        pre = ur5e_ik.select_solutions(pres, q)
+        if len(pre) == 0:
+            continue
+        q_pre = pre[0]
+        if np.max(np.abs(q_pre - q)) > 0.6:
+            continue  # not the same IK branch
+        if world.motion.config_free(q) and world.motion.config_free(q_pre):
+            free_pairs.append((p_W, q, q_pre))
+    return free_pairs
 
 
 def _motion_stage(world: TrialWorld, free_pairs, rng):
