@@ -1,19 +1,21 @@
-"""A diagram of your own around the simulated station: plan with GROP, execute, log, check.
+"""A diagram of your own around the simulated station: GROP plans, the station executes in
+closed loop, a logger of your own records, physics judges.
 
     python examples/simulate_grop.py [--env_seed 5] [--seed 0]
 
 The diagram, wired the way a user's project would::
 
-    station (MakeGropStation: discrete plant, controllers, one camera per target)
+    station (GropStation: discrete plant, controllers, one camera per target)
         --color_image_<t>--> FeasibilityPredictor (Psi) --feasibility_map--> GropPlanner
         --base_pose--> GropPlanner.robot_pose                      (plan from where it stands)
+    GropPlanner --plan--> PlanExecutor                             (latched at t = 0)
+    station --base_pose / body_poses / robot_contacts--> PlanExecutor   (closed loop)
     PlanExecutor --base_pose_command / arm_position_command / grasp_command--> station
     station --object_poses--> PlacementLogger (this file's own LeafSystem, 2 Hz)
 
-At t = 0 the planner's ``plan`` output is evaluated, executed once by the trial model for
-its landing-noise draws and arm paths (``execute_plan``), turned into the executor's schedule,
-and the whole episode is simulated. The logger records where the objects are; the script
-prints the seats the simulation set and exits 1 if it set fewer than the kinematic model.
+The executor drives each navigation path, observes where the base stopped, plans the unload
+there, releases, retracts; the logger records where the objects are. The script prints every
+placement physics judged and exits 1 unless the executor finished with every unload judged.
 """
 
 from __future__ import annotations
@@ -21,7 +23,6 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
@@ -32,13 +33,12 @@ from grop_drake import (
     GropPlanner,
     LoadScenario,
     LocationGeometry,
-    MakeGropStation,
+    MakeExecutionDiagram,
     TaskDescription,
     TrialWorld,
     make_environment,
+    simulate_episode,
 )
-from grop_drake.planning.execution import execute_plan
-from grop_drake.systems.plan_executor import MakeExecutionSchedule, PlanExecutor
 
 
 class PlacementLogger(LeafSystem):
@@ -68,56 +68,40 @@ def main(argv=None) -> int:
     offsets = {"t1": (-1.2, -0.1), "t2": (0.0, 0.1), "t3": (1.2, -0.05)}
     targets = {n: np.array([table.center[0] + dx, table.center[1] + dy, table.top_z])
                for n, (dx, dy) in offsets.items()}
-    world = TrialWorld(scenario, environment)
+    world = TrialWorld(scenario, environment, num_objects=len(targets))
     geometry = LocationGeometry(world, targets)
     task = TaskDescription.for_targets(tuple(targets))
     checkpoint = CheckpointRef.shipped(scenario)
 
-    station = MakeGropStation(scenario, environment, targets=targets, num_objects=len(targets))
     builder = DiagramBuilder()
-    builder.AddNamedSystem("station", station.diagram)
+    ed = MakeExecutionDiagram(scenario, environment, len(targets), world=world,
+                              seed=args.seed, builder=builder, targets=targets)
+    station, executor = ed.station, ed.executor
     planner = builder.AddNamedSystem("planner", GropPlanner(
         geometry, task, METHODS["grop"].planner, seed=args.seed))
     for i, (name, target) in enumerate(targets.items()):
         predictor = builder.AddNamedSystem(f"psi_{name}", FeasibilityPredictor(checkpoint))
         source = builder.AddSystem(ConstantVectorSource(target))
         builder.Connect(source.get_output_port(), predictor.GetInputPort("target"))
-        builder.Connect(station.diagram.GetOutputPort(f"color_image_{name}"),
+        builder.Connect(station.GetOutputPort(f"color_image_{name}"),
                         predictor.GetInputPort("color_image"))
         builder.Connect(predictor.GetOutputPort("feasibility_map"),
                         planner.GetInputPort(f"feasibility_map_{i}"))
-    builder.Connect(station.diagram.GetOutputPort("base_pose"),
-                    planner.GetInputPort("robot_pose"))
-    executor = builder.AddNamedSystem("executor", PlanExecutor(len(targets), station.start))
-    for port in ("base_pose_command", "arm_position_command", "grasp_command"):
-        builder.Connect(executor.GetOutputPort(port), station.diagram.GetInputPort(port))
+    builder.Connect(station.GetOutputPort("base_pose"), planner.GetInputPort("robot_pose"))
+    builder.Connect(planner.GetOutputPort("plan"), executor.GetInputPort("plan"))
     logger = builder.AddNamedSystem("logger", PlacementLogger(len(targets)))
-    builder.Connect(station.diagram.GetOutputPort("object_poses"),
-                    logger.GetInputPort("object_poses"))
+    builder.Connect(station.GetOutputPort("object_poses"), logger.GetInputPort("object_poses"))
     diagram = builder.Build()
 
-    context = diagram.CreateDefaultContext()
-    result = planner.GetOutputPort("plan").Eval(planner.GetMyContextFromRoot(context))
-    print(result.table(3))
-    execution = execute_plan(world, result, args.seed)
-    schedule = MakeExecutionSchedule(execution, scenario, len(targets),
-                                     occupancy=world.occupancy)
-    executor.set_schedule(executor.GetMyMutableContextFromRoot(context), schedule)
-    Simulator(diagram, context).AdvanceTo(schedule.duration)
-
-    final = logger.log[-1][1]
-    tolerance = scenario.manipulation.unload_tolerance
-    seats = {}
-    for u in schedule.unloads:
-        p = final[u.object_index] if u.object_index is not None else None
-        ok = p is not None and abs(p[2] - table.top_z) < 0.02 and \
-            float(np.linalg.norm(p[:2] - u.target[:2])) <= tolerance
-        seats[u.target_name] = bool(ok)
-        where = "not released" if p is None else np.round(p, 3).tolist()
-        print(f"{u.target_name}: object at {where} -> {'set' if ok else 'not set'}")
-    print(f"simulated {schedule.duration:.1f} s; {len(logger.log)} log entries; seats {seats}; "
-          f"kinematic model: {execution.seats}")
-    return 0 if sum(seats.values()) >= sum(execution.seats.values()) else 1
+    episode = simulate_episode(ed, None, root=diagram)
+    for p in episode.placements:
+        where = "nothing released" if p.position is None else np.round(p.position, 3).tolist()
+        print(f"{p.target_name}: {p.status} ({p.reason}; {where}; contacts: "
+              f"{', '.join(p.contacts) or 'none'})")
+    print(episode, f"| {len(logger.log)} log entries | seats {episode.seats}")
+    finished = bool(episode.placements) and all(p.status != "pending"
+                                                for p in episode.placements)
+    return 0 if finished else 1
 
 
 if __name__ == "__main__":

@@ -12,14 +12,17 @@ torch), each from the module below, which documents it:
   `grop_drake.world.scene.Environment`, `grop_drake.world.scene.make_environment`,
   `grop_drake.world.scene.sample_targets`, `grop_drake.world.tables.TableGeometry`,
   `grop_drake.world.tables.AddWorld`, `grop_drake.world.tables.table_geometry`,
-  `grop_drake.world.station.MakeGropStation`, `grop_drake.world.station.GropStation`,
-  `grop_drake.world.station.MakePlanningDiagram`,
-  `grop_drake.world.station.MakeCollisionChecker`,
+  `grop_drake.world.planning_model.MakePlanningDiagram`,
+  `grop_drake.world.planning_model.MakeCollisionChecker`,
   `grop_drake.world.robot.AddMobileManipulator`, `grop_drake.world.camera.AddTopDownCamera`,
   `grop_drake.world.camera.MakeTopDownCameraConfig`, `grop_drake.world.camera.TopDownRenderer`,
   `grop_drake.world.camera.X_WCamera`;
 * the package's files: `grop_drake.resources.MakeParser`, `grop_drake.resources.AddGropPackage`,
   `grop_drake.resources.shipped_checkpoint`, `grop_drake.resources.models_dir`;
+* the station: `grop_drake.station.MakeGropStation`, `grop_drake.station.GropStation`,
+  `grop_drake.station.PlanExecutor`, `grop_drake.station.ExecutionProgram`,
+  `grop_drake.station.MakeExecutionDiagram`, `grop_drake.station.simulate_episode`,
+  `grop_drake.station.PhysicsTrialWorld`, `grop_drake.station.run_physics_trial`;
 * the Drake systems: `grop_drake.systems.FeasibilityPredictor`, `grop_drake.systems.GropPlanner`,
   `grop_drake.systems.MakeGropPlanningDiagram`, `grop_drake.systems.GropPlanningDiagram`;
 * trials and feasibility: `grop_drake.trials.trial.TrialWorld`,
@@ -58,8 +61,12 @@ _EXPORTS = {
     "Environment": "world.scene", "make_environment": "world.scene",
     "sample_targets": "world.scene",
     "TableGeometry": "world.tables", "AddWorld": "world.tables", "table_geometry": "world.tables",
-    "MakeGropStation": "world.station", "GropStation": "world.station",
-    "MakePlanningDiagram": "world.station", "MakeCollisionChecker": "world.station",
+    "MakePlanningDiagram": "world.planning_model",
+    "MakeCollisionChecker": "world.planning_model",
+    "MakeGropStation": "station", "GropStation": "station", "PlanExecutor": "station",
+    "ExecutionProgram": "station", "MakeExecutionDiagram": "station",
+    "simulate_episode": "station", "PhysicsTrialWorld": "station",
+    "run_physics_trial": "station",
     "AddMobileManipulator": "world.robot",
     "AddTopDownCamera": "world.camera", "MakeTopDownCameraConfig": "world.camera",
     "TopDownRenderer": "world.camera", "X_WCamera": "world.camera",
@@ -90,7 +97,7 @@ _EXPORTS = {
 #: SDF files installed into the wheel, are not API).
 __all__ = ["cli", "dataset", "demo", "errors", "evaluation", "feasibility", "fileio", "learning",
            "lifecycle", "manipulation", "parallel", "planning", "resources", "studies",
-           "systems", "task_planning", "trials", "view", "visualization", "world"]
+           "station", "systems", "task_planning", "trials", "view", "visualization", "world"]
 
 
 def __getattr__(name: str):

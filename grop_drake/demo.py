@@ -30,6 +30,7 @@ import math
 import sys
 
 import numpy as np
+from pydrake.geometry import StartMeshcat
 
 from grop_drake.cli import (
     ArgumentParser,
@@ -227,25 +228,26 @@ def _run(args) -> int:
                         f"reached from the start (move the targets or the robot's start)")
     print("p* =", result.best)
 
+    # The plan is kept before anything is executed: an interrupted execution loses nothing.
+    write_json(out / "plan.json", _plan_json(result, args, config, search))
+    print("wrote", out / "plan.json")
     execution = execute_plan(world, result, args.seed)
-    print(execution.table())
-    print(execution)
+    print("kinematic execution:", execution)
     seats, simulated = execution.seats, None
     if args.execution == "simulated":
-
         meshcat = None
         if not args.no_html:
-            from pydrake.geometry import StartMeshcat
-
             meshcat = StartMeshcat()
         simulated, html = record_simulated_episode(
-            scenario, env, execution, result, meshcat,
-            None if args.no_html else out / "episode.html", occupancy=world.occupancy)
+            scenario, env, result, meshcat, None if args.no_html else out / "episode.html",
+            seed=args.seed, on_step=_ProgressLine(result))
         seats = simulated.seats
-        print("simulated:", simulated, "| seats", seats,
+        print("simulated (closed loop):", simulated, "| seats", seats,
               "| robot-world contacts:", ", ".join(simulated.contacts) or "none")
         if html is not None:
             print("wrote", html)
+    else:
+        print(execution.table())
 
     done = sum(seats.values())
     title = (f"{args.method} ({args.execution}): {done}/{len(seats)} seats set, "
@@ -255,8 +257,6 @@ def _run(args) -> int:
                             loading_table=table_geometry(scenario, scenario.loading_table))
     print("wrote", png)
     if args.execution == "kinematic" and not args.no_html:
-        from pydrake.geometry import StartMeshcat
-
         html = replay_episode(scenario, env, execution, result, StartMeshcat(),
                               out / "episode.html", x_init=world.start)
         print("wrote", html)
@@ -274,14 +274,41 @@ def _run(args) -> int:
         "kinematic_seats": execution.seats,
         "simulated": None if simulated is None else {
             "sim_time_s": simulated.sim_time, "wall_time_s": simulated.wall_time,
-            "contacts": list(simulated.contacts),
-            "placement_error_m": {u.target_name: (u.error if np.isfinite(u.error) else None)
-                                  for u in simulated.unloads}},
+            "cpu_time_s": simulated.cpu_time, "contacts": list(simulated.contacts),
+            "placements": {p.target_name: {"status": p.status, "reason": p.reason,
+                                           "error_m": p.error if np.isfinite(p.error) else None,
+                                           "contacts": list(p.contacts)}
+                           for p in simulated.placements}},
         "total_time_s": execution.total_time, "nav_distance_m": execution.nav_distance,
         "planning_s": dict(result.timings),
     }
     write_json(out / "summary.json", summary)
     return 0
+
+
+def _plan_json(result, args, config, search) -> dict:
+    """p* as the demo saves it before executing."""
+    best = result.best_plan
+    return {"method": args.method, "R": config.R, "seed": args.seed, "env_seed": args.env_seed,
+            "search": search, "F": best.F, "C": best.C, "U": best.U,
+            "pairs": [{"manipulate": repr(ps.pair.manipulate),
+                       "goal": None if ps.goal is None else np.asarray(ps.goal).tolist(),
+                       "feasibility": ps.feasibility, "cost_s": ps.cost}
+                      for ps in best.pairs]}
+
+
+class _ProgressLine:
+    """Prints one line per action pair as the executor starts it."""
+
+    def __init__(self, result):
+        self._pairs = result.best.scored.pairs
+        self._step = -1
+
+    def __call__(self, status) -> None:
+        if status.step != self._step and 0 <= status.step < len(self._pairs):
+            self._step = status.step
+            print(f"  pair {status.step + 1}/{len(self._pairs)}: "
+                  f"{self._pairs[status.step].pair.manipulate!r}", flush=True)
 
 
 if __name__ == "__main__":

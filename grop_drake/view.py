@@ -27,6 +27,7 @@ from grop_drake.cli import (
     seed_int,
 )
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
+from grop_drake.station import MakeGropStation
 from grop_drake.trials.trial import TrialWorld, facing_heading, run_trial
 from grop_drake.visualization.replay import (
     mark_point,
@@ -35,7 +36,6 @@ from grop_drake.visualization.replay import (
     trial_timeline,
 )
 from grop_drake.world.scene import make_environment, sample_targets, validate_target
-from grop_drake.world.station import MakeGropStation
 
 
 def _parse_vec(text: str | None, sizes: tuple[int, ...], flag: str):

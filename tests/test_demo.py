@@ -75,17 +75,21 @@ def test_bench_planning_json(checkpoint, capsys):
 
 
 @pytest.mark.slow
-def test_demo_by_the_simulated_station_sets_the_kinematic_seats(tmp_path, capsys):
-    """The default demo: p* executed by the station under physics, recorded in Meshcat,
-    completes the seats the kinematic trial model completes (issue 21's target)."""
+def test_demo_executes_in_closed_loop_and_saves_the_plan_first(tmp_path, capsys):
+    """The default demo: p* executed in closed loop by the station, physics judging, recorded
+    in Meshcat; the plan is on disk before execution, one progress line per pair."""
     out = tmp_path / "sim"
     assert demo.main(["--out", str(out)]) == 0
     text = capsys.readouterr().out
-    assert "simulated: SimulatedExecution(" in text
+    assert "simulated (closed loop): EpisodeResult(" in text
+    assert text.index("plan.json") < text.index("pair 1/")
+    plan = json.loads((out / "plan.json").read_text())
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["execution"] == "simulated"
-    assert summary["seats"] == summary["kinematic_seats"]
-    assert all(e is None or e <= 0.1 for e in summary["simulated"]["placement_error_m"].values())
+    assert summary["execution"] == "simulated" and len(plan["pairs"]) >= 2
+    placements = summary["simulated"]["placements"]
+    assert set(placements) == set(summary["seats"])
+    for name, p in placements.items():
+        assert summary["seats"][name] == (p["status"] == "placed" and not p["contacts"])
     html = (out / "episode.html").read_text()
     assert len(html) > 100_000 and "animation" in html.lower()
 

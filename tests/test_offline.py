@@ -25,7 +25,7 @@ def test_scene_trial_and_render_leave_an_empty_cache_empty(tmp_path):
         "from grop_drake.world.scene import make_environment\n"
         "from grop_drake.trials.trial import TrialWorld, run_trial\n"
         "from grop_drake.world.camera import TopDownRenderer\n"
-        "from grop_drake.world.station import MakeGropStation\n"
+        "from grop_drake.station import MakeGropStation\n"
         "s = LoadScenario(); e = make_environment(s, 0)\n"
         "w = TrialWorld(s, e); run_trial(w, [0.3, -0.2], [0.3, -0.95, 1.57], 0)\n"
         "TopDownRenderer(s, e).render([0.3, -0.2, 0.75]); MakeGropStation(s, e)\n"

@@ -35,5 +35,5 @@ __all__ = ["METHODS", "DifficultyRecord", "ExecutorSettings", "Method", "Psi", "
            "RunRecord", "RunSpec", "StudyError", "StudyPlan", "StudyRun", "StudySetup", "TaskSpec",
            "get_method", "make_tasks", "method_names", "run_study", "run_task"]
 #: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
-__all__ += ["aggregate", "context", "disjoint", "execution_check", "methods", "paper", "records",
+__all__ += ["aggregate", "context", "disjoint", "methods", "paper", "records",
             "report", "run", "scale", "stats", "store", "study", "table_tasks", "tasks", "truth"]

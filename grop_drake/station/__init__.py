@@ -10,7 +10,7 @@
 * :mod:`~.executor`: :class:`PlanExecutor`, the closed-loop executor (plan and observed robot
   in, station commands and placements out);
 * :mod:`~.judge`: how physics judges a placement;
-* :mod:`~.episode`: :func:`MakeExecutionDiagram` and :func:`SimulateEpisode`;
+* :mod:`~.episode`: :func:`MakeExecutionDiagram` and :func:`simulate_episode`;
 * :mod:`~.physics`: one trial under physics (:func:`run_physics_trial`, ``full`` and
   ``unload_only``);
 * :mod:`~.check`: the kinematic trial model checked against physics (the bench procedure).
@@ -31,12 +31,12 @@ from grop_drake.station.diagram import (
     MakeGropStation,
     RobotContactMonitor,
 )
-from grop_drake.station.drive import TURN_RATE, BaseDrive, PlanDrive
+from grop_drake.station.drive import TURN_RATE, BaseDrive, plan_drive
 from grop_drake.station.episode import (
     EpisodeResult,
     ExecutionDiagram,
     MakeExecutionDiagram,
-    SimulateEpisode,
+    simulate_episode,
 )
 from grop_drake.station.executor import EXECUTOR_PERIOD, ExecutorStatus, PlanExecutor
 from grop_drake.station.holds import (
@@ -44,8 +44,8 @@ from grop_drake.station.holds import (
     IN_GRIPPER,
     IN_RACK,
     RELEASED,
-    Holds,
     HoldError,
+    Holds,
     X_BaseRack,
     X_WLoadedObject,
 )
@@ -62,10 +62,10 @@ __all__ = ["ARM_PD_GAINS", "BASE_PD_GAINS", "BaseDrive", "BasePoseOutput", "EXEC
            "EpisodeResult", "ExecutionDiagram", "ExecutionProgram", "ExecutorStatus",
            "GropStation", "HOLD_DISTANCE", "HoldError", "Holds", "IN_GRIPPER", "IN_RACK",
            "MAX_TILT", "MakeExecutionDiagram", "MakeGropStation", "ON_TABLE_TOLERANCE",
-           "PHYSICS_MODES", "PhysicsOutcome", "PhysicsTrialWorld", "Placement", "PlanDrive",
+           "PHYSICS_MODES", "PhysicsOutcome", "PhysicsTrialWorld", "Placement", "plan_drive",
            "PlanExecutor", "ProgramStep", "RELEASED", "RobotContactMonitor",
-           "STATION_INPUT_PORTS", "STATION_OUTPUT_PORTS", "SimulateEpisode", "TURN_RATE",
+           "STATION_INPUT_PORTS", "STATION_OUTPUT_PORTS", "simulate_episode", "TURN_RATE",
            "X_BaseRack", "X_WLoadedObject", "judge_pose", "run_physics_trial",
            "set_default_robot_positions", "unwrap_toward", "wrap_angle"]
-__all__ += ["control", "diagram", "drive", "episode", "executor", "holds", "judge",
+__all__ += ["check", "control", "diagram", "drive", "episode", "executor", "holds", "judge",
             "physics", "program"]

@@ -146,7 +146,8 @@ def summarize(rows: list[TrialComparison], tolerance: float) -> dict:
     ok = [r for r in rows if r.kinematic_success]
     failed = [r for r in rows if not r.kinematic_success]
     released = [r.error for r in rows if math.isfinite(r.error)]
-    count = (lambda keys: {k: keys.count(k) for k in sorted(set(keys))})
+    def count(keys):
+        return {k: keys.count(k) for k in sorted(set(keys))}
     full_cpu = sum(r.full_cpu_s for r in rows)
     return {
         "trials": len(rows),

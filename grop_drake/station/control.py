@@ -93,7 +93,7 @@ def AddArmController(builder, plant: MultibodyPlant, robot: RobotModels):
     """``arm_command_interpolator`` (input: 6 joint angles) -> the plant's desired state of the
     arm (its implicit PD). Call before ``Finalize`` is not needed: gains are set here on the
     finalized plant's actuators only if they were not given before (see
-    :func:`SetArmGains`).
+    :func:`set_arm_gains`).
 
     Returns:
         The interpolator (its input port is the station's ``arm_position_command``).
@@ -105,7 +105,7 @@ def AddArmController(builder, plant: MultibodyPlant, robot: RobotModels):
     return interp
 
 
-def SetArmGains(plant: MultibodyPlant, robot: RobotModels, gains=ARM_PD_GAINS) -> None:
+def set_arm_gains(plant: MultibodyPlant, robot: RobotModels, gains=ARM_PD_GAINS) -> None:
     """The arm actuators' implicit PD gains and gravity-free arm and gripper links (before
     ``Finalize``)."""
     for i in range(plant.num_actuators()):

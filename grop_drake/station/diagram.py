@@ -43,8 +43,8 @@ from grop_drake.station.control import (
     AddArmController,
     AddBaseController,
     AddStateOutputs,
-    SetArmGains,
     object_pose_selector,
+    set_arm_gains,
     set_default_robot_positions,
 )
 from grop_drake.station.holds import RELEASED, Holds, X_WLoadedObject
@@ -109,7 +109,8 @@ class RobotContactMonitor(LeafSystem):
                 surface = results.hydroelastic_contact_info(i).contact_surface()
                 pairs.append(tuple(int(self._plant.GetBodyFromFrameId(
                     inspector.GetFrameId(g)).index()) for g in (surface.id_M(), surface.id_N())))
-        name = (lambda i: self._plant.get_body(BodyIndex(i)).scoped_name().get_full())
+        def name(i):
+            return self._plant.get_body(BodyIndex(i)).scoped_name().get_full()
         output.set_value(tuple(sorted({
             " / ".join(sorted((name(a), name(b)))) for a, b in pairs
             if (a in self._robot and b not in self._ignore)
@@ -146,7 +147,7 @@ class GropStation(Diagram):
     angles; differentiated and tracked by the arm's implicit PD), ``grasp_command`` (one per
     object, only with objects: :data:`~grop_drake.station.holds.RELEASED`, ``IN_GRIPPER``,
     ``IN_RACK``; passed through to the ``grasp_command`` output, and made the active welds by
-    :meth:`UpdateHolds` between simulation steps -- a context parameter no system may write).
+    :meth:`update_holds` between simulation steps -- a context parameter no system may write).
     Leave the inputs unconnected and fix them (e.g. to ``start`` and ``Q_CARRY``) to hold the
     robot still.
 
@@ -204,7 +205,7 @@ class GropStation(Diagram):
         robot = AddMobileManipulator(plant, parser)
         # SAP supports joint limits on one-dof joints only; the room's walls bound the base.
         robot.planar_joint.set_position_limits(np.full(3, -np.inf), np.full(3, np.inf))
-        SetArmGains(plant, robot)
+        set_arm_gains(plant, robot)
         objects = AddCarriedObjects(plant, parser, sim.object, robot, int(num_objects))
         holds = None
         if objects:
@@ -283,20 +284,20 @@ class GropStation(Diagram):
         get = self.GetMutableSubsystemContext if mutable else self.GetSubsystemContext
         return get(self.plant, station_context)
 
-    def SetHolds(self, context, command) -> None:
+    def set_holds(self, context, command) -> None:
         """Makes ``command`` (one :mod:`~grop_drake.station.holds` value per object) the active
         welds in ``context`` (the station's or a root context holding it), unchecked. A new
         context has every weld active: set them before simulating (the runner does)."""
         if self.holds is not None:
             self.holds.apply(self.plant, self._plant_context(context, True), command)
 
-    def ActiveHolds(self, context) -> np.ndarray:
+    def active_holds(self, context) -> np.ndarray:
         """The welds active in ``context``, as a grasp command."""
         if self.holds is None:
             return np.zeros(0, dtype=int)
         return self.holds.active(self.plant, self._plant_context(context))
 
-    def UpdateHolds(self, context) -> tuple[int, ...]:
+    def update_holds(self, context) -> tuple[int, ...]:
         """Makes the ``grasp_command`` input the active welds, as physics allows: a grasp
         closes only on an object within :data:`~grop_drake.station.holds.HOLD_DISTANCE` of
         the grasp pose; a rack hold of an object that is not in its slot stands for the
@@ -310,7 +311,7 @@ class GropStation(Diagram):
             return ()
         station_context = self.GetMyContextFromRoot(context)
         wanted = np.rint(self.GetInputPort("grasp_command").Eval(station_context)).astype(int)
-        active = self.ActiveHolds(context)
+        active = self.active_holds(context)
         if np.array_equal(wanted, active):
             return ()
         plant_context = self._plant_context(context, True)

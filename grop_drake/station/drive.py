@@ -1,6 +1,6 @@
 """How the base drives a navigation path: the RMP 110 is a differential drive.
 
-:func:`PlanDrive` turns a path (the navigator's waypoints) into base pose knots: turn in place
+:func:`plan_drive` turns a path (the navigator's waypoints) into base pose knots: turn in place
 to each leg's direction (driving forward or in reverse, whichever turns less), drive it
 straight at ``navigation.velocity``, turn in place to the final heading at :data:`TURN_RATE`;
 where the map says the chassis cannot turn where it stands (it faces the table it served), it
@@ -23,7 +23,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from grop_drake.station.control import wrap_angle
 
 __all__ = ["BACK_OFF", "CHASSIS_HALF_WIDTH", "SWEEP_ANGLE", "SWEEP_STEP", "TURN_RADIUS",
-           "TURN_RATE", "BaseDrive", "PlanDrive"]
+           "TURN_RATE", "BaseDrive", "plan_drive"]
 
 #: Commanded heading rate of the turns in place (rad/s).
 TURN_RATE = 1.0
@@ -74,7 +74,7 @@ class BaseDrive:
         return all(world.base_free(p) for p in self.swept_poses())
 
 
-def PlanDrive(start, path_xy, final_pose, velocity: float, occupancy=None) -> BaseDrive:
+def plan_drive(start, path_xy, final_pose, velocity: float, occupancy=None) -> BaseDrive:
     """The drive from ``start`` along ``path_xy``'s interior points to ``final_pose``.
 
     Args:

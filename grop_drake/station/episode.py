@@ -6,9 +6,9 @@
 ``plan``; build a ``GropPlanner`` into the same builder and connect its ``plan`` instead
 (:func:`MakeExecutionDiagram` takes ``builder`` for that).
 
-:func:`SimulateEpisode` runs it: it sets the holds of the first instant, then advances in
+:func:`simulate_episode` runs it: it sets the holds of the first instant, then advances in
 steps of the executor's period and after each makes the executor's ``grasp_command`` the
-station's active welds (:meth:`~grop_drake.station.diagram.GropStation.UpdateHolds`: the one
+station's active welds (:meth:`~grop_drake.station.diagram.GropStation.update_holds`: the one
 thing a system cannot do from inside the diagram), until the executor says it is done.
 """
 
@@ -29,7 +29,7 @@ from grop_drake.station.holds import IN_GRIPPER, RELEASED
 from grop_drake.station.judge import Placement
 from grop_drake.station.program import ExecutionProgram
 
-__all__ = ["EpisodeResult", "ExecutionDiagram", "MakeExecutionDiagram", "SimulateEpisode"]
+__all__ = ["EpisodeResult", "ExecutionDiagram", "MakeExecutionDiagram", "simulate_episode"]
 
 
 @dataclass
@@ -118,7 +118,7 @@ class EpisodeResult:
                 f"simulated in {self.cpu_time:.1f} CPU-s)")
 
 
-def SimulateEpisode(ed: ExecutionDiagram, plan, *, context=None, root=None, meshcat=None,
+def simulate_episode(ed: ExecutionDiagram, plan, *, context=None, root=None, meshcat=None,
                     base_pose=None, max_time: float | None = None,
                     on_step=None) -> EpisodeResult:
     """Runs ``plan`` from the station's default state (objects on the loading table, or
@@ -142,11 +142,12 @@ def SimulateEpisode(ed: ExecutionDiagram, plan, *, context=None, root=None, mesh
     context = root.CreateDefaultContext() if context is None else context
     executor_context = executor.GetMyMutableContextFromRoot(context)
     if plan is not None:
-        root.GetInputPort("plan").FixValue(context, AbstractValue.Make(plan))
-        program = ExecutionProgram.FromPlan(plan, 0)
+        # The program, not the plan, is fixed: a fixed value is copied, a plan holds solvers.
+        program = ExecutionProgram.from_plan(plan, executor.seed)
+        root.GetInputPort("plan").FixValue(context, AbstractValue.Make(program))
     else:
-        program = ExecutionProgram.FromPlan(executor.GetInputPort("plan").Eval(
-            executor_context), 0)
+        program = ExecutionProgram.from_plan(executor.GetInputPort("plan").Eval(
+            executor_context), executor.seed)
     if base_pose is not None:
         station.set_base_pose(context, base_pose)
     holds = np.full(len(station.objects), RELEASED)
@@ -154,7 +155,7 @@ def SimulateEpisode(ed: ExecutionDiagram, plan, *, context=None, root=None, mesh
         k = program.held_at_start
         station.set_object_pose(context, k, station.X_WGrasp(context))
         holds[k] = IN_GRIPPER
-    station.SetHolds(context, holds)
+    station.set_holds(context, holds)
     period = executor.period
     end = max_time if max_time is not None else 120.0 + 120.0 * len(program.steps)
     simulator = Simulator(root, context)
@@ -172,7 +173,7 @@ def SimulateEpisode(ed: ExecutionDiagram, plan, *, context=None, root=None, mesh
     while t < end - 1e-9:
         t = min(end, t + period)
         simulator.AdvanceTo(t)
-        refused.extend((t, k) for k in station.UpdateHolds(context))
+        refused.extend((t, k) for k in station.update_holds(context))
         touched.update(contacts_port.Eval(station_context))
         status = status_port.Eval(executor_context)
         if on_step is not None:

@@ -3,7 +3,7 @@ commands the station.
 
 Per action pair (:class:`~grop_drake.station.program.ProgramStep`), at the executor's period:
 
-* **load**: drive to the loading pose (:func:`~grop_drake.station.drive.PlanDrive` from the
+* **load**: drive to the loading pose (:func:`~grop_drake.station.drive.plan_drive` from the
   observed pose along the navigator's path), settle, command the next object ``IN_RACK`` (the
   loading table's arm, not modelled, puts it in its rack slot), wait the plan's load time;
 * **unload**: if the gripper is empty, first pick the next racked object (the same IK, checks
@@ -37,7 +37,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from grop_drake.station.control import unwrap_toward
-from grop_drake.station.drive import PlanDrive
+from grop_drake.station.drive import plan_drive
 from grop_drake.station.holds import IN_GRIPPER, IN_RACK, RACK_SLOTS, RELEASED, within_hold
 from grop_drake.station.judge import Placement, judge_pose
 from grop_drake.station.program import ExecutionProgram
@@ -87,6 +87,12 @@ class _Run:
     next_object: int = 0
     motion: tuple | None = None
     placements: tuple[Placement, ...] = ()
+
+    def __deepcopy__(self, memo) -> _Run:
+        # Drake clones the abstract state for every unrestricted update; a _Run is never
+        # mutated (its arrays included), so the clone can be itself (measured: deep copies
+        # were ~10 % of an unload-only trial's CPU).
+        return self
 
 
 def _interp(times: np.ndarray, values: np.ndarray, t: float) -> np.ndarray:
@@ -164,18 +170,32 @@ class PlanExecutor(LeafSystem):
                                                      AbstractValue.Make([RigidTransform()]))
         self._contacts = self.DeclareAbstractInputPort("robot_contacts", AbstractValue.Make(()))
         self._state = self.DeclareAbstractState(AbstractValue.Make(self._default))
-        self.DeclareVectorOutputPort("base_pose_command", 3, self._CalcBase)
-        self.DeclareVectorOutputPort("arm_position_command", 6, self._CalcArm)
-        self.DeclareVectorOutputPort("grasp_command", max(n, 1), self._CalcGrasp)
+        # The commands are read at every plant step: they depend on time and the executor's
+        # state only (idle, the base holds the pose latched at initialization), so Drake's
+        # cache serves every repeat within a step.
+        state_ticket = self.abstract_state_ticket(self._state)
+        self.DeclareVectorOutputPort(
+            "base_pose_command", 3, self._CalcBase,
+            prerequisites_of_calc={self.time_ticket(), state_ticket})
+        self.DeclareVectorOutputPort(
+            "arm_position_command", 6, self._CalcArm,
+            prerequisites_of_calc={self.time_ticket(), state_ticket})
+        self.DeclareVectorOutputPort("grasp_command", max(n, 1), self._CalcGrasp,
+                                     prerequisites_of_calc={state_ticket})
         self.DeclareAbstractOutputPort("placements", lambda: AbstractValue.Make(()),
                                        self._CalcPlacements)
         self.DeclareAbstractOutputPort("status", lambda: AbstractValue.Make(
             ExecutorStatus(-1, "idle", False)), self._CalcStatus)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._Update)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._latch_pose)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._period, 0.0, self._update)
 
     @property
     def num_objects(self) -> int:
         return self._n
+
+    @property
+    def seed(self) -> int:
+        return self._seed
 
     @property
     def period(self) -> float:
@@ -192,9 +212,6 @@ class PlanExecutor(LeafSystem):
 
     def _CalcBase(self, context, output: BasicVector) -> None:
         r = self.run(context)
-        if r.program is None:  # idle: hold the base where it is
-            output.SetFromVector(self._pose.Eval(context))
-            return
         output.SetFromVector(_interp(r.base_t, r.base_q, context.get_time()))
 
     def _CalcArm(self, context, output: BasicVector) -> None:
@@ -228,15 +245,23 @@ class PlanExecutor(LeafSystem):
 
     # ---- the update -----------------------------------------------------------------------
 
-    def _Update(self, context, state) -> None:
+    def _latch_pose(self, context, state) -> None:
+        """At initialization: idle, the base holds where it is observed."""
+        r = self.run(context)
+        if r.phase == "idle":
+            pose = np.asarray(self._pose.Eval(context), dtype=float).reshape(1, 3)
+            r = replace(r, base_t=np.array([context.get_time()]), base_q=pose.copy())
+        state.get_mutable_abstract_state(self._state).set_value(r)
+
+    def _update(self, context, state) -> None:
         r = self.run(context)
         t = context.get_time()
         if r.phase == "idle":
             plan = self._plan.Eval(context) if self._plan.HasValue(context) else None
             if plan is None:
                 return
-            r = self._start(ExecutionProgram.FromPlan(plan, self._seed), t, context)
-        elif r.phase != "done":
+            r = self._start(ExecutionProgram.from_plan(plan, self._seed), t, context)
+        if r.phase != "done":
             r = self._record_contacts(r, context)
             # Phases end at their time; a phase that decides may start the next at once.
             while r.phase != "done" and t >= r.until - 1e-9:
@@ -361,7 +386,7 @@ class PlanExecutor(LeafSystem):
         goal = np.asarray(goal, dtype=float)
         path = world.navigator.plan(pose, goal) if np.linalg.norm(goal[:2] - pose[:2]) > 1e-3 \
             else None
-        drive = PlanDrive(pose, None if path is None else path.waypoints, goal,
+        drive = plan_drive(pose, None if path is None else path.waypoints, goal,
                           self._scenario.navigation.velocity, world.occupancy)
         return replace(r, base_t=t + drive.times, base_q=drive.poses, phase=then,
                        until=t + drive.duration + self._scenario.simulation.settle_time)

@@ -7,7 +7,7 @@ Each object has both welds, added before ``Finalize``; which one is active is a 
 the plant's context (``SetConstraintActiveStatus``), which no system may write from inside a
 diagram -- so holds switch between simulation steps: :class:`Holds` applies a
 ``grasp_command`` (per object :data:`RELEASED`, :data:`IN_GRIPPER` or :data:`IN_RACK`) to a
-context, and the episode runner (:func:`~grop_drake.station.episode.SimulateEpisode`) applies
+context, and the episode runner (:func:`~grop_drake.station.episode.simulate_episode`) applies
 the executor's command at every executor update.
 
 A grasp closes only when the object is within :data:`HOLD_DISTANCE` (and :data:`HOLD_ANGLE`)
@@ -15,7 +15,7 @@ of its grasp pose: :meth:`Holds.can_hold`; otherwise it fails and says so (the e
 reports ``grasp_failed``). A weld that closes a gap would teleport the object.
 
 Drake activates every constraint in a new context: :meth:`Holds.apply` with no object held is
-part of setting up every episode (:meth:`~grop_drake.station.diagram.GropStation.SetHolds`).
+part of setting up every episode (:meth:`~grop_drake.station.diagram.GropStation.set_holds`).
 """
 
 from __future__ import annotations
@@ -133,11 +133,10 @@ class Holds:
 
 
 def within_hold(X_WDesired: RigidTransform, X_WO: RigidTransform) -> bool:
-    """``X_WO`` within :data:`HOLD_DISTANCE` and :data:`HOLD_ANGLE` of ``X_WDesired``."""
-    X = X_WDesired.inverse().multiply(X_WO)
-    angle = abs(float(wrap(X.rotation().ToAngleAxis().angle())))
-    return bool(np.linalg.norm(X.translation()) <= HOLD_DISTANCE and angle <= HOLD_ANGLE)
-
-
-def wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+    """``X_WO`` within :data:`HOLD_DISTANCE` of ``X_WDesired`` and its axis within
+    :data:`HOLD_ANGLE` of the desired one. The objects are bodies of revolution about their
+    axis, so the turn about it is free: the weld takes the object as it is turned."""
+    distance = float(np.linalg.norm(X_WO.translation() - X_WDesired.translation()))
+    z, z_desired = X_WO.rotation().col(2), X_WDesired.rotation().col(2)
+    angle = math.acos(float(np.clip(np.dot(z, z_desired), -1.0, 1.0)))
+    return bool(distance <= HOLD_DISTANCE and angle <= HOLD_ANGLE)

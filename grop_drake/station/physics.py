@@ -27,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grop_drake.station.drive import PlanDrive
-from grop_drake.station.episode import MakeExecutionDiagram, SimulateEpisode
+from grop_drake.station.drive import plan_drive
+from grop_drake.station.episode import MakeExecutionDiagram, simulate_episode
 from grop_drake.station.judge import Placement
 from grop_drake.station.program import ExecutionProgram
 from grop_drake.trials.trial import TrialOutcome, TrialWorld, run_trial
@@ -115,15 +115,15 @@ def run_physics_trial(pw: PhysicsTrialWorld, target, goal, seed, *, mode: str = 
             return outcome(False, "skipped", kinematic.reason.name.lower())
         if kinematic.reason.name == "NAVIGATION_BLOCKED":
             return outcome(False, "not_attempted", "navigation_blocked")
-        drive = PlanDrive(pw.start, kinematic.base_path, kinematic.landed,
+        drive = plan_drive(pw.start, kinematic.base_path, kinematic.landed,
                           pw.scenario.navigation.velocity, pw.world.occupancy)
         if not drive.swept_free(pw.world):
             return outcome(False, "drive_contact", "drive_contact")
-        program = ExecutionProgram.SingleUnload(target, goal, seed, drive=False)
-        episode = SimulateEpisode(pw.execution, program, base_pose=kinematic.landed)
+        program = ExecutionProgram.single_unload(target, goal, seed, drive=False)
+        episode = simulate_episode(pw.execution, program, base_pose=kinematic.landed)
     else:
-        program = ExecutionProgram.SingleUnload(target, goal, seed, drive=True)
-        episode = SimulateEpisode(pw.execution, program, base_pose=pw.start)
+        program = ExecutionProgram.single_unload(target, goal, seed, drive=True)
+        episode = simulate_episode(pw.execution, program, base_pose=pw.start)
     (placement,) = episode.placements
     return outcome(placement.success, placement.status, placement.reason, placement,
                    episode.contacts, episode.sim_time)

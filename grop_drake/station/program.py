@@ -3,7 +3,7 @@
 An :class:`ExecutionProgram` holds, per action pair, *where* to go and *what* to do there --
 the goal, the target, which object, the landing-noise seed -- and nothing that depends on where
 the robot will really be: the executor plans each drive from the observed base pose and each
-unload from where the base stopped. :meth:`ExecutionProgram.FromPlan` reads GROP's plan (a
+unload from where the base stopped. :meth:`ExecutionProgram.from_plan` reads GROP's plan (a
 ``GropResult``, a ``TaskMotionPlan`` or a ``ScoredPlan``); pair ``i`` uses the seed ``(seed, i)``
 as :func:`~grop_drake.planning.execution.execute_plan` does, so the landing-noise draw of an
 unload is the kinematic execution's.
@@ -77,7 +77,7 @@ class ExecutionProgram:
         return tuple(s for s in self.steps if s.is_unload)
 
     @staticmethod
-    def FromPlan(plan, seed: int = 0, *, held_at_start: int | None = None) -> ExecutionProgram:
+    def from_plan(plan, seed: int = 0, *, held_at_start: int | None = None) -> ExecutionProgram:
         """The program of ``plan`` (its p* for a GropResult)."""
         if isinstance(plan, ExecutionProgram):
             return plan
@@ -104,7 +104,7 @@ class ExecutionProgram:
         return ExecutionProgram(tuple(steps), held_at_start, math.isfinite(scored.C))
 
     @staticmethod
-    def SingleUnload(target, goal, seed, *, target_name: str = "y", drive: bool = True,
+    def single_unload(target, goal, seed, *, target_name: str = "y", drive: bool = True,
                      retract: bool = False) -> ExecutionProgram:
         """One unload with the object in the gripper at t = 0 (a physics trial)."""
         seed = tuple(int(v) for v in seed) if isinstance(seed, tuple | list) else (int(seed),)

@@ -29,6 +29,7 @@ from grop_drake.manipulation.collision import CollisionQueries
 from grop_drake.manipulation.drake_ik import solve_top_down_ik_drake
 from grop_drake.manipulation.motion import ArmMotionPlanner, MakeArmTrajectory
 from grop_drake.world.navigation import NavigationError, Navigator, occupancy_map_from_plant
+from grop_drake.world.planning_model import MakeCollisionChecker, MakePlanningDiagram
 from grop_drake.world.robot import (
     MAX_REACH,
     Q_CARRY,
@@ -39,7 +40,6 @@ from grop_drake.world.robot import (
 from grop_drake.world.scenario import Scenario, ScenarioError
 from grop_drake.world.scenario_io import dump_scenario, scenario_from_yaml
 from grop_drake.world.scene import Environment, validate_target
-from grop_drake.world.planning_model import MakeCollisionChecker, MakePlanningDiagram
 from grop_drake.world.tables import table_geometry
 
 

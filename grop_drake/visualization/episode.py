@@ -23,6 +23,7 @@ from grop_drake.feasibility.image_geometry import LabelGrid, geometry_from_scena
 from grop_drake.fileio import save_figure
 from grop_drake.planning.execution import ExecutionResult
 from grop_drake.planning.plans import GropResult
+from grop_drake.station import MakeGropStation
 from grop_drake.visualization.replay import (
     RobotTimeline,
     mark_point,
@@ -31,7 +32,6 @@ from grop_drake.visualization.replay import (
 )
 from grop_drake.world.robot import Q_CARRY
 from grop_drake.world.scene import CLUTTER_RADII, FLOOR_HALF_EXTENTS
-from grop_drake.world.station import MakeGropStation
 
 __all__ = ["draw_heatmap", "episode_timeline", "replay_episode", "save_top_down_png",
            "heatmap_rgba"]

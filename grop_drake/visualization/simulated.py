@@ -1,22 +1,22 @@
-"""An executed plan run by the simulated station, recorded in Meshcat.
+"""A plan executed in closed loop by the simulated station, recorded in Meshcat.
 
 :func:`record_simulated_episode` builds the station with one object per unload and the
-:class:`~grop_drake.systems.plan_executor.PlanExecutor`, draws the plan on the floor (the
+closed-loop :class:`~grop_drake.station.executor.PlanExecutor`, draws the plan on the floor (the
 heatmaps of the targets with cells of zero feasibility left out, a perceptual colour map with
-a legend, the driven paths, targets, goals and landings), simulates the schedule with
-``MeshcatVisualizer`` recording, frames the camera on the banquet table (from its geometry,
-so both sides are seen, whatever room the scenario describes) and saves static HTML.
+a legend, targets and goals), simulates the episode with ``MeshcatVisualizer`` recording, marks
+where the base really stopped for each unload (green: the seat is set), frames the camera on
+the banquet table (from its geometry, so both sides are seen, whatever room the scenario
+describes) and saves static HTML.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
-from grop_drake.systems.plan_executor import MakeExecutionSchedule
-from grop_drake.systems.simulation import MakeExecutionDiagram, simulate_schedule
+from grop_drake.station import MakeExecutionDiagram, simulate_episode
+from grop_drake.station.program import ExecutionProgram
+from grop_drake.trials.trial import TrialWorld
 from grop_drake.visualization.episode import (
     FAILURE_RGBA,
     GOAL_RGBA,
@@ -26,11 +26,10 @@ from grop_drake.visualization.episode import (
 )
 from grop_drake.visualization.replay import mark_point, save_static_html
 
-__all__ = ["LEGEND_MIN_VALUE", "PATH_RGBA", "record_simulated_episode", "set_table_camera"]
+__all__ = ["LEGEND_MIN_VALUE", "record_simulated_episode", "set_table_camera"]
 
 #: Heatmap cells below this feasibility are not drawn (a sea of zero cells hides the floor).
 LEGEND_MIN_VALUE = 0.02
-PATH_RGBA = (0.15, 0.15, 0.15, 1.0)
 
 
 def set_table_camera(meshcat, table) -> None:
@@ -43,60 +42,48 @@ def set_table_camera(meshcat, table) -> None:
                           target_in_world=[cx, cy, table.top_z])
 
 
-def record_simulated_episode(scenario, environment, execution, result, meshcat,
-                             html_path: str | Path | None = None, occupancy=None):
-    """Simulates ``execution`` (an ExecutionResult) on the station and records it.
+def record_simulated_episode(scenario, environment, result, meshcat,
+                             html_path: str | Path | None = None, *, seed: int = 0,
+                             on_step=None):
+    """Executes ``result``'s p* in closed loop on the station and records it.
 
     Args:
         scenario: The world description.
         environment: The chair configuration.
-        execution: The kinematic execution (its goals, noise draws and arm paths are played).
-        result: The planning result (its heatmaps are drawn), or None.
+        result: The planning result (its p* is executed, its heatmaps drawn).
         meshcat: A ``pydrake.geometry.Meshcat`` (None: simulate without drawing or recording).
         html_path: Where to save the recording (None: do not save).
-        occupancy: The environment's OccupancyMap (the executor reverses out of tight spots).
+        seed: The executor's plan seed (pair ``i``: ``(seed, i)``, as ``execute_plan``).
+        on_step: Called with the executor's status after each executor step.
 
     Returns:
-        ``(SimulatedExecution, html path or None)``.
+        ``(EpisodeResult, html path or None)``.
     """
-
-    unloads = execution.unloads
-    targets = {a.target_name: a.target for a in unloads}
-    ed = MakeExecutionDiagram(scenario, environment, max(1, len(unloads)), meshcat,
-                              targets=None)
-    schedule = MakeExecutionSchedule(execution, scenario, ed.executor.num_objects,
-                                     occupancy=occupancy)
+    program = ExecutionProgram.from_plan(result, seed)
+    n = max(1, len(program.unloads))
+    world = TrialWorld(scenario, environment, num_objects=n)
+    ed = MakeExecutionDiagram(scenario, environment, n, meshcat, world=world, seed=seed)
     if meshcat is None:  # Meshcat is optional: simulate, draw nothing
-        return simulate_schedule(ed, schedule), None
+        return simulate_episode(ed, program, on_step=on_step), None
     _, grid = geometry_from_scenario(scenario)
     top = environment.table.top_z
-    if result is not None:
-        for name, h in result.heatmaps.items():
-            draw_heatmap(meshcat, f"/grop/heatmaps/{name}", h, grid,
-                         min_value=LEGEND_MIN_VALUE)
-    for name, target in targets.items():
-        mark_point(meshcat, f"/grop/targets/{name}", [target[0], target[1], top + 0.02],
-                   rgba=TARGET_RGBA)
-    for a in execution.actions:
-        if a.base_path is not None and len(a.base_path) >= 2:
-            _draw_path(meshcat, f"/grop/paths/{a.index}", np.asarray(a.base_path))
-        if a.is_unload and a.goal is not None:
-            mark_point(meshcat, f"/grop/goals/{a.target_name}", a.goal[:2], rgba=GOAL_RGBA,
-                       radius=0.03)
-            mark_point(meshcat, f"/grop/landed/{a.target_name}", a.landed[:2],
-                       rgba=SUCCESS_RGBA if a.success else FAILURE_RGBA, radius=0.05)
+    for name, h in result.heatmaps.items():
+        draw_heatmap(meshcat, f"/grop/heatmaps/{name}", h, grid, min_value=LEGEND_MIN_VALUE)
+    for step in program.unloads:
+        mark_point(meshcat, f"/grop/targets/{step.target_name}",
+                   [step.target[0], step.target[1], top + 0.02], rgba=TARGET_RGBA)
+        if step.goal is not None:
+            mark_point(meshcat, f"/grop/goals/{step.target_name}", step.goal[:2],
+                       rgba=GOAL_RGBA, radius=0.03)
     _add_legend(meshcat)
     set_table_camera(meshcat, environment.table)
-    simulated = simulate_schedule(ed, schedule, meshcat=meshcat)
+    episode = simulate_episode(ed, program, meshcat=meshcat, on_step=on_step)
+    for p in episode.placements:
+        if p.landed is not None:
+            mark_point(meshcat, f"/grop/landed/{p.target_name}", p.landed[:2],
+                       rgba=SUCCESS_RGBA if p.success else FAILURE_RGBA, radius=0.05)
     html = save_static_html(meshcat, html_path) if html_path is not None else None
-    return simulated, html
-
-
-def _draw_path(meshcat, path: str, xy: np.ndarray) -> None:
-    from pydrake.geometry import Rgba
-
-    points = np.vstack([xy[:, 0], xy[:, 1], np.full(len(xy), 0.01)])
-    meshcat.SetLine(path, points, 3.0, Rgba(*PATH_RGBA))
+    return episode, html
 
 
 def _add_legend(meshcat) -> None:

@@ -1,5 +1,6 @@
 """The world model: the typed scenario, the hall and its tables, the robot, the environment
-generator, the top-down camera, the Drake station and the navigation map.
+generator, the top-down camera, the planning model and the navigation map (the simulated
+station is :mod:`grop_drake.station`).
 
 Floors inside the package (each imports only from those above it in this list):
 
@@ -13,9 +14,10 @@ Floors inside the package (each imports only from those above it in this list):
 * :mod:`~grop_drake.world.robot`: the UR5e on the RMP 110 base (:func:`AddMobileManipulator`);
 * :mod:`~grop_drake.world.scene`: chairs, people and targets relative to the actual tables;
 * :mod:`~grop_drake.world.camera`: the top-down camera (``CameraConfig``) and its renderer;
-* :mod:`~grop_drake.world.station`: :func:`MakeGropStation`, the planning diagram, the
-  collision checker;
-* :mod:`~grop_drake.world.navigation`: the occupancy map, shortest paths and travel time.
+* :mod:`~grop_drake.world.objects`: the carried objects' models and grasp pose;
+* :mod:`~grop_drake.world.navigation`: the occupancy map, shortest paths and travel time;
+* :mod:`~grop_drake.world.planning_model`: the planning RobotDiagram and its collision
+  checker (:func:`MakePlanningDiagram`, :func:`MakeCollisionChecker`).
 """
 
 from grop_drake.world.camera import (
@@ -25,6 +27,11 @@ from grop_drake.world.camera import (
     X_WCamera,
 )
 from grop_drake.world.navigation import GridSpec, NavigationError, Navigator, OccupancyMap, Path2D
+from grop_drake.world.planning_model import (
+    MakeCollisionChecker,
+    MakePlanningDiagram,
+    PlanningModel,
+)
 from grop_drake.world.robot import MAX_REACH, Q_CARRY, AddMobileManipulator, RobotModels
 from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME, NoiseModel, Scenario, ScenarioError
 from grop_drake.world.scenario_io import (
@@ -40,17 +47,11 @@ from grop_drake.world.scenario_io import (
     with_overrides,
 )
 from grop_drake.world.scene import Environment, make_environment, sample_targets
-from grop_drake.world.station import (
-    GropStation,
-    MakeCollisionChecker,
-    MakeGropStation,
-    MakePlanningDiagram,
-)
 from grop_drake.world.tables import AddWorld, TableGeometry, table_geometry
 
 __all__ = ["DEFAULT_SCENARIO_NAME", "MAX_REACH", "Q_CARRY", "AddMobileManipulator",
-           "AddTopDownCamera", "AddWorld", "Environment", "GridSpec", "GropStation",
-           "LoadScenario", "MakeCollisionChecker", "MakeGropStation", "MakePlanningDiagram",
+           "AddTopDownCamera", "AddWorld", "Environment", "GridSpec",
+           "LoadScenario", "MakeCollisionChecker", "MakePlanningDiagram", "PlanningModel",
            "MakeTopDownCameraConfig", "NavigationError", "Navigator", "NoiseModel",
            "OccupancyMap", "Path2D", "RobotModels", "Scenario", "ScenarioError",
            "TableGeometry", "TopDownRenderer", "X_WCamera", "dump_scenario", "make_environment",
@@ -61,5 +62,5 @@ __all__ = ["DEFAULT_SCENARIO_NAME", "MAX_REACH", "Q_CARRY", "AddMobileManipulato
 __all__ += ["WORLD_PARAMETERS", "parameter_overrides", "scenario_fingerprint", "scenario_values",
             "shipped_fingerprint"]
 #: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
-__all__ += ["camera", "navigation", "robot", "scenario", "scenario_io", "scene", "station",
-            "tables", "ur5e_dh"]
+__all__ += ["camera", "navigation", "objects", "planning_model", "robot", "scenario",
+            "scenario_io", "scene", "tables", "ur5e_dh"]

@@ -211,7 +211,7 @@ class ManipulationParams:
 
 @dataclass
 class SimulationParams:
-    """The simulated station (:func:`grop_drake.world.station.MakeGropStation`).
+    """The simulated station (:class:`grop_drake.station.GropStation`).
 
     ``time_step``: the discrete MultibodyPlant's period (s; SAP contact). ``object``: the
     model the robot carries (``cup`` or ``plate``, from ``models/sdf``). ``settle_time``: how

@@ -7,10 +7,10 @@ import pytest
 
 from grop_drake.manipulation.collision import CollisionQueries
 from grop_drake.trials.trial import TrialWorld
+from grop_drake.world.planning_model import MakeCollisionChecker, MakePlanningDiagram
 from grop_drake.world.robot import Q_CARRY
 from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment
-from grop_drake.world.station import MakeCollisionChecker, MakePlanningDiagram
 
 
 @pytest.fixture(scope="module")

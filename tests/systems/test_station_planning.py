@@ -12,13 +12,13 @@ from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator
 from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
+from grop_drake.station import MakeGropStation
 from grop_drake.systems import FeasibilityPredictor, GropPlanner
 from grop_drake.task_planning import TaskDescription
 from grop_drake.trials.trial import TrialWorld
 from grop_drake.world.robot import Q_CARRY
 from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment
-from grop_drake.world.station import MakeGropStation
 
 
 @pytest.fixture(scope="module")

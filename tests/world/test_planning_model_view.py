@@ -1,17 +1,18 @@
-"""The station diagram, the planning diagram, and the Meshcat trial replay."""
+"""The planning diagram beside the station's, and the Meshcat trial replay."""
 
 import pytest
 
+from grop_drake.station import MakeGropStation
+from grop_drake.world.planning_model import MakePlanningDiagram
 from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment
-from grop_drake.world.station import MakeGropStation, MakePlanningDiagram
 from grop_drake.world.tables import ModelError
 
 
 def test_station_exports_named_ports_and_renders():
     s = LoadScenario()
     env = make_environment(s, 2)
-    station = MakeGropStation(s, env)
+    station = MakeGropStation(s, env, camera=True)
     diagram, plant = station.diagram, station.plant
     assert not hasattr(station, "__iter__")  # attribute access only: no partial unpacking
     for name in ("color_image", "depth_image", "base_pose", "arm_position", "query_object",
