@@ -77,6 +77,10 @@ def _lines(summary: dict) -> list[str]:
         f"full: wall s per trial | {_fmt(m['full']['wall_s'])}",
         f"unload_only: CPU s per trial | {_fmt(m['unload_only']['cpu_s'])}",
         f"unload_only: wall s per trial | {_fmt(m['unload_only']['wall_s'])}",
+        f"unload_only, the {m['unload_only_simulated']['trials']} trials it simulates: CPU s "
+        f"per trial | {_fmt(m['unload_only_simulated']['cpu_s'])}",
+        f"unload_only, the trials it simulates: simulated s per trial | "
+        f"{_fmt(m['unload_only_simulated']['sim_s'])}",
         f"real-time factor (full: simulated s / CPU s) | {summary['realtime_factor']:.1f}",
         f"placement error of released objects (m) | {_fmt(summary['placement_error_m'], 4)}",
         f"trials with robot-world contact | {summary['robot_contact_trials']}",
@@ -95,6 +99,10 @@ def _markdown(summary: dict, args) -> str:
     lines += [f"- env {r['env']} trial {r['index']}: {r['disagreement']} (kinematic "
               f"{r['kinematic_reason']}; contacts: {', '.join(r['contacts']) or 'none'})"
               for r in summary["rows"] if r["disagreement"]] or ["- none"]
+    lines += ["", "Disagreements of unload_only with full:", ""]
+    lines += [f"- env {r['env']} trial {r['index']}: unload_only {r['fast_status']}, full "
+              f"{r['full_status']} (contacts: {', '.join(r['contacts']) or 'none'})"
+              for r in summary["rows"] if not r["fast_agrees"]] or ["- none"]
     return "\n".join(lines) + "\n"
 
 

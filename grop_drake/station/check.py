@@ -172,6 +172,13 @@ def summarize(rows: list[TrialComparison], tolerance: float) -> dict:
             "unload_only": {"cpu_s": _stats(r.fast_cpu_s for r in rows),
                             "wall_s": _stats(r.fast_wall_s for r in rows),
                             "sim_s": _stats(r.fast_sim_s for r in rows)},
+            # The fast mode on the trials it simulates (kinematic failures and swept drive
+            # contacts cost only the kinematic trial): what a physics label costs.
+            "unload_only_simulated": {
+                "trials": sum(r.fast_sim_s > 0 for r in rows),
+                "cpu_s": _stats(r.fast_cpu_s for r in rows if r.fast_sim_s > 0),
+                "wall_s": _stats(r.fast_wall_s for r in rows if r.fast_sim_s > 0),
+                "sim_s": _stats(r.fast_sim_s for r in rows if r.fast_sim_s > 0)},
         },
         "realtime_factor": (sum(r.full_sim_s for r in rows) / full_cpu if full_cpu > 0
                             else math.nan),
