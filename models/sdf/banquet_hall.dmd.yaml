@@ -1,6 +1,6 @@
 # The static world of the GROP banquet study: floor, banquet table (long axis along world x,
 # centred at the origin) and the loading table south-west of it. Chairs, people and the robot
-# are added per environment by grop_drake.world.scene / grop_drake.world.station.
+# are added per environment by grop_drake.world.scene / grop_drake.station.
 directives:
 - add_model:
     name: floor
