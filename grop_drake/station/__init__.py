@@ -31,7 +31,14 @@ from grop_drake.station.diagram import (
     MakeGropStation,
     RobotContactMonitor,
 )
-from grop_drake.station.drive import TURN_RATE, BaseDrive, plan_drive
+from grop_drake.station.drive import (
+    ACCELERATION,
+    ANGULAR_ACCELERATION,
+    TURN_RATE,
+    BaseDrive,
+    drive_to,
+    plan_drive,
+)
 from grop_drake.station.episode import (
     EpisodeResult,
     ExecutionDiagram,
@@ -58,14 +65,15 @@ from grop_drake.station.physics import (
 )
 from grop_drake.station.program import ExecutionProgram, ProgramStep
 
-__all__ = ["ARM_PD_GAINS", "BASE_PD_GAINS", "BaseDrive", "BasePoseOutput", "EXECUTOR_PERIOD",
+__all__ = ["ACCELERATION", "ANGULAR_ACCELERATION", "ARM_PD_GAINS", "BASE_PD_GAINS", "BaseDrive",
+           "BasePoseOutput", "EXECUTOR_PERIOD",
            "EpisodeResult", "ExecutionDiagram", "ExecutionProgram", "ExecutorStatus",
            "GropStation", "HOLD_DISTANCE", "HoldError", "Holds", "IN_GRIPPER", "IN_RACK",
            "MAX_TILT", "MakeExecutionDiagram", "MakeGropStation", "ON_TABLE_TOLERANCE",
            "PHYSICS_MODES", "PhysicsOutcome", "PhysicsTrialWorld", "Placement", "plan_drive",
            "PlanExecutor", "ProgramStep", "RELEASED", "RobotContactMonitor",
            "STATION_INPUT_PORTS", "STATION_OUTPUT_PORTS", "simulate_episode", "TURN_RATE",
-           "X_BaseRack", "X_WLoadedObject", "judge_pose", "run_physics_trial",
+           "X_BaseRack", "X_WLoadedObject", "drive_to", "judge_pose", "run_physics_trial",
            "set_default_robot_positions", "unwrap_toward", "wrap_angle"]
 __all__ += ["check", "control", "diagram", "drive", "episode", "executor", "holds", "judge",
             "physics", "program"]

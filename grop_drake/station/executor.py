@@ -3,7 +3,7 @@ commands the station.
 
 Per action pair (:class:`~grop_drake.station.program.ProgramStep`), at the executor's period:
 
-* **load**: drive to the loading pose (:func:`~grop_drake.station.drive.plan_drive` from the
+* **load**: drive to the loading pose (:func:`~grop_drake.station.drive.drive_to` from the
   observed pose along the navigator's path), settle, command the next object ``IN_RACK`` (the
   loading table's arm, not modelled, puts it in its rack slot), wait the plan's load time;
 * **unload**: if the gripper is empty, first pick the next racked object (the same IK, checks
@@ -37,7 +37,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from grop_drake.station.control import unwrap_toward
-from grop_drake.station.drive import plan_drive
+from grop_drake.station.drive import drive_to
 from grop_drake.station.holds import IN_GRIPPER, IN_RACK, RACK_SLOTS, RELEASED, within_hold
 from grop_drake.station.judge import Placement, judge_pose
 from grop_drake.station.program import ExecutionProgram
@@ -381,13 +381,8 @@ class PlanExecutor(LeafSystem):
         return pose
 
     def _drive(self, r: _Run, t: float, context, goal, then: str) -> _Run:
-        world = self._world
-        pose = self._observed(r, context)
-        goal = np.asarray(goal, dtype=float)
-        path = world.navigator.plan(pose, goal) if np.linalg.norm(goal[:2] - pose[:2]) > 1e-3 \
-            else None
-        drive = plan_drive(pose, None if path is None else path.waypoints, goal,
-                          self._scenario.navigation.velocity, world.occupancy)
+        drive = drive_to(self._world, self._observed(r, context), goal,
+                         self._scenario.navigation.velocity)
         return replace(r, base_t=t + drive.times, base_q=drive.poses, phase=then,
                        until=t + drive.duration + self._scenario.simulation.settle_time)
 

@@ -9,8 +9,9 @@ seeded draws as :func:`~grop_drake.trials.trial.run_trial` -- in one of two mode
   the noisy landing x', observes where the base stopped, plans the unload there, executes and
   releases; physics judges the object and the robot's contacts on the way.
 * ``unload_only`` (the fast mode): the drive is checked kinematically instead of simulated --
-  the robot, arm in carry, swept along the same differential-drive motion
-  (:meth:`~grop_drake.station.drive.BaseDrive.swept_free`) -- and the simulation starts with
+  the robot, arm in carry, swept along the drive the executor would command
+  (:func:`~grop_drake.station.drive.drive_to`,
+  :meth:`~grop_drake.station.drive.BaseDrive.swept_free`) -- and the simulation starts with
   the base at rest at x'. With ``skip_kinematic_failures`` a trial the kinematic model failed
   is not simulated: nothing is released in it, whichever the judge (measured on every bench
   run: ``experiments/bench_execution``).
@@ -27,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grop_drake.station.drive import plan_drive
+from grop_drake.station.drive import drive_to
 from grop_drake.station.episode import MakeExecutionDiagram, simulate_episode
 from grop_drake.station.judge import Placement
 from grop_drake.station.program import ExecutionProgram
@@ -115,8 +116,8 @@ def run_physics_trial(pw: PhysicsTrialWorld, target, goal, seed, *, mode: str = 
             return outcome(False, "skipped", kinematic.reason.name.lower())
         if kinematic.reason.name == "NAVIGATION_BLOCKED":
             return outcome(False, "not_attempted", "navigation_blocked")
-        drive = plan_drive(pw.start, kinematic.base_path, kinematic.landed,
-                          pw.scenario.navigation.velocity, pw.world.occupancy)
+        # The drive the executor would command from the start to the landing.
+        drive = drive_to(pw.world, pw.start, kinematic.landed, pw.scenario.navigation.velocity)
         if not drive.swept_free(pw.world):
             return outcome(False, "drive_contact", "drive_contact")
         program = ExecutionProgram.single_unload(target, goal, seed, drive=False)

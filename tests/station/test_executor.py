@@ -9,6 +9,8 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 
 from grop_drake.station import (
+    ACCELERATION,
+    ANGULAR_ACCELERATION,
     IN_GRIPPER,
     MAX_TILT,
     ON_TABLE_TOLERANCE,
@@ -31,14 +33,37 @@ def world():
     return TrialWorld(s, env, num_objects=1)
 
 
+def _passes_through(drive, corners) -> bool:
+    """The drive's knots hold ``corners`` in order, first and last included."""
+    index = [int(np.flatnonzero(np.all(np.isclose(drive.poses, c, atol=1e-12), axis=1))[0])
+             for c in corners]
+    return index[0] == 0 and index[-1] == len(drive.poses) - 1 and index == sorted(set(index))
+
+
 def test_drive_is_turn_then_straight_at_the_scenario_speed():
     drive = plan_drive([0.0, 0.0, 0.0], None, [1.0, 1.0, math.pi], 0.5)
-    # Turn to 45 deg, drive sqrt 2 m, turn to pi: headings continuous, times by the rates.
-    np.testing.assert_allclose(drive.poses, [[0, 0, 0], [0, 0, math.pi / 4],
-                                             [1, 1, math.pi / 4], [1, 1, math.pi]], atol=1e-12)
-    np.testing.assert_allclose(np.diff(drive.times), [math.pi / 4 / TURN_RATE,
-                                                      math.sqrt(2) / 0.5,
-                                                      0.75 * math.pi / TURN_RATE])
+    # Turn to 45 deg, drive sqrt 2 m, turn to pi: headings continuous.
+    assert _passes_through(drive, [[0, 0, 0], [0, 0, math.pi / 4], [1, 1, math.pi / 4],
+                                   [1, 1, math.pi]])
+    # Each move: its length at the cruise speed plus one ramp (speed / acceleration).
+    assert drive.duration == pytest.approx(
+        math.pi / 4 / TURN_RATE + TURN_RATE / ANGULAR_ACCELERATION
+        + math.sqrt(2) / 0.5 + 0.5 / ACCELERATION
+        + 0.75 * math.pi / TURN_RATE + TURN_RATE / ANGULAR_ACCELERATION)
+    # The speed never exceeds the cruise speed and changes by at most the acceleration.
+    dt = np.diff(drive.times)
+    v = np.linalg.norm(np.diff(drive.poses[:, :2], axis=0), axis=1) / dt
+    w = np.abs(np.diff(drive.poses[:, 2])) / dt
+    assert v.max() == pytest.approx(0.5) and w.max() == pytest.approx(TURN_RATE)
+    mid = 0.5 * (drive.times[1:] + drive.times[:-1])
+    for rate, limit in ((v, ACCELERATION), (w, ANGULAR_ACCELERATION)):
+        jumps = np.abs(np.diff(np.r_[0.0, rate, 0.0])) / np.diff(np.r_[0.0, mid,
+                                                                         drive.times[-1]])
+        assert jumps.max() <= limit * (1 + 1e-9)
+    # A move too short to reach the speed: a triangle, still from rest to rest.
+    short = plan_drive([0.0, 0.0, 0.0], None, [0.1, 0.0, 0.0], 0.5)
+    assert short.duration == pytest.approx(2 * math.sqrt(0.1 / ACCELERATION))
+    np.testing.assert_allclose(short.end, [0.1, 0, 0])
     # Behind the robot: it reverses instead of turning round.
     back = plan_drive([0.0, 0.0, 0.0], None, [-1.0, 0.0, 0.0], 0.5)
     np.testing.assert_allclose(back.poses[:, 2], 0.0)
