@@ -250,8 +250,10 @@ def _run(args) -> int:
         print(execution.table())
 
     done = sum(seats.values())
+    # The time the seats took: simulated seconds under physics, the trial model's cost else.
+    seconds = simulated.sim_time if simulated is not None else execution.total_time
     title = (f"{args.method} ({args.execution}): {done}/{len(seats)} seats set, "
-             f"{execution.nav_distance:.1f} m driven, {execution.total_time:.1f} s")
+             f"{execution.nav_distance:.1f} m planned, {seconds:.1f} s")
     png = save_top_down_png(out / "episode.png", env, execution, result, grid, world.occupancy,
                             title=title, targets=targets,
                             loading_table=table_geometry(scenario, scenario.loading_table))

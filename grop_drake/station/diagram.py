@@ -47,7 +47,7 @@ from grop_drake.station.control import (
     set_arm_gains,
     set_default_robot_positions,
 )
-from grop_drake.station.holds import RELEASED, Holds, X_WLoadedObject
+from grop_drake.station.holds import PARKED, RELEASED, Holds, X_WLoadedObject
 from grop_drake.world.camera import AddTopDownCamera, X_WCamera
 from grop_drake.world.objects import GRASP_DEPTH, AddCarriedObjects, X_GripperObject
 from grop_drake.world.robot import (
@@ -146,8 +146,9 @@ class GropStation(Diagram):
     servo; theta continuous, as the joint's angle is), ``arm_position_command`` (6 joint
     angles; differentiated and tracked by the arm's implicit PD), ``grasp_command`` (one per
     object, only with objects: :data:`~grop_drake.station.holds.RELEASED`, ``IN_GRIPPER``,
-    ``IN_RACK``; passed through to the ``grasp_command`` output, and made the active welds by
-    :meth:`update_holds` between simulation steps -- a context parameter no system may write).
+    ``IN_RACK``, ``PARKED``; passed through to the ``grasp_command`` output, and made the
+    active welds (and locks) by :meth:`update_holds` between simulation steps -- context
+    parameters no system may write).
     Leave the inputs unconnected and fix them (e.g. to ``start`` and ``Q_CARRY``) to hold the
     robot still.
 
@@ -323,8 +324,8 @@ class GropStation(Diagram):
         for k, (w, a) in enumerate(zip(wanted, active, strict=True)):
             if w == a:
                 continue
-            if w == RELEASED:
-                command[k] = RELEASED
+            if w in (RELEASED, PARKED):  # let go, or locked where it stands
+                command[k] = w
                 continue
             X_WO = self.plant.EvalBodyPoseInWorld(plant_context, self.objects[k])
             if w == 1:  # IN_GRIPPER

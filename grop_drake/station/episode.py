@@ -25,7 +25,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from grop_drake.station.diagram import GropStation
 from grop_drake.station.executor import PlanExecutor
-from grop_drake.station.holds import IN_GRIPPER, RELEASED
+from grop_drake.station.holds import IN_GRIPPER, PARKED
 from grop_drake.station.judge import Placement
 from grop_drake.station.program import ExecutionProgram
 
@@ -121,7 +121,7 @@ class EpisodeResult:
 def simulate_episode(ed: ExecutionDiagram, plan, *, context=None, root=None, meshcat=None,
                     base_pose=None, max_time: float | None = None,
                     on_step=None) -> EpisodeResult:
-    """Runs ``plan`` from the station's default state (objects on the loading table, or
+    """Runs ``plan`` from the station's default state (objects parked on the loading table, or
     the program's ``held_at_start`` in the gripper) until the executor is done.
 
     Args:
@@ -150,7 +150,7 @@ def simulate_episode(ed: ExecutionDiagram, plan, *, context=None, root=None, mes
             executor_context), executor.seed)
     if base_pose is not None:
         station.set_base_pose(context, base_pose)
-    holds = np.full(len(station.objects), RELEASED)
+    holds = np.full(len(station.objects), PARKED)  # waiting: out of the dynamics
     if program.held_at_start is not None:
         k = program.held_at_start
         station.set_object_pose(context, k, station.X_WGrasp(context))

@@ -38,7 +38,14 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from grop_drake.station.control import unwrap_toward
 from grop_drake.station.drive import drive_to
-from grop_drake.station.holds import IN_GRIPPER, IN_RACK, RACK_SLOTS, RELEASED, within_hold
+from grop_drake.station.holds import (
+    IN_GRIPPER,
+    IN_RACK,
+    PARKED,
+    RACK_SLOTS,
+    RELEASED,
+    within_hold,
+)
 from grop_drake.station.judge import Placement, judge_pose
 from grop_drake.station.program import ExecutionProgram
 from grop_drake.trials.trial import (
@@ -163,7 +170,7 @@ class PlanExecutor(LeafSystem):
         self._grasp_depth = GRASP_DEPTH[self._scenario.simulation.object]
         self._period = float(period)
         start = np.asarray(station.start, dtype=float)
-        self._default = _Run(base_q=start.reshape(1, 3), grasp=(RELEASED,) * n)
+        self._default = _Run(base_q=start.reshape(1, 3), grasp=(PARKED,) * n)
         self._plan = self.DeclareAbstractInputPort("plan", AbstractValue.Make(None))
         self._pose = self.DeclareVectorInputPort("base_pose", 3)
         self._bodies = self.DeclareAbstractInputPort("body_poses",
@@ -290,7 +297,7 @@ class PlanExecutor(LeafSystem):
     def _start(self, program: ExecutionProgram, t: float, context) -> _Run:
         placements = tuple(Placement(i, s.target_name, s.target)
                            for i, s in enumerate(program.steps) if s.is_unload)
-        grasp = [RELEASED] * self._n
+        grasp = [PARKED] * self._n  # waiting on the loading table
         gripper, next_object = None, 0
         if program.held_at_start is not None:
             gripper = int(program.held_at_start)
@@ -311,6 +318,7 @@ class PlanExecutor(LeafSystem):
         settle = self._scenario.simulation.settle_time
         phase = r.phase
         if phase == "next":
+            r = self._park_placed(r, context)
             return self._begin(replace(r, step=r.step + 1), t, context)
         if phase == "load_drive":
             grasp, rack, nxt = list(r.grasp), r.rack, r.next_object
@@ -355,6 +363,22 @@ class PlanExecutor(LeafSystem):
         if phase == "final":
             return replace(r, phase="done", until=math.inf)
         raise AssertionError(phase)
+
+    def _park_placed(self, r: _Run, context) -> _Run:
+        """Parks every released object that is placed, a settle time after its release:
+        at rest on the table, it leaves the dynamics (its judgement cannot change)."""
+        bodies = None
+        grasp = list(r.grasp)
+        tolerance = self._scenario.manipulation.unload_tolerance
+        for p in r.placements:
+            k = p.object_index
+            if p.release_time is None or k is None or grasp[k] != RELEASED:
+                continue
+            bodies = self._bodies.Eval(context) if bodies is None else bodies
+            status, _, _ = judge_pose(bodies[self._objects[k]], p.target, self._table, tolerance)
+            if status == "placed":
+                grasp[k] = PARKED
+        return replace(r, grasp=tuple(grasp))
 
     def _begin(self, r: _Run, t: float, context) -> _Run:
         program = r.program

@@ -10,6 +10,13 @@ diagram -- so holds switch between simulation steps: :class:`Holds` applies a
 context, and the episode runner (:func:`~grop_drake.station.episode.simulate_episode`) applies
 the executor's command at every executor update.
 
+:data:`PARKED` takes an object that nothing will move out of the dynamics (its floating body
+is locked, ``RigidBody.Lock``; it stays an obstacle for the other objects): the objects that
+wait on the loading table and the ones placed and at rest. Every free object resting in
+contact costs the contact solver every step (measured: the 16-seat episode ran at 4.4x real
+time with all of them free); objects never collide with the robot, so only another object
+could move a parked one.
+
 A grasp closes only when the object is within :data:`HOLD_DISTANCE` (and :data:`HOLD_ANGLE`)
 of its grasp pose: :meth:`Holds.can_hold`; otherwise it fails and says so (the executor
 reports ``grasp_failed``). A weld that closes a gap would teleport the object.
@@ -30,11 +37,13 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from grop_drake.errors import UserError
 
-__all__ = ["HOLD_ANGLE", "HOLD_DISTANCE", "IN_GRIPPER", "IN_RACK", "RACK_SLOTS", "RELEASED",
+__all__ = ["HOLD_ANGLE", "HOLD_DISTANCE", "IN_GRIPPER", "IN_RACK", "PARKED", "RACK_SLOTS",
+           "RELEASED",
            "Holds", "HoldError", "X_BaseRack", "X_WLoadedObject"]
 
-#: ``grasp_command`` values: free, welded under the gripper, welded in its rack slot.
-RELEASED, IN_GRIPPER, IN_RACK = 0, 1, 2
+#: ``grasp_command`` values: free, welded under the gripper, welded in its rack slot, parked
+#: (at rest where it stands, its floating body locked out of the dynamics).
+RELEASED, IN_GRIPPER, IN_RACK, PARKED = 0, 1, 2, 3
 #: A grasp closes only with the object's frame this close to its grasp pose (m) ...
 HOLD_DISTANCE = 0.01
 #: ... and its axes within this angle of the grasp pose's (rad).
@@ -80,12 +89,14 @@ class Holds:
         rack: Per object, that of its weld in its rack slot.
         X_GO: The grasp pose (object in the gripper body's frame).
         X_BR: Per object, its rack slot in the base body's frame.
+        bodies: Per object, the BodyIndex of its free body (locked while parked).
     """
 
     gripper: tuple
     rack: tuple
     X_GO: RigidTransform
     X_BR: tuple
+    bodies: tuple = ()
 
     @staticmethod
     def Add(plant: MultibodyPlant, gripper_body, base_body, objects: Sequence,
@@ -96,7 +107,7 @@ class Holds:
                      for body in objects)
         rack = tuple(plant.AddWeldConstraint(base_body, X_BR[k], body, RigidTransform())
                      for k, body in enumerate(objects))
-        return Holds(grip, rack, X_GO, X_BR)
+        return Holds(grip, rack, X_GO, X_BR, tuple(body.index() for body in objects))
 
     @property
     def num_objects(self) -> int:
@@ -107,20 +118,27 @@ class Holds:
         where = np.rint(np.asarray(command, dtype=float)).astype(int)
         if len(where) != self.num_objects:
             raise HoldError(f"grasp command: {len(where)} values for {self.num_objects} objects")
-        if not np.isin(where, (RELEASED, IN_GRIPPER, IN_RACK)).all():
-            raise HoldError(f"grasp command: values must be {RELEASED}, {IN_GRIPPER} or "
-                            f"{IN_RACK}, got {where.tolist()}")
+        if not np.isin(where, (RELEASED, IN_GRIPPER, IN_RACK, PARKED)).all():
+            raise HoldError(f"grasp command: values must be {RELEASED}, {IN_GRIPPER}, "
+                            f"{IN_RACK} or {PARKED}, got {where.tolist()}")
         if int(np.sum(where == IN_GRIPPER)) > 1:
             raise HoldError("grasp command: more than one object in the gripper")
         for k, w in enumerate(where):
             plant.SetConstraintActiveStatus(plant_context, self.gripper[k], bool(w == IN_GRIPPER))
             plant.SetConstraintActiveStatus(plant_context, self.rack[k], bool(w == IN_RACK))
+            body = plant.get_body(self.bodies[k])
+            if w == PARKED and not body.is_locked(plant_context):
+                body.Lock(plant_context)
+            elif w != PARKED and body.is_locked(plant_context):
+                body.Unlock(plant_context)
 
     def active(self, plant: MultibodyPlant, plant_context) -> np.ndarray:
         """The command the context's welds stand for (one value per object)."""
         out = np.zeros(self.num_objects, dtype=int)
         for k in range(self.num_objects):
-            if plant.GetConstraintActiveStatus(plant_context, self.gripper[k]):
+            if plant.get_body(self.bodies[k]).is_locked(plant_context):
+                out[k] = PARKED
+            elif plant.GetConstraintActiveStatus(plant_context, self.gripper[k]):
                 out[k] = IN_GRIPPER
             elif plant.GetConstraintActiveStatus(plant_context, self.rack[k]):
                 out[k] = IN_RACK

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from grop_drake.station import (
+    PARKED,
     MakeExecutionDiagram,
     PhysicsTrialWorld,
     run_physics_trial,
@@ -103,10 +104,15 @@ def test_a_planned_episode_loads_picks_from_the_rack_and_places():
                   METHODS["grop_irm"].planner, 0).plan(
         TaskDescription.for_targets(tuple(targets)), geometry)
     phases = []
-    episode = simulate_episode(ed, result, on_step=lambda st: phases.append(st.phase))
+    context = ed.diagram.CreateDefaultContext()
+    episode = simulate_episode(ed, result, context=context,
+                               on_step=lambda st: phases.append(st.phase))
     assert {"load_drive", "pick_arm", "pick_close", "unload_drive", "unload_arm",
             "released", "done"} <= set(phases)
     assert episode.refused_grasps == ()
     assert len(episode.placements) == 2
     assert all(p.attempted for p in episode.placements)
     assert episode.completion_rate >= 0.5
+    # Placed and at rest, an object is parked out of the dynamics (its verdict stands).
+    holds = ed.station.active_holds(context)
+    assert all(holds[p.object_index] == PARKED for p in episode.placements if p.success)

@@ -15,6 +15,7 @@ from grop_drake.station import (
     HOLD_DISTANCE,
     IN_GRIPPER,
     IN_RACK,
+    PARKED,
     RELEASED,
     STATION_INPUT_PORTS,
     STATION_OUTPUT_PORTS,
@@ -162,6 +163,28 @@ def test_a_rack_hold_is_the_loading_arm_putting_the_object_in_its_slot(station):
     poses = st.GetOutputPort("object_poses").Eval(context).reshape(-1, 7)
     np.testing.assert_allclose(poses[1, 4:], X_WB.multiply(X_BaseRack(1)).translation(),
                                atol=2e-3)
+
+
+def test_a_parked_object_is_out_of_the_dynamics_until_commanded_again(station):
+    _, st = station
+    # Both objects 0.3 m above the floor, beside the robot; object 0 parked, object 1 free.
+    context = _context(st, (PARKED, RELEASED))
+    for k in range(2):
+        st.set_object_pose(context, k, RigidTransform([st.start[0] + 1.0 + 0.3 * k,
+                                                       st.start[1], 0.3]))
+    assert list(st.active_holds(context)) == [PARKED, RELEASED]
+    assert st.plant.get_body(st.holds.bodies[0]).is_locked(st.plant.GetMyContextFromRoot(
+        context))
+    simulator = Simulator(st, context)
+    simulator.AdvanceTo(0.5)
+    z = st.GetOutputPort("object_poses").Eval(context).reshape(-1, 7)[:, 6]
+    assert z[0] == pytest.approx(0.3) and z[1] < 0.05
+    # Commanded free again, it falls.
+    st.GetInputPort("grasp_command").FixValue(context, [RELEASED, RELEASED])
+    st.update_holds(context)
+    assert list(st.active_holds(context)) == [RELEASED, RELEASED]
+    simulator.AdvanceTo(1.0)
+    assert st.GetOutputPort("object_poses").Eval(context)[6] < 0.05
 
 
 def test_bad_hold_commands_name_the_problem(station):
