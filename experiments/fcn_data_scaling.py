@@ -1,4 +1,4 @@
-"""How Ψ's accuracy grows with the amount of data (issue 4, "beyond the paper").
+"""How Ψ's accuracy grows with the amount of data (beyond the paper).
 
 Trains one model per training dataset (e.g. 100 / 300 / 1,000 tasks, 5 or 20 trials per cell)
 with the same configuration and seed, and evaluates every model on the same held-out dataset

@@ -38,7 +38,7 @@ from grop_drake.planning.config import PAPER_R
 from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME
 
 #: Methods run by default: the paper's five, our variants, the oracle diagnostic and the
-#: no-learning rivals (issue 20).
+#: no-learning rivals.
 DEFAULT_METHODS = ("grop", "grop_sharp", "satisficing", "petlon", "dvh", "fcn_planning",
                    "grop_replan", "grop_oracle", "grop_refined", "grop_irm",
                    "petlon_standoff")

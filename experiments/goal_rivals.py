@@ -1,4 +1,4 @@
-"""Goal rivals (issue 20): the true success of the one goal each selector picks, per class.
+"""Goal rivals: the true success of the one goal each selector picks, per class.
 
     # 1. choose the standoff rule and the refinement radii on calibration seeds (>= 7000):
     python -m experiments.goal_rivals --mode calibrate --out runs/rivals_calib \\
@@ -255,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
                 d = calibration["decision"]
                 fea_maps = calibration.get("fea_calibration", {})
                 if any("goal_rule" not in m for m in fea_maps.values()):
-                    fea_maps = {}  # maps from before FeaCalibration (issue 20A): not read
+                    fea_maps = {}  # maps without a FeaCalibration: not read
                 fea_maps = {n: FeaCalibration.from_json(m) for n, m in fea_maps.items()}
                 decision = Decision(StandoffGoals(standoff=d["standoff"],
                                                   nudge_step=d["nudge_step"],

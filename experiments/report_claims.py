@@ -81,15 +81,15 @@ def fig3_claims(d: dict) -> list[list[str]]:
 
 
 def family(d: dict) -> str:
-    """The named scenario a Fig. 3 run was made in (runs before issue 20b: the default)."""
+    """The named scenario a Fig. 3 run was made in (runs that name none: the default)."""
     return d.get("settings", {}).get("scenario_name") or DEFAULT_SCENARIO_NAME
 
 
 def no_learning_claims(d: dict) -> list[list[str]]:
-    """Rows of issue 20's claim: the learned GROP variants beat the best no-learning method
-    (``paired_vs_no_learning``: GROP on the IRM, PETLON with standoff goals, ...), overall
-    and in each difficulty group, with paired CIs; the best rival is picked per group after
-    seeing its mean (favours the rival)."""
+    """Rows of the claim "the learning pays": the learned GROP variants beat the best
+    no-learning method (``paired_vs_no_learning``: GROP on the IRM, PETLON with standoff
+    goals, ...), overall and in each difficulty group, with paired CIs; the best rival is
+    picked per group after seeing its mean (favours the rival)."""
     rows = []
     for v, entry in d.get("paired_vs_no_learning", {}).items():
         best = entry["best_no_learning"]
@@ -98,11 +98,12 @@ def no_learning_claims(d: dict) -> list[list[str]]:
               f"{_ci(best['all']['completion_rate'])}"]
         ev += [f"vs {METHODS[r].label} {_ci(entry[r]['all']['completion_rate'])}"
                for r in rivals]
-        rows.append([f"Issue 20 ({family(d)}): learned GROP beats the best no-learning method "
+        rows.append([f"Learning pays ({family(d)}): learned GROP beats the best no-learning method "
                      f"overall", METHODS[v].label, verdict(best["all"]["completion_rate"]),
                      "; ".join(ev)])
         per = [verdict(best[g]["completion_rate"]) for g in GROUPS]
-        rows.append([f"Issue 20 ({family(d)}): ... in every difficulty group", METHODS[v].label,
+        rows.append([f"Learning pays ({family(d)}): ... in every difficulty group",
+                     METHODS[v].label,
                      _all_yes(per), "; ".join(
                          f"{g} vs {METHODS[best[g]['method']].label} "
                          f"{_ci(best[g]['completion_rate'])}" for g in GROUPS)])
@@ -154,7 +155,7 @@ def claims_section(runs: dict[str, dict], table1_runs: Sequence[dict] = (),
                    fig3_runs: Sequence[dict] = ()) -> list[str]:
     """The claims table (empty when neither Fig. 3 nor Table I ran); Table I's claims are
     answered on every Table I run given (``table1_runs``, default ``runs["table1"]``), Fig. 3's
-    and issue 20's on every Fig. 3 run (``fig3_runs``, default ``runs["fig3"]``; one per
+    and "the learning pays" on every Fig. 3 run (``fig3_runs``, default ``runs["fig3"]``; one per
     world family, each claim named by its family unless it is the default world)."""
     rows = []
     for f3 in fig3_runs or ([runs["fig3"]] if "fig3" in runs else []):

@@ -35,7 +35,7 @@ defaults. Measured with 1 worker on a shared 2-core machine (load ~5): 4.3 s per
 builds included (about 2.2 s of CPU); so the defaults take about 1.5 h with 1 worker on such a
 machine and about 25 min with --workers 2 on two free cores.
 
-The no-learning rivals (issue 20) run only when ``--methods`` names them (the default list is
+The no-learning rivals run only when ``--methods`` names them (the default list is
 the paper's comparison): ``grop_irm`` (GROP with the inverse-reachability Psi) and
 ``petlon_standoff``. Each variant is then also compared, per setting, with the best rival (the
 same paired interval, the best chosen after the fact in the same way). GROP-IRM builds its
@@ -71,7 +71,7 @@ from grop_drake.studies.sensitivity.axes import (
 )
 from grop_drake.studies.sensitivity.results import sensitivity_results
 
-#: The paper's methods, GROP-sharp and the no-learning rivals (issue 20: in every study).
+#: The paper's methods, GROP-sharp and the no-learning rivals (in every study).
 DEFAULT_METHODS = ("grop", "grop_sharp", "satisficing", "petlon", "dvh", "fcn_planning",
                    "grop_irm", "petlon_standoff")
 #: What a verdict means in the table.

@@ -34,7 +34,7 @@ from grop_drake.evaluation.report.markdown import ci, fmt, markdown_table
 from grop_drake.fileio import save_figure
 from grop_drake.planning.config import PAPER_R
 
-#: The paper's Table I methods and the no-learning rivals (issue 20: in every study).
+#: The paper's Table I methods and the no-learning rivals (in every study).
 DEFAULT_METHODS = ("grop", "grop_sharp", "petlon", "dvh", "grop_irm", "petlon_standoff")
 
 

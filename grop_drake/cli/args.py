@@ -58,7 +58,7 @@ class ArgumentParser(argparse.ArgumentParser):
                          **kwargs)
 
     def add_argument(self, *args, **kwargs):
-        # A flag without a help text still shows its default (issue 19: "defaults in every
+        # A flag without a help text still shows its default ("defaults in every
         # --help").
         if kwargs.get("help") is None and kwargs.get("default") is not None \
                 and kwargs.get("action") not in ("store_true", "store_false") \

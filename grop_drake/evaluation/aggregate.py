@@ -60,7 +60,7 @@ def _time(r: RunRecord) -> float:
 def no_learning_rivals(methods: Sequence[str]) -> list[str]:
     """The methods that would be deployed without a learned Psi and are not the paper's
     baselines (e.g. GROP on an inverse-reachability map, PETLON with standoff goals): what
-    "does the learning pay?" compares the learned GROP variants with (issue 20)."""
+    "does the learning pay?" compares the learned GROP variants with."""
     return [m for m in methods if METHODS[m].no_learning]
 
 

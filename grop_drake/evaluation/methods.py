@@ -22,7 +22,7 @@ grop_cali-     U = R F - C, F from the     FCN          argmax h (as        plan
 brated         calibrated Fea^t                         grop_sharp)
 =============  ==========================  ===========  ==================  =================
 
-``grop_calibrated`` (issue 20 item 4) is ``grop_sharp`` with every Fea^t passed through the
+``grop_calibrated`` is ``grop_sharp`` with every Fea^t passed through the
 checkpoint's task-level calibration ``g`` (fitted on calibration seeds, stored beside the
 checkpoint: :mod:`grop_drake.learning.fea_calibration`), so U ranks by an F that estimates the
 chosen goals' true success; it needs a checkpoint with a calibration for the world (each
@@ -30,7 +30,7 @@ shipped family's checkpoint has one for its family, a variant of a family has no
 registry-wide default lists of the benchmarks and the R sweep leave it out (``--methods`` /
 ``--variants`` add it).
 
-``grop_irm`` and ``petlon_standoff`` are the no-learning rivals (issue 20): GROP with the
+``grop_irm`` and ``petlon_standoff`` are the no-learning rivals: GROP with the
 inverse-reachability Psi (:mod:`grop_drake.planning.reachability`) and PETLON's plan rule with
 the standoff goal rule (:mod:`grop_drake.planning.goals.standoff`).
 
@@ -92,7 +92,7 @@ class Method:
         baseline: One of the paper's four baselines.
         grop_variant: A GROP method whose paired difference to the baselines is reported.
         diagnostic: Not a method one would deploy (drawn dashed, left out of claims).
-        no_learning: A rival that uses no learned model (issue 20: the comparison "does the
+        no_learning: A rival that uses no learned model (the comparison "does the
             learning pay?").
     """
 
@@ -115,9 +115,9 @@ class Method:
 #: The sharper goal selector of ``grop_sharp`` (chosen on calibration seeds, BUILD-notes.md):
 #: the argmax of the FCN heatmap over the side's obstacle-free poses.
 SHARP_GOALS = HeatmapGoals(power=math.inf)
-#: The argmax refined off the label grid (issue 20; radius chosen on calibration seeds,
-#: BUILD-notes.md "Issue 20A": 0.25 m for both the FCN and the IRM, of 0 / 0.0625 / 0.125 /
-#: 0.25 m).
+#: The argmax refined off the label grid (radius chosen on calibration seeds, BUILD-notes.md
+#: "No-learning rivals, goals off the grid": 0.25 m for both the FCN and the IRM, of
+#: 0 / 0.0625 / 0.125 / 0.25 m).
 REFINED_GOALS = HeatmapGoals(power=math.inf, refine_radius=0.25, refine_step=0.03125)
 
 #: Every method, in plotting order.

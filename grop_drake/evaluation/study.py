@@ -223,7 +223,7 @@ SUMMARY_PARAMETERS = {"people_probability": "environment.people_probability",
                       "sigma_theta": "noise.sigma_theta",
                       "reach_radius": "baselines.reach_radius",
                       "velocity": "navigation.velocity"}
-#: The table clutter of a world family (issue 20), summarised apart.
+#: The table clutter of a world family, summarised apart.
 TABLETOP_PARAMETERS = {"glass_probability": "tabletop.glass_probability",
                        "centrepieces": "tabletop.centrepieces"}
 

@@ -1,4 +1,4 @@
-"""Task-level calibration of Fea^t (issue 20, item 4): ``g(Fea^t)`` estimates the true success
+"""Task-level calibration of Fea^t: ``g(Fea^t)`` estimates the true success
 of the goal the planner chose, so that ``U = R F - C`` ranks by an F it can trust.
 
 A :class:`FeaCalibration` is a monotone (non-decreasing) piecewise-linear map ``g`` given by

@@ -81,7 +81,7 @@ class CheckpointCalibrations:
             raise FeaCalibrationError(
                 f"{self.path}: calibrates checkpoint sha256 {data.checkpoint_sha256[:12]}..., "
                 f"not {self.checkpoint.path.name} ({self.checkpoint.sha256[:12]}...): refit it "
-                f"(BUILD-notes.md, 'Issue 20A item 4') or remove it")
+                f"(BUILD-notes.md, 'An F that U can trust') or remove it")
         return data
 
     @property
@@ -113,4 +113,4 @@ class CheckpointCalibrations:
             f"this world ({self.world_sha256[:12]}...); {self.path.name} "
             + (f"holds: {'; '.join(held)}" if held else "does not exist")
             + ". Fit one on calibration seeds: python -m experiments.goal_rivals --mode "
-              "calibrate_fea (BUILD-notes.md, 'Issue 20A item 4')")
+              "calibrate_fea (BUILD-notes.md, 'An F that U can trust')")

@@ -13,7 +13,7 @@ Modules, by concern:
   with other values, its baselines (the presets are ``grop_drake.evaluation.METHODS``);
 * :mod:`~grop_drake.planning.execution`: runs a plan with noisy landings and real unloads;
 * :mod:`~grop_drake.planning.replanning`: closed-loop GROP (re-plan after every attempt);
-* no learning (issue 20): :mod:`~grop_drake.planning.goals.standoff` (the standoff goal rule),
+* no learning: :mod:`~grop_drake.planning.goals.standoff` (the standoff goal rule),
   :mod:`~grop_drake.planning.reachability` (the inverse-reachability Psi) and
   :mod:`~grop_drake.planning.goals.refine` (argmax goals refined off the label grid);
 """

@@ -103,8 +103,9 @@ class StandoffGoals:
     steps, at most ``max_nudge``) to the first pose, facing the target, whose exact footprint
     is collision-free, that navigation reaches from the start and from which the target is
     within the arm's reach. Fea^t is Psi's value at that goal. The defaults were chosen on
-    calibration seeds by a written procedure (BUILD-notes.md, "Issue 20A": 0.40 m and 0.10 m
-    of 5 x 2 candidates, mean true success 0.653 over 178 (target, side) pairs).
+    calibration seeds by a written procedure (BUILD-notes.md, "No-learning rivals, goals off
+    the grid": 0.40 m and 0.10 m of 5 x 2 candidates, mean true success 0.653 over 178
+    (target, side) pairs).
     """
 
     standoff: float = 0.40
@@ -172,7 +173,7 @@ class PlannerConfig:
         calibrated_fea: Fea^t of every unload through the Psi's task-level calibration
             ``g`` (:mod:`~grop_drake.feasibility.calibration`; the evaluator supplies the
             one for this checkpoint, world and goal rule), so F and U = R F - C use the
-            calibrated value; False (every method before issue 20 item 4): the raw Fea^t.
+            calibrated value; False (the paper's methods): the raw Fea^t.
     """
 
     name: str = "grop"

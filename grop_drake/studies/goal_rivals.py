@@ -1,4 +1,4 @@
-"""Goal rivals (issue 20): the one goal each selector picks, scored with fresh trials.
+"""Goal rivals: the one goal each selector picks, scored with fresh trials.
 
 For every (target, side) of a task, each selector -- a Psi and a goal rule, run through the
 real planner (:class:`~grop_drake.planning.grop.Grop` on the one-target task, so its goal
@@ -410,7 +410,7 @@ def fit_from_records(records: Sequence[Mapping[str, Any]], selector: str, goals:
                      world_sha256: str) -> FeaCalibration:
     """The task-level calibration of ``selector``'s Fea^t (goal rule ``goals``), fitted on
     calibration records by :func:`~grop_drake.feasibility.calibration.fit_fea_calibration`
-    (the procedure of BUILD-notes.md, "Issue 20A item 4").
+    (the procedure of BUILD-notes.md, "An F that U can trust").
 
     Raises:
         FeaCalibrationError: an evaluation record among ``records``, or no pairs.

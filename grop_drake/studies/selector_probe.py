@@ -14,7 +14,7 @@ Selectors (:func:`selectors`): uniform over the cells within the baselines' reac
 to h^k, k in :data:`POWERS`; uniform over the top-k cells by h, k in :data:`TOPK`; argmax h;
 argmax of h convolved with the Gaussian landing kernel, sigma in :data:`BLURS`
 (``feasibility.noise_aware`` on the dense FCN map); Smp and argmax of the no-learning
-inverse-reachability Psi (:mod:`grop_drake.planning.reachability`, issue 20; its Fea^t is its
+inverse-reachability Psi (:mod:`grop_drake.planning.reachability`; its Fea^t is its
 own map's expectation); and the best cell by ground truth, chosen on one half of the trials
 and scored on the other, both ways (so it is not inflated by its own noise; the in-sample
 value is reported too). Goals off the grid (the standoff rule, refined argmax goals) have no

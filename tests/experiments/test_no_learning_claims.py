@@ -1,4 +1,4 @@
-"""Issue 20's claim, "learned GROP beats the best no-learning method", per world family: the
+"""The claim "learned GROP beats the best no-learning method", per world family: the
 rival classification, the claims rows and the report lines on hand-made results."""
 
 import json
@@ -49,7 +49,7 @@ def test_claim_rows_name_the_family_and_the_best_rival():
                                                          "dvh": (0.02, -0.01, 0.05)})}}
     rows = report_claims.no_learning_claims(d)
     overall, per_group = rows
-    assert overall[0] == ("Issue 20 (banquet_tabletop): learned GROP beats the best "
+    assert overall[0] == ("Learning pays (banquet_tabletop): learned GROP beats the best "
                           "no-learning method overall")
     assert overall[1] == "GROP-sharp"
     # The best rival is the one with the smallest advantage (DVH): unresolved.
@@ -101,4 +101,4 @@ def test_fig3_pairs_learned_variants_with_the_rivals(closed_form_checkpoint, tmp
     assert best["completion_rate"] == entry[best["method"]]["all"]["completion_rate"]
     # The claims name the family.
     rows = report_claims.claims_section({}, (), [res])
-    assert any("Issue 20 (banquet_tabletop): learned GROP beats" in line for line in rows)
+    assert any("Learning pays (banquet_tabletop): learned GROP beats" in line for line in rows)

@@ -75,8 +75,8 @@ def fig3_section(d: dict) -> list[str]:
 
 
 def no_learning_lines(d: dict) -> list[str]:
-    """Issue 20: the learned GROP variants minus every no-learning rival (and the best rival
-    of each group), completion rate, paired over the same tasks and landing noise."""
+    """Does the learning pay: the learned GROP variants minus every no-learning rival (and the
+    best rival of each group), completion rate, paired over the same tasks and landing noise."""
     paired = d.get("paired_vs_no_learning", {})
     if not paired:
         return []

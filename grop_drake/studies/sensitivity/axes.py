@@ -46,7 +46,7 @@ holds, and slightly liberal for a claim that it vanishes or reverses. No correct
 the number of settings compared. The results (``results.json``) are made from the records by
 :mod:`~.sensitivity_results`.
 
-No-learning rivals (issue 20: "does the learning pay?"). Besides the GROP variants and the
+No-learning rivals ("does the learning pay?"). Besides the GROP variants and the
 baselines, ``methods`` may hold the rivals flagged :attr:`~grop_drake.evaluation.methods.Method.
 no_learning` (:func:`split_methods`' third group): GROP-IRM (the inverse-reachability Psi) and
 PETLON-standoff (uniform Psi, standoff goals). They run in every setting like the others, each
