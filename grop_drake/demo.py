@@ -220,7 +220,7 @@ def _run(args) -> int:
           f"{t['total_excl_feasibility']:.3f} s without)")
     if result.search is not None:
         r = result.search
-        print(f"optimising search: {r.num_found} improving plans, first after "
+        print(f"optimising search ({r.solver}): {r.num_found} improving plans, first after "
               f"{r.first_plan_s:.3f} s, {'proven optimal' if r.proved else 'not proven'}; "
               f"objective <= {r.bound:.3f} (scaling error {r.scaling_error:.2g})")
     if not result.is_feasible:

@@ -62,6 +62,7 @@ class SearchSummary:
         search_s: Seconds of the whole search.
         terms_s: Seconds spent computing the per-pair terms (Fea^t, goals, costs).
         num_found: Improving plans found.
+        solver: Which search ran: ``set_partition`` (exact) or ``clingo``.
     """
 
     proved: bool
@@ -71,12 +72,13 @@ class SearchSummary:
     search_s: float
     terms_s: float
     num_found: int
+    solver: str = "clingo"
 
     def to_json(self) -> dict:
         return {"proved": self.proved, "bound": self.bound,
                 "scaling_error": self.scaling_error, "first_plan_s": self.first_plan_s,
                 "search_s": self.search_s, "terms_s": self.terms_s,
-                "num_found": self.num_found}
+                "num_found": self.num_found, "solver": self.solver}
 
 
 def _scale(objective: str) -> int:
@@ -190,5 +192,5 @@ def optimized_plans(task: TaskDescription, session, planner: OptimizingTaskPlann
         if found.plan not in plans:
             plans.append(found.plan)
     summary = SearchSummary(result.proved, float(bound), float(error), result.first_seconds,
-                            result.seconds, terms_s, len(result.found))
+                            result.seconds, terms_s, len(result.found), result.solver)
     return plans, summary

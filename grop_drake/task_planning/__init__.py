@@ -31,4 +31,4 @@ __all__ = ["GEOMETRY_FUNCTIONS", "IN_HAND", "LOADING_TABLE", "ActionPair", "Geom
            "TaskDescriptionError", "TaskPlan", "TaskPlanner", "Unload", "UnsatisfiableTaskError",
            "geometry_function_name"]
 #: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
-__all__ += ["description", "optimizer", "planner", "symbols"]
+__all__ += ["description", "exact", "optimizer", "planner", "symbols"]

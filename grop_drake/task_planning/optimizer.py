@@ -25,6 +25,12 @@ plan, whether the last one is proven optimal, and a lower bound on the cost of a
 drive, each necessary trip to the loading table at its cheapest incoming drive), so an
 unproven answer still carries a certificate of how far from optimal it can be.
 
+Where the plain whole-table model applies (the robot at the start, every object on the one
+loading side's table, a complete graph: :func:`~grop_drake.task_planning.exact.applies`) and
+no random tie break is asked for, :meth:`OptimizingTaskPlanner.optimize` solves it exactly by
+set partitioning over trips instead (:mod:`~grop_drake.task_planning.exact`), proven optimal
+with the plan checked by clingo; the result's ``solver`` says which ran.
+
 The search heuristics (clingo's domain heuristic) only order the search, they never change
 which plans exist or what they cost: first a complete greedy tour (trips of ``capacity``
 objects; from the loading table, repeatedly the unload whose drive plus unload weight is
@@ -45,6 +51,7 @@ import clingo
 import numpy as np
 
 from grop_drake.task_planning.description import TaskDescription
+from grop_drake.task_planning.exact import applies, solve_exact
 from grop_drake.task_planning.planner import (
     _PROGRAM_DIR,
     _PROGRAM_FILES,
@@ -175,6 +182,8 @@ class OptimizationResult:
         seconds: Total time of the call.
         relaxed: Blocked locations had to be lifted (no plan avoids them: every plan has an
             infinite cost).
+        solver: ``set_partition`` (:mod:`~grop_drake.task_planning.exact`: proven optimal,
+            the plan checked by clingo) or ``clingo`` (its optimisation).
     """
 
     found: tuple[FoundPlan, ...]
@@ -183,6 +192,7 @@ class OptimizationResult:
     ground_seconds: float
     seconds: float
     relaxed: bool = False
+    solver: str = "clingo"
 
     @property
     def best(self) -> FoundPlan:
@@ -242,14 +252,20 @@ class OptimizingTaskPlanner:
             awaited); ``None``: until proven optimal.
         canonical_visit_order: As :class:`TaskPlanner`.
         greedy_loading: As :class:`TaskPlanner`.
+        exact: Solve the plain whole-table task (where
+            :func:`~grop_drake.task_planning.exact.applies`) by set partitioning, proven
+            optimal, instead of clingo's search (a seeded random tie break and a zero time
+            limit always search).
     """
 
     def __init__(self, time_limit: float | None = 2.0, *, canonical_visit_order: bool = True,
-                 greedy_loading: bool = True) -> None:
+                 greedy_loading: bool = True, exact: bool = True) -> None:
         if time_limit is not None and not (math.isfinite(time_limit) and time_limit >= 0):
             raise ValueError(f"time_limit must be a finite number >= 0 or None, got "
                              f"{time_limit!r}")
         self.time_limit = time_limit
+        # The set-partitioning model is exact for the plan set of the default options only.
+        self.exact = bool(exact) and canonical_visit_order and greedy_loading
         self._planner = TaskPlanner(canonical_visit_order=canonical_visit_order,
                                     greedy_loading=greedy_loading)
 
@@ -271,6 +287,11 @@ class OptimizingTaskPlanner:
             UnsatisfiableTaskError: the task has no plan at all.
         """
         t0 = time.perf_counter()
+        # A zero budget asks for the greedy tour alone; any other runs the exact solver to
+        # its proof (it cannot be interrupted; 0.6 s median at 16 objects, 4 per trip).
+        if (random_seed is None and self.exact and self.time_limit != 0
+                and applies(task, weights)):
+            return self._solve_exact(task, weights, t0)
         result = self._solve(task, weights, random_seed, t0)
         if result is None:  # no plan avoids the blocked locations: every plan has cost inf
             result = self._solve(task, weights.without_blocks(), random_seed, t0, relaxed=True)
@@ -278,6 +299,19 @@ class OptimizingTaskPlanner:
             raise UnsatisfiableTaskError(f"unsatisfiable: no task plan within horizon "
                                          f"{TaskPlanner.minimal_horizon(task)}")
         return result
+
+    def _solve_exact(self, task: TaskDescription, weights: PlanWeights,
+                     t0: float) -> OptimizationResult:
+        """The whole table by set partitioning (the greedy tour first, then the optimum)."""
+        _, initial = _heuristic_facts(task, weights, None)
+        found = []
+        if initial is not None and weights.allows(initial):
+            found.append(FoundPlan(initial, weights.cost(initial), time.perf_counter() - t0))
+        exact = solve_exact(task, weights, found[0].plan if found else None)
+        if not found or exact.cost < found[0].cost:
+            found.append(FoundPlan(exact.plan, exact.cost, time.perf_counter() - t0))
+        return OptimizationResult(tuple(found), True, exact.cost, 0.0,
+                                  time.perf_counter() - t0, solver="set_partition")
 
     def _solve(self, task: TaskDescription, weights: PlanWeights, random_seed: int | None,
                t0: float, relaxed: bool = False) -> OptimizationResult | None:

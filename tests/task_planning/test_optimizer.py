@@ -128,15 +128,21 @@ def test_capacity_makes_trips_to_the_loading_table():
 def test_time_limit_returns_the_best_so_far_with_a_valid_bound():
     task = TaskDescription.for_targets([f"t{i}" for i in range(1, 13)], capacity=4)
     w = random_weights(task, np.random.default_rng(1))
-    result = OptimizingTaskPlanner(0.5).optimize(task, w)
+    # clingo's anytime search (the exact solver, which the default planner runs here, is not
+    # anytime: tests/task_planning/test_exact.py).
+    result = OptimizingTaskPlanner(0.5, exact=False).optimize(task, w)
     # Grounding cannot be interrupted; the search after it can.
     assert result.found and result.seconds < 0.5 + result.ground_seconds + 0.5
     assert result.first_seconds < result.ground_seconds  # the greedy tour comes first
     assert not result.proved  # 12 objects, 4 per trip: not provable in half a second
     assert result.bound == relaxation_bound(task, w) <= result.best.cost
     assert result.best.cost == plan_cost(result.best.plan, w)
-    longer = OptimizingTaskPlanner(2.0).optimize(task, w)
+    longer = OptimizingTaskPlanner(2.0, exact=False).optimize(task, w)
     assert longer.best.cost <= result.best.cost
+    exact = OptimizingTaskPlanner(0.5).optimize(task, w)
+    assert exact.solver == "set_partition" and exact.proved
+    assert exact.bound == exact.best.cost <= longer.best.cost
+    assert exact.bound >= result.bound  # the proof is at least as strong as the relaxation
 
 
 def test_random_seed_orders_the_search_but_not_the_optimum():
