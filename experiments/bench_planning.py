@@ -34,7 +34,7 @@ from grop_drake.cli import (
     ArgumentParser,
     add_scenario_arguments,
     name_list,
-    non_negative_float,
+    plan_seconds,
     positive_float,
     positive_int,
     run_main,
@@ -73,7 +73,7 @@ def build_parser() -> ArgumentParser:
     scale.add_argument("--capacity", type=positive_int, default=None,
                        help="objects the robot carries at a time (default: unlimited)")
     scale.add_argument("--tasks", type=positive_int, default=5, help="whole-table tasks")
-    scale.add_argument("--plan_time_limit", type=non_negative_float, default=2.0,
+    scale.add_argument("--plan_time_limit", type=plan_seconds, default=2.0,
                        help="the optimiser's anytime budget (s)")
     scale.add_argument("--reference_time_limit", type=positive_float, default=60.0,
                        help="budget of the reference run where enumeration is not run (s)")

@@ -27,7 +27,7 @@ from grop_drake.cli import (
     add_output_arguments,
     add_scenario_arguments,
     claim_output,
-    non_negative_float,
+    plan_seconds,
     positive_int,
     quiet_drake_logging,
     run_main,
@@ -73,7 +73,7 @@ def build_parser() -> ArgumentParser:
                         help="comma-separated numbers of objects (1..16)")
     parser.add_argument("--capacities", type=_capacities, default=[None, 4],
                         help="comma-separated capacities (inf: unlimited)")
-    parser.add_argument("--plan_time_limit", type=non_negative_float, default=2.0,
+    parser.add_argument("--plan_time_limit", type=plan_seconds, default=2.0,
                         help="the optimiser's anytime budget (s)")
     parser.add_argument("--seed", type=seed_int, default=0, help="root seed")
     parser.add_argument("--workers", type=positive_int, default=2, help="worker processes")

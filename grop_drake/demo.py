@@ -41,6 +41,7 @@ from grop_drake.cli import (
     claim_output,
     non_negative_float,
     non_negative_int,
+    plan_seconds,
     positive_int,
     quiet_drake_logging,
     run_main,
@@ -148,7 +149,7 @@ def build_parser() -> ArgumentParser:
     parser.add_argument("--search", default="auto", choices=("auto", "enumerate", "optimize"),
                         help="score every task plan, or let clingo optimise (auto: enumerate "
                              f"up to {MAX_TARGETS} targets without a capacity)")
-    parser.add_argument("--plan_time_limit", type=non_negative_float, default=2.0,
+    parser.add_argument("--plan_time_limit", type=plan_seconds, default=2.0,
                         help="the optimising search's anytime budget (s)")
     add_output_arguments(parser, help_out="output folder", default="demo_out", resume=False)
     parser.add_argument("--ground_truth_trials", type=non_negative_int, default=0,

@@ -12,6 +12,7 @@ import pytest
 
 from experiments import collect_dataset as collect_cli
 from experiments import fig3_methods
+from grop_drake import demo
 from grop_drake.evaluation.run import ExecutorSettings, run_units
 from grop_drake.evaluation.store import ResultStore
 from grop_drake.learning import checkpoint as checkpoint_module
@@ -40,6 +41,15 @@ def test_absurd_counts_are_refused_at_once(argv, fragment, capsys, tmp_path):
         fig3_methods.main(["--out", str(out), *argv])
     one_line_error(capsys, e.value.code, fragment, "<=")
     assert time.perf_counter() - start < 5 and not out.exists()
+
+
+def test_the_planning_budget_is_bounded(capsys, tmp_path):
+    """Before: --plan_time_limit 1e9 was accepted (and the search ignored SIGTERM)."""
+    out = tmp_path / "demo"
+    with pytest.raises(SystemExit) as e:
+        demo.main(["--out", str(out), "--plan_time_limit", "1e9"])
+    one_line_error(capsys, e.value.code, "--plan_time_limit", "at most 3600")
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("argv, fragment", [

@@ -45,6 +45,7 @@ from grop_drake.cli.args import (
     non_negative_float,
     non_negative_int,
     output_mode,
+    plan_seconds,
     positive_float,
     positive_int,
     quiet_drake_logging,
@@ -58,8 +59,9 @@ __all__ = ["COMMANDS", "ArgumentParser", "UserError", "add_executor_arguments",
            "command_summary", "installed_command", "add_output_arguments", "add_quiet_argument",
            "add_scenario_arguments",
            "claim_output", "finite_float", "float_list", "int_at_least", "main", "name_list",
-           "non_negative_float", "non_negative_int", "output_mode", "positive_float",
-           "positive_int", "quiet_drake_logging", "run_main", "scenario_from_args", "seed_int"]
+           "non_negative_float", "non_negative_int", "output_mode", "plan_seconds",
+           "positive_float", "positive_int", "quiet_drake_logging", "run_main",
+           "scenario_from_args", "seed_int"]
 #: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
 __all__ += ["args", "running", "study"]
 

@@ -22,8 +22,8 @@ from grop_drake.world.scenario_io import LoadScenario
 __all__ = ["ArgumentParser", "add_executor_arguments", "add_output_arguments",
            "add_quiet_argument", "add_scenario_arguments", "claim_output", "finite_float",
            "float_list", "int_at_least", "name_list", "non_negative_float", "non_negative_int",
-           "output_mode", "positive_float", "positive_int", "quiet_drake_logging",
-           "scenario_from_args", "seed_int", "MAX_COUNT", "MAX_SEED"]
+           "output_mode", "plan_seconds", "positive_float", "positive_int", "quiet_drake_logging",
+           "scenario_from_args", "seed_int", "MAX_COUNT", "MAX_PLAN_SECONDS", "MAX_SEED"]
 
 # ------------------------------------------------------------------------------ parsing
 class _Formatter(argparse.RawDescriptionHelpFormatter):
@@ -141,6 +141,18 @@ def non_negative_float(text: str) -> float:
     value = finite_float(text)
     if value < 0:
         raise argparse.ArgumentTypeError(f"must be >= 0, got {text!r}")
+    return value
+
+
+#: The longest planning budget a command accepts (s): an hour.
+MAX_PLAN_SECONDS = 3600.0
+
+
+def plan_seconds(text: str) -> float:
+    """argparse type: a planning budget in seconds, 0 to :data:`MAX_PLAN_SECONDS`."""
+    value = non_negative_float(text)
+    if value > MAX_PLAN_SECONDS:
+        raise argparse.ArgumentTypeError(f"must be at most {MAX_PLAN_SECONDS:g} s, got {text!r}")
     return value
 
 

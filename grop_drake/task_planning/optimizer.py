@@ -75,6 +75,8 @@ __all__ = ["FoundPlan", "OptimizationResult", "OptimizingTaskPlanner", "PlanWeig
 _OPTIMIZE_FILE: Final = "optimize.lp"
 #: Heuristic levels span 1.._HEURISTIC_LEVELS (rank 0 = highest level).
 _HEURISTIC_LEVELS: Final = 1000
+#: Longest uninterruptible wait on clingo's search (s).
+_WAIT_SLICE: Final = 0.1
 
 
 @dataclass(frozen=True)
@@ -349,11 +351,13 @@ class OptimizingTaskPlanner:
             proved_by_bound = cost <= bound
             return not proved_by_bound  # the bound is reached: nothing can be better
 
+        deadline = math.inf if self.time_limit is None else t0 + self.time_limit
         with ctl.solve(on_model=on_model, async_=True) as handle:
-            remaining = (math.inf if self.time_limit is None
-                         else self.time_limit - (time.perf_counter() - t0))
-            done = handle.wait(remaining if math.isfinite(remaining) else None) \
-                if remaining > 0 else handle.wait(0.0)
+            # Waits in short slices: Python runs signal handlers (Ctrl-C, SIGTERM) only
+            # between them, and leaving the block cancels the search.
+            done = handle.wait(0.0)
+            while not done and time.perf_counter() < deadline:
+                done = handle.wait(min(_WAIT_SLICE, deadline - time.perf_counter()))
             while not done and not found:  # anytime, but always with a plan
                 done = handle.wait(0.01)
             if not done:

@@ -8,6 +8,11 @@ must return a plan of that set with the minimum cost, proven.
 from __future__ import annotations
 
 import itertools
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -166,3 +171,32 @@ def test_bad_arguments():
         PlanWeights(unload={Location.near("t1", "south"): 1.5})
     with pytest.raises(ValueError, match=">= 0"):
         PlanWeights(nav={(Location.start(), Location.loading("south")): -1})
+
+
+_SEARCH_FOREVER = """
+import numpy as np, sys
+from grop_drake.lifecycle import sigterm_raises
+from grop_drake.task_planning import TaskDescription
+from grop_drake.task_planning.optimizer import OptimizingTaskPlanner
+sys.path.insert(0, sys.argv[1])
+from test_optimizer import random_weights
+task = TaskDescription.for_targets([f"t{i}" for i in range(1, 15)], capacity=4)
+w = random_weights(task, np.random.default_rng(1))
+print("searching", flush=True)
+with sigterm_raises():
+    OptimizingTaskPlanner(None, exact=False).optimize(task, w)
+"""
+
+
+@pytest.mark.slow
+def test_sigterm_stops_a_search_without_a_time_limit(tmp_path):
+    """Before: one blocking wait on clingo's search ignored SIGTERM until the budget ran out."""
+    proc = subprocess.Popen([sys.executable, "-c", _SEARCH_FOREVER, str(Path(__file__).parent)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "searching"
+    time.sleep(2.0)  # grounding done, the search under way
+    sent = time.perf_counter()
+    proc.send_signal(signal.SIGTERM)
+    proc.wait(timeout=10)
+    assert time.perf_counter() - sent < 2.0
+    assert proc.returncode != 0 and "Terminated" in proc.stderr.read()
