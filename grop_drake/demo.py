@@ -69,8 +69,8 @@ from grop_drake.world.scenario_io import scenario_fingerprint
 from grop_drake.world.scene import make_environment
 from grop_drake.world.tables import table_geometry
 
-__all__ = ["DEFAULT_ENV_SEED", "DEFAULT_TARGETS", "MAX_TARGETS", "build_parser", "main",
-           "parse_targets"]
+__all__ = ["DEFAULT_ENV_SEED", "DEFAULT_TARGETS", "MAX_EXPLICIT_TARGETS", "MAX_TARGETS",
+           "build_parser", "main", "parse_targets"]
 
 #: Default targets, as offsets (m) from the banquet table's centre: three place settings,
 #: alternating near the south and north edges.
@@ -78,6 +78,9 @@ DEFAULT_TARGETS = "-1.2,-0.1;0.0,0.1;1.2,-0.05"
 DEFAULT_ENV_SEED = 5
 #: Most targets a demo task may have: n targets have n! 2^n task plans (5: 3,840).
 MAX_TARGETS = 5
+#: Most explicit ``--targets`` offsets (three tables' worth of place settings: the largest
+#: whole-table task the optimising search is meant for).
+MAX_EXPLICIT_TARGETS = 48
 
 
 def parse_targets(text: str, table, max_targets: int | None = MAX_TARGETS
@@ -103,6 +106,8 @@ def parse_targets(text: str, table, max_targets: int | None = MAX_TARGETS
     if not out:
         raise UserError("--targets: no target given")
     if max_targets is not None and len(out) > max_targets:
+        if max_targets >= MAX_EXPLICIT_TARGETS:
+            raise UserError(f"--targets: at most {max_targets} targets ({len(out)} given)")
         raise UserError(f"--targets: at most {max_targets} targets ({len(out)} given: "
                         f"{math.factorial(len(out)) * 2 ** len(out):,} task plans to "
                         f"enumerate; --search optimize plans more)")
@@ -118,7 +123,7 @@ def _targets(args, scenario, env) -> dict[str, np.ndarray]:
             return table_targets(scenario, env, int(text), args.env_seed)
         except TaskError as err:
             raise UserError(f"--targets: {err}") from None
-    return parse_targets(text, env.table, max_targets=None)
+    return parse_targets(text, env.table, max_targets=MAX_EXPLICIT_TARGETS)
 
 
 def _open_loop_methods() -> list[str]:

@@ -52,6 +52,16 @@ def test_the_planning_budget_is_bounded(capsys, tmp_path):
     assert not out.exists()
 
 
+def test_explicit_targets_are_bounded(capsys, tmp_path):
+    """Before: 400 explicit targets were accepted where a count above 16 was refused."""
+    many = ";".join(f"{-2 + 0.01 * i:.2f},0.1" for i in range(demo.MAX_EXPLICIT_TARGETS + 1))
+    out = tmp_path / "demo"
+    assert demo.main(["--out", str(out), f"--targets={many}"]) == 2
+    line = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "--targets" in line and f"at most {demo.MAX_EXPLICIT_TARGETS}" in line
+    assert not out.exists()
+
+
 @pytest.mark.parametrize("argv, fragment", [
     (["--grid", "100000x100000"], "--grid"),
     (["--seed", str(2 ** 64 + 1)], "--seed"),
