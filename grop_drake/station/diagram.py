@@ -48,6 +48,7 @@ from grop_drake.station.control import (
     set_default_robot_positions,
 )
 from grop_drake.station.holds import PARKED, RELEASED, Holds, X_WLoadedObject
+from grop_drake.trials.trial import check_scenario_world
 from grop_drake.world.camera import AddTopDownCamera, X_WCamera
 from grop_drake.world.objects import GRASP_DEPTH, AddCarriedObjects, X_GripperObject
 from grop_drake.world.robot import (
@@ -192,6 +193,9 @@ class GropStation(Diagram):
                  parser_preload_callback: ParserCallback | None = None,
                  parser_prefinalize_callback: ParserCallback | None = None):
         super().__init__()
+        # What only a plant can tell (tables in the room, start and loading poses free and
+        # reachable): a library user gets the checks the commands make (cached per scenario).
+        check_scenario_world(scenario)
         sim = scenario.simulation
         self.scenario, self.environment = scenario, environment
         builder = DiagramBuilder()

@@ -1,5 +1,6 @@
 """GropStation: a Diagram with Drake's controllers, weld holds, no camera unless asked."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -29,6 +30,7 @@ from grop_drake.world.robot import Q_CARRY
 from grop_drake.world.scenario import ScenarioError
 from grop_drake.world.scenario_io import LoadScenario
 from grop_drake.world.scene import make_environment
+from grop_drake.world.tables import table_geometry
 
 
 @pytest.fixture(scope="module")
@@ -75,6 +77,16 @@ def test_no_camera_unless_asked(station):
     assert len(sensors) == 2 and with_camera.HasOutputPort("color_image_t")
     image = with_camera.GetOutputPort("color_image").Eval(with_camera.CreateDefaultContext())
     assert image.data.shape == (s.camera.height, s.camera.width, 4)
+
+
+def test_a_start_inside_the_table_is_refused_by_the_station():
+    """Before: only the commands checked the world; MakeGropStation built a robot inside the
+    banquet table."""
+    s = LoadScenario()
+    center = table_geometry(s).center
+    inside = dataclasses.replace(s, robot_start=(float(center[0]), float(center[1]), 0.0))
+    with pytest.raises(ScenarioError, match="start"):
+        MakeGropStation(inside)
 
 
 def test_time_step_is_a_validated_scenario_field():
