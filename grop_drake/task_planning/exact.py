@@ -50,12 +50,16 @@ from grop_drake.task_planning.symbols import (
     Unload,
 )
 
-__all__ = ["MAX_COLUMNS", "ExactResult", "TripColumn", "applies", "route_plan",
+__all__ = ["MAX_COLUMNS", "MAX_DP_STEPS", "ExactResult", "TripColumn", "applies", "route_plan",
            "solve_exact", "trip_columns", "verify_plan"]
 
 #: Most target subsets the column enumeration takes on (beyond it: clingo's search). n = 16,
 #: K = 4 has 2,516 subsets; n = 48, K = 4 has 213,052.
 MAX_COLUMNS = 20_000
+#: Most (subset, last, previous) steps of the dynamic programme, sum of C(n, k) k (k - 1)
+#: over trip sizes k (times the sides squared): n = 16, K = 4 takes 25,440 (~0.15 s);
+#: n = 12 unlimited 135,168 took 2.7 s, so it goes to clingo.
+MAX_DP_STEPS = 50_000
 #: The first pricing width, a fraction of the LP value (widened until the optimum is proven).
 _FIRST_WIDTH = 0.005
 
@@ -94,9 +98,14 @@ def _subsets(n: int, capacity: int | None) -> int:
     return sum(math.comb(n, i) for i in range(1, k + 1))
 
 
+def _dp_steps(n: int, capacity: int | None) -> int:
+    k = n if capacity is None else min(n, capacity)
+    return sum(math.comb(n, i) * i * (i - 1) for i in range(2, k + 1))
+
+
 def applies(task: TaskDescription, weights) -> bool:
     """Whether the set-partitioning model is exact for ``task`` (see the module docstring)
-    and small enough (:data:`MAX_COLUMNS`)."""
+    and small enough (:data:`MAX_COLUMNS`, :data:`MAX_DP_STEPS`)."""
     movable = task.objects_to_load()
     if (task.robot_start != Location.start() or task.connections is not None
             or len(task.loading_locations()) != 1
@@ -110,7 +119,9 @@ def applies(task: TaskDescription, weights) -> bool:
         if not any(Location.near(target, s) not in weights.blocked
                    for s in task.free_sides(target)):
             return False
-    return _subsets(len(movable), task.capacity) <= MAX_COLUMNS
+    n = len(movable)
+    return _subsets(n, task.capacity) <= MAX_COLUMNS and _dp_steps(n, task.capacity) <= \
+        MAX_DP_STEPS
 
 
 def trip_columns(task: TaskDescription, weights) -> list[TripColumn]:

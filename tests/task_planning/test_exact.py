@@ -109,8 +109,11 @@ def test_where_the_model_does_not_apply():
     # The robot starting elsewhere than the start, or holding an object: not the plain task.
     assert not applies(dataclasses.replace(task, robot_start=task.loading_locations()[0]),
                        weights)
-    # Too many subsets to enumerate: 48 targets, capacity 4.
+    # Too many subsets to enumerate: 48 targets, capacity 4; too long a programme: 12
+    # targets without a capacity (16 with capacity 4 and 10 without are taken).
     assert not applies(_task(48, 4), weights)
+    assert not applies(_task(12, None), weights)
+    assert applies(_task(16, 4), weights) and applies(_task(10, None), weights)
     # A target with no side that has a goal.
     t1 = task.goals["o1"]
     blocked = PlanWeights(blocked=frozenset(Location.near(t1, s) for s in task.free_sides(t1)))
