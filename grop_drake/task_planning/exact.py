@@ -294,8 +294,10 @@ def _integer_master(cost, A_eq, b_eq, A_ub, b_ub, keep):
     constraints = [LinearConstraint(A_eq[:, keep], b_eq, b_eq)]
     if A_ub.shape[0]:
         constraints.append(LinearConstraint(A_ub[:, keep], -np.inf, b_ub))
+    # HiGHS stops at a relative gap of 1e-4 by default (hundreds of units on costs of ~3e6):
+    # a proof needs none (the absolute gap stays HiGHS's 1e-6, below the integer costs' 1).
     res = milp(cost[keep], constraints=constraints, integrality=np.ones(len(keep)),
-               bounds=Bounds(0, 1))
+               bounds=Bounds(0, 1), options={"mip_rel_gap": 0.0})
     if res.status == 2:  # infeasible on these columns
         return None
     if res.status != 0 or res.x is None:
