@@ -257,7 +257,8 @@ def solve_exact(task: TaskDescription, weights, incumbent: TaskPlan | None = Non
     # For every feasible x, z(x) >= z_LP + rc . x with rc >= 0 at the LP optimum: a plan that
     # uses a column of reduced cost above d costs more than z_LP + d. So the integer
     # programme on the columns with rc <= d, if its optimum z_d is within d of z_LP, is the
-    # optimum of all columns; else d widens to z_d - z_LP (then it is proven).
+    # optimum of all columns; else d widens to z_d - z_LP (then it is proven), or doubles
+    # where no partition uses only those columns.
     reduced = cost - A_eq.T @ np.asarray(lp.eqlin.marginals, dtype=float)
     if A_ub.shape[0]:
         reduced -= A_ub.T @ np.asarray(lp.ineqlin.marginals, dtype=float)
@@ -268,7 +269,9 @@ def solve_exact(task: TaskDescription, weights, incumbent: TaskPlan | None = Non
         res = _integer_master(cost, A_eq, b_eq, A_ub, b_ub, keep)
         if (res is not None and res.fun - lp_value <= width + 1e-6) or width >= cap:
             break
-        width = cap if res is None else min(cap, float(res.fun) - lp_value)
+        # Infeasible on these columns: twice as wide (the cap takes nearly every column and
+        # was measured 1.0-1.5 s of integer programme where twice the width took 0.02 s).
+        width = min(cap, 2.0 * width) if res is None else min(cap, float(res.fun) - lp_value)
     if res is None or (incumbent is not None
                        and constant + res.fun >= weights.cost(incumbent) - 1e-6):
         if incumbent is None:
