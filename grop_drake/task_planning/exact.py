@@ -215,7 +215,7 @@ def _master(columns: list[TripColumn], targets: list[str], capacity: int):
             cols.append(c)
     A_eq = csc_matrix((np.ones(len(rows)), (rows, cols)), shape=(n + 1, len(columns)))
     ub_rows, ub_cols, ub_vals = [], [], []
-    sizes = [k for k in range(1, min(capacity, n)) if k < n]
+    sizes = list(range(1, min(capacity, n)))  # an open trip of n serves everything
     for r, k in enumerate(sizes):
         for c, col in enumerate(columns):
             size = len(col.stops)
