@@ -239,16 +239,16 @@ class PlanExecutor(LeafSystem):
             output.set_value(())
             return
         bodies = self._bodies.Eval(context)
-        tolerance = self._scenario.manipulation.unload_tolerance
-        out = []
-        for p in r.placements:
-            if p.release_time is not None:
-                X_WO = bodies[self._objects[p.object_index]]
-                status, error, tilt = judge_pose(X_WO, p.target, self._table, tolerance)
-                p = replace(p, status=status, error=error, tilt=tilt,
-                            position=X_WO.translation().copy())
-            out.append(p)
-        output.set_value(tuple(out))
+        output.set_value(tuple(self._judged(p, bodies) if p.release_time is not None else p
+                               for p in r.placements))
+
+    def _judged(self, p: Placement, bodies) -> Placement:
+        """A released object's placement judged where physics has it now."""
+        X_WO = bodies[self._objects[p.object_index]]
+        status, error, tilt = judge_pose(X_WO, p.target, self._table,
+                                         self._scenario.manipulation.unload_tolerance)
+        return replace(p, status=status, error=error, tilt=tilt,
+                       position=X_WO.translation().copy())
 
     # ---- the update -----------------------------------------------------------------------
 
@@ -367,17 +367,14 @@ class PlanExecutor(LeafSystem):
     def _park_placed(self, r: _Run, context) -> _Run:
         """Parks every released object that is placed, a settle time after its release:
         at rest on the table, it leaves the dynamics (its judgement cannot change)."""
-        bodies = None
         grasp = list(r.grasp)
-        tolerance = self._scenario.manipulation.unload_tolerance
-        for p in r.placements:
-            k = p.object_index
-            if p.release_time is None or k is None or grasp[k] != RELEASED:
-                continue
-            bodies = self._bodies.Eval(context) if bodies is None else bodies
-            status, _, _ = judge_pose(bodies[self._objects[k]], p.target, self._table, tolerance)
-            if status == "placed":
-                grasp[k] = PARKED
+        released = [p for p in r.placements if p.release_time is not None
+                    and p.object_index is not None and grasp[p.object_index] == RELEASED]
+        if released:
+            bodies = self._bodies.Eval(context)
+            for p in released:
+                if self._judged(p, bodies).status == "placed":
+                    grasp[p.object_index] = PARKED
         return replace(r, grasp=tuple(grasp))
 
     def _begin(self, r: _Run, t: float, context) -> _Run:
