@@ -305,7 +305,7 @@ class OptimizingTaskPlanner:
     def _solve_exact(self, task: TaskDescription, weights: PlanWeights,
                      t0: float) -> OptimizationResult:
         """The whole table by set partitioning (the greedy tour first, then the optimum)."""
-        _, initial = _heuristic_facts(task, weights, None)
+        initial = _greedy_tour(task, weights)
         found = []
         if initial is not None and weights.allows(initial):
             found.append(FoundPlan(initial, weights.cost(initial), time.perf_counter() - t0))
@@ -375,9 +375,7 @@ class OptimizingTaskPlanner:
 def _heuristic_facts(task: TaskDescription, weights: PlanWeights,
                      random_seed: int | None) -> tuple[str, TaskPlan | None]:
     """``hpref(A,B,V)``: from location A, prefer unloading at B next (higher V first)."""
-    near = [Location.near(task.goals[o], s) for o in task.objects_to_unload()
-            for s in task.free_sides(task.goals[o])]
-    near = [b for b in near if b not in weights.blocked]
+    near = _near_locations(task, weights)
     if not near:
         return "", None
     sources = {task.robot_start, *task.loading_locations(), *near}
@@ -420,6 +418,20 @@ def _heuristic_facts(task: TaskDescription, weights: PlanWeights,
         kind = "hinit_unload" if isinstance(m, Unload) else "hinit_load"
         lines.append(f"{kind}({clingo.String(m.obj)},{pair.location.to_symbol()},{step}).")
     return "\n".join(lines) + "\n", initial
+
+
+def _near_locations(task: TaskDescription, weights: PlanWeights) -> list[Location]:
+    """The unload locations with a goal pose."""
+    return [b for o in task.objects_to_unload() for s in task.free_sides(task.goals[o])
+            if (b := Location.near(task.goals[o], s)) not in weights.blocked]
+
+
+def _greedy_tour(task: TaskDescription, weights: PlanWeights) -> TaskPlan | None:
+    """The cost-guided greedy tour as a plan (None where :func:`_initial_plan` gives none)."""
+    near = _near_locations(task, weights)
+    if not near:
+        return None
+    return _initial_plan(task, weights, near, _greedy_trips(task, weights, near))
 
 
 def _initial_plan(task: TaskDescription, weights: PlanWeights, near: list[Location],
