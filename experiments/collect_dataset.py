@@ -1,14 +1,17 @@
 """Collects the feasibility dataset of paper Sec. IV-B (or dense ground truth with more trials).
 
     python -m experiments.collect_dataset --out DIR [--num_envs 10 --tasks_per_env 10
-        --grid 24x8 --trials 5 --seed 0 --subcell_shift] [--workers 2 --executor process|dask|serial
+        --grid 24x8 --trials 5 --seed 0 --subcell_shift --judge kinematic|physics|both]
+        [--workers 2 --executor process|dask|serial
         --scheduler ADDRESS] [--resume | --overwrite]
         [--scenario_file F --scenario_name N --scenario_text YAML] [--json]
 
 ``--resume`` continues a dataset in DIR: verified shards are kept, missing or damaged ones
 are computed again, and the result is byte-identical to an uninterrupted run. ``--trials 50``
 gives dense ground-truth heatmaps of the same tasks. ``--subcell_shift`` translates each
-task's grid by its own draw within half a cell (labels off the cell centres). Exit status:
+task's grid by its own draw within half a cell (labels off the cell centres). ``--judge
+physics`` labels every trial by the simulated station (``both`` also stores the kinematic
+verdict of each trial, ``trial_kinematic_success``); the manifest names the judge. Exit status:
 0 done, 1 stopped (the message says why; ``--resume`` continues), 2 bad arguments, scenario
 or output directory, 130 interrupted (SIGINT), 143 terminated (SIGTERM): finished shards are kept.
 """
@@ -23,6 +26,7 @@ from grop_drake.cli import (
     ArgumentParser,
     UserError,
     add_executor_arguments,
+    add_judge_argument,
     add_output_arguments,
     add_quiet_argument,
     add_scenario_arguments,
@@ -41,6 +45,7 @@ from grop_drake.dataset.collect import (
 )
 from grop_drake.fileio import FolderLock
 from grop_drake.parallel import make_executor
+from grop_drake.station.physics import make_judge
 
 #: The largest label grid side (``label_grid.cols``/``rows`` in the scenario: 1000).
 MAX_GRID = 1000
@@ -75,6 +80,7 @@ def build_parser() -> ArgumentParser:
     parser.add_argument("--subcell_shift", action="store_true",
                         help="translate each task's label grid by its own uniform draw within "
                              "half a cell along and across (supervision off the cell centres)")
+    add_judge_argument(parser)
     add_executor_arguments(parser)
     parser.add_argument("--json", action="store_true",
                         help="print one JSON summary object on stdout at the end")
@@ -101,7 +107,8 @@ def _run(args) -> int:
     grid = args.grid or (scenario.label_grid.cols, scenario.label_grid.rows)
     try:
         params = CollectParams(args.num_envs, args.tasks_per_env, grid, args.trials,
-                               args.seed, args.subcell_shift).validate()
+                               args.seed, args.subcell_shift,
+                               make_judge(args.judge)).validate()
     except ValueError as e:
         raise UserError(str(e)) from e
     try:

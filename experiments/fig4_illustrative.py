@@ -122,7 +122,8 @@ class Fig4(Study):
         task = tasks[chosen]
         # Replay the chosen task here with paths recorded (same seeds, same results).
         setup = run.setup
-        context = Context.get(setup.scenario_yaml, task.environment_json, setup.checkpoint)
+        context = Context.get(setup.scenario_yaml, task.environment_json, setup.checkpoint,
+                              judge=setup.judge)
         evaluator = context.fcn_evaluator()
         self._replays = {}
         for spec in run.plan.runs:

@@ -37,6 +37,7 @@ from grop_drake.cli import (
     ArgumentParser,
     UserError,
     add_executor_arguments,
+    add_judge_argument,
     add_output_arguments,
     add_quiet_argument,
     add_scenario_arguments,
@@ -73,6 +74,7 @@ def build_parser() -> ArgumentParser:
     p.add_argument("--num_tasks", type=positive_int, default=30, help="tasks")
     p.add_argument("--trials", type=positive_int, default=20, help="trials per goal")
     add_executor_arguments(p)
+    add_judge_argument(p)
     add_quiet_argument(p)
     add_scenario_arguments(p)
     return p
@@ -219,6 +221,7 @@ def main(argv: list[str] | None = None) -> int:
         from grop_drake.learning.checkpoint import CheckpointRef
         from grop_drake.learning.fea_calibration import CheckpointCalibrations, world_sha256
         from grop_drake.planning.config import StandoffGoals
+        from grop_drake.station.physics import make_judge
         from grop_drake.studies.calibration.candidates import calibration_environment_seed
         from grop_drake.studies.goal_rivals import (
             BEST_NO_LEARNING,
@@ -269,6 +272,7 @@ def main(argv: list[str] | None = None) -> int:
         start = time.perf_counter()
         scenario = scenario_from_args(args)
         check_scenario_world(scenario)
+        judge = make_judge(args.judge)
         checkpoint = CheckpointRef.resolve(args.checkpoint, scenario)
         checkpoint.load(geometry_from_scenario(scenario)[0])
         world = world_sha256(scenario)
@@ -283,8 +287,9 @@ def main(argv: list[str] | None = None) -> int:
                     "scenario_sha256": scenario_fingerprint(scenario),
                     "checkpoint_sha256": checkpoint.sha256, "seed": seed,
                     "num_envs": args.num_envs, "trials": args.trials,
-                    "decision": decision.to_json() if decision else None}
-        if calibrated:  # only then: evaluation stores from before item 4 resume as they were
+                    "decision": decision.to_json() if decision else None,
+                    **judge.manifest()}
+        if calibrated:  # only then: stores without calibrated selectors resume as they were
             identity.update(calibrated=list(calibrated),
                             fea_calibration_sha256=calibrations.sha256)
         out = Path(args.out)
@@ -292,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
         executor = ExecutorSettings(args.executor, args.workers, args.scheduler, not args.quiet)
         with ResultStore(out, identity, output_mode(args)) as store:
             units = sorted((RivalsUnit(yaml, checkpoint, t, args.trials, args.mode, decision,
-                                       calibrated)
+                                       calibrated, judge)
                             for t in tasks if rivals_key(t.index) not in store),
                            key=lambda u: (u.task.env_index, u.task.index))
             run_units(store, units, executor, STUDY, fn=run_rivals_unit)

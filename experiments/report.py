@@ -68,7 +68,14 @@ def _load(run: Path) -> dict:
     path = run / "results.json"
     if not path.is_file():
         raise StudyError(f"{run}: no results.json (run the experiment first)")
-    data = json.loads(path.read_text())
+    def refuse_constant(name: str):
+        raise ValueError(f"{name} is not a number of strict JSON")
+
+    data = json.loads(path.read_text(), parse_constant=refuse_constant)
+    if not isinstance(data, dict) or data.get("experiment") not in ORDER:
+        what = data.get("experiment") if isinstance(data, dict) else type(data).__name__
+        raise StudyError(f"{path}: not the results of an experiment this report knows "
+                         f"({what!r}; known: {', '.join(ORDER)})")
     data["_dir"] = run
     data["_runs"] = read_run_info(run)
     return data
@@ -205,20 +212,21 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
+    # Experiment name -> its runs, in the order given (e.g. Table I in one and in K
+    # environments); the discussion reads the first of each. Read (and refused) before
+    # anything is claimed.
+    by_experiment: dict[str, list[dict]] = {}
+    for r in args.runs:
+        try:
+            data = _load(Path(r))
+        except (ValueError, KeyError) as e:
+            raise StudyError(f"{r}: unreadable results.json ({e})") from e
+        by_experiment.setdefault(data["experiment"], []).append(data)
     out = claim_output(args.out, args, folder=False)
     figures = out.parent / "figures"
     if figures.is_symlink() or (figures.exists() and not figures.is_dir()):
         raise StudyError(f"{figures} (where the report's figures go) is a symlink or a file; "
                          f"move it or choose another --out")
-    # Experiment name -> its runs, in the order given (e.g. Table I in one and in K
-    # environments); the discussion reads the first of each.
-    by_experiment: dict[str, list[dict]] = {}
-    for r in args.runs:
-        try:
-            data = _load(Path(r))
-        except (json.JSONDecodeError, KeyError) as e:
-            raise StudyError(f"{r}: unreadable results.json ({e})") from e
-        by_experiment.setdefault(data["experiment"], []).append(data)
     runs = {k: v[0] for k, v in by_experiment.items()}
     figures.mkdir(parents=True, exist_ok=True)
     lines = ["# GROP reproduction: results", "",

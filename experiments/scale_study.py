@@ -24,9 +24,9 @@ import numpy as np
 
 from grop_drake.cli import (
     ArgumentParser,
+    add_judge_argument,
     add_output_arguments,
     add_scenario_arguments,
-    claim_output,
     plan_seconds,
     positive_int,
     quiet_drake_logging,
@@ -77,13 +77,16 @@ def build_parser() -> ArgumentParser:
                         help="the optimiser's anytime budget (s)")
     parser.add_argument("--seed", type=seed_int, default=0, help="root seed")
     parser.add_argument("--workers", type=positive_int, default=2, help="worker processes")
-    add_output_arguments(parser, help_out="output folder", default="runs/scale", resume=False)
+    add_judge_argument(parser)
+    add_output_arguments(parser, help_out="output folder (see --resume and --overwrite)",
+                         default="runs/scale")
     return parser
 
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
-    return run_main(lambda: _run(args))
+    return run_main(lambda: _run(args), interrupted=f"stopped; the finished tasks in {args.out} "
+                                                   f"are kept: rerun with --resume to continue")
 
 
 def _p95(values) -> float:
@@ -102,6 +105,9 @@ def aggregate(records: list[dict]) -> list[dict]:
         row = {"n": n, "capacity": cap, "method": method, "search": search, "tasks": len(rs),
                "planning_median_s": statistics.median(plan), "planning_p95_s": _p95(plan)}
         if search == "optimize":
+            if all("kinematic_completion" in r for r in rs):
+                row["kinematic_completion"] = float(np.mean([r["kinematic_completion"]
+                                                             for r in rs]))
             row.update(completion=float(np.mean([r["completion"] for r in rs])),
                        execution_median_s=statistics.median(r["execution_s"] for r in rs),
                        execution_p95_s=_p95([r["execution_s"] for r in rs]),
@@ -170,37 +176,51 @@ def argv_of(args) -> list[str]:
     caps = ",".join("inf" if c is None else str(c) for c in args.capacities)
     return ["--tasks", str(args.tasks), "--sizes", ",".join(map(str, args.sizes)),
             "--capacities", caps, "--plan_time_limit", f"{args.plan_time_limit:g}",
-            "--seed", str(args.seed), "--workers", str(args.workers)]
+            "--seed", str(args.seed), "--workers", str(args.workers), "--judge", args.judge]
 
 
 def _run(args) -> int:
-    from grop_drake.cli import scenario_from_args
-    from grop_drake.evaluation.scale import ScaleUnit, run_scale_unit
+    from grop_drake.cli import output_mode, scenario_from_args
+    from grop_drake.evaluation.run import ExecutorSettings, run_units
+    from grop_drake.evaluation.scale import ScaleUnit, run_scale_records, scale_key
+    from grop_drake.evaluation.store import ResultStore, command_line
     from grop_drake.evaluation.table_tasks import table_targets  # noqa: F401 (fail early)
     from grop_drake.learning.checkpoint import CheckpointRef
-    from grop_drake.parallel import make_executor
-    from grop_drake.world.scenario_io import dump_scenario
+    from grop_drake.station.physics import make_judge
+    from grop_drake.world.scenario_io import dump_scenario, scenario_fingerprint
 
     from .bench_scale import SCALE_METHODS
 
     quiet_drake_logging()
     scenario = scenario_from_args(args)
     checkpoint = CheckpointRef.resolve(args.checkpoint, scenario)
-    out = claim_output(args.out, args)
+    judge = make_judge(args.judge)
     units = [ScaleUnit(dump_scenario(scenario), str(checkpoint.path), args.seed, k,
                        tuple(args.sizes), tuple(args.capacities), tuple(SCALE_METHODS),
-                       args.plan_time_limit) for k in range(args.tasks)]
+                       args.plan_time_limit, judge) for k in range(args.tasks)]
+    # Tasks are stored as they finish (records.jsonl), so a killed run keeps them and
+    # --resume computes only the rest; the identity refuses a folder of other settings.
+    identity = {"experiment": "scale_study", "scenario_sha256": scenario_fingerprint(scenario),
+                "checkpoint_sha256": checkpoint.sha256, "seed": args.seed,
+                "sizes": list(args.sizes), "capacities": list(args.capacities),
+                "plan_time_limit": args.plan_time_limit, "methods": list(SCALE_METHODS),
+                **judge.manifest()}
     start = time.perf_counter()
-    records: list[dict] = []
-    with make_executor("process", min(args.workers, 2)) as executor:
-        for k, recs in enumerate(executor.map(run_scale_unit, units)):
-            records += recs
-            print(f"task {k + 1}/{len(units)} done, {time.perf_counter() - start:.0f} s")
-    wall = time.perf_counter() - start
+    with ResultStore(args.out, identity, output_mode(args),
+                     command_line("experiments.scale_study", argv_of(args))) as store:
+        out = store.out_dir
+        pending = [u for u in units if scale_key(u.index) not in store]
+        run_units(store, pending, ExecutorSettings("process", min(args.workers, 2)),
+                  "scale", fn=run_scale_records)
+        records = [r for k in range(args.tasks) for r in store.get(scale_key(k))["records"]]
+        return _write(args, out, records, time.perf_counter() - start)
+
+
+def _write(args, out, records: list[dict], wall: float) -> int:
     rows = aggregate(records)
     write_json(out / "records.json", json_safe(records))
     settings = {"tasks": args.tasks, "sizes": args.sizes, "capacities": args.capacities,
-                "plan_time_limit": args.plan_time_limit, "seed": args.seed}
+                "plan_time_limit": args.plan_time_limit, "seed": args.seed, "judge": args.judge}
     write_json(out / "results.json", json_safe(
         {"experiment": "scale_study", "command": "python -m experiments.scale_study "
          + " ".join(argv_of(args)), "settings": settings, "wall_s": wall,

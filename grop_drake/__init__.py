@@ -23,6 +23,9 @@ torch), each from the module below, which documents it:
   `grop_drake.station.PlanExecutor`, `grop_drake.station.ExecutionProgram`,
   `grop_drake.station.MakeExecutionDiagram`, `grop_drake.station.simulate_episode`,
   `grop_drake.station.PhysicsTrialWorld`, `grop_drake.station.run_physics_trial`;
+* who judges an attempt: `grop_drake.trials.judge.Judge`, `grop_drake.trials.judge.KINEMATIC`,
+  `grop_drake.station.PhysicsJudge`,
+  `grop_drake.station.make_judge`;
 * the Drake systems: `grop_drake.systems.FeasibilityPredictor`, `grop_drake.systems.GropPlanner`,
   `grop_drake.systems.MakeGropPlanningDiagram`, `grop_drake.systems.GropPlanningDiagram`;
 * trials and feasibility: `grop_drake.trials.trial.TrialWorld`,
@@ -66,7 +69,8 @@ _EXPORTS = {
     "MakeGropStation": "station", "GropStation": "station", "PlanExecutor": "station",
     "ExecutionProgram": "station", "MakeExecutionDiagram": "station",
     "simulate_episode": "station", "PhysicsTrialWorld": "station",
-    "run_physics_trial": "station",
+    "run_physics_trial": "station", "PhysicsJudge": "station", "make_judge": "station",
+    "KINEMATIC": "trials.judge", "Judge": "trials.judge",
     "AddMobileManipulator": "world.robot",
     "AddTopDownCamera": "world.camera", "MakeTopDownCameraConfig": "world.camera",
     "TopDownRenderer": "world.camera", "X_WCamera": "world.camera",

@@ -52,7 +52,7 @@ from grop_drake.evaluation.methods import METHODS, Psi, get_method
 from grop_drake.evaluation.table_tasks import table_targets
 from grop_drake.evaluation.tasks import TaskError
 from grop_drake.feasibility.image_geometry import geometry_from_scenario
-from grop_drake.fileio import write_json
+from grop_drake.fileio import FolderLock, write_json
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.config import PAPER_R
 from grop_drake.planning.costs import CostModel
@@ -172,7 +172,14 @@ def build_parser() -> ArgumentParser:
 def main(argv=None) -> int:
     """Runs the demo; returns the exit status (2 for a user mistake or no feasible plan)."""
     args = build_parser().parse_args(argv)
-    return run_main(lambda: _run(args))
+    return run_main(lambda: _locked_run(args))
+
+
+def _locked_run(args) -> int:
+    """The demo holding ``--out``'s lock from before it is claimed to the last file written,
+    so a second demo into the same folder is refused instead of mixing into it."""
+    with FolderLock(args.out):
+        return _run(args)
 
 
 def _run(args) -> int:

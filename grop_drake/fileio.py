@@ -149,13 +149,19 @@ class FolderLockedError(UserError, RuntimeError):
 
 class FolderLock:
     """An exclusive advisory lock on ``folder`` (the file ``folder/.lock``), as a context
-    manager. The lock dies with the process that holds it (even on SIGKILL)."""
+    manager. The lock dies with the process that holds it (even on SIGKILL).
+
+    The lock file is removed on release (while still held), and a folder the lock created is
+    removed again if it is still empty, so a refused or finished run leaves no trace of the
+    lock. Whoever locks a file that was removed meanwhile notices (the path no longer names
+    the file it holds) and takes the new one instead."""
 
     NAME = ".lock"
 
     def __init__(self, folder: str | Path):
         self.folder = Path(folder)
         self._fd: int | None = None
+        self._created = False
 
     def __enter__(self) -> FolderLock:
         if self.folder.is_symlink() and not self.folder.exists():
@@ -163,12 +169,28 @@ class FolderLock:
                                     f"another --out")
         if self.folder.exists() and not self.folder.is_dir():
             raise OutputFolderError(f"--out {self.folder} exists and is not a folder")
-        path = self.folder / self.NAME
+        self._created = not self.folder.exists()
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise OutputFolderError(f"cannot use --out {self.folder}: {e.strerror or e}") from e
+        for _ in range(100):
+            fd = self._lock_once()
+            if fd is not None:
+                self._fd = fd
+                return self
+        raise FolderLockedError(f"{self.folder}: its lock file keeps being replaced; another "
+                                f"run is starting and stopping there")
+
+    def _lock_once(self) -> int | None:
+        """The locked descriptor of the current lock file (None: it was removed while we
+        locked it; try again)."""
+        path = self.folder / self.NAME
+        try:
             # O_NOFOLLOW: a symlink planted at .lock is refused, never truncated through.
             fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o644)
         except OSError as e:
+            self._remove_created_folder()
             raise OutputFolderError(f"cannot use --out {self.folder}: {e.strerror or e}") from e
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -179,18 +201,33 @@ class FolderLock:
                 os.close(fd)
             raise FolderLockedError(f"{self.folder} is in use by another run (pid {holder}); "
                                     f"wait for it or choose another folder") from None
+        try:
+            same = os.stat(path, follow_symlinks=False).st_ino == os.fstat(fd).st_ino
+        except OSError:
+            same = False
+        if not same:
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
+            return None
         os.ftruncate(fd, 0)
         os.write(fd, str(os.getpid()).encode())
-        self._fd = fd
-        return self
+        return fd
+
+    def _remove_created_folder(self) -> None:
+        if self._created:
+            with contextlib.suppress(OSError):
+                self.folder.rmdir()  # only if empty
 
     def __exit__(self, *exc) -> None:
         if self._fd is not None:
             with contextlib.suppress(OSError):
                 os.ftruncate(self._fd, 0)
+            with contextlib.suppress(OSError):
+                os.unlink(self.folder / self.NAME)  # still held: nobody else has it
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None
+            self._remove_created_folder()
 
 
 # ------------------------------------------------------------------------------ ownership

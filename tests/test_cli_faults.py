@@ -16,10 +16,11 @@ import numpy as np
 import pytest
 
 from experiments import collect_dataset as collect_cli
-from experiments import evaluate_fcn, fig3_methods, train_fcn
+from experiments import evaluate_fcn, fig3_methods, report, train_fcn
 from grop_drake import demo, view
 from grop_drake.dataset.store import DatasetError, load_dataset
 from grop_drake.evaluation.store import ResultStore, StudyError
+from grop_drake.fileio import FolderLock
 from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef, load_checkpoint
 from grop_drake.world.scenario import ScenarioError
 from grop_drake.world.scenario_io import LoadScenario
@@ -61,8 +62,10 @@ def one_line_error(capsys, rc, *fragments):
     ("{bogus: 1}", "bogus"),
 ])
 def test_bad_scenario_values_are_one_line_errors(text, fragment, capsys, tmp_path):
-    with pytest.raises(ScenarioError, match=fragment.replace(".", r"\.")):
+    # The library names its argument (``scenario_text``), the command line its flag.
+    with pytest.raises(ScenarioError, match=fragment.lstrip("-").replace(".", r"\.")) as e:
         LoadScenario(scenario_text=text)
+    assert "--" not in str(e.value).split(":")[0]
     out = tmp_path / "ds"
     rc = collect_cli.main(["--out", str(out), *TINY_COLLECT, "--scenario_text", text])
     one_line_error(capsys, rc, fragment)
@@ -119,6 +122,7 @@ def test_directives_that_include_themselves_or_climb_out(tmp_path, capsys):
     (["--num_tasks", "0"], "--num_tasks"),
     (["--trials", "x"], "--trials"),
     (["--methods", "grop,astar"], "astar"),
+    (["--judge", "simulated"], "--judge"),
 ])
 def test_bad_numeric_flags_fail_before_any_work(argv, fragment, capsys, tmp_path):
     out = tmp_path / "run"
@@ -126,6 +130,13 @@ def test_bad_numeric_flags_fail_before_any_work(argv, fragment, capsys, tmp_path
         fig3_methods.main(["--out", str(out), *argv])
     one_line_error(capsys, e.value.code, fragment)
     assert not out.exists()
+
+
+def test_collect_refuses_an_unknown_judge(capsys, tmp_path):
+    with pytest.raises(SystemExit) as e:
+        collect_cli.main(["--out", str(tmp_path / "ds"), *TINY_COLLECT, "--judge", "sim"])
+    one_line_error(capsys, e.value.code, "--judge", "kinematic")
+    assert not (tmp_path / "ds").exists()
 
 
 def test_dead_dask_scheduler_fails_fast(capsys, tmp_path):
@@ -357,3 +368,27 @@ def test_datasets_are_verified_by_every_reader(small_dataset, tmp_path):
     shard.write_bytes(shard.read_bytes()[:-10])
     with pytest.raises(DatasetError, match=shard.name):
         load_dataset(bad)
+
+
+@pytest.mark.parametrize("content, fragment", [
+    ('{"foo": 1}', "not the results of an experiment"),
+    ("[1, 2, 3]", "'list'"),
+    ('{"experiment": "fig3", "by_method": NaN}', "NaN"),
+    ('{"experiment": "fig3", ', "unreadable"),
+])
+def test_report_refuses_what_no_experiment_wrote(content, fragment, capsys, tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "results.json").write_text(content)
+    out = tmp_path / "docs" / "results.md"
+    rc = report.main(["--runs", str(run), "--out", str(out)])
+    one_line_error(capsys, rc, fragment)
+    assert not out.parent.exists()  # nothing claimed, no figures folder
+
+
+def test_a_second_demo_into_one_folder_is_refused(capsys, tmp_path):
+    out = tmp_path / "demo"
+    with FolderLock(out):  # a first demo, still running
+        rc = demo.main(["--out", str(out), "--no_html"])
+        one_line_error(capsys, rc, "in use")
+    assert not out.exists()  # nothing of either run is left

@@ -116,7 +116,8 @@ def test_scenario_yaml_is_bounded_before_drake_reads_it(tmp_path):
             LoadScenario(filename=path, scenario_name="banquet")
     for text, fragment in (("{a: [" + "[" * 100 + "]" * 100 + "]}", "nested deeper"),
                            ("{room: [" + "0, " * MAX_SCENARIO_BYTES + "]}", "bytes")):
-        with pytest.raises(ScenarioError, match=f"--scenario_text: .*{fragment}"):
+        # A library call names its argument, not the command line's flag.
+        with pytest.raises(ScenarioError, match=f"^scenario_text: .*{fragment}"):
             LoadScenario(scenario_text=text)
     assert time.perf_counter() - start < 5
 

@@ -132,6 +132,30 @@ def test_writes_replace_symlinks_instead_of_following_them(tmp_path):
     assert victim.read_text() == "precious"
 
 
+def test_the_lock_leaves_no_trace(tmp_path):
+    """A released lock removes its file, and the folder it created if still empty; a run
+    that locked a file removed meanwhile takes the new one (never two holders)."""
+    new = tmp_path / "new"
+    with FolderLock(new):
+        assert (new / FolderLock.NAME).is_file()
+    assert not new.exists()
+    kept = tmp_path / "kept"
+    with FolderLock(kept):
+        (kept / "result.txt").write_text("x")
+    assert os.listdir(kept) == ["result.txt"]
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    with FolderLock(mine):
+        pass
+    assert mine.is_dir() and os.listdir(mine) == []  # not created by the lock: kept
+    first = FolderLock(kept).__enter__()
+    with pytest.raises(FolderLockedError, match="in use"):
+        FolderLock(kept).__enter__()
+    first.__exit__(None, None, None)
+    with FolderLock(kept), pytest.raises(FolderLockedError):
+        FolderLock(kept).__enter__()
+
+
 def test_lock_and_records_never_follow_a_symlink(tmp_path):
     victim = _outside(tmp_path)
     locked = tmp_path / "l"
@@ -237,6 +261,9 @@ def test_report_never_replaces_a_file_without_overwrite(tmp_path, capsys):
     """Before: report --out README.md replaced the user's README."""
     readme = tmp_path / "README.md"
     readme.write_text("mine")
-    assert report.main(["--runs", str(tmp_path / "none"), "--out", str(readme)]) == 2
+    run = tmp_path / "run"  # the runs are read first, then --out is claimed
+    run.mkdir()
+    (run / "results.json").write_text('{"experiment": "scale_study"}')
+    assert report.main(["--runs", str(run), "--out", str(readme)]) == 2
     assert "--overwrite" in capsys.readouterr().err
     assert readme.read_text() == "mine"

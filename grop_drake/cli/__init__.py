@@ -33,6 +33,7 @@ from pathlib import Path
 from grop_drake.cli.args import (
     ArgumentParser,
     add_executor_arguments,
+    add_judge_argument,
     add_output_arguments,
     add_quiet_argument,
     add_scenario_arguments,
@@ -56,6 +57,7 @@ from grop_drake.cli.running import run_main
 from grop_drake.errors import UserError
 
 __all__ = ["COMMANDS", "ArgumentParser", "UserError", "add_executor_arguments",
+           "add_judge_argument",
            "command_summary", "installed_command", "add_output_arguments", "add_quiet_argument",
            "add_scenario_arguments",
            "claim_output", "finite_float", "float_list", "int_at_least", "main", "name_list",
@@ -74,7 +76,8 @@ COMMANDS = {
         "bench_trials", "bench_fcn", "bench_planning", "bench_execution", "fig3_methods",
         "table1_velocity", "fig4_illustrative", "loading_demo", "tradeoff_sweep", "sensitivity",
         "calibrate_world", "selector_probe", "goal_rivals", "goal_rivals_pair",
-        "goal_rivals_draws", "report", "scale_study")},
+        "goal_rivals_draws", "report", "scale_study", "judge_agreement", "fit_rivals",
+        "fig3_pairs")},
 }
 
 

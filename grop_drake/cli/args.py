@@ -15,8 +15,9 @@ from pathlib import Path
 from grop_drake.errors import UserError
 from grop_drake.fileio import claim_folder
 from grop_drake.parallel import EXECUTOR_KINDS, set_drake_log_level
+from grop_drake.trials.judge import JUDGE_NAMES
 from grop_drake.trials.trial import check_scenario_world
-from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME, Scenario
+from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME, Scenario, ScenarioError
 from grop_drake.world.scenario_io import LoadScenario
 
 __all__ = ["ArgumentParser", "add_executor_arguments", "add_output_arguments",
@@ -245,6 +246,16 @@ def add_executor_arguments(parser: argparse.ArgumentParser, workers: int = 2) ->
                         help="dask scheduler address tcp://HOST:PORT (default: a LocalCluster)")
 
 
+def add_judge_argument(parser: argparse.ArgumentParser) -> None:
+    """``--judge``: who decides every attempt (:mod:`grop_drake.trials.judge`; the command
+    builds it with :func:`grop_drake.station.physics.make_judge`)."""
+    parser.add_argument("--judge", choices=JUDGE_NAMES, default="kinematic",
+                        help="who decides each attempt: the kinematic trial model, physics "
+                             "(the attempt run in the simulated station), or both (physics "
+                             "decides; the kinematic verdict of the same attempt is kept "
+                             "beside it)")
+
+
 def quiet_drake_logging(verbose: bool = False) -> None:
     """Drake logs INFO lines (e.g. for every collision checker) that break progress bars:
     keep warnings only, unless ``verbose``."""
@@ -270,7 +281,14 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     Raises:
         ScenarioError: naming the problem.
     """
-    scenario = LoadScenario(filename=args.scenario_file, scenario_name=args.scenario_name,
-                            scenario_text=args.scenario_text)
+    try:
+        scenario = LoadScenario(filename=args.scenario_file, scenario_name=args.scenario_name,
+                                scenario_text=args.scenario_text)
+    except ScenarioError as e:
+        # The library names its argument; a command line names the flag.
+        text = str(e)
+        if text.startswith("scenario_text:"):
+            raise ScenarioError("--" + text) from None
+        raise
     check_scenario_world(scenario)
     return scenario

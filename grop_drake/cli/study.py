@@ -18,6 +18,7 @@ from typing import Any
 from grop_drake.cli.args import (
     ArgumentParser,
     add_executor_arguments,
+    add_judge_argument,
     add_output_arguments,
     add_quiet_argument,
     add_scenario_arguments,
@@ -37,18 +38,20 @@ from grop_drake.evaluation.store import (
 )
 from grop_drake.evaluation.study import StudyPlan, StudyRun, StudySetup, run_study, world_summary
 from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.station.physics import make_judge
 
 __all__ = ["Study", "add_study_arguments", "setup_from_args", "study_main"]
 
 
 def add_study_arguments(parser: argparse.ArgumentParser, *, seed: int = 0,
                         checkpoint: bool = True) -> None:
-    """The flags every study has: output, seed, executor, checkpoint, cache folder, scenario,
-    --quiet."""
+    """The flags every study has: output, seed, executor, judge, checkpoint, cache folder,
+    scenario, --quiet."""
     add_output_arguments(parser, help_out="output folder (a new or empty one; see --resume "
                                           "and --overwrite)")
     parser.add_argument("--seed", type=seed_int, default=seed, help="root seed")
     add_executor_arguments(parser)
+    add_judge_argument(parser)
     if checkpoint:
         parser.add_argument("--checkpoint", default=None,
                             help="FCN checkpoint (default: the shipped fcn_small.pt)")
@@ -79,7 +82,8 @@ def setup_from_args(args: argparse.Namespace, module: str, argv: Sequence[str] |
         executor=ExecutorSettings(args.executor, args.workers, args.scheduler, not args.quiet),
         train_data=Path(args.train_data) if checkpoint and args.train_data else None,
         command=command_line(module, argv),
-        cache_dir=Path(args.cache_dir) if args.cache_dir else None)
+        cache_dir=Path(args.cache_dir) if args.cache_dir else None,
+        judge=make_judge(args.judge))
 
 
 class Study:
@@ -151,6 +155,7 @@ def _write_outputs(study: Study, args: argparse.Namespace, setup: StudySetup, ru
     results = study.results(run, args)
     results["disjointness"] = run.disjointness
     results["world"] = world_summary(setup.scenario)
+    results["judge"] = setup.judge.manifest()
     out = setup.out
     write_json(out / "results.json", results)
     study.plot(results, out / study.figure)

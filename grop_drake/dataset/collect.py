@@ -10,7 +10,10 @@ Randomness derives from ``seed`` and indices only:
   ``(*seed_key, r, c, k)`` with ``seed_key = task_seed_key(seed, e, t)``;
 * with ``CollectParams.subcell_shift``, the grid of task ``t``: translated by
   ``subcell_shift(seed, e, t, grid)``, uniform within half a cell along and across (its own
-  stream), so the labels of many tasks sample every sub-cell phase, not only cell centres.
+  stream), so the labels of many tasks sample every sub-cell phase, not only cell centres;
+* the judge of every trial: ``CollectParams.judge`` (:mod:`grop_drake.trials.judge`; the
+  kinematic model by default, physics with :class:`grop_drake.station.physics.PhysicsJudge`),
+  recorded in the manifest's params, so a folder of one judge never resumes as the other.
 
 So results never depend on which worker ran what, and any subset (a resumed run) is
 reproducible. The work unit is one task (render IM^y + rows x cols x N trials), or a block of
@@ -47,6 +50,7 @@ from grop_drake.fileio import (
     claim_folder,
 )
 from grop_drake.parallel import SerialExecutor, map_grouped
+from grop_drake.trials.judge import KINEMATIC, Judge
 from grop_drake.trials.monte_carlo import (
     UnitResult,
     WorkUnit,
@@ -84,6 +88,7 @@ class CollectParams:
         subcell_shift: Translate each task's grid by its own :func:`subcell_shift` (labels
             off the cell centres: supervision for a Psi read between cells); False: the
             paper's grid, centred on the target.
+        judge: Who decides every trial (default the kinematic model).
     """
 
     num_envs: int = 10
@@ -92,6 +97,7 @@ class CollectParams:
     trials: int = 5
     seed: int = 0
     subcell_shift: bool = False
+    judge: Judge = KINEMATIC
 
     def validate(self) -> CollectParams:
         """Raises ValueError naming the first bad value; returns self."""
@@ -106,13 +112,16 @@ class CollectParams:
             raise ValueError(f"seed must be a non-negative integer, got {self.seed!r}")
         if not isinstance(self.subcell_shift, bool):
             raise ValueError(f"subcell_shift must be true or false, got {self.subcell_shift!r}")
+        if not callable(getattr(self.judge, "trial", None)):
+            raise ValueError(f"judge must be a Judge (grop_drake.trials.judge), got "
+                             f"{self.judge!r}")
         return self
 
     def to_manifest(self) -> dict:
         cols, rows = self.grid
         out = {"num_envs": int(self.num_envs), "tasks_per_env": int(self.tasks_per_env),
                "grid": {"cols": int(cols), "rows": int(rows)}, "trials": int(self.trials),
-               "seed": int(self.seed)}
+               "seed": int(self.seed), **self.judge.manifest()}
         if self.subcell_shift:  # absent when off: every earlier manifest still matches
             out["subcell_shift"] = True
         return out
@@ -276,7 +285,8 @@ def _task_units(scenario: Scenario, params: CollectParams) -> list[WorkUnit]:
             units.append(WorkUnit(scenario_yaml, env_json, tuple(map(float, target)), grid,
                                   params.trials, task_seed_key(params.seed, e, t), render=True,
                                   env_index=e, task_index=t,
-                                  shift=(float(shift[0]), float(shift[1]))))
+                                  shift=(float(shift[0]), float(shift[1])),
+                                  judge=params.judge))
     return units
 
 
@@ -389,6 +399,7 @@ def _shard_arrays(unit: WorkUnit, result: UnitResult, image_geometry) -> dict:
         "trial_success": h.trial_success, "trial_reason": h.trial_reason,
         "trial_landed": h.trial_landed, "goal_theta": h.goal_theta,
         "environment_json": unit.environment_json, "seed_key": np.asarray(unit.seed_key),
+        **({} if h.trial_kinematic is None else {"trial_kinematic_success": h.trial_kinematic}),
     }
 
 

@@ -5,8 +5,8 @@ A dataset directory holds ``task_{env:03d}_{task:03d}.npz`` shards (keys in
 
     {"format": "grop_drake.dataset/1",
      "shards": [{"file", "sha256", "env_index", "task_index", "bytes"}, ...],
-     "params": {"num_envs", "tasks_per_env", "grid": {"cols", "rows"}, "trials", "seed"
-                [, "subcell_shift": true]},
+     "params": {"num_envs", "tasks_per_env", "grid": {"cols", "rows"}, "trials", "seed",
+                "judge" [, "physics_mode"] [, "subcell_shift": true]},
      "scenario_yaml", "scenario_sha256", "code_version", "drake_version", "created"}
 
 Shard bytes are a pure function of their arrays (``np.savez`` writes fixed zip dates and the
@@ -55,6 +55,10 @@ SHARD_KEYS: dict[str, tuple[np.dtype | str, int]] = {
     "environment_json": ("U", 0),      # json of Environment.to_dict() (includes its seed)
     "seed_key": (np.int64, 1),         # trial seeds are (*seed_key, r, c, k)
 }
+#: Keys a shard holds only when its judge gives them, in file order after SHARD_KEYS.
+OPTIONAL_SHARD_KEYS: dict[str, tuple[np.dtype | str, int]] = {
+    "trial_kinematic_success": (np.bool_, 3),  # (rows, cols, N) judge "both": kinematic verdict
+}
 
 
 class DatasetError(UserError, ValueError):
@@ -73,11 +77,13 @@ def sha256_hex(data: bytes) -> str:
 def _check_shard(arrays: Mapping[str, np.ndarray], where: str) -> None:
     """Raises DatasetError unless ``arrays`` has exactly the shard keys, dtypes and shapes."""
     keys = list(arrays)
-    if set(keys) != set(SHARD_KEYS):
+    if not set(SHARD_KEYS) <= set(keys) <= set(SHARD_KEYS) | set(OPTIONAL_SHARD_KEYS):
         missing = sorted(set(SHARD_KEYS) - set(keys))
-        extra = sorted(set(keys) - set(SHARD_KEYS))
+        extra = sorted(set(keys) - set(SHARD_KEYS) - set(OPTIONAL_SHARD_KEYS))
         raise DatasetError(f"{where}: wrong keys (missing {missing}, unexpected {extra})")
-    for key, (dtype, ndim) in SHARD_KEYS.items():
+    for key, (dtype, ndim) in {**SHARD_KEYS, **OPTIONAL_SHARD_KEYS}.items():
+        if key not in arrays:
+            continue
         a = arrays[key]
         ok = a.dtype.kind == "U" if dtype == "U" else a.dtype == np.dtype(dtype)
         if not ok or a.ndim != ndim:
@@ -89,9 +95,9 @@ def _check_shard(arrays: Mapping[str, np.ndarray], where: str) -> None:
     expected = {"label_uv": (rows, cols, 2), "cell_xy": (rows, cols, 2), "target": (3,),
                 "successes": (rows, cols), "trial_success": (rows, cols, n),
                 "trial_reason": (rows, cols, n), "trial_landed": (rows, cols, n, 3),
-                "goal_theta": (rows, cols)}
+                "goal_theta": (rows, cols), "trial_kinematic_success": (rows, cols, n)}
     for key, shape in expected.items():
-        if arrays[key].shape != shape:
+        if key in arrays and arrays[key].shape != shape:
             raise DatasetError(f"{where}: {key!r} has shape {arrays[key].shape}, expected "
                                f"{shape}")
     if c != 3 or h < 1 or w < 1:
@@ -99,7 +105,8 @@ def _check_shard(arrays: Mapping[str, np.ndarray], where: str) -> None:
 
 
 def encode_shard(arrays: Mapping[str, np.ndarray]) -> bytes:
-    """The ``.npz`` bytes of a shard (keys in :data:`SHARD_KEYS` order; deterministic).
+    """The ``.npz`` bytes of a shard (keys in :data:`SHARD_KEYS` order, then those of
+    :data:`OPTIONAL_SHARD_KEYS` it has; deterministic).
 
     Values are converted to the shard dtypes first (e.g. a Python int to an int64 scalar).
 
@@ -110,10 +117,12 @@ def encode_shard(arrays: Mapping[str, np.ndarray]) -> bytes:
     if missing:
         raise DatasetError(f"shard arrays: missing keys {sorted(missing)}")
     out = {}
-    for key, (dtype, _) in SHARD_KEYS.items():
+    for key, (dtype, _) in {**SHARD_KEYS, **OPTIONAL_SHARD_KEYS}.items():
+        if key not in arrays:
+            continue
         value = arrays[key]
         out[key] = np.asarray(str(value)) if dtype == "U" else np.asarray(value, dtype=dtype)
-    extra = set(arrays) - set(SHARD_KEYS)
+    extra = set(arrays) - set(SHARD_KEYS) - set(OPTIONAL_SHARD_KEYS)
     if extra:
         raise DatasetError(f"shard arrays: unexpected keys {sorted(extra)}")
     _check_shard(out, "shard arrays")
@@ -205,6 +214,10 @@ def _parse_manifest(raw: bytes, path: Path) -> dict:
     for key in ("num_envs", "tasks_per_env", "trials"):
         need(isinstance(params[key], int) and params[key] > 0, f"params.{key} must be > 0")
     need(isinstance(params["seed"], int) and params["seed"] >= 0, "params.seed must be >= 0")
+    # A manifest written before judges were recorded was labelled by the kinematic model.
+    params.setdefault("judge", "kinematic")
+    need(isinstance(params["judge"], str) and params["judge"] != "",
+         f"params.judge must name a judge, got {params['judge']!r}")
     need(params.get("subcell_shift", True) is True,
          "params.subcell_shift is written only as true (absent: the unshifted grid)")
     yaml_text = manifest.get("scenario_yaml")

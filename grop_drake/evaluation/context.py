@@ -16,6 +16,7 @@ from grop_drake.learning.fea_calibration import CheckpointCalibrations
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
 from grop_drake.planning.reachability import IrmEvaluator
 from grop_drake.trials.cache import cached_renderer, cached_scenario, cached_trial_world
+from grop_drake.trials.judge import KINEMATIC, Judge
 from grop_drake.trials.trial import TrialWorld
 from grop_drake.world.scenario import Scenario
 from grop_drake.world.scene import Environment
@@ -36,6 +37,7 @@ class Context:
         environment_json: The environment's JSON (the cache key).
         cache_dir: The study's cache folder (the IRM's lattice nodes on disk,
             :func:`~grop_drake.planning.reachability.irm_node`); None: no disk cache.
+        judge: Who decides every attempt in this world (executions and ground truth).
     """
 
     scenario: Scenario
@@ -45,14 +47,16 @@ class Context:
     scenario_yaml: str
     environment_json: str
     cache_dir: Path | None = None
+    judge: Judge = KINEMATIC
 
     @classmethod
     def get(cls, scenario_yaml: str, environment_json: str,
-            checkpoint: CheckpointRef | None, cache_dir: Path | None = None) -> Context:
+            checkpoint: CheckpointRef | None, cache_dir: Path | None = None,
+            judge: Judge = KINEMATIC) -> Context:
         """This process's context (world and renderer come from grop_drake.trials.cache)."""
         world = cached_trial_world(scenario_yaml, environment_json)
         return cls(cached_scenario(scenario_yaml), world.environment, world, checkpoint,
-                   scenario_yaml, environment_json, cache_dir)
+                   scenario_yaml, environment_json, cache_dir, judge)
 
     def fcn_evaluator(self) -> FcnEvaluator:
         """A fresh FCN evaluator (empty heatmap cache) sharing this process's model and the

@@ -54,6 +54,9 @@ class RunRecord:
         planning_s: Wall time of planning (not part of aggregates).
         gt_goal_fea: Mean ground-truth success probability at the commanded unload goals.
         gt_side_fea: Mean ground-truth Fea^t of the chosen (target, side) pairs.
+        judge: Who decided the attempts (:mod:`grop_drake.trials.judge`).
+        kinematic_seats: Target -> whether the kinematic judge set its seat on the same
+            attempts (judge ``both``; None otherwise).
     """
 
     task: int
@@ -82,6 +85,8 @@ class RunRecord:
     planning_s: float
     gt_goal_fea: float | None = None
     gt_side_fea: float | None = None
+    judge: str = "kinematic"
+    kinematic_seats: dict[str, bool] | None = None
 
     def to_json(self) -> dict[str, Any]:
         """A JSON object (strict: no NaN or infinity)."""

@@ -41,6 +41,7 @@ from grop_drake.planning.locations import LocationGeometry
 from grop_drake.planning.plans import GropResult
 from grop_drake.planning.replanning import ClosedLoopGrop, ClosedLoopResult
 from grop_drake.task_planning import TaskDescription, TaskPlanner
+from grop_drake.trials.judge import KINEMATIC, Judge
 
 __all__ = ["ExecutorSettings", "RunSpec", "TaskUnit", "difficulty_key",
            "pending_units", "plan_and_execute", "run_key", "run_task", "run_task_unit",
@@ -137,12 +138,14 @@ def plan_and_execute(run: RunSpec, task: TaskSpec, context: Context, *,
         loop = ClosedLoopGrop(run.config, cost_model, task.plan_seed, task_planner=task_planner,
                               name=method.name)
         closed = loop.run(context.world, evaluator, description, geometry.targets,
-                          task.exec_seed, velocity=velocity, record_paths=record_paths)
+                          task.exec_seed, velocity=velocity, record_paths=record_paths,
+                          judge=context.judge)
         return closed, closed.execution(), time.perf_counter() - start
     planner = Grop(evaluator, cost_model, run.config, task.plan_seed, task_planner=task_planner)
     result = planner.plan(description, geometry)
     seconds = time.perf_counter() - start
-    execution = execute_plan(context.world, result, task.exec_seed, record_paths=record_paths)
+    execution = execute_plan(context.world, result, task.exec_seed, record_paths=record_paths,
+                             judge=context.judge)
     return result, dataclasses.replace(execution, velocity=float(velocity)), seconds
 
 
@@ -169,6 +172,7 @@ def run_task(run: RunSpec, task: TaskSpec, context: Context, *,
         seats = result.seats
         attempts = [[a.target_name, a.pair.location.side, bool(a.success)]
                     for a in result.unload_attempts]
+        unloads = result.unload_attempts
         completion = result.completion_rate
         replans = len(result.rounds)
     else:
@@ -176,6 +180,7 @@ def run_task(run: RunSpec, task: TaskSpec, context: Context, *,
         seats = execution.seats
         attempts = [[a.target_name, a.pair.location.side, bool(a.success)]
                     for a in execution.unloads]
+        unloads = execution.unloads
         completion = execution.completion_rate
         replans = 1
     sides = {t: s for t, s, _ in attempts}
@@ -207,11 +212,25 @@ def run_task(run: RunSpec, task: TaskSpec, context: Context, *,
         sides=sides, order=order, F=rounded(best.F), C=rounded(best.C), U=rounded(best.U),
         unload_fea=unload_fea, side_feasibility=side_fea, side_distance_m=side_dist,
         far_sides=far, seats={t: bool(v) for t, v in seats.items()}, reasons=reasons,
-        replans=replans, attempts=attempts, planning_s=round(seconds, 4))
+        replans=replans, attempts=attempts, planning_s=round(seconds, 4),
+        judge=context.judge.name, kinematic_seats=_kinematic_seats(context, seats, unloads))
     if gt is not None:
         record = dataclasses.replace(record, **ground_truth_scores(record, execution, gt,
                                                                    context, task))
     return record
+
+
+def _kinematic_seats(context: Context, seats: Mapping[str, bool],
+                     unloads: Sequence) -> dict[str, bool] | None:
+    """Target -> whether the kinematic judge set its seat on the same attempts (a seat is
+    set by its last successful attempt; judge ``both`` only, else None)."""
+    if not context.judge.reports_kinematic:
+        return None
+    out = {t: False for t in seats}
+    for a in unloads:
+        if a.kinematic_success:
+            out[a.target_name] = True
+    return out
 
 
 # ------------------------------------------------------------------------------ work units
@@ -229,6 +248,7 @@ class TaskUnit:
         need_difficulty: Also return the difficulty record.
         cache_dir: The study's cache folder (:attr:`~.context.Context.cache_dir`; None: none).
             Caches change no record, so it is no part of the study's identity.
+        judge: Who decides every attempt (:mod:`grop_drake.trials.judge`).
     """
 
     scenario_yaml: str
@@ -238,6 +258,7 @@ class TaskUnit:
     gt_trials: int = 0
     need_difficulty: bool = False
     cache_dir: Path | None = None
+    judge: Judge = KINEMATIC
 
 
 def run_key(task_index: int, label: str) -> str:
@@ -259,7 +280,7 @@ def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
     (the same goal with the same seed) -- so sharing changes no record.
     """
     context = Context.get(unit.scenario_yaml, unit.task.environment_json, unit.checkpoint,
-                          unit.cache_dir)
+                          unit.cache_dir, unit.judge)
     out: list[tuple[str, dict]] = []
     fcn = context.fcn_evaluator() if unit.checkpoint is not None else None
     uniform = context.uniform_evaluator()
@@ -284,16 +305,18 @@ def run_task_unit(unit: TaskUnit) -> list[tuple[str, dict]]:
 
 def pending_units(store: ResultStore, tasks: Sequence[TaskSpec], runs: Sequence[RunSpec],
                   scenario_yaml: str, checkpoint: CheckpointRef | None, gt_trials: int = 0,
-                  difficulty: bool = False, cache_dir: Path | None = None) -> list[TaskUnit]:
+                  difficulty: bool = False, cache_dir: Path | None = None,
+                  judge: Judge = KINEMATIC) -> list[TaskUnit]:
     """One unit per task with something missing in ``store``, sorted by environment
-    (``cache_dir``: the units' :attr:`TaskUnit.cache_dir`)."""
+    (``cache_dir``, ``judge``: the units' :attr:`TaskUnit.cache_dir` and
+    :attr:`TaskUnit.judge`)."""
     units = []
     for task in tasks:
         todo = tuple(r for r in runs if run_key(task.index, r.key) not in store)
         need_diff = difficulty and gt_trials > 0 and difficulty_key(task.index) not in store
         if todo or need_diff:
             units.append(TaskUnit(scenario_yaml, checkpoint, task, todo, gt_trials, need_diff,
-                                  cache_dir))
+                                  cache_dir, judge))
     units.sort(key=lambda u: (u.task.env_index, u.task.index))
     return units
 

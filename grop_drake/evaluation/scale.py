@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 from grop_drake.evaluation.methods import METHODS, select_psi
 from grop_drake.evaluation.table_tasks import make_table_task
+from grop_drake.fileio import json_safe
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
@@ -26,13 +27,14 @@ from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.planning.reachability import IrmEvaluator
 from grop_drake.task_planning import Location, TaskDescription
+from grop_drake.trials.judge import KINEMATIC, Judge
 from grop_drake.trials.trial import TrialWorld
 from grop_drake.world.scenario_io import scenario_from_yaml
 
 #: GROP is also planned by enumeration up to this many objects (5: 3,840 plans).
 ENUMERATE_UP_TO = 5
 
-__all__ = ["ENUMERATE_UP_TO", "ScaleUnit", "run_scale_unit"]
+__all__ = ["ENUMERATE_UP_TO", "ScaleUnit", "run_scale_records", "run_scale_unit", "scale_key"]
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,7 @@ class ScaleUnit:
         capacities: The capacities (None: unlimited).
         methods: Method names.
         plan_time_limit: The optimiser's budget (s).
+        judge: Who decides every unload (:mod:`grop_drake.trials.judge`).
     """
 
     scenario_yaml: str
@@ -58,6 +61,17 @@ class ScaleUnit:
     capacities: tuple[int | None, ...]
     methods: tuple[str, ...]
     plan_time_limit: float
+    judge: Judge = KINEMATIC
+
+
+def scale_key(index: int) -> str:
+    """The result-store key of task ``index``'s records."""
+    return f"scale/{int(index)}"
+
+
+def run_scale_records(unit: ScaleUnit) -> list[tuple[str, dict]]:
+    """Worker entry point for a result store: ``[(scale_key(k), {"records": [...]})]``."""
+    return [(scale_key(unit.index), {"records": json_safe(run_scale_unit(unit))})]
 
 
 def run_scale_unit(unit: ScaleUnit) -> list[dict]:
@@ -110,8 +124,13 @@ def run_scale_unit(unit: ScaleUnit) -> list[dict]:
                                       proved=result.search.proved,
                                       bound=result.search.bound)
                     if search == "optimize":
-                        ex = execute_plan(world, result, tt.exec_seed)
+                        ex = execute_plan(world, result, tt.exec_seed, judge=unit.judge)
                         record.update(completion=ex.completion_rate,
-                                      execution_s=ex.total_time)
+                                      execution_s=ex.total_time, judge=unit.judge.name)
+                        if unit.judge.reports_kinematic:
+                            unloads = ex.unloads
+                            record["kinematic_completion"] = (
+                                sum(bool(a.kinematic_success) for a in unloads) / len(unloads)
+                                if unloads else 0.0)
                     records.append(record)
     return records

@@ -16,8 +16,8 @@ from scipy import stats
 
 from grop_drake.evaluation.records import RunRecord, rounded
 
-__all__ = ["chunk_means", "covariance_ellipse", "mean_or_none", "mean_std", "paired_difference",
-           "summarize"]
+__all__ = ["chunk_means", "covariance_ellipse", "judge_agreement", "mean_or_none", "mean_std",
+           "paired_difference", "summarize"]
 
 
 def mean_std(values: Sequence[float | None]) -> tuple[float, float]:
@@ -36,15 +36,32 @@ def mean_or_none(values: Sequence[float | None], nd: int = 4) -> float | None:
 
 
 def summarize(records: Sequence[RunRecord]) -> dict:
-    """Aggregate of run records: counts, completion and time means/stds, seats."""
+    """Aggregate of run records: counts, completion and time means/stds, seats; with the
+    judge ``both`` (every record has ``kinematic_seats``) also the kinematic judge's
+    completion on the same attempts and the judges' agreement (:func:`judge_agreement`)."""
     m_cr, s_cr = mean_std([r.completion_rate for r in records])
     m_t, s_t = mean_std([r.time_s for r in records])
     m_d, _ = mean_std([r.nav_distance_m for r in records])
-    return {"tasks": len(records), "completion_rate": rounded(m_cr, 4),
-            "completion_std": rounded(s_cr, 4), "mean_time_s": rounded(m_t, 3),
-            "time_std_s": rounded(s_t, 3), "mean_nav_distance_m": rounded(m_d, 3),
-            "seats_set": int(sum(r.seats_set for r in records)),
-            "seats": int(sum(len(r.seats) for r in records))}
+    out = {"tasks": len(records), "completion_rate": rounded(m_cr, 4),
+           "completion_std": rounded(s_cr, 4), "mean_time_s": rounded(m_t, 3),
+           "time_std_s": rounded(s_t, 3), "mean_nav_distance_m": rounded(m_d, 3),
+           "seats_set": int(sum(r.seats_set for r in records)),
+           "seats": int(sum(len(r.seats) for r in records))}
+    return {**out, **judge_agreement(records)}
+
+
+def judge_agreement(records: Sequence[RunRecord]) -> dict:
+    """``kinematic_completion_rate`` (mean over tasks of the seats the kinematic judge set on
+    the same attempts) and ``judge_agreement`` (the fraction of seats both judges call the
+    same way) when every record has both verdicts; else nothing."""
+    if not records or any(r.kinematic_seats is None for r in records):
+        return {}
+    rates = [sum(r.kinematic_seats.values()) / len(r.seats) if r.seats else 0.0
+             for r in records]
+    same = [bool(r.seats[t]) == bool(r.kinematic_seats.get(t, False))
+            for r in records for t in r.seats]
+    return {"kinematic_completion_rate": rounded(float(np.mean(rates)), 4),
+            "judge_agreement": rounded(float(np.mean(same)), 4) if same else None}
 
 
 def chunk_means(records: Sequence[RunRecord], size: int = 10) -> np.ndarray:

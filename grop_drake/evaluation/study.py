@@ -29,6 +29,7 @@ from grop_drake.feasibility.calibration import FeaCalibrationError
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.learning.fea_calibration import CheckpointCalibrations
 from grop_drake.planning.config import goal_rule_key
+from grop_drake.trials.judge import KINEMATIC, Judge
 from grop_drake.trials.trial import check_scenario_world
 from grop_drake.world.scenario import Scenario
 from grop_drake.world.scenario_io import (
@@ -59,6 +60,8 @@ class StudySetup:
         cache_dir: A folder for caches that outlive the run and are shared between runs
             (the IRM's lattice nodes, ``cache_dir/irm_nodes``); None: none. It changes no
             record, so it is no part of the study's identity.
+        judge: Who decides every attempt (:mod:`grop_drake.trials.judge`); part of the
+            identity, so a folder of one judge never resumes as another.
     """
 
     scenario: Scenario
@@ -71,12 +74,13 @@ class StudySetup:
     train_data: Path | None
     command: str
     cache_dir: Path | None = None
+    judge: Judge = KINEMATIC
 
     @classmethod
     def create(cls, scenario: Scenario, checkpoint: CheckpointRef | None, *, seed: int,
                out: Path, mode: OutputMode, executor: ExecutorSettings,
                train_data: Path | None, command: str,
-               cache_dir: Path | None = None) -> StudySetup:
+               cache_dir: Path | None = None, judge: Judge = KINEMATIC) -> StudySetup:
         """Checks the scenario's world, the checkpoint (against the scenario's image
         geometry) and the cache folder before anything is written.
 
@@ -94,13 +98,13 @@ class StudySetup:
                 print(mismatch, file=sys.stderr)
         return cls(scenario, dump_scenario(scenario), checkpoint, int(seed), Path(out), mode,
                    executor, train_data, command,
-                   Path(cache_dir) if cache_dir is not None else None)
+                   Path(cache_dir) if cache_dir is not None else None, judge)
 
     def identity(self, study: str, **extra) -> dict:
         """The study identity for :class:`~.store.ResultStore`."""
         return {"experiment": study, "scenario_sha256": scenario_fingerprint(self.scenario),
                 "checkpoint_sha256": self.checkpoint.sha256 if self.checkpoint else None,
-                "seed": self.seed, **extra}
+                "seed": self.seed, **self.judge.manifest(), **extra}
 
     def checkpoint_info(self) -> dict:
         return self.checkpoint.info() if self.checkpoint is not None else {}
@@ -210,7 +214,8 @@ def run_study(setup: StudySetup, plan: StudyPlan) -> StudyRun:
     try:
         units = pending_units(store, plan.tasks, plan.runs, setup.scenario_yaml,
                               setup.checkpoint, gt_trials=plan.gt_trials,
-                              difficulty=plan.difficulty, cache_dir=setup.cache_dir)
+                              difficulty=plan.difficulty, cache_dir=setup.cache_dir,
+                              judge=setup.judge)
         wall = run_units(store, units, setup.executor, plan.name)
     except BaseException:
         store.close()

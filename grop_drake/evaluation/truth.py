@@ -36,7 +36,7 @@ def ground_truth_heatmaps(task: TaskSpec, context: Context,
     """Target name -> Monte-Carlo label grid (``trials`` trials per cell)."""
     _, grid = geometry_from_scenario(context.scenario)
     return {name: compute_heatmap(context.world, target, grid, trials,
-                                  (DIFFICULTY_TAG, *task.seed_key, j))
+                                  (DIFFICULTY_TAG, *task.seed_key, j), judge=context.judge)
             for j, (name, target) in enumerate(task.target_map().items())}
 
 

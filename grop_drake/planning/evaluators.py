@@ -25,6 +25,7 @@ from grop_drake.feasibility.heatmap import Heatmap
 from grop_drake.feasibility.image_geometry import TopDownImageGeometry, geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.learning.fea_calibration import CheckpointCalibrations
+from grop_drake.trials.judge import KINEMATIC, Judge
 from grop_drake.trials.monte_carlo import compute_heatmap
 from grop_drake.world.camera import TopDownRenderer
 
@@ -244,15 +245,17 @@ class GroundTruthEvaluator(_Cached):
         world: The environment's :class:`~grop_drake.trials.trial.TrialWorld`.
         trials: Trials per cell (N).
         seed: Root seed of the trials.
+        judge: Who decides the trials (default the kinematic model).
     """
 
-    def __init__(self, world, trials: int = 5, seed: int = 0):
+    def __init__(self, world, trials: int = 5, seed: int = 0, judge: Judge = KINEMATIC):
         super().__init__()
         if int(trials) < 1:
             raise ValueError(f"trials must be >= 1, got {trials}")
         self.world = world
         self.trials = int(trials)
         self.seed = int(seed)
+        self.judge = judge
         self.image_geometry, self.grid = geometry_from_scenario(world.scenario)
 
     def __repr__(self) -> str:
@@ -263,5 +266,5 @@ class GroundTruthEvaluator(_Cached):
         t = target if target.shape == (3,) else np.append(target[:2],
                                                            self.world.environment.table.top_z)
         result = compute_heatmap(self.world, t, self.grid, self.trials,
-                                (self.seed, *target_key(t)))
+                                (self.seed, *target_key(t)), judge=self.judge)
         return Heatmap.from_label_grid(result.label, self.grid, self.image_geometry, t)

@@ -17,6 +17,11 @@ For each action pair, in order:
 A plan whose cost is not finite (some pair has no reachable goal, so U = -inf) is never run:
 every action is reported ``not_executed`` and no seat is set.
 
+Who decides an unload is a judge (:mod:`grop_drake.trials.judge`): the kinematic model by
+default, or physics (:class:`grop_drake.station.physics.PhysicsJudge`: each unload simulated
+from the pose the previous pair left the robot at; objects placed earlier are not in that
+simulation -- the whole plan in one episode is :mod:`grop_drake.station`'s executor).
+
 Trial ``i`` (the i-th pair) is seeded ``(seed, i)``. Total execution time = sum of driven
 distances / velocity + sum of arm durations (loads: the plan's load cost).
 """
@@ -30,7 +35,8 @@ import numpy as np
 
 from grop_drake.planning.plans import GropResult, PairScore, ScoredPlan, TaskMotionPlan
 from grop_drake.task_planning import ActionPair, Load
-from grop_drake.trials.trial import FailureReason, TrialWorld, cached_trial
+from grop_drake.trials.judge import KINEMATIC, Judge
+from grop_drake.trials.trial import FailureReason, TrialWorld
 from grop_drake.world.navigation import NavigationError
 
 __all__ = ["ExecutedAction", "ExecutionResult", "execute_load", "execute_plan", "execute_unload"]
@@ -60,6 +66,8 @@ class ExecutedAction:
         arm_times: Arm trajectory times (None unless an unload succeeded).
         arm_waypoints: (k, 6) arm trajectory (None unless an unload succeeded).
         placed: Where the object was released (None unless an unload succeeded).
+        kinematic_success: The kinematic verdict of the same attempt when the judge reports
+            it (``both``); None otherwise.
     """
 
     index: int
@@ -81,6 +89,7 @@ class ExecutedAction:
     arm_times: np.ndarray | None = None
     arm_waypoints: np.ndarray | None = None
     placed: np.ndarray | None = None
+    kinematic_success: bool | None = None
 
     @property
     def is_unload(self) -> bool:
@@ -170,7 +179,7 @@ def _scored(plan: TaskMotionPlan | GropResult | ScoredPlan) -> tuple[ScoredPlan,
 
 def execute_plan(world: TrialWorld, plan: TaskMotionPlan | GropResult | ScoredPlan, seed: int,
                  *, x_init: np.ndarray | None = None, record_paths: bool = True,
-                 method: str | None = None) -> ExecutionResult:
+                 method: str | None = None, judge: Judge = KINEMATIC) -> ExecutionResult:
     """Runs every action pair of ``plan`` (see the module docstring).
 
     Args:
@@ -180,6 +189,7 @@ def execute_plan(world: TrialWorld, plan: TaskMotionPlan | GropResult | ScoredPl
         x_init: The robot's initial pose (default ``world.start``).
         record_paths: Record the driven base paths (for replays).
         method: Name to report (default: the result's method).
+        judge: Who decides each unload (default the kinematic model).
 
     Returns:
         The :class:`ExecutionResult`.
@@ -196,7 +206,8 @@ def execute_plan(world: TrialWorld, plan: TaskMotionPlan | GropResult | ScoredPl
         if isinstance(ps.pair.manipulate, Load):
             action, pose = execute_load(world, ps, pose, i, record_paths)
         else:
-            action, pose = execute_unload(world, ps, pose, (int(seed), i), i, record_paths)
+            action, pose = execute_unload(world, ps, pose, (int(seed), i), i, record_paths,
+                                          judge)
         actions.append(action)
     return ExecutionResult(method or name, tuple(actions), velocity)
 
@@ -241,8 +252,10 @@ def execute_load(world: TrialWorld, ps: PairScore, pose: np.ndarray, index: int,
 
 
 def execute_unload(world: TrialWorld, ps: PairScore, pose: np.ndarray, seed: tuple[int, int],
-                   index: int, record_paths: bool) -> tuple[ExecutedAction, np.ndarray]:
-    """One unload attempt: a noisy-landing trial from ``pose`` to the planned goal.
+                   index: int, record_paths: bool, judge: Judge = KINEMATIC
+                   ) -> tuple[ExecutedAction, np.ndarray]:
+    """One unload attempt: a noisy-landing trial from ``pose`` to the planned goal, decided
+    by ``judge``.
 
     Where the robot ends up follows the module docstring's rules.
 
@@ -259,8 +272,8 @@ def execute_unload(world: TrialWorld, ps: PairScore, pose: np.ndarray, seed: tup
                               success=False, reason="no_goal", nav_distance=0.0,
                               arm_duration=0.0), pose
     try:
-        out = cached_trial(world, ps.target, ps.goal, seed, start=start,
-                           record_path=record_paths)
+        out = judge.trial(world, ps.target, ps.goal, seed, start=start,
+                          record_path=record_paths, memo=True)
     except NavigationError:
         return ExecutedAction(**common, landed=start.copy(), end_pose=start.copy(),
                               success=False, reason="navigation_blocked", nav_distance=0.0,
@@ -275,5 +288,6 @@ def execute_unload(world: TrialWorld, ps: PairScore, pose: np.ndarray, seed: tup
                             reason="ok" if out.success else out.reason.name.lower(),
                             nav_distance=float(distance), arm_duration=out.arm_duration,
                             base_path=path, arm_times=out.arm_times,
-                            arm_waypoints=out.arm_waypoints, placed=out.placed)
+                            arm_waypoints=out.arm_waypoints, placed=out.placed,
+                            kinematic_success=out.kinematic_success)
     return action, pose

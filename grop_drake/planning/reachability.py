@@ -32,6 +32,12 @@ landing noise (:func:`~grop_drake.feasibility.heatmap.noise_aware`, ``noise.sigm
 ``h(x) = E_e[R0(x + e) F(x + e)]``, the probability that the landed pose is collision-free and
 reaches the target. It models the arm and the base against the table and the base against
 the obstacles; it does not model the arm against the obstacles, nor the heading noise.
+
+**Its engineering parameters** (the scenario's ``baselines``; fitted on training labels by
+:mod:`grop_drake.studies.rival_fit`): ``irm_clearance`` -- ``F`` counts a pose free only if it
+is also free shifted by that much forward, back and to either side (the base's margin that
+physics asks for, e.g. the chassis corners when it turns), and ``irm_noise_scale`` -- the
+factor on ``sigma_xy`` of the convolution. The defaults (0, 1) are the model as described.
 """
 
 from __future__ import annotations
@@ -294,16 +300,41 @@ class IrmEvaluator(_Cached):
         return out
 
     def _compute(self, target: np.ndarray) -> Heatmap:
-        world = self.world
         r0 = self.reach_map(target)
         image = self.image_geometry
-        sigma = world.scenario.noise.sigma_xy if world.scenario.noise.kind != "none" else 0.0
-        # The footprint check only where some landing could reach (R0 > 0 within 3 sigma).
-        halo = max(1, int(math.ceil(_FREE_SIGMAS * sigma / image.meters_per_pixel)))
+        return noise_aware(Heatmap(r0 * self.freedom(target, r0), image, target),
+                           self.sigma)
+
+    @property
+    def sigma(self) -> float:
+        """The landing noise it convolves with (``noise.sigma_xy`` x ``irm_noise_scale``)."""
+        s = self.world.scenario
+        return (s.noise.sigma_xy if s.noise.kind != "none" else 0.0) * \
+            s.baselines.irm_noise_scale
+
+    def freedom(self, target: np.ndarray, r0: np.ndarray,
+                clearance: float | None = None) -> np.ndarray:
+        """``F`` on the target's image: 1 where the base, facing the target, is free with
+        ``clearance`` (default the scenario's ``irm_clearance``) to spare; computed only
+        where some landing could reach (``R0 > 0`` within 3 sigma)."""
+        world, image = self.world, self.image_geometry
+        if clearance is None:
+            clearance = world.scenario.baselines.irm_clearance
+        halo = max(1, int(math.ceil(_FREE_SIGMAS * self.sigma / image.meters_per_pixel)))
         near = ndimage.maximum_filter(r0 > 0, size=2 * halo + 1)
         centres = image.pixel_centers_world(target)
         free = np.zeros_like(r0)
         for v, u in np.argwhere(near):
             xy = centres[v, u]
-            free[v, u] = world.base_free(np.array([xy[0], xy[1], facing_heading(xy, target)]))
-        return noise_aware(Heatmap(r0 * free, image, target), sigma)
+            theta = facing_heading(xy, target)
+            free[v, u] = all(world.base_free(np.array([xy[0] + dx, xy[1] + dy, theta]))
+                             for dx, dy in _shifts(theta, clearance))
+        return free
+
+
+def _shifts(theta: float, clearance: float) -> list[tuple[float, float]]:
+    """The pose itself, and (with a clearance) shifted forward, back, left and right."""
+    if clearance <= 0:
+        return [(0.0, 0.0)]
+    c, s = math.cos(theta) * clearance, math.sin(theta) * clearance
+    return [(0.0, 0.0), (c, s), (-c, -s), (-s, c), (s, -c)]

@@ -50,6 +50,7 @@ from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.planning.plans import GropResult
 from grop_drake.task_planning import IN_HAND, Load, TaskDescription, TaskPlanner
+from grop_drake.trials.judge import KINEMATIC, Judge
 from grop_drake.trials.trial import TrialWorld
 
 __all__ = ["REPLAN_TAG", "ClosedLoopGrop", "ClosedLoopResult", "ReplanRound"]
@@ -181,7 +182,7 @@ class ClosedLoopGrop:
             x_init: np.ndarray | None = None, velocity: float | None = None,
             record_paths: bool = False,
             changes: Mapping[int, tuple[TrialWorld, FeasibilityEvaluator]] | None = None,
-            ) -> ClosedLoopResult:
+            judge: Judge = KINEMATIC) -> ClosedLoopResult:
         """Plans and executes ``task`` in closed loop.
 
         Args:
@@ -194,6 +195,7 @@ class ClosedLoopGrop:
             velocity: Base speed for the execution time (default: the scenario's).
             record_paths: Record driven base paths (figures, replays).
             changes: Attempt index -> (new world, new evaluator) after that attempt.
+            judge: Who decides each unload (default the kinematic model).
 
         Returns:
             The :class:`ClosedLoopResult`.
@@ -246,7 +248,7 @@ class ClosedLoopGrop:
                     in_hand.add(ps.pair.manipulate.obj)
                 else:
                     action, pose = execute_unload(world, ps, pose, (int(exec_seed), i), i,
-                                                  record_paths)
+                                                  record_paths, judge)
                     attempted = True
                     obj = ps.pair.manipulate.obj
                     if action.success:

@@ -12,7 +12,8 @@
 * :mod:`~.judge`: how physics judges a placement;
 * :mod:`~.episode`: :func:`MakeExecutionDiagram` and :func:`simulate_episode`;
 * :mod:`~.physics`: one trial under physics (:func:`run_physics_trial`, ``full`` and
-  ``unload_only``);
+  ``unload_only``), and :class:`PhysicsJudge`, physics as the judge every scoring path
+  takes (:func:`make_judge`);
 * :mod:`~.check`: the kinematic trial model checked against physics (the bench procedure).
 """
 
@@ -60,8 +61,10 @@ from grop_drake.station.holds import (
 from grop_drake.station.judge import MAX_TILT, ON_TABLE_TOLERANCE, Placement, judge_pose
 from grop_drake.station.physics import (
     PHYSICS_MODES,
+    PhysicsJudge,
     PhysicsOutcome,
     PhysicsTrialWorld,
+    make_judge,
     run_physics_trial,
 )
 from grop_drake.station.program import ExecutionProgram, ProgramStep
@@ -71,11 +74,13 @@ __all__ = ["ACCELERATION", "ANGULAR_ACCELERATION", "ARM_PD_GAINS", "BASE_PD_GAIN
            "EpisodeResult", "ExecutionDiagram", "ExecutionProgram", "ExecutorStatus",
            "GropStation", "HOLD_DISTANCE", "HoldError", "Holds", "IN_GRIPPER", "IN_RACK",
            "MAX_TILT", "MakeExecutionDiagram", "MakeGropStation", "ON_TABLE_TOLERANCE",
-           "PARKED", "PHYSICS_MODES", "PhysicsOutcome", "PhysicsTrialWorld", "Placement",
+           "PARKED", "PHYSICS_MODES", "PhysicsJudge", "PhysicsOutcome", "PhysicsTrialWorld",
+           "Placement",
            "plan_drive",
            "PlanExecutor", "ProgramStep", "RELEASED", "RobotContactMonitor",
            "STATION_INPUT_PORTS", "STATION_OUTPUT_PORTS", "simulate_episode", "TURN_RATE",
-           "X_BaseRack", "X_WLoadedObject", "drive_to", "judge_pose", "run_physics_trial",
+           "X_BaseRack", "X_WLoadedObject", "drive_to", "judge_pose", "make_judge",
+           "run_physics_trial",
            "set_default_robot_positions", "unwrap_toward", "wrap_angle"]
 __all__ += ["check", "control", "diagram", "drive", "episode", "executor", "holds", "judge",
             "physics", "program"]

@@ -59,7 +59,7 @@ from grop_drake.planning.evaluators import GroundTruthEvaluator
 from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.task_planning import Location, TaskDescription
-from grop_drake.trials.trial import run_trial
+from grop_drake.trials.judge import KINEMATIC, Judge
 from grop_drake.world.navigation import NavigationError
 
 __all__ = ["BEST_NO_LEARNING", "CALIBRATED_SUFFIX", "CALIBRATION_MODES", "CLASSES",
@@ -149,6 +149,7 @@ class RivalsUnit:
     mode: str
     decision: Decision | None = None
     calibrated: tuple[str, ...] = ()
+    judge: Judge = KINEMATIC
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -197,7 +198,7 @@ def _selectors(mode: str, decision: Decision | None, calibrated: Sequence[str] =
     return out
 
 
-def _evaluator(psi: str, context: Context, task: TaskSpec):
+def _evaluator(psi: str, context: Context, task: TaskSpec, judge: Judge):
     if psi == "fcn":
         return context.fcn_evaluator()
     if psi == "irm":
@@ -205,7 +206,7 @@ def _evaluator(psi: str, context: Context, task: TaskSpec):
     if psi == "uniform":
         return context.uniform_evaluator()
     k = int(psi[2:])
-    return GroundTruthEvaluator(context.world, k, seed_of(MC_TAG, *task.seed_key))
+    return GroundTruthEvaluator(context.world, k, seed_of(MC_TAG, *task.seed_key), judge)
 
 
 def run_rivals_unit(unit: RivalsUnit) -> list[tuple[str, dict]]:
@@ -226,7 +227,7 @@ def run_rivals_unit(unit: RivalsUnit) -> list[tuple[str, dict]]:
         node_s = 0.0
         evaluators = {}
         for psi in dict.fromkeys(sel.psi for sel in selectors):
-            ev = evaluators[psi] = _evaluator(psi, context, task)
+            ev = evaluators[psi] = _evaluator(psi, context, task, unit.judge)
             start = time.perf_counter()
             ev.heatmap(target)
             psi_s[psi] = time.perf_counter() - start
@@ -244,28 +245,38 @@ def run_rivals_unit(unit: RivalsUnit) -> list[tuple[str, dict]]:
         for s, side in enumerate(SIDES):
             if geometry.region(Location.near(name, side)).is_empty:
                 continue
-            memo: dict[bytes, int] = {}
+            memo: dict[bytes, dict[str, int]] = {}
             rows = {}
             for sel in (s.name for s in selectors):
                 goal = picks[sel].side_goals[(name, side)]
                 key = goal.tobytes()
                 if key not in memo:
-                    wins = 0
-                    for k in range(unit.trials):
-                        with contextlib.suppress(NavigationError):  # off the map: a failure
-                            wins += run_trial(world, target, goal,
-                                              (RIVALS_TAG, *task.seed_key, j, s, k)).success
-                    memo[key] = wins
+                    memo[key] = _score_goal(unit, world, target, goal, (j, s))
                 rows[sel] = {"goal": np.round(goal, 4).tolist(),
                              "fea": round(float(picks[sel].side_feasibility[(name, side)]), 6),
-                             "wins": memo[key]}
+                             **memo[key]}
             sides_out.append({"target": name, "side": side,
                               "class": side_class(table, target, side), "selectors": rows})
     return [(rivals_key(task.index), {"task": task.index, "env_index": task.env_index,
                                       "root_seed": task.seed_key[1],
                                       "mode": unit.mode, "trials": unit.trials,
+                                      "judge": unit.judge.name,
                                       "sides": sides_out, "targets": targets_out,
                                       "unit_s": round(time.perf_counter() - t0, 3)})]
+
+
+def _score_goal(unit: RivalsUnit, world, target, goal, index: tuple[int, int]) -> dict:
+    """``wins`` of ``unit.trials`` fresh trials at one goal, decided by the unit's judge
+    (and ``kinematic_wins`` on the same draws when the judge reports it)."""
+    wins = kinematic = 0
+    for k in range(unit.trials):
+        with contextlib.suppress(NavigationError):  # off the map: a failure
+            out = unit.judge.trial(world, target, goal,
+                                   (RIVALS_TAG, *unit.task.seed_key, *index, k))
+            wins += bool(out.success)
+            kinematic += bool(out.kinematic_success)
+    return {"wins": wins, **({"kinematic_wins": kinematic} if unit.judge.reports_kinematic
+                             else {})}
 
 
 # ------------------------------------------------------------------------------ analysis

@@ -3,8 +3,9 @@
 The building block of dataset collection (paper Sec. IV-B: a task's label is the success rate
 of N trials per cell) and of every ground truth the planners and studies use (difficulty,
 oracle Psi, goal-quality diagnostics). A cell's goal is its centre facing the target; trial
-``k`` at cell ``(r, c)`` is ``run_trial(..., seed=(*seed_key, r, c, k))``, so a heatmap is a
-pure function of the world, the target, the grid and the seed key, whoever computes it.
+``k`` at cell ``(r, c)`` is ``judge.trial(..., seed=(*seed_key, r, c, k))``, so a heatmap is a
+pure function of the world, the target, the grid, the seed key and the judge
+(:mod:`grop_drake.trials.judge`: kinematic by default, or physics), whoever computes it.
 Work travels to executors as plain-data :class:`WorkUnit` s (:func:`run_unit`).
 """
 
@@ -24,7 +25,8 @@ import numpy as np
 from grop_drake.feasibility.image_geometry import LabelGrid
 from grop_drake.parallel import map_grouped
 from grop_drake.trials.cache import cached_renderer, cached_trial_world
-from grop_drake.trials.trial import FailureReason, TrialWorld, facing_heading, run_trial
+from grop_drake.trials.judge import KINEMATIC, Judge
+from grop_drake.trials.trial import FailureReason, TrialWorld, facing_heading
 from grop_drake.world.navigation import NavigationError
 from grop_drake.world.scenario import LabelGridParams, Scenario
 from grop_drake.world.scenario_io import dump_scenario
@@ -56,6 +58,8 @@ class TrialHeatmap:
         trial_landed: (rows, cols, N, 3) float32 landed poses x'.
         goal_theta: (rows, cols) float32 commanded headings (facing the target).
         cell_xy: (rows, cols, 2) float32 cell centres (world).
+        trial_kinematic: (rows, cols, N) bool: the kinematic verdict of the same attempts,
+            when the judge reports it (``both``); None otherwise.
     """
 
     label: np.ndarray
@@ -65,6 +69,7 @@ class TrialHeatmap:
     trial_landed: np.ndarray
     goal_theta: np.ndarray
     cell_xy: np.ndarray
+    trial_kinematic: np.ndarray | None = None
 
     @property
     def trials(self) -> int:
@@ -73,13 +78,17 @@ class TrialHeatmap:
     @staticmethod
     def concat(parts: Sequence[TrialHeatmap]) -> TrialHeatmap:
         """Stacks row blocks (in order) into one heatmap."""
-        return TrialHeatmap(**{f.name: np.concatenate([getattr(p, f.name) for p in parts])
-                          for f in dataclasses.fields(TrialHeatmap)})
+        fields = {}
+        for f in dataclasses.fields(TrialHeatmap):
+            values = [getattr(p, f.name) for p in parts]
+            fields[f.name] = None if any(v is None for v in values) else np.concatenate(values)
+        return TrialHeatmap(**fields)
 
 
 def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, trials: int,
                    seed_key: Sequence[int], rows: Iterable[int] | None = None,
-                   shift: Sequence[float] | None = None) -> TrialHeatmap:
+                   shift: Sequence[float] | None = None, *,
+                   judge: Judge = KINEMATIC) -> TrialHeatmap:
     """Runs ``trials`` trials at every cell (or at the given grid rows only).
 
     Cell ``(r, c)``'s goal is its centre (``grid.cell_positions(target, shift)``), facing the
@@ -94,6 +103,7 @@ def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, tria
         seed_key: Prefix of every trial seed (e.g. ``task_seed_key(seed, env, task)``).
         rows: Grid rows to compute (a block, for parallel ground truth); default all.
         shift: Translation [dx, dy] of the whole grid (world metres); default none.
+        judge: Who decides each trial (default the kinematic model).
 
     Returns:
         The heatmap of the selected rows, in the order given.
@@ -108,6 +118,8 @@ def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, tria
     success = np.zeros((n_rows, n_cols, trials), dtype=bool)
     reason = np.zeros((n_rows, n_cols, trials), dtype=np.int8)
     landed = np.zeros((n_rows, n_cols, trials, 3), dtype=np.float32)
+    kinematic = (np.zeros((n_rows, n_cols, trials), dtype=bool) if judge.reports_kinematic
+                 else None)
     theta = np.zeros((n_rows, n_cols), dtype=np.float32)
     for i, r in enumerate(rows):
         for c in range(n_cols):
@@ -122,7 +134,7 @@ def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, tria
                 continue
             for k in range(trials):
                 try:
-                    outcome = run_trial(world, target, goal, (*key, r, c, k))
+                    outcome = judge.trial(world, target, goal, (*key, r, c, k))
                 except NavigationError:  # Goal off the map: not navigable.
                     success[i, c, k] = False
                     reason[i, c, k] = FailureReason.NAVIGATION_BLOCKED
@@ -131,10 +143,13 @@ def compute_heatmap(world: TrialWorld, target: np.ndarray, grid: LabelGrid, tria
                 success[i, c, k] = outcome.success
                 reason[i, c, k] = int(outcome.reason)
                 landed[i, c, k] = outcome.landed
+                if kinematic is not None:
+                    kinematic[i, c, k] = bool(outcome.kinematic_success)
     successes = success.sum(axis=2).astype(np.int16)
     return TrialHeatmap(label=(successes / np.float32(trials)).astype(np.float32),
                    successes=successes, trial_success=success, trial_reason=reason,
-                   trial_landed=landed, goal_theta=theta, cell_xy=cells.astype(np.float32))
+                   trial_landed=landed, goal_theta=theta, cell_xy=cells.astype(np.float32),
+                   trial_kinematic=kinematic)
 
 
 def _goal_navigable(world: TrialWorld, goal: np.ndarray) -> bool:
@@ -160,6 +175,7 @@ class WorkUnit:
         render: Also render IM^y.
         env_index, task_index: Identify the task.
         shift: Translation [dx, dy] of the grid's cells (world metres).
+        judge: Who decides each trial (:mod:`grop_drake.trials.judge`).
     """
 
     scenario_yaml: str
@@ -173,6 +189,7 @@ class WorkUnit:
     env_index: int = 0
     task_index: int = 0
     shift: tuple[float, float] = (0.0, 0.0)
+    judge: Judge = KINEMATIC
 
 
 @dataclass(frozen=True)
@@ -196,7 +213,8 @@ def run_unit(unit: WorkUnit) -> UnitResult:
         image = cached_renderer(unit.scenario_yaml, unit.environment_json).render(
             np.asarray(unit.target))
     heatmap = compute_heatmap(world, np.asarray(unit.target), LabelGrid(*unit.grid),
-                             unit.trials, unit.seed_key, unit.rows, unit.shift)
+                             unit.trials, unit.seed_key, unit.rows, unit.shift,
+                             judge=unit.judge)
     return UnitResult(heatmap, image, os.getpid(), _peak_rss_mib(), time.perf_counter() - start,
                       time.process_time() - cpu)
 
@@ -209,7 +227,8 @@ def _peak_rss_mib() -> float:
 def ground_truth_heatmap(scenario: Scenario, environment: Environment, target: np.ndarray,
                        trials: int, grid: LabelGrid | LabelGridParams | None = None,
                        seed: int | Sequence[int] = 0, *,
-                       executor: futures.Executor | None = None, lanes: int = 1) -> TrialHeatmap:
+                       executor: futures.Executor | None = None, lanes: int = 1,
+                       judge: Judge = KINEMATIC) -> TrialHeatmap:
     """Dense ground truth: ``trials`` trials at every cell of any grid around ``target``.
 
     Uses the same trial machinery as dataset collection. Passing a dataset task's
@@ -227,6 +246,7 @@ def ground_truth_heatmap(scenario: Scenario, environment: Environment, target: n
         seed: Trial seed prefix (an int or a tuple of ints >= 0).
         executor: Optional executor: the grid rows are then run in parallel, one unit each.
         lanes: Units in flight (the executor's worker count).
+        judge: Who decides each trial (default the kinematic model).
 
     Returns:
         The TrialHeatmap.
@@ -244,10 +264,10 @@ def ground_truth_heatmap(scenario: Scenario, environment: Environment, target: n
     scenario_yaml, env_json = dump_scenario(scenario), environment.to_json()
     if executor is None:
         return compute_heatmap(cached_trial_world(scenario_yaml, env_json), target, grid, trials,
-                              key)
+                              key, judge=judge)
     units = [WorkUnit(scenario_yaml, env_json, tuple(map(float, target)),
                       dataclasses.astuple(grid),
-                      int(trials), key, rows=(r,)) for r in range(grid.rows)]
+                      int(trials), key, rows=(r,), judge=judge) for r in range(grid.rows)]
     parts: list[TrialHeatmap | None] = [None] * len(units)
     for index, result in map_grouped(executor, run_unit, units, lanes=lanes):
         parts[index] = result.heatmap

@@ -51,6 +51,10 @@ class FailureReason(enum.IntEnum):
     BASE_COLLISION = 2
     UNREACHABLE = 3
     NO_MOTION = 4
+    #: Physics judges only: the robot touched the world (on the drive or during the unload).
+    ROBOT_CONTACT = 5
+    #: Physics judges only: the released object did not come to rest upright on its target.
+    PLACEMENT = 6
 
 
 @dataclass(frozen=True)
@@ -67,6 +71,8 @@ class TrialOutcome:
         arm_waypoints: (k, 6) arm path carry -> pre-place -> place (None unless success).
         arm_times: (k,) time stamps of the waypoints (s).
         base_path: (m, 2) base waypoints start -> goal, if requested.
+        kinematic_success: The kinematic verdict of the same attempt, when a judge that also
+            reports it decided ``success`` (:mod:`grop_drake.trials.judge`); None otherwise.
     """
 
     success: bool
@@ -78,6 +84,7 @@ class TrialOutcome:
     arm_waypoints: np.ndarray | None = None
     arm_times: np.ndarray | None = None
     base_path: np.ndarray | None = None
+    kinematic_success: bool | None = None
 
     def __repr__(self) -> str:
         status = "ok" if self.success else self.reason.name.lower()
@@ -165,6 +172,9 @@ class TrialWorld:
         self.region_cache: dict = {}
         #: :func:`cached_trial`'s memo: trial outcomes keyed by their arguments.
         self.trial_cache: dict = {}
+        #: What judges build on this world once and reuse (the physics judge's station),
+        #: keyed by the judge's name; a function of this world only.
+        self.companions: dict = {}
 
     def __repr__(self) -> str:
         return f"TrialWorld({self.environment!r}, {self.occupancy!r})"
@@ -357,6 +367,14 @@ def run_trial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed,
 _MAX_CACHED_TRIALS = 8192
 
 
+def attempt_key(target, goal, seed, start=None) -> tuple:
+    """A hashable key of one attempt's arguments (the memos of :func:`cached_trial` and of
+    the physics judge)."""
+    return (np.asarray(target, dtype=float).tobytes(), np.asarray(goal, dtype=float).tobytes(),
+            None if start is None else np.asarray(start, dtype=float).tobytes(),
+            tuple(int(v) for v in seed) if isinstance(seed, tuple | list) else int(seed))
+
+
 def cached_trial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed, *,
                  record_path: bool = False, start: np.ndarray | None = None,
                  noise: bool = True) -> TrialOutcome:
@@ -367,10 +385,7 @@ def cached_trial(world: TrialWorld, target: np.ndarray, goal: np.ndarray, seed, 
     streams, GROP and its closed loop their first round, every planner the noise-free unloads
     of the goals it costs -- share one outcome. Treat the outcome as read-only.
     """
-    key = (np.asarray(target, dtype=float).tobytes(), np.asarray(goal, dtype=float).tobytes(),
-           None if start is None else np.asarray(start, dtype=float).tobytes(),
-           tuple(int(v) for v in seed) if isinstance(seed, tuple | list) else int(seed),
-           bool(record_path), bool(noise))
+    key = (*attempt_key(target, goal, seed, start), bool(record_path), bool(noise))
     cache = world.trial_cache
     hit = cache.get(key)
     if hit is None:

@@ -129,9 +129,18 @@ class TargetParams:
 class BaselineParams:
     """How the paper's baselines read "randomly sampling an obstacle-free position that is
     close to the unloading position": close is a base centre within ``reach_radius`` (m) of the
-    target (calibrated on the baselines; 0.85 m is the UR5e's nominal reach)."""
+    target (calibrated on the baselines; 0.85 m is the UR5e's nominal reach).
+
+    The inverse-reachability rival's engineering parameters
+    (:class:`~grop_drake.planning.reachability.IrmEvaluator`; fitted on training labels by
+    :mod:`grop_drake.studies.rival_fit`, as Psi is trained on them): ``irm_clearance`` (m), the
+    base's extra clearance in its footprint check (a pose counts as free only if it is also
+    free shifted by this much forward, back and to either side), and ``irm_noise_scale``, the
+    factor on the landing noise ``noise.sigma_xy`` it convolves with."""
 
     reach_radius: float = 0.85
+    irm_clearance: float = 0.0
+    irm_noise_scale: float = 1.0
 
 
 @dataclass
@@ -314,6 +323,8 @@ class Scenario:
         _number("targets.along_jitter", tg.along_jitter, 0.0, env.seat_pitch / 2)
         _number("targets.min_separation", tg.min_separation, 0.0, 5.0)
         _number("baselines.reach_radius", self.baselines.reach_radius, 0.1, 5.0)
+        _number("baselines.irm_clearance", self.baselines.irm_clearance, 0.0, 0.5)
+        _number("baselines.irm_noise_scale", self.baselines.irm_noise_scale, 0.0, 5.0)
         noise = self.noise
         _check(noise.kind in ("gaussian", "none"),
                f"noise.kind must be 'gaussian' or 'none', got {noise.kind!r}")

@@ -133,8 +133,8 @@ def LoadScenario(
     scenario = _load_typed(f"{path.name} [{scenario_name}]", filename=str(path),
                            child_name=scenario_name, defaults=Scenario())
     if scenario_text.strip():
-        check_yaml_bounds(scenario_text, "--scenario_text")
-        scenario = _load_typed("--scenario_text", data=scenario_text, defaults=scenario)
+        check_yaml_bounds(scenario_text, "scenario_text")
+        scenario = _load_typed("scenario_text", data=scenario_text, defaults=scenario)
     scenario.package_xmls = [str((path.parent / p).resolve()) if not Path(p).is_absolute()
                              else p for p in scenario.package_xmls]
     return scenario.validate()

@@ -1,5 +1,6 @@
 """Tests of dataset collection and storage (grop_drake.dataset, experiments.collect_dataset)."""
 
+import dataclasses
 import errno
 import json
 import os
@@ -31,6 +32,9 @@ from grop_drake.dataset.store import encode_shard
 from grop_drake.feasibility.image_geometry import LabelGrid, geometry_from_scenario
 from grop_drake.fileio import OWNER_MARKER
 from grop_drake.parallel import make_executor
+from grop_drake.station import make_judge
+from grop_drake.studies.judges import judge_disagreement
+from grop_drake.trials.judge import KINEMATIC
 from grop_drake.trials.monte_carlo import ground_truth_heatmap
 from grop_drake.trials.trial import FailureReason, TrialWorld, facing_heading, run_trial
 from grop_drake.world.scenario import ScenarioError
@@ -250,6 +254,25 @@ def test_executors_give_byte_identical_datasets(reference, scenario, tmp_path, k
     assert_same_dataset(out, reference)
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["process", "dask"])
+def test_physics_labels_are_the_same_bytes_on_any_executor(scenario, tmp_path, kind):
+    """Physics work units on the process pool and on Dask (a LocalCluster) give the serial
+    run's bytes; a killed run (here: one shard removed) resumes to them."""
+    params = dataclasses.replace(PARAMS, num_envs=1, judge=make_judge("both"))
+    serial = tmp_path / "serial"
+    collect_dataset(serial, scenario, params)
+    out = tmp_path / kind
+    with make_executor(kind, 2) as executor:
+        collect_dataset(out, scenario, params, executor, lanes=2)
+    assert_same_dataset(out, serial)
+    os.unlink(out / shard_name(0, 1))
+    with make_executor(kind, 2) as executor:
+        summary = collect_dataset(out, scenario, params, executor, lanes=2, mode="resume")
+    assert summary.computed_tasks == 1
+    assert shard_bytes(out) == shard_bytes(serial)
+
+
 # --- resuming ---------------------------------------------------------------------------
 
 def test_resume_redoes_damaged_and_unlisted_shards(reference, scenario, tmp_path):
@@ -334,8 +357,8 @@ def test_disk_full_removes_temporary_and_keeps_earlier_shards(reference, scenari
     monkeypatch.setattr(os, "fsync", fsync)
     with pytest.raises(CollectionError, match="No space left.*2 shards.*intact.*resume"):
         collect_dataset(out, scenario, PARAMS)
-    assert sorted(os.listdir(out)) == [OWNER_MARKER, ".lock", "manifest.json", shard_name(0, 0),
-                                       shard_name(0, 1)]
+    assert sorted(os.listdir(out)) == [OWNER_MARKER, "manifest.json", shard_name(0, 0),
+                                       shard_name(0, 1)]  # the lock went with the run
     assert len(load_dataset(out)) == 2
     monkeypatch.setattr(os, "fsync", real_fsync)
     collect_dataset(out, scenario, PARAMS, mode="resume")
@@ -365,6 +388,48 @@ def test_other_dataset_in_out_dir_is_refused_and_untouched(reference, scenario, 
     (stranger / "thesis.tex").write_text("x")
     with pytest.raises(DatasetError, match="not empty"):
         prepare_collection(stranger, scenario, PARAMS)
+
+
+def test_physics_labels_name_their_judge_and_keep_the_kinematic_verdict(reference, scenario,
+                                                                       tmp_path):
+    params = dataclasses.replace(PARAMS, num_envs=1, judge=make_judge("both"))
+    out = tmp_path / "physics"
+    summary = collect_dataset(out, scenario, params)
+    assert summary.tasks == 2
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["params"]["judge"] == "both"
+    assert manifest["params"]["physics_mode"] == "unload_only"
+    assert json.loads((reference / "manifest.json").read_text())["params"]["judge"] == "kinematic"
+    for name in ("task_000_000.npz", "task_000_001.npz"):
+        physics, kinematic = read_shard(out / name), read_shard(reference / name)
+        # The same attempts: the kinematic verdict is the kinematic dataset's label.
+        np.testing.assert_array_equal(physics["trial_kinematic_success"],
+                                      kinematic["trial_success"])
+        assert "trial_kinematic_success" not in kinematic
+        assert not np.any(physics["trial_success"] & ~kinematic["trial_success"])
+    # Where they disagree (experiments.judge_agreement): counts that add up.
+    r = judge_disagreement(load_dataset(out))
+    shards = [read_shard(out / n) for n in ("task_000_000.npz", "task_000_001.npz")]
+    assert r["kinematic_successes"] == sum(int(a["trial_kinematic_success"].sum())
+                                           for a in shards)
+    assert r["physics_successes"] == sum(int(a["trial_success"].sum()) for a in shards)
+    assert r["physics_only_successes"] == 0 and r["trials"] == 2 * 12 * 2
+    for key in ("by_table_distance", "by_chair_distance"):
+        assert sum(b["kinematic_successes"] for b in r[key]) == r["kinematic_successes"]
+    assert np.sum(r["cells"]["physics_failures"]) == (r["kinematic_successes"]
+                                                      - r["physics_successes"])
+    with pytest.raises(DatasetError, match="--judge both"):
+        judge_disagreement(load_dataset(reference))
+    # A folder of one judge never resumes as another.
+    with pytest.raises(DatasetError, match="other params.*judge"):
+        prepare_collection(out, scenario, dataclasses.replace(params, judge=KINEMATIC), "resume")
+    # A manifest written before judges were recorded reads as the kinematic model's.
+    legacy = tmp_path / "legacy"
+    shutil.copytree(reference, legacy)
+    m = json.loads((legacy / "manifest.json").read_text())
+    del m["params"]["judge"]
+    (legacy / "manifest.json").write_text(json.dumps(m))
+    assert prepare_collection(legacy, scenario, PARAMS, "resume").pending == []
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -42,6 +42,15 @@ def test_scale_study_writes_results(tiny_checkpoint, tmp_path):
     assert all(0.0 <= r["completion"] <= 1.0 and r["proved"] == 1.0 for r in opt)
     assert (out / "scale.png").stat().st_size > 0
     assert "| n | K |" in (out / "results.md").read_text()
+    # Tasks are stored as they finish: a rerun resumes (here: one more task), keeping the
+    # first task's records as they were; other settings are refused.
+    first = json.loads((out / "records.json").read_text())
+    argv = ["--out", str(out), "--checkpoint", str(tiny_checkpoint), "--sizes", "2,3",
+            "--capacities", "inf,1", "--plan_time_limit", "0.5", "--workers", "1"]
+    assert scale_study.main([*argv, "--tasks", "2", "--resume"]) == 0
+    both = json.loads((out / "records.json").read_text())
+    assert both[:len(first)] == first and {r["task"] for r in both} == {0, 1}
+    assert scale_study.main([*argv, "--tasks", "2", "--resume", "--seed", "5"]) == 2
 
 
 def test_scale_study_rejects_bad_sizes(capsys, tmp_path):

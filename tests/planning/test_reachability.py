@@ -1,4 +1,4 @@
-"""The inverse-reachability Psi (issue 20): the map's nodes, their symmetry, the footprint
+"""The inverse-reachability Psi: the map's nodes, their symmetry, the footprint
 mask, the landing noise, and its agreement with trials."""
 
 import math
@@ -96,6 +96,23 @@ def test_footprint_mask_and_landing_noise(scenario, empty):
     h_exact = IrmEvaluator(_world(exact), LATTICE).heatmap(SOUTH)
     assert set(np.unique(h_exact.values)) <= {0.0, 1.0}
     assert not np.allclose(h_exact.values, h_empty.values)
+
+
+def test_engineering_parameters_come_from_the_scenario(scenario, empty):
+    """``baselines.irm_clearance`` erodes the free footprint; ``irm_noise_scale`` widens the
+    blur; both read from the scenario the evaluator's world was built with."""
+    base = IrmEvaluator(empty, LATTICE)
+    r0 = base.reach_map(SOUTH)
+    free0, free1 = base.freedom(SOUTH, r0), base.freedom(SOUTH, r0, 0.15)
+    assert np.all(free1 <= free0) and free1.sum() < free0.sum()
+    clear = LoadScenario(scenario_text="{baselines: {irm_clearance: 0.15}}")
+    h_clear = IrmEvaluator(_world(clear), LATTICE)
+    np.testing.assert_array_equal(h_clear.freedom(SOUTH, r0), free1)
+    assert h_clear.heatmap(SOUTH).values.sum() < base.heatmap(SOUTH).values.sum()
+    wide = IrmEvaluator(_world(LoadScenario(
+        scenario_text="{baselines: {irm_noise_scale: 2.0}}")), LATTICE)
+    assert wide.sigma == pytest.approx(2 * base.sigma)
+    assert wide.heatmap(SOUTH).values.max() < base.heatmap(SOUTH).values.max()
 
 
 def test_agrees_with_noisy_trials(empty):

@@ -76,6 +76,7 @@ from grop_drake.evaluation.study import StudyPlan, StudyRun, StudySetup, open_st
 from grop_drake.evaluation.tasks import TaskSpec, make_tasks
 from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
 from grop_drake.planning.config import RandomCloseGoals
+from grop_drake.trials.judge import KINEMATIC, Judge
 from grop_drake.trials.trial import check_scenario_world
 from grop_drake.world.scenario import BaselineParams, Scenario, ScenarioError
 from grop_drake.world.scenario_io import dump_scenario, scenario_fingerprint, with_overrides
@@ -392,10 +393,12 @@ def plan_sensitivity(setup: StudySetup, axes: Sequence[Axis], methods: Sequence[
 
 # ------------------------------------------------------------------------------ running
 def pending_condition_units(store: ResultStore, plan: SensitivityPlan,
-                            cache_dir: Path | None = None) -> list[TaskUnit]:
+                            cache_dir: Path | None = None, judge: Judge = KINEMATIC
+                            ) -> list[TaskUnit]:
     """One unit per (distinct configuration, task) with something missing; each record is
     scheduled once even where settings share it. Sorted by scenario, then environment.
-    ``cache_dir``: the units' :attr:`~grop_drake.evaluation.run.TaskUnit.cache_dir`."""
+    ``cache_dir``, ``judge``: the units' :attr:`~grop_drake.evaluation.run.TaskUnit.cache_dir`
+    and :attr:`~grop_drake.evaluation.run.TaskUnit.judge`."""
     scheduled: set[str] = set()
     order: dict[str, int] = {}
     units = []
@@ -411,7 +414,7 @@ def pending_condition_units(store: ResultStore, plan: SensitivityPlan,
                     todo.append(spec)
             if todo:
                 units.append(TaskUnit(c.scenario_yaml, c.checkpoint, task, tuple(todo),
-                                      cache_dir=cache_dir))
+                                      cache_dir=cache_dir, judge=judge))
     units.sort(key=lambda u: (order[_sha(u.scenario_yaml)], u.task.env_index, u.task.index))
     return units
 
@@ -447,7 +450,7 @@ def run_sensitivity(setup: StudySetup, plan: SensitivityPlan) -> StudyRun:
                 "per_checkpoint": per}
     store = open_store(setup, plan)  # held until the caller closes the run
     try:
-        units = pending_condition_units(store, plan, setup.cache_dir)
+        units = pending_condition_units(store, plan, setup.cache_dir, setup.judge)
         wall = run_units(store, units, setup.executor, plan.name)
     except BaseException:
         store.close()
