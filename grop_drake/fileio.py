@@ -10,11 +10,15 @@
   a clear error instead of duplicating (or interleaving) the first one's work.
 * :func:`claim_folder` makes a folder an *owned output*: the marker file :data:`OWNER_MARKER`
   says grop_drake created it and lists every file written into it since (each write through
-  :func:`write_atomic` under an owned folder adds its name). ``--overwrite`` deletes exactly
-  what the marker lists, only after checking that the folder holds nothing else, so a folder
-  that merely looks like ours (it has a ``config.json``) is never emptied. A symlink on the
-  way to an output inside an owned folder is replaced, never followed, so no write lands
-  outside ``--out``.
+  :func:`write_atomic` under an owned folder adds its name, size and sha256). ``--overwrite``
+  deletes exactly what the marker lists, only after checking that the folder holds nothing
+  else and that no listed file changed since it was written, so a folder that merely looks
+  like ours (it has a ``config.json``) is never emptied and a user's file saved under a
+  listed name is never deleted. An owned folder inside another counts as the outer one's only
+  when the outer marker lists its marker (grop_drake claimed it there).
+* A write never goes through, nor replaces, a symlink or a folder: a symlink on the way to an
+  output inside an owned folder, or at the output's own path, is refused with one line, so no
+  write lands outside ``--out`` and no user's link is lost.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import fcntl
+import hashlib
 import io
 import json
 import math
@@ -60,7 +65,11 @@ def write_atomic(path: str | Path, data: bytes) -> Path:
     path = Path(path)
     root = owner_root(path)
     if root is not None:
-        _replace_symlinked_folders(root, path)
+        _refuse_symlinked_folders(root, path)
+    if path.is_symlink() or path.is_dir():
+        raise OutputWriteError(errno.EEXIST, f"cannot write {path}: it is a "
+                               f"{'symlink' if path.is_symlink() else 'folder'} grop_drake did "
+                               f"not create; refusing to replace it (choose another path)")
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as e:
@@ -72,7 +81,6 @@ def write_atomic(path: str | Path, data: bytes) -> Path:
             f.flush()
             # Durable before it becomes visible: a crash never exposes a half-written file.
             os.fsync(f.fileno())
-        # os.replace swaps the directory entry: a symlink at ``path`` is replaced, not followed.
         os.replace(tmp, path)
     except BaseException as e:
         with contextlib.suppress(OSError):
@@ -81,7 +89,7 @@ def write_atomic(path: str | Path, data: bytes) -> Path:
             raise _user_write_error(e, path) from e
         raise
     if root is not None:
-        _register(root, path)
+        _register(root, path, _digest(data))
     return path
 
 
@@ -107,18 +115,30 @@ def save_figure(fig: Any, path: str | Path, **savefig_kwargs: Any) -> Path:
     path = Path(path)
     buffer = io.BytesIO()
     fig.savefig(buffer, format=path.suffix.lstrip(".") or "png", **savefig_kwargs)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    _make_parent(path)
     return write_atomic(path, buffer.getvalue())
 
 
 def write_text(path: str | Path, text: str) -> Path:
     """Writes a text file atomically (creating its folder); returns its path."""
     path = Path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise _user_write_error(e, path) from e
+    _make_parent(path)
     return write_atomic(path, text.encode())
+
+
+def _make_parent(path: Path) -> None:
+    """Creates the folder ``path`` is written into: inside an owned folder without going
+    through a symlink (:func:`_refuse_symlinked_folders`), elsewhere as ``mkdir -p``."""
+    root = owner_root(path)
+    try:
+        if root is not None:
+            _refuse_symlinked_folders(root, path)
+        else:
+            path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        if isinstance(e, UserError):
+            raise
+        raise _user_write_error(e, path) from e
 
 
 def write_json(path: str | Path, data: Any) -> Path:
@@ -250,6 +270,8 @@ def _read_marker(folder: Path) -> dict | None:
             or not isinstance(data.get("files"), list) \
             or not all(isinstance(f, str) for f in data["files"]):
         return None
+    if not isinstance(data.get("digests"), dict):
+        data["digests"] = {}  # a marker listing names only: its files are trusted by name
     return data
 
 
@@ -295,9 +317,14 @@ def _relative(root: Path, path: Path) -> str:
     return Path(os.path.relpath(os.path.abspath(path), os.path.abspath(root))).as_posix()
 
 
-def _replace_symlinked_folders(root: Path, path: Path) -> None:
-    """Makes every folder between ``root`` and ``path`` a real folder inside ``root``: a
-    symlink there is removed (our output replaces it) rather than followed."""
+def _refuse_symlinked_folders(root: Path, path: Path) -> None:
+    """Makes every folder between ``root`` and ``path`` a real folder inside ``root`` (creating
+    the missing ones); a symlink there is refused, never followed nor replaced (it may be the
+    user's link to elsewhere).
+
+    Raises:
+        OutputFolderError: a symlink or a file on the way.
+    """
     rel = _relative(root, path)
     if rel.startswith("../") or rel == "..":
         return
@@ -305,7 +332,9 @@ def _replace_symlinked_folders(root: Path, path: Path) -> None:
     for part in Path(rel).parts[:-1]:
         folder = folder / part
         if folder.is_symlink():
-            folder.unlink()
+            raise OutputFolderError(f"cannot write {path}: {folder} is a symlink grop_drake "
+                                    f"did not create; refusing to write through or replace "
+                                    f"it (choose another path)")
         if not folder.exists():
             folder.mkdir()
         elif not folder.is_dir():
@@ -314,20 +343,58 @@ def _replace_symlinked_folders(root: Path, path: Path) -> None:
 
 def register_output(path: str | Path) -> None:
     """Lists ``path`` in the marker of the owned folder it lies in (for a file written other
-    than by :func:`write_atomic`, e.g. an append-only log); nothing outside an owned folder."""
+    than by :func:`write_atomic`, e.g. an append-only log whose records carry their own
+    checksums): by name, without a digest; nothing outside an owned folder."""
     path = Path(path)
     root = owner_root(path)
     if root is not None:
-        _register(root, path)
+        _register(root, path, None)
 
 
-def _register(root: Path, path: Path) -> None:
+def _digest(data: bytes) -> dict:
+    return {"size": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+
+
+def _file_digest(path: Path) -> dict:
+    h = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+            size += len(block)
+    return {"size": size, "sha256": h.hexdigest()}
+
+
+def _register(root: Path, path: Path, digest: dict | None) -> None:
+    """Lists ``path`` in ``root``'s marker with its digest (None: by name only)."""
     data = _read_marker(root)
     rel = _relative(root, path)
-    if data is None or rel.startswith("../") or rel in data["files"]:
+    if data is None or rel.startswith("../"):
+        return
+    digests = dict(data["digests"])
+    if rel in data["files"] and digests.get(rel) == digest:
         return
     data["files"] = sorted({*data["files"], rel})
+    if digest is None:
+        digests.pop(rel, None)
+    else:
+        digests[rel] = digest
+    data["digests"] = digests
     _write_marker(root, data)
+
+
+def _changed(folder: Path, rel: str, digest) -> bool:
+    """Whether the listed file ``rel`` differs from the digest it was written with (a file
+    listed by name only, or a symlink, which write_atomic never leaves, is not checked)."""
+    path = folder / rel
+    if not isinstance(digest, dict) or path.is_symlink() or not path.is_file():
+        return False
+    try:
+        if os.stat(path).st_size != digest.get("size"):
+            return True
+        return _file_digest(path)["sha256"] != digest.get("sha256")
+    except OSError:
+        return True
 
 
 def _is_our_temp(name: str) -> bool:
@@ -387,11 +454,15 @@ def claim_folder(folder: str | Path, mode: OutputMode, *, command: str = "") -> 
     marker = _read_marker(folder) if folder.is_dir() else None
     files, folders = _entries(folder) if folder.is_dir() else ([], [])
     listed = set(marker["files"]) if marker else set()
-    for sub in folders:  # an owned folder inside (calibrate_world's fcn_*/): its files count
+    digests = {rel: marker["digests"].get(rel) for rel in listed} if marker else {}
+    # An owned folder inside (calibrate_world's fcn_*/) counts only when this marker lists its
+    # marker: grop_drake claimed it here; a run the user moved in stays the user's.
+    for sub in sorted(folders, key=lambda f: f.count("/")):
         inner = _read_marker(folder / sub)
-        if inner is not None:
-            listed |= {f"{sub}/{name}" for name in (*inner["files"], OWNER_MARKER,
-                                                    FolderLock.NAME)}
+        if inner is not None and f"{sub}/{OWNER_MARKER}" in listed:
+            listed |= {f"{sub}/{name}" for name in (*inner["files"], FolderLock.NAME)}
+            digests.update({f"{sub}/{rel}": inner["digests"].get(rel)
+                            for rel in inner["files"]})
     if files or folders:
         if mode == "new":
             raise OutputFolderError(
@@ -409,6 +480,13 @@ def claim_folder(folder: str | Path, mode: OutputMode, *, command: str = "") -> 
                 f"--out {folder} holds files grop_drake did not write ({foreign[:3]}"
                 f"{'...' if len(foreign) > 3 else ''}); refusing to overwrite it: move them "
                 f"or choose another --out (nothing was changed)")
+        changed = [f for f in sorted(files) if mode == "overwrite"
+                   and _changed(folder, f, digests.get(f))]
+        if changed:
+            raise OutputFolderError(
+                f"--out {folder}: {changed[0]} changed since grop_drake wrote it (its size or "
+                f"sha256 differs from the marker's); refusing to delete it: move it or choose "
+                f"another --out (nothing was changed)")
     folder.mkdir(parents=True, exist_ok=True)
     if mode == "overwrite" and marker is not None:
         for rel in sorted(files):
@@ -416,6 +494,12 @@ def claim_folder(folder: str | Path, mode: OutputMode, *, command: str = "") -> 
         for rel in sorted(folders, key=lambda f: -f.count("/")):
             with contextlib.suppress(OSError):  # only folders left empty
                 os.rmdir(folder / rel)
-    keep = sorted(listed) if mode == "resume" and marker is not None else []
-    _write_marker(folder, {"format": _OWNER_FORMAT, "command": command, "files": keep})
+    keep = sorted(marker["files"]) if mode == "resume" and marker is not None else []
+    kept = ({rel: d for rel, d in marker["digests"].items() if rel in keep}
+            if keep else {})
+    _write_marker(folder, {"format": _OWNER_FORMAT, "command": command, "files": keep,
+                           "digests": kept})
+    outer = owner_root(folder)
+    if outer is not None:  # claimed inside an owned folder: the outer one lists it
+        _register(outer, folder / OWNER_MARKER, None)
     return folder

@@ -155,6 +155,20 @@ def _table_world(tmp_path, size="4.8 0.9 0.75", translation="[0.8, 0.4, 0.0]",
     return "{directives: [" + ", ".join(directives) + "]}"
 
 
+@pytest.mark.parametrize("deg, refused", [(30, True), (90, True), (-90, True), (180, False),
+                                          (0, False)])
+def test_a_rotated_table_weld_is_refused_at_load_time(deg, refused, tmp_path):
+    """Only yaw 0 or 180 deg has world-aligned sides: LoadScenario refuses any other weld
+    itself (before, the scenario loaded and failed when its world was first built)."""
+    text = _table_world(tmp_path, rotation=f", rotation: !Rpy {{deg: [0, 0, {deg}]}}")
+    if refused:
+        with pytest.raises(ScenarioError, match=r"^directives: table "
+                                                r"'banquet_table' is welded rotated"):
+            LoadScenario(scenario_text=text)
+    else:
+        assert LoadScenario(scenario_text=text).banquet_table == "banquet_table"
+
+
 @pytest.mark.parametrize("kwargs, fragment", [
     ({"size": "0 0.9 0.75"}, "zero or negative size"),
     ({"size": "-4.8 0.9 0.75"}, "zero or negative size"),

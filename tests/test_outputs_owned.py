@@ -1,4 +1,4 @@
-"""Outputs owned, not guessed (issue 19): a folder is ours only when our marker says so,
+"""Outputs owned, not guessed: a folder is ours only when our marker says so,
 ``--overwrite`` deletes exactly what the marker lists (after every check), no write follows a
 symlink out of ``--out``, records carry a run identity and a checksum, the study's lock is
 held until its last output, and distinct runs get distinct names."""
@@ -113,23 +113,76 @@ def test_a_read_only_filesystem_is_one_line(tmp_path, monkeypatch):
 
 
 # ---------------------------------------------------------------- symlinks
-def test_writes_replace_symlinks_instead_of_following_them(tmp_path):
-    """Before: summary.json, train_log.json, figures/*.png ... were written through a symlink
-    planted in --out, onto a file outside it."""
+def test_writes_never_go_through_or_replace_a_symlink(tmp_path):
+    """A symlink planted in --out (or the user's own link) is neither followed nor replaced:
+    the write is refused with one line and both the link and its target stay."""
     victim = _outside(tmp_path)
     out = claim_folder(tmp_path / "o", "new")
     (out / "summary.json").symlink_to(victim)
     (out / "figures").symlink_to(victim.parent, target_is_directory=True)
-    write_json(out / "summary.json", {"ok": True})
-    write_text(out / "figures" / "victim.txt", "overwritten?")
+    with pytest.raises(UserError, match="summary.json: it is a symlink"):
+        write_json(out / "summary.json", {"ok": True})
+    with pytest.raises(UserError, match="figures is a symlink"):
+        write_text(out / "figures" / "victim.txt", "overwritten?")
+    with pytest.raises(UserError, match="figures is a symlink"):
+        write_text(out / "figures" / "new" / "deeper.txt", "x")
     assert victim.read_text() == "precious"
-    assert not (out / "summary.json").is_symlink()
-    assert not (out / "figures").is_symlink()
-    assert (out / "figures" / "victim.txt").read_text() == "overwritten?"
-    assert owned_files(out) == ["figures/victim.txt", "summary.json"]
-    # A symlink we wrote over is listed; deleting it never touches its old target.
+    assert (out / "summary.json").is_symlink() and (out / "figures").is_symlink()
+    assert owned_files(out) == []
+    assert not (victim.parent / "new").exists()
+    # A folder at a file's path is not replaced either.
+    (out / "table.json").mkdir()
+    with pytest.raises(UserError, match="table.json: it is a folder"):
+        write_json(out / "table.json", {})
+
+
+def test_a_users_symlink_above_a_file_output_is_kept(tmp_path):
+    """A marker a few folders above a file output: the user's link on the way
+    (proj/data -> ELSEWHERE) is refused, not replaced by an empty folder."""
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    proj = claim_folder(tmp_path / "proj", "new")
+    (proj / "data").symlink_to(elsewhere, target_is_directory=True)
+    with pytest.raises(UserError, match="data is a symlink"):
+        write_text(proj / "data" / "new.md", "report")
+    assert (proj / "data").is_symlink() and list(elsewhere.iterdir()) == []
+
+
+def test_overwrite_refuses_a_listed_file_whose_content_changed(tmp_path):
+    """The marker records each file's size and sha256: a user's file saved under a listed
+    name is never deleted (before: names only)."""
+    out = claim_folder(tmp_path / "o", "new")
+    write_json(out / "a.json", {"v": 1})
+    write_text(out / "b.md", "bbbb")
+    (out / "b.md").write_text("mine")  # same size, other content
+    with pytest.raises(OutputFolderError, match="b.md changed since grop_drake wrote it"):
+        claim_folder(out, "overwrite")
+    assert (out / "b.md").read_text() == "mine" and (out / "a.json").exists()
+    (out / "b.md").write_text("bbbb")  # restored: ours again
     claim_folder(out, "overwrite")
-    assert victim.read_text() == "precious"
+    assert not (out / "b.md").exists()
+
+
+def test_a_nested_output_counts_only_when_the_outer_marker_lists_it(tmp_path):
+    """An owned folder the user moved inside another is theirs: --overwrite of the outer one
+    refuses (before: any nested marker was trusted and its run deleted)."""
+    out = claim_folder(tmp_path / "o", "new")
+    write_json(out / "a.json", {"v": 1})
+    keepsake = claim_folder(tmp_path / "keepsake_run", "new")
+    write_json(keepsake / "results.json", {"v": 2})
+    keepsake.rename(out / "keepsake_run")
+    with pytest.raises(OutputFolderError, match="did not write"):
+        claim_folder(out, "overwrite")
+    assert (out / "keepsake_run" / "results.json").exists()
+    # Claimed in place, it is listed by the outer marker and goes with it.
+    (out / "keepsake_run" / "results.json").unlink()
+    (out / "keepsake_run" / OWNER_MARKER).unlink()
+    (out / "keepsake_run").rmdir()
+    inner = claim_folder(out / "fcn_1", "new")
+    write_json(inner / "rerun.json", {"v": 3})
+    assert f"fcn_1/{OWNER_MARKER}" in owned_files(out)
+    claim_folder(out, "overwrite")
+    assert not (out / "fcn_1").exists() and not (out / "a.json").exists()
 
 
 def test_the_lock_leaves_no_trace(tmp_path):

@@ -27,6 +27,7 @@ from pydrake.systems.sensors import ImageRgba8U
 from grop_drake.feasibility.heatmap import Heatmap
 from grop_drake.feasibility.image_geometry import TopDownImageGeometry
 from grop_drake.learning.checkpoint import CheckpointRef
+from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import FeasibilityNet
 
 __all__ = ["FeasibilityPredictor"]
@@ -45,7 +46,9 @@ class FeasibilityPredictor(LeafSystem):
                 recorded geometry, else to the model's input size at the default resolution.
 
         Raises:
-            ValueError: If the geometry's size does not match the model's input size.
+            CheckpointError: the image geometry does not match the checkpoint's recorded
+                geometry, or its size does not match the model's input size (named as the
+                ``image_geometry`` argument).
         """
         super().__init__()
         if isinstance(model, CheckpointRef | str | Path):
@@ -56,8 +59,9 @@ class FeasibilityPredictor(LeafSystem):
         if image_geometry is None:
             image_geometry = TopDownImageGeometry(width=cfg.input_width, height=cfg.input_height)
         if (image_geometry.height, image_geometry.width) != (cfg.input_height, cfg.input_width):
-            raise ValueError(f"image geometry {image_geometry.height}x{image_geometry.width} "
-                             f"!= model input {cfg.input_height}x{cfg.input_width}")
+            raise CheckpointError(
+                f"image_geometry: {image_geometry.width}x{image_geometry.height} (WxH) is not "
+                f"the model's input size {cfg.input_width}x{cfg.input_height}")
         self._model = model.eval()
         self._geometry = image_geometry
         self.num_predictions = 0  # the number of network evaluations, for tests/diagnostics

@@ -285,6 +285,7 @@ class Scenario:
             value = getattr(self, key)
             _check(isinstance(value, str) and value.strip() != "",
                    f"{key} must name a model instance of the directives, got {value!r}")
+        _table_welds(self)
         for xml in self.package_xmls:
             _check(Path(xml).is_file(), f"package_xmls: {xml} is not a file")
         env = self.environment
@@ -411,6 +412,31 @@ def _pose(name: str, pose) -> None:
     _check(isinstance(pose, list | tuple) and len(pose) == 3
            and all(_is_number(v) and math.isfinite(v) for v in pose),
            f"pose {name!r} must be 3 finite numbers [x, y, theta], got {pose!r}")
+
+
+def _table_welds(scenario: "Scenario") -> None:
+    """Refuses a table welded with a yaw other than 0 or 180 deg (or tilted) at load time.
+
+    The table's sides (north/south: its long edges), the chairs' slots and the label grid are
+    laid out in world axes, so a rotated table would fail only when its world is built
+    (:func:`grop_drake.world.tables.table_geometry` also refuses a rotation inside the model
+    file, which only a plant can read)."""
+    tables = (scenario.banquet_table, scenario.loading_table)
+    for directive in scenario.directives:
+        weld = directive.add_weld
+        if weld is None or weld.X_PC is None or not weld.X_PC.IsDeterministic():
+            continue
+        model = weld.child.split("::")[0]
+        if model not in tables:
+            continue
+        R = weld.X_PC.GetDeterministicValue().rotation().matrix()
+        if not all(abs(abs(R[i][j]) - (1.0 if i == j else 0.0)) <= 1e-6
+                   for i in range(3) for j in range(3)):
+            yaw = math.degrees(math.atan2(R[1][0], R[0][0]))
+            raise ScenarioError(
+                f"directives: table {model!r} is welded rotated (yaw {yaw:.1f} deg, or "
+                f"tilted); only yaw 0 or 180 deg is supported (sides and label grid are in "
+                f"world axes): for a table turned by 90 deg, swap its box's length and width")
 
 
 def _room(room) -> None:

@@ -15,6 +15,7 @@ from grop_drake.feasibility.heatmap import Heatmap
 from grop_drake.feasibility.image_geometry import TopDownImageGeometry
 from grop_drake.learning.checkpoint import save_checkpoint
 from grop_drake.learning.config import ModelConfig
+from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import build_model
 from grop_drake.systems.feasibility_predictor import FeasibilityPredictor
 from tests.helpers import red_channel_heatmap, red_channel_model
@@ -102,9 +103,21 @@ def test_from_checkpoint_and_in_a_diagram(tmp_path):
         float(heatmap.values[15:17, 31:33].mean()), abs=1e-9)
 
 
+def test_a_checkpoint_is_checked_against_the_camera_at_construction(tmp_path):
+    """A checkpoint path with a geometry other than the one it was trained on is refused when
+    the system is built, not at its first evaluation."""
+    model = _model()
+    save_checkpoint(tmp_path / "m.pt", model, model.config, None, None, {},
+                    image_geometry=TopDownImageGeometry(width=64, height=32))
+    FeasibilityPredictor(tmp_path / "m.pt", TopDownImageGeometry(width=64, height=32))
+    with pytest.raises(CheckpointError, match="trained on images"):
+        FeasibilityPredictor(tmp_path / "m.pt",
+                             TopDownImageGeometry(width=64, height=32, meters_per_pixel=0.03))
+
+
 def test_errors():
     model = _model()
-    with pytest.raises(ValueError, match="image geometry"):
+    with pytest.raises(CheckpointError, match="^image_geometry: 32x32 .*input size 64x32"):
         FeasibilityPredictor(model, TopDownImageGeometry(width=32, height=32))
     system = FeasibilityPredictor(model)
     context = system.CreateDefaultContext()
