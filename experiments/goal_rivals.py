@@ -219,7 +219,11 @@ def main(argv: list[str] | None = None) -> int:
         from grop_drake.feasibility.calibration import FeaCalibration, FeaCalibrationFile
         from grop_drake.feasibility.image_geometry import geometry_from_scenario
         from grop_drake.learning.checkpoint import CheckpointRef
-        from grop_drake.learning.fea_calibration import CheckpointCalibrations, world_sha256
+        from grop_drake.learning.fea_calibration import (
+            CheckpointCalibrations,
+            truth_of,
+            world_sha256,
+        )
         from grop_drake.planning.config import StandoffGoals
         from grop_drake.station.physics import make_judge
         from grop_drake.studies.calibration.candidates import calibration_environment_seed
@@ -275,8 +279,8 @@ def main(argv: list[str] | None = None) -> int:
         judge = make_judge(args.judge)
         checkpoint = CheckpointRef.resolve(args.checkpoint, scenario)
         checkpoint.load(geometry_from_scenario(scenario)[0])
-        world = world_sha256(scenario)
-        calibrations = CheckpointCalibrations(checkpoint, scenario)
+        world = world_sha256(scenario, truth_of(judge.name))
+        calibrations = CheckpointCalibrations(checkpoint, scenario, truth_of(judge.name))
         calibrated = () if calibrate else calibrated_selectors(decision, calibrations.find)
         if calibrate:
             tasks = make_tasks(scenario, args.num_tasks, args.num_envs, seed, STUDY,

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from grop_drake.learning.checkpoint import CheckpointError, CheckpointRef
-from grop_drake.learning.fea_calibration import CheckpointCalibrations
+from grop_drake.learning.fea_calibration import CheckpointCalibrations, truth_of
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
 from grop_drake.planning.reachability import IrmEvaluator
 from grop_drake.trials.cache import cached_renderer, cached_scenario, cached_trial_world
@@ -72,8 +72,8 @@ class Context:
         model, meta = self.checkpoint.load_for(self.scenario)
         renderer = cached_renderer(self.scenario_yaml, self.environment_json)
         return FcnEvaluator(model, renderer, meta["image_geometry"], num_threads=1,
-                            calibrations=CheckpointCalibrations(self.checkpoint,
-                                                                self.scenario))
+                            calibrations=CheckpointCalibrations(
+                                self.checkpoint, self.scenario, truth_of(self.judge.name)))
 
     def irm_evaluator(self) -> IrmEvaluator:
         """A fresh inverse-reachability evaluator of this environment (the map's nodes are

@@ -27,7 +27,7 @@ from grop_drake.evaluation.store import OutputMode, ResultStore, StudyError
 from grop_drake.evaluation.tasks import TaskSpec
 from grop_drake.feasibility.calibration import FeaCalibrationError
 from grop_drake.learning.checkpoint import CheckpointRef
-from grop_drake.learning.fea_calibration import CheckpointCalibrations
+from grop_drake.learning.fea_calibration import CheckpointCalibrations, truth_of
 from grop_drake.planning.config import goal_rule_key
 from grop_drake.trials.judge import KINEMATIC, Judge
 from grop_drake.trials.trial import check_scenario_world
@@ -185,7 +185,8 @@ def calibration_identity(setup: StudySetup, plan: StudyPlan) -> dict:
         return {}
     if setup.checkpoint is None:
         raise FeaCalibrationError("methods with calibrated Fea^t need an FCN checkpoint")
-    calibrations = CheckpointCalibrations(setup.checkpoint, setup.scenario)
+    calibrations = CheckpointCalibrations(setup.checkpoint, setup.scenario,
+                                          truth_of(setup.judge.name))
     for rule in rules:
         calibrations.get(rule)
     return {"fea_calibration_sha256": calibrations.sha256}

@@ -33,17 +33,35 @@ from grop_drake.world.scenario import (
 )
 from grop_drake.world.scenario_io import dump_scenario
 
-__all__ = ["CheckpointCalibrations", "world_sha256"]
+__all__ = ["CheckpointCalibrations", "truth_of", "world_sha256"]
 
 
-def world_sha256(scenario: Scenario) -> str:
-    """The scenario family a calibration belongs to: the sha256 of the scenario's YAML with
-    ``navigation.velocity``, ``baselines`` and ``simulation`` at their defaults."""
+def world_sha256(scenario: Scenario, truth: str = "kinematic") -> str:
+    """The scenario family a calibration belongs to, under the judge whose truth it maps
+    Fea^t onto: the sha256 of the scenario's YAML with ``navigation.velocity``, ``baselines``
+    and ``simulation`` at their defaults, followed (for any ``truth`` but ``kinematic``, whose
+    digests predate the judge switch) by ``judge: <truth>``. A calibration fitted against
+    physics is never applied to a kinematic run, nor the reverse.
+
+    Args:
+        scenario: The world.
+        truth: ``kinematic`` or ``physics`` (the judge ``both`` is physics deciding).
+    """
     reduced = dataclasses.replace(
         scenario, baselines=BaselineParams(), simulation=SimulationParams(),
         navigation=dataclasses.replace(scenario.navigation,
                                        velocity=NavigationParams().velocity))
-    return hashlib.sha256(dump_scenario(reduced).encode()).hexdigest()
+    text = dump_scenario(reduced)
+    if truth not in ("kinematic", "physics"):
+        raise ValueError(f"truth must be 'kinematic' or 'physics', got {truth!r}")
+    if truth != "kinematic":
+        text += f"judge: {truth}\n"
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def truth_of(judge_name: str) -> str:
+    """The truth a judge's verdicts are: ``both`` is physics deciding."""
+    return "kinematic" if judge_name == "kinematic" else "physics"
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,10 +72,12 @@ class CheckpointCalibrations:
     Attributes:
         checkpoint: The checkpoint.
         scenario: The world the planner works in.
+        truth: The judge whose truth the calibrations map onto (:func:`world_sha256`).
     """
 
     checkpoint: CheckpointRef
     scenario: Scenario
+    truth: str = "kinematic"
 
     @property
     def path(self) -> Path:
@@ -65,7 +85,7 @@ class CheckpointCalibrations:
 
     @functools.cached_property
     def world_sha256(self) -> str:
-        return world_sha256(self.scenario)
+        return world_sha256(self.scenario, self.truth)
 
     @functools.cached_property
     def file(self) -> FeaCalibrationFile | None:

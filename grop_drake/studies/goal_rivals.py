@@ -214,7 +214,8 @@ def run_rivals_unit(unit: RivalsUnit) -> list[tuple[str, dict]]:
     per target, every Psi's and selector's seconds."""
     t0 = time.perf_counter()
     task = unit.task
-    context = Context.get(unit.scenario_yaml, task.environment_json, unit.checkpoint)
+    context = Context.get(unit.scenario_yaml, task.environment_json, unit.checkpoint,
+                          judge=unit.judge)
     world = context.world
     table = world.environment.table
     cost = CostModel.from_scenario(context.scenario)

@@ -16,7 +16,7 @@ from grop_drake.feasibility.calibration import (
     FeaCalibrationFile,
 )
 from grop_drake.learning.checkpoint import CheckpointRef
-from grop_drake.learning.fea_calibration import world_sha256
+from grop_drake.learning.fea_calibration import CheckpointCalibrations, truth_of, world_sha256
 from grop_drake.planning.config import goal_rule_key
 from grop_drake.planning.costs import CostModel
 from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
@@ -144,6 +144,22 @@ def test_the_world_key_is_the_scenario_family(setup):
                    {"tabletop": {"glass_probability": 0.8}}):
         assert world_sha256(with_overrides(scenario, change)) != key
     assert world_sha256(dataclasses.replace(scenario)) == key
+    # The judge whose truth it maps onto is part of it: physics is another family.
+    assert world_sha256(scenario, "kinematic") == key
+    assert world_sha256(scenario, "physics") != key
+
+
+def test_a_calibration_fitted_against_one_judge_is_not_applied_under_the_other(setup):
+    scenario, env, _, _, ref = setup
+    rule = goal_rule_key(get_method("grop_calibrated").planner.goals)
+    g = FeaCalibration(rule, world_sha256(scenario, "physics"), (0.0, 1.0), (0.2, 0.9))
+    FeaCalibrationFile(ref.sha256, (g,)).save(ref.fea_calibration_path)
+    assert CheckpointCalibrations(ref, scenario, "physics").get(rule) == g
+    assert CheckpointCalibrations(ref, scenario).find(rule) is None
+    with pytest.raises(FeaCalibrationError, match="no Fea.t calibration"):
+        CheckpointCalibrations(ref, scenario, "kinematic").get(rule)
+    assert truth_of("both") == truth_of("physics") == "physics"
+    assert truth_of("kinematic") == "kinematic"
 
 
 def test_the_optimising_search_scores_the_same_calibrated_pairs(setup):
