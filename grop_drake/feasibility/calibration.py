@@ -4,8 +4,8 @@ of the goal the planner chose, so that ``U = R F - C`` ranks by an F it can trus
 A :class:`FeaCalibration` is a monotone (non-decreasing) piecewise-linear map ``g`` given by
 knots ``x -> y`` in [0, 1] (linear between knots, constant beyond the ends), fitted for one
 goal rule (its Fea^t: Eq. 4 for Smp, ``h`` at the goal for the argmax rules) of one Psi in
-one world. :func:`fit_fea_calibration` is the one fitting procedure (BUILD-notes.md, "Issue
-20A item 4"): the candidates of :data:`FIT_METHODS` -- the identity (no calibration),
+one world. :func:`fit_fea_calibration` is the one fitting procedure (BUILD-notes.md, "An F
+that U can trust"): the candidates of :data:`FIT_METHODS` -- the identity (no calibration),
 :func:`scipy.optimize.isotonic_regression` with a knot at every distinct Fea^t
 (``isotonic_step``), and the same regression with one knot per pooled block at the block's
 mean Fea^t (``isotonic_centred``, "centred isotonic regression": piecewise linear between the

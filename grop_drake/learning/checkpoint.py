@@ -41,7 +41,7 @@ __all__ = ["FAMILY_CHECKPOINTS", "FEA_CALIBRATION_SUFFIX", "FORMAT",
            "load_checkpoint", "save_checkpoint"]
 
 #: The shipped checkpoints trained for a world family other than the default, by the family's
-#: name in the shipped scenario file (their provenance: BUILD-notes.md, issues 20b and 20c).
+#: name in the shipped scenario file (their provenance: BUILD-notes.md, "World families" and "Ψ").
 #: :meth:`CheckpointRef.shipped` picks one for a scenario that *is* that family (the same
 #: fingerprint); every other scenario gets ``fcn_small``.
 FAMILY_CHECKPOINTS = {"banquet_tabletop": "checkpoints/fcn_tabletop.pt",

@@ -103,9 +103,8 @@ class StandoffGoals:
     steps, at most ``max_nudge``) to the first pose, facing the target, whose exact footprint
     is collision-free, that navigation reaches from the start and from which the target is
     within the arm's reach. Fea^t is Psi's value at that goal. The defaults were chosen on
-    calibration seeds by a written procedure (BUILD-notes.md, "No-learning rivals, goals off
-    the grid": 0.40 m and 0.10 m of 5 x 2 candidates, mean true success 0.653 over 178
-    (target, side) pairs).
+    calibration seeds by a written procedure (BUILD-notes.md, "Goal rules": 0.40 m and
+    0.10 m of 5 x 2 candidates, mean true success 0.653 over 178 (target, side) pairs).
     """
 
     standoff: float = 0.40
