@@ -169,7 +169,11 @@ LIGHT = {"grop_drake": ("torch", "pydrake"), "grop_drake.world.scenario": ("torc
          "grop_drake.world.scenario_io": ("torch",),
          "grop_drake.cli": ("torch",), "grop_drake.feasibility": ("torch", "pydrake"),
          "grop_drake.dataset": ("torch", "pydrake"),
-         "grop_drake.learning.synthetic": ("torch", "pydrake")}
+         "grop_drake.learning.synthetic": ("torch", "pydrake"),
+         # The wheel's torch-free commands (CI runs them on Python 3.12 and 3.13, where PyPI's
+         # torch is a CUDA build): a dataset under either judge and its figure.
+         "grop_drake.dataset.collect": ("torch",), "grop_drake.station": ("torch",),
+         "experiments.collect_dataset": ("torch",), "experiments.show_dataset": ("torch",)}
 
 
 @pytest.mark.parametrize("module", sorted(LIGHT))

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grop_drake.planning.evaluators import target_key
+from grop_drake.planning.targets import target_key
 from grop_drake.trials.trial import TrialOutcome, TrialWorld, cached_trial
 
 __all__ = ["MANIPULATION_COST_MODES", "CostModel", "NominalUnloads", "pose_key"]

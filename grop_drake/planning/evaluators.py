@@ -25,23 +25,13 @@ from grop_drake.feasibility.heatmap import Heatmap
 from grop_drake.feasibility.image_geometry import TopDownImageGeometry, geometry_from_scenario
 from grop_drake.learning.checkpoint import CheckpointRef
 from grop_drake.learning.fea_calibration import CheckpointCalibrations
+from grop_drake.planning.targets import target_key
 from grop_drake.trials.judge import KINEMATIC, Judge
 from grop_drake.trials.monte_carlo import compute_heatmap
 from grop_drake.world.camera import TopDownRenderer
 
 __all__ = ["FcnEvaluator", "FeasibilityEvaluator", "FixedEvaluator", "GroundTruthEvaluator",
            "UniformEvaluator", "target_key"]
-
-
-def target_key(target: np.ndarray) -> tuple[int, int]:
-    """A hashable, non-negative integer key of a target's (x, y) in millimetres.
-
-    Used for caches and as the target's id in seeds (so seeds do not depend on names or on
-    the order in which targets are queried).
-    """
-    t = np.asarray(target, dtype=float).reshape(-1)
-    return (int(round(float(t[0]) * 1000.0)) + 1_000_000,
-            int(round(float(t[1]) * 1000.0)) + 1_000_000)
 
 
 @runtime_checkable

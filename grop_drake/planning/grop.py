@@ -75,13 +75,14 @@ from grop_drake.planning.config import (
     goal_rule_key,
 )
 from grop_drake.planning.costs import CostModel, NominalUnloads, pose_key
-from grop_drake.planning.evaluators import FeasibilityEvaluator, target_key
+from grop_drake.planning.evaluators import FeasibilityEvaluator
 from grop_drake.planning.goals.refine import refine_goal
 from grop_drake.planning.goals.standoff import standoff_goal
 from grop_drake.planning.locations import LocationGeometry, Region
 from grop_drake.planning.optimize import optimized_plans
 from grop_drake.planning.plans import GropResult, PairScore, ScoredPlan, TaskMotionPlan
 from grop_drake.planning.scoring import objective_value, rank_plans, score_plan
+from grop_drake.planning.targets import target_key
 from grop_drake.task_planning import (
     ActionPair,
     Load,

@@ -33,7 +33,7 @@ from grop_drake.feasibility.image_geometry import (
     TopDownImageGeometry,
     geometry_from_scenario,
 )
-from grop_drake.planning.evaluators import target_key
+from grop_drake.planning.targets import target_key
 from grop_drake.task_planning import Location, geometry_function_name
 from grop_drake.trials.trial import TrialWorld, facing_heading
 from grop_drake.world.navigation import Navigator

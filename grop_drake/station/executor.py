@@ -171,7 +171,8 @@ class PlanExecutor(LeafSystem):
         self._period = float(period)
         start = np.asarray(station.start, dtype=float)
         self._default = _Run(base_q=start.reshape(1, 3), grasp=(PARKED,) * n)
-        self._plan = self.DeclareAbstractInputPort("plan", AbstractValue.Make(None))
+        # The model value is any Python object (a Value[object]); newer Drakes hold no None there.
+        self._plan = self.DeclareAbstractInputPort("plan", AbstractValue.Make(object()))
         self._pose = self.DeclareVectorInputPort("base_pose", 3)
         self._bodies = self.DeclareAbstractInputPort("body_poses",
                                                      AbstractValue.Make([RigidTransform()]))

@@ -25,10 +25,11 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from grop_drake.feasibility.heatmap import Heatmap
 from grop_drake.planning.config import PlannerConfig
 from grop_drake.planning.costs import CostModel
-from grop_drake.planning.evaluators import FixedEvaluator, target_key
+from grop_drake.planning.evaluators import FixedEvaluator
 from grop_drake.planning.grop import Grop
 from grop_drake.planning.locations import LocationGeometry
 from grop_drake.planning.plans import GropResult
+from grop_drake.planning.targets import target_key
 from grop_drake.task_planning import TaskDescription
 
 __all__ = ["GropPlanner"]
@@ -68,7 +69,8 @@ class GropPlanner(LeafSystem):
                 f"feasibility_map_{i}", AbstractValue.Make(model)))
         self._pose_port = self.DeclareVectorInputPort("robot_pose", 3)
         self._plan_port = self.DeclareAbstractOutputPort(
-            "plan", lambda: AbstractValue.Make(None), self._CalcPlan)
+            # A Value[object] for the GropResult (newer Drakes hold no None in one).
+            "plan", lambda: AbstractValue.Make(object()), self._CalcPlan)
         self.DeclareVectorOutputPort("base_goals", 3 * len(self.target_names),
                                      self._CalcBaseGoals)
 

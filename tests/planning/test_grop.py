@@ -146,7 +146,7 @@ def test_fcn_evaluator_rejects_bad_checkpoints(tmp_path, scenario, env, checkpoi
 
 
 def test_ground_truth_evaluator_is_compute_heatmap(world, geometry, scenario):
-    from grop_drake.planning.evaluators import target_key
+    from grop_drake.planning.targets import target_key
     from grop_drake.trials.monte_carlo import compute_heatmap
 
     gt = GroundTruthEvaluator(world, trials=1, seed=3)
