@@ -273,6 +273,44 @@ def test_physics_labels_are_the_same_bytes_on_any_executor(scenario, tmp_path, k
     assert shard_bytes(out) == shard_bytes(serial)
 
 
+@pytest.mark.slow
+def test_physics_labels_through_an_external_dask_scheduler(scenario, tmp_path):
+    """A scheduler and a worker started as processes of their own (as on a cluster, reached by
+    address) give the serial run's bytes."""
+    params = dataclasses.replace(PARAMS, num_envs=1, judge=make_judge("both"))
+    serial = tmp_path / "serial"
+    collect_dataset(serial, scenario, params)
+    address_file = tmp_path / "scheduler.json"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    scheduler = subprocess.Popen(
+        [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+         "--port", "0", "--no-dashboard", "--scheduler-file", str(address_file)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    worker = None
+    try:
+        deadline = time.monotonic() + 60
+        while not address_file.exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        address = json.loads(address_file.read_text())["address"]
+        worker = subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "1",
+             "--nthreads", "1", "--no-dashboard"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+        from distributed import Client  # the test extra's; dask is an optional dependency
+
+        with Client(address, timeout=60) as client:
+            client.wait_for_workers(1, timeout=60)
+        out = tmp_path / "external"
+        with make_executor("dask", 1, address) as executor:
+            collect_dataset(out, scenario, params, executor, lanes=1)
+        assert_same_dataset(out, serial)
+    finally:
+        for process in (worker, scheduler):
+            if process is not None:
+                process.terminate()
+                process.wait(timeout=30)
+
+
 # --- resuming ---------------------------------------------------------------------------
 
 def test_resume_redoes_damaged_and_unlisted_shards(reference, scenario, tmp_path):
