@@ -2,10 +2,11 @@
 
     python -m experiments.bench_planning [--json] [--repeats N] [--checkpoint PATH]
     python -m experiments.bench_planning --num_objects N [--capacity K] [--tasks T]
-        [--plan_time_limit S] [--reference_time_limit S] [--json]
+        [--plan_time_limit S] [--reference_time_limit S] [--solvers optimize,clingo] [--json]
 
 With ``--num_objects`` it benchmarks the optimising search on whole-table tasks instead
-(:mod:`experiments.bench_scale`: per method ``median_s``, ``p95_s``, ``optimal``, ``gap``).
+(:mod:`experiments.bench_scale`: per method ``median_s``, ``p95_s``, ``optimal``, ``gap``,
+``proof_median_s``; under ``solvers`` the same for the exact solver and clingo side by side).
 
 Each repeat builds a fresh planner and a fresh Navigator (no cached distance fields, no cached
 nominal unloads), so it measures a whole planning call. Two medians per method:
@@ -79,6 +80,10 @@ def build_parser() -> ArgumentParser:
                        help="budget of the reference run where enumeration is not run (s)")
     scale.add_argument("--methods", type=name_list(BENCH_METHODS), default=list(BENCH_METHODS),
                        help="comma-separated methods")
+    scale.add_argument("--solvers", type=name_list(["optimize", "clingo"]),
+                       default=["optimize", "clingo"],
+                       help="the searches side by side on the same tasks: optimize (the exact "
+                            "solver where it applies) and clingo (its anytime optimisation)")
     return parser
 
 
@@ -106,7 +111,8 @@ def _run(args) -> int:
         summary = run_scale_bench(scenario, checkpoint, args.num_objects, args.capacity,
                                   args.tasks, args.seed, args.plan_time_limit,
                                   args.reference_time_limit, methods=args.methods,
-                                  log=(lambda *_: None) if args.json else print)
+                                  log=(lambda *_: None) if args.json else print,
+                                  solvers=tuple(args.solvers))
         print_summary(summary, args.json)
         return 0
     env = make_environment(scenario, args.env_seed)

@@ -13,8 +13,16 @@ budget ``--plan_time_limit``; per method it reports
   capacity), else the fraction proven optimal within the budget;
 * ``gap``, ``gap_median``: the largest and the median relative shortfall of the objective
   (U, -C or F) against the reference: enumeration where it is run, else the best of the
-  budgeted run and one of ``--reference_time_limit`` seconds (60 by default);
-  ``reference_proved``: the fraction of references proven optimal.
+  budgeted run and one of ``--reference_time_limit`` seconds (60 by default; the exact solver
+  proves its optimum there where it applies); ``reference_proved``: the fraction of
+  references proven optimal;
+* ``proof_median_s``: the median seconds of the runs that proved their plan optimal (None:
+  none did); ``solver``: which search ran (``set_partition`` or ``clingo``, the most frequent).
+
+``solvers`` holds the same per method for every search of ``--solvers`` on the same tasks
+(``optimize``: the exact solver where it applies, clingo elsewhere; ``clingo``: clingo's
+anytime optimisation everywhere), so the two stand side by side; ``methods`` is the first
+search's.
 """
 
 from __future__ import annotations
@@ -49,10 +57,14 @@ def _gap(value: float, reference: float) -> float:
     return (reference - value) / max(abs(reference), 1e-9)
 
 
+#: The optimising searches the bench can put side by side (``PlannerConfig.search``).
+SOLVERS = ("optimize", "clingo")
+
+
 def run_scale_bench(scenario, checkpoint, n: int, capacity: int | None, tasks: int, seed: int,
                     plan_time_limit: float, reference_time_limit: float,
-                    methods=SCALE_METHODS, log=print) -> dict:
-    """The per-method summary (see the module docstring)."""
+                    methods=SCALE_METHODS, log=print, solvers=("optimize",)) -> dict:
+    """The per-method summary of each search in ``solvers`` (see the module docstring)."""
     from grop_drake.evaluation.table_tasks import make_table_task
     from grop_drake.planning.costs import CostModel
     from grop_drake.planning.evaluators import FcnEvaluator, UniformEvaluator
@@ -63,8 +75,8 @@ def run_scale_bench(scenario, checkpoint, n: int, capacity: int | None, tasks: i
 
     cost_model = CostModel.from_scenario(scenario)
     enumerate_ = enumeration_is_run(n, capacity)
-    rows = {m: {"times": [], "first": [], "optimal": [], "gap": [], "ref_proved": [],
-                "proved": []} for m in methods}
+    rows = {(solver, m): {"times": [], "first": [], "optimal": [], "gap": [], "ref_proved": [],
+                          "proved": [], "solver": []} for solver in solvers for m in methods}
     heatmap_s = []
     for k in range(tasks):
         tt = make_table_task(scenario, n, seed, k)
@@ -83,47 +95,60 @@ def run_scale_bench(scenario, checkpoint, n: int, capacity: int | None, tasks: i
         for name in methods:
             m = METHODS[name]
             evaluator = select_psi(m, learned=fcn, uniform=uniform, irm=irm)
-            config = m.planner.replace(search="optimize",
-                                                plan_time_limit=plan_time_limit)
-            t0 = time.perf_counter()
-            result = Grop(evaluator, cost_model, config, tt.plan_seed).plan(task, geometry)
-            row = rows[name]
-            row["times"].append(time.perf_counter() - t0)
-            row["first"].append(result.search.first_plan_s)
-            row["proved"].append(result.search.proved)
-            value = result.ranked[0].objective
+            runs = {}
+            for solver in solvers:  # the same task, weights and seed for every search
+                config = m.planner.replace(search=solver, plan_time_limit=plan_time_limit)
+                t0 = time.perf_counter()
+                result = Grop(evaluator, cost_model, config, tt.plan_seed).plan(task, geometry)
+                runs[solver] = (time.perf_counter() - t0, result)
+            best = max(r.ranked[0].objective for _, r in runs.values())
             if enumerate_:
                 ref = Grop(evaluator, cost_model, m.planner,
                            tt.plan_seed).plan(task, geometry).ranked[0].objective
-                row["optimal"].append(value >= ref - result.search.scaling_error)
-                row["ref_proved"].append(True)
+                ref_proved = True
             else:
                 long = Grop(evaluator, cost_model,
-                            config.replace(plan_time_limit=reference_time_limit),
+                            m.planner.replace(search="optimize",
+                                              plan_time_limit=reference_time_limit),
                             tt.plan_seed).plan(task, geometry)
-                ref = max(value, long.ranked[0].objective)
-                row["optimal"].append(result.search.proved)
-                row["ref_proved"].append(long.search.proved)
-            row["gap"].append(_gap(value, ref))
-            log(f"task {k} {name:<13} {row['times'][-1]:7.3f} s  first "
-                f"{row['first'][-1]:.3f} s  objective {value:10.4f}  reference {ref:10.4f}  "
-                f"proved {result.search.proved}")
-    out = {}
-    for name, row in rows.items():
-        out[name] = {"median_s": statistics.median(row["times"]), "p95_s": _p95(row["times"]),
-                     "first_plan_median_s": statistics.median(row["first"]),
-                     "first_plan_p95_s": _p95(row["first"]),
-                     "optimal": float(np.mean(row["optimal"])),
-                     "proved": float(np.mean(row["proved"])),
-                     "gap": float(max(row["gap"])),
-                     "gap_median": float(statistics.median(row["gap"])),
-                     "reference_proved": float(np.mean(row["ref_proved"]))}
+                ref = max(best, long.ranked[0].objective)
+                ref_proved = long.search.proved
+            for solver, (seconds, result) in runs.items():
+                row = rows[(solver, name)]
+                value = result.ranked[0].objective
+                row["times"].append(seconds)
+                row["first"].append(result.search.first_plan_s)
+                row["proved"].append(result.search.proved)
+                row["solver"].append(result.search.solver)
+                row["optimal"].append(value >= ref - result.search.scaling_error if enumerate_
+                                      else result.search.proved)
+                row["ref_proved"].append(ref_proved)
+                row["gap"].append(_gap(value, ref))
+                log(f"task {k} {name:<13} {solver:<8} {seconds:7.3f} s  first "
+                    f"{row['first'][-1]:.3f} s  objective {value:10.4f}  reference "
+                    f"{ref:10.4f}  proved {result.search.proved} ({result.search.solver})")
+    by_solver = {solver: {name: _summary(rows[(solver, name)]) for name in methods}
+                 for solver in solvers}
     return {"num_objects": n, "capacity": capacity, "tasks": tasks,
             "plan_time_limit": plan_time_limit,
             "reference": "enumeration" if enumerate_ else
             f"optimize {reference_time_limit:g} s",
             "heatmaps_median_s": statistics.median(heatmap_s), "heatmaps_p95_s": _p95(heatmap_s),
-            "methods": out}
+            "methods": by_solver[solvers[0]], "solvers": by_solver}
+
+
+def _summary(row: dict) -> dict:
+    proofs = [t for t, p in zip(row["times"], row["proved"], strict=True) if p]
+    return {"median_s": statistics.median(row["times"]), "p95_s": _p95(row["times"]),
+            "first_plan_median_s": statistics.median(row["first"]),
+            "first_plan_p95_s": _p95(row["first"]),
+            "optimal": float(np.mean(row["optimal"])),
+            "proved": float(np.mean(row["proved"])),
+            "proof_median_s": statistics.median(proofs) if proofs else None,
+            "gap": float(max(row["gap"])),
+            "gap_median": float(statistics.median(row["gap"])),
+            "reference_proved": float(np.mean(row["ref_proved"])),
+            "solver": max(set(row["solver"]), key=row["solver"].count)}
 
 
 def format_summary(summary: dict) -> str:
@@ -133,11 +158,13 @@ def format_summary(summary: dict) -> str:
              f"{summary['plan_time_limit']:g} s, reference {summary['reference']}; heatmaps "
              f"(all targets, one batch) median {summary['heatmaps_median_s']:.3f} s, p95 "
              f"{summary['heatmaps_p95_s']:.3f} s",
-             f"{'method':<13} {'median_s':>9} {'p95_s':>7} {'first_p95':>9} {'optimal':>8} "
-             f"{'gap':>8}"]
-    for name, r in summary["methods"].items():
-        lines.append(f"{name:<13} {r['median_s']:9.3f} {r['p95_s']:7.3f} "
-                     f"{r['first_plan_p95_s']:9.3f} {r['optimal']:8.2f} {r['gap']:8.4f}")
+             f"{'method':<13} {'search':<8} {'solver':<13} {'median_s':>9} {'p95_s':>7} "
+             f"{'first_p95':>9} {'optimal':>8} {'gap':>8} {'gap_med':>8}"]
+    for solver, methods in summary["solvers"].items():
+        for name, r in methods.items():
+            lines.append(f"{name:<13} {solver:<8} {r['solver']:<13} {r['median_s']:9.3f} "
+                         f"{r['p95_s']:7.3f} {r['first_plan_p95_s']:9.3f} {r['optimal']:8.2f} "
+                         f"{r['gap']:8.4f} {r['gap_median']:8.4f}")
     return "\n".join(lines)
 
 

@@ -151,9 +151,12 @@ def build_parser() -> ArgumentParser:
                              f"(default: the method's, {PAPER_R:g} s for grop)")
     parser.add_argument("--capacity", type=positive_int, default=None,
                         help="objects carried per trip (default: unlimited)")
-    parser.add_argument("--search", default="auto", choices=("auto", "enumerate", "optimize"),
-                        help="score every task plan, or let clingo optimise (auto: enumerate "
-                             f"up to {MAX_TARGETS} targets without a capacity)")
+    parser.add_argument("--search", default="auto",
+                        choices=("auto", "enumerate", "optimize", "clingo"),
+                        help="score every task plan (enumerate), optimise (the exact solver "
+                             "where it applies, else clingo), or clingo's anytime optimisation "
+                             f"alone (auto: enumerate up to {MAX_TARGETS} targets without a "
+                             f"capacity, else optimize)")
     parser.add_argument("--plan_time_limit", type=plan_seconds, default=2.0,
                         help="the optimising search's anytime budget (s)")
     add_output_arguments(parser, help_out="output folder", default="demo_out", resume=False)
@@ -218,8 +221,8 @@ def _run(args) -> int:
     geometry = LocationGeometry(world, targets)
     task = TaskDescription.for_targets(tuple(targets), args.capacity)
     config = method.planner if args.R is None else method.planner.replace(R=args.R)
-    if search == "optimize":
-        config = config.replace(search="optimize", plan_time_limit=args.plan_time_limit)
+    if search != "enumerate":
+        config = config.replace(search=search, plan_time_limit=args.plan_time_limit)
     planner = Grop(evaluator, CostModel.from_scenario(scenario), config, args.seed)
     print(env, "| targets:", {k: np.round(v[:2], 2).tolist() for k, v in targets.items()})
     print(planner)

@@ -32,7 +32,7 @@ OBJECTIVES = ("utility", "cost", "feasibility", "none")
 TIE_BREAKS = ("first", "random")
 #: How p* is found: score every enumerated plan (Algorithm 1 as written) or let clingo
 #: optimise the same sum of per-pair terms (grop_drake.planning.optimize).
-SEARCHES = ("enumerate", "optimize")
+SEARCHES = ("enumerate", "optimize", "clingo")
 
 
 @dataclass(frozen=True)
@@ -164,9 +164,12 @@ class PlannerConfig:
         load_feasibility: Fea^t of a load pair.
         max_plans: Most satisficing task plans a call may enumerate (n objects have
             n! 2^n plans: 5 give 3,840, 8 about 10 million); more is an error, not a hang.
-        search: ``enumerate`` (score every plan; the reference) or ``optimize`` (clingo
-            optimises the objective's per-pair terms over the same plans; needs the ``sum``
-            combination, whose F is a sum of per-pair terms).
+        search: ``enumerate`` (score every plan; the reference), ``optimize`` (the objective's
+            per-pair terms optimised over the same plans: the exact set-partitioning solver
+            where it applies, clingo's anytime optimisation elsewhere) or ``clingo`` (clingo's
+            anytime optimisation everywhere: the solver beside the exact one in the
+            benchmarks). Both optimising searches need the ``sum`` combination, whose F is a
+            sum of per-pair terms.
         plan_time_limit: ``optimize``'s anytime budget in seconds (the best plan so far when
             it ends, with a bound); None: until proven optimal.
         calibrated_fea: Fea^t of every unload through the Psi's task-level calibration
@@ -211,9 +214,9 @@ class PlannerConfig:
             raise ValueError(f"max_plans must be an integer >= 1, got {self.max_plans!r}")
         if self.search not in SEARCHES:
             raise ValueError(f"search must be one of {SEARCHES}, got {self.search!r}")
-        if self.search == "optimize" and self.feasibility_combination != "sum":
-            raise ValueError("search='optimize' needs feasibility_combination='sum' (a product "
-                             "of feasibilities is not a sum of per-pair terms)")
+        if self.search != "enumerate" and self.feasibility_combination != "sum":
+            raise ValueError(f"search={self.search!r} needs feasibility_combination='sum' (a "
+                             f"product of feasibilities is not a sum of per-pair terms)")
         if self.plan_time_limit is not None and not (
                 isinstance(self.plan_time_limit, int | float)
                 and math.isfinite(self.plan_time_limit) and self.plan_time_limit >= 0):

@@ -14,8 +14,9 @@ Line by line (``Grop.plan``)::
     14-17 p^m <- Plnr^m(x_i, x_{i+1})          plan_motions(): for p* only (see below)
     19-20 F, C, U                               scoring.score_plan(...)
     22    p* <- argmax U                        scoring.rank_plans(...)
-    3-21  with config.search="optimize": computed without enumeration, clingo optimises the
-          same per-pair terms (planning/optimize.py); 4-21 then score its improving plans
+    3-21  with config.search="optimize" (or "clingo"): computed without enumeration, the exact
+          solver (or clingo) optimises the same per-pair terms (planning/optimize.py);
+          4-21 then score its improving plans
 
 Eq. 1 and the ranking live in :mod:`~grop_drake.planning.scoring`, the value objects this
 planner returns (``PairScore``, ``ScoredPlan``, ``TaskMotionPlan``, ``GropResult``) in
@@ -163,7 +164,8 @@ class Grop:
         tp = self.task_planner
         return OptimizingTaskPlanner(self.config.plan_time_limit,
                                      canonical_visit_order=tp.canonical_visit_order,
-                                     greedy_loading=tp.greedy_loading)
+                                     greedy_loading=tp.greedy_loading,
+                                     exact=self.config.search == "optimize")
 
     def nominal_unloads(self, geometry: LocationGeometry) -> NominalUnloads:
         """The (cached) noise-free unload planner of the geometry's world."""
@@ -200,7 +202,7 @@ class Grop:
             geometry = geometry.with_start(x_init)
         feas0 = float(getattr(evaluator, "seconds", 0.0))
         search = None
-        if self.config.search == "optimize":
+        if self.config.search != "enumerate":
             # Lines 3-21 computed without enumeration: clingo optimises the sum of the same
             # per-pair terms (planning/optimize.py); lines 4-21 below then score only the
             # improving plans it found, so U, F and C are exact, not the integer weights.

@@ -167,7 +167,7 @@ class GropResult:
             work: render + network, or trials), ``evaluation`` (Fea^t, goals, costs),
             ``scoring``, ``motion`` (p*'s arm motions; base paths are lazy), ``total``,
             ``total_excl_feasibility``.
-        search: How the optimising search ended (``config.search == "optimize"``; its
+        search: How the optimising search ended (``config.search`` not ``enumerate``; its
             ``ranked`` holds only the improving plans the search found), else None.
     """
 

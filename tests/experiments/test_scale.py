@@ -15,8 +15,14 @@ def test_bench_planning_num_objects_json(tiny_checkpoint, capsys):
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["reference"] == "enumeration"
     for name, row in summary["methods"].items():
-        assert set(row) >= {"median_s", "p95_s", "optimal", "gap"}, name
+        assert set(row) >= {"median_s", "p95_s", "optimal", "gap", "proof_median_s"}, name
         assert row["optimal"] == 1.0 and row["gap"] == 0.0, (name, row)
+    # Both searches side by side on the same tasks: the exact solver ran where it applies
+    # (GROP's utility, no tie break), clingo everywhere in its own column.
+    assert set(summary["solvers"]) == {"optimize", "clingo"}
+    assert summary["solvers"]["optimize"] == summary["methods"]
+    assert summary["solvers"]["optimize"]["grop"]["solver"] == "set_partition"
+    assert {r["solver"] for r in summary["solvers"]["clingo"].values()} == {"clingo"}
 
 
 @pytest.mark.slow

@@ -156,3 +156,12 @@ def test_time_limit_and_search_are_wired(envs, scenario, tiny_checkpoint):
         PlannerConfig(search="greedy")
     assert "search" not in PlannerConfig().to_json()
     assert PlannerConfig(search="optimize").to_json()["search"] == "optimize"
+    # optimize runs the exact solver where it applies (this plain whole-table task), clingo
+    # runs clingo's anytime search on the very same task; neither beats the proven optimum.
+    assert longer.search.solver == "set_partition" and longer.search.proved
+    clingo = Grop(env.fcn, env.cost_model,
+                  PlannerConfig(search="clingo", plan_time_limit=1.0), 0).plan(task, geometry)
+    assert clingo.search.solver == "clingo"
+    assert clingo.ranked[0].U <= longer.ranked[0].U + longer.search.scaling_error
+    with pytest.raises(ValueError, match="sum"):
+        PlannerConfig(search="clingo", feasibility_combination="product")
