@@ -162,7 +162,7 @@ def test_time_limit_and_search_are_wired(envs, scenario, tiny_checkpoint):
     clingo = Grop(env.fcn, env.cost_model,
                   PlannerConfig(search="clingo", plan_time_limit=1.0), 0).plan(task, geometry)
     assert clingo.search.solver == "clingo"
-    best = longer.ranked[0].U + longer.search.scaling_error
-    assert clingo.ranked[0].U <= best
+    utility, best = clingo.ranked[0].U, longer.ranked[0].U + longer.search.scaling_error
+    assert utility <= best
     with pytest.raises(ValueError, match="sum"):
         PlannerConfig(search="clingo", feasibility_combination="product")
