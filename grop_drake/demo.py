@@ -65,7 +65,6 @@ from grop_drake.task_planning import TaskDescription
 from grop_drake.trials.trial import TrialWorld, check_scenario_world
 from grop_drake.visualization.episode import replay_episode, save_top_down_png
 from grop_drake.visualization.simulated import record_simulated_episode
-from grop_drake.world.scenario_io import scenario_fingerprint
 from grop_drake.world.scene import make_environment
 from grop_drake.world.tables import table_geometry
 
@@ -214,7 +213,7 @@ def _run(args) -> int:
     else:
         checkpoint = CheckpointRef.resolve(args.checkpoint, scenario)
         evaluator = FcnEvaluator.from_checkpoint(checkpoint, scenario, env)
-        mismatch = checkpoint.scenario_mismatch(scenario_fingerprint(scenario))
+        mismatch = checkpoint.scenario_mismatch(scenario)
         if mismatch:
             print(mismatch, file=sys.stderr)
     out = claim_output(args.out, args)

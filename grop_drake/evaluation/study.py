@@ -93,7 +93,7 @@ class StudySetup:
         check_scenario_world(scenario)
         if checkpoint is not None:
             checkpoint.load_for(scenario)
-            mismatch = checkpoint.scenario_mismatch(scenario_fingerprint(scenario))
+            mismatch = checkpoint.scenario_mismatch(scenario)
             if mismatch:
                 print(mismatch, file=sys.stderr)
         return cls(scenario, dump_scenario(scenario), checkpoint, int(seed), Path(out), mode,

@@ -34,7 +34,11 @@ from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import MODELS, FeasibilityNet, build_model
 from grop_drake.resources import shipped_checkpoint
 from grop_drake.world.scenario import Scenario
-from grop_drake.world.scenario_io import scenario_fingerprint, shipped_fingerprint
+from grop_drake.world.scenario_io import (
+    outcome_world,
+    scenario_fingerprint,
+    shipped_fingerprint,
+)
 
 __all__ = ["FAMILY_CHECKPOINTS", "FEA_CALIBRATION_SUFFIX", "FORMAT",
            "CheckpointError", "CheckpointRef",
@@ -256,16 +260,27 @@ class CheckpointRef:
                     return cls.from_path(shipped_checkpoint(file))
         return cls.from_path(shipped_checkpoint())
 
-    def scenario_mismatch(self, scenario_sha256: str) -> str | None:
+    def scenario_mismatch(self, scenario: Scenario | str) -> str | None:
         """A warning when the checkpoint records the scenario it was trained for and that is
-        not ``scenario_sha256`` (a model outside its training world can be confidently
-        wrong), else None. Checkpoints that record no scenario (older ones, the shipped
-        one) give None."""
+        not ``scenario`` (a model outside its training world can be confidently wrong), else
+        None. A scenario whose only differences are sections that change no image and no
+        label (:func:`~grop_drake.world.scenario_io.outcome_world`: the rivals' parameters, a
+        velocity, the station's settings) is the same world. Checkpoints that record no
+        scenario (older ones, the shipped one) give None.
+
+        Args:
+            scenario: The run's scenario, or its fingerprint.
+        """
         trained = self.load()[1].get("scenario_sha256")
-        if not trained or trained == scenario_sha256:
+        if isinstance(scenario, str):
+            same, current = {scenario}, scenario
+        else:
+            current = scenario_fingerprint(scenario)
+            same = {current, scenario_fingerprint(outcome_world(scenario))}
+        if not trained or trained in same:
             return None
         return (f"warning: checkpoint {self.path.name} was trained in another scenario "
-                f"(sha256 {trained[:12]}..., this run's is {scenario_sha256[:12]}...): its "
+                f"(sha256 {trained[:12]}..., this run's is {current[:12]}...): its "
                 f"feasibility predictions may be far off here")
 
     @classmethod

@@ -13,7 +13,6 @@ chairs, the targets or the clutter (another family) has none.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import hashlib
 from dataclasses import dataclass
@@ -25,13 +24,8 @@ from grop_drake.feasibility.calibration import (
     FeaCalibrationFile,
 )
 from grop_drake.learning.checkpoint import CheckpointRef
-from grop_drake.world.scenario import (
-    BaselineParams,
-    NavigationParams,
-    Scenario,
-    SimulationParams,
-)
-from grop_drake.world.scenario_io import dump_scenario
+from grop_drake.world.scenario import Scenario
+from grop_drake.world.scenario_io import dump_scenario, outcome_world
 
 __all__ = ["CheckpointCalibrations", "truth_of", "world_sha256"]
 
@@ -47,11 +41,7 @@ def world_sha256(scenario: Scenario, truth: str = "kinematic") -> str:
         scenario: The world.
         truth: ``kinematic`` or ``physics`` (the judge ``both`` is physics deciding).
     """
-    reduced = dataclasses.replace(
-        scenario, baselines=BaselineParams(), simulation=SimulationParams(),
-        navigation=dataclasses.replace(scenario.navigation,
-                                       velocity=NavigationParams().velocity))
-    text = dump_scenario(reduced)
+    text = dump_scenario(outcome_world(scenario))
     if truth not in ("kinematic", "physics"):
         raise ValueError(f"truth must be 'kinematic' or 'physics', got {truth!r}")
     if truth != "kinematic":

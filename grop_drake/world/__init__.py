@@ -38,6 +38,7 @@ from grop_drake.world.scenario_io import (
     WORLD_PARAMETERS,
     LoadScenario,
     dump_scenario,
+    outcome_world,
     parameter_overrides,
     scenario_fingerprint,
     scenario_from_yaml,
@@ -59,8 +60,8 @@ __all__ = ["DEFAULT_SCENARIO_NAME", "MAX_REACH", "Q_CARRY", "AddMobileManipulato
            "with_overrides"]
 #: The rest of what ``grop_drake.world.scenario`` exported before its loading half moved to
 #: :mod:`~grop_drake.world.scenario_io` (so ``from grop_drake.world import ...`` finds it).
-__all__ += ["WORLD_PARAMETERS", "parameter_overrides", "scenario_fingerprint", "scenario_values",
-            "shipped_fingerprint"]
+__all__ += ["WORLD_PARAMETERS", "outcome_world", "parameter_overrides", "scenario_fingerprint",
+            "scenario_values", "shipped_fingerprint"]
 #: The submodules are public too (pdoc documents the submodules that ``__all__`` names).
 __all__ += ["camera", "navigation", "objects", "planning_model", "robot", "scenario",
             "scenario_io", "scene", "tables", "ur5e_dh"]

@@ -9,6 +9,7 @@ scenario YAML is checked against before Drake's loader sees it (:func:`check_yam
 :data:`WORLD_PARAMETERS`).
 """
 
+import dataclasses
 import functools
 import hashlib
 import json
@@ -20,12 +21,19 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from grop_drake.resources import default_scenario_file
-from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME, Scenario, ScenarioError
+from grop_drake.world.scenario import (
+    DEFAULT_SCENARIO_NAME,
+    BaselineParams,
+    NavigationParams,
+    Scenario,
+    ScenarioError,
+    SimulationParams,
+)
 
 __all__ = ["LoadScenario", "MAX_SCENARIO_BYTES", "MAX_YAML_ALIASES", "MAX_YAML_DEPTH",
-           "WORLD_PARAMETERS", "check_yaml_bounds", "dump_scenario", "parameter_overrides",
-           "scenario_fingerprint", "scenario_from_yaml", "scenario_names", "scenario_values",
-           "shipped_fingerprint", "with_overrides"]
+           "WORLD_PARAMETERS", "check_yaml_bounds", "dump_scenario", "outcome_world",
+           "parameter_overrides", "scenario_fingerprint", "scenario_from_yaml", "scenario_names",
+           "scenario_values", "shipped_fingerprint", "with_overrides"]
 
 
 # ------------------------------------------------------------------------------ loading
@@ -158,6 +166,18 @@ def scenario_from_yaml(text: str) -> Scenario:
 def scenario_fingerprint(scenario: Scenario) -> str:
     """A stable sha256 of the scenario's YAML (for dataset manifests and result stores)."""
     return hashlib.sha256(dump_scenario(scenario).encode()).hexdigest()
+
+
+def outcome_world(scenario: Scenario) -> Scenario:
+    """The scenario with the sections that change no trial outcome and no image at their
+    defaults: ``navigation.velocity`` (a cost), ``baselines`` (the rivals' own parameters) and
+    ``simulation`` (the station's). Two scenarios with equal outcome worlds give a Psi the same
+    images and the kinematic judge the same labels (a Psi or a Fea^t calibration of one holds
+    for the other)."""
+    return dataclasses.replace(
+        scenario, baselines=BaselineParams(), simulation=SimulationParams(),
+        navigation=dataclasses.replace(scenario.navigation,
+                                       velocity=NavigationParams().velocity))
 
 
 @functools.lru_cache(maxsize=8)

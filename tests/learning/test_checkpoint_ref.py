@@ -74,3 +74,29 @@ def test_each_family_gets_its_own_shipped_checkpoint():
         assert all((a == b).all() for a, b in zip(evaluator.model.state_dict().values(),
                                                   expected.state_dict().values(), strict=True))
     assert len(set(FAMILY_CHECKPOINTS.values())) == len(FAMILY_CHECKPOINTS)
+
+
+def test_a_run_warns_only_where_the_images_or_labels_differ(tiny_checkpoint, tmp_path):
+    """The training world is recorded; a run that differs only in a rival's parameters, a
+    velocity or the station's settings is that world (the physics stages' fitted IRM warned
+    before), one with other chairs is not."""
+    import dataclasses
+
+    from grop_drake.learning.checkpoint import load_checkpoint, save_checkpoint
+    from grop_drake.world.scenario_io import scenario_fingerprint, with_overrides
+
+    scenario = LoadScenario()
+    model, meta = load_checkpoint(tiny_checkpoint)
+    path = save_checkpoint(tmp_path / "m.pt", model, model.config, None, None, {},
+                           image_geometry=meta["image_geometry"],
+                           scenario_sha256=scenario_fingerprint(scenario))
+    ref = CheckpointRef.from_path(path)
+    assert ref.scenario_mismatch(scenario) is None
+    assert ref.scenario_mismatch(with_overrides(
+        scenario, {"baselines": {"irm_clearance": 0.06}, "navigation": {"velocity": 0.2},
+                   "simulation": {"settle_time": 0.4}})) is None
+    other = with_overrides(scenario, {"environment": {"max_chairs": 5}})
+    assert "trained in another scenario" in ref.scenario_mismatch(other)
+    assert "trained in another scenario" in ref.scenario_mismatch(
+        dataclasses.replace(scenario, robot_start=[-1.2, -2.3, -1.5]))
+    assert ref.scenario_mismatch(scenario_fingerprint(scenario)) is None
