@@ -33,8 +33,9 @@ from grop_drake.learning.config import ModelConfig, TrainConfig
 from grop_drake.learning.errors import CheckpointError
 from grop_drake.learning.models import MODELS, FeasibilityNet, build_model
 from grop_drake.resources import shipped_checkpoint
-from grop_drake.world.scenario import Scenario
+from grop_drake.world.scenario import DEFAULT_SCENARIO_NAME, Scenario
 from grop_drake.world.scenario_io import (
+    LoadScenario,
     outcome_world,
     scenario_fingerprint,
     shipped_fingerprint,
@@ -50,6 +51,20 @@ __all__ = ["FAMILY_CHECKPOINTS", "FEA_CALIBRATION_SUFFIX", "FORMAT",
 #: fingerprint); every other scenario gets ``fcn_small``.
 FAMILY_CHECKPOINTS = {"banquet_tabletop": "checkpoints/fcn_tabletop.pt",
                       "banquet_guests": "checkpoints/fcn_guests.pt"}
+
+def _shipped_family(path: Path) -> str | None:
+    """The shipped world a shipped checkpoint was trained in (None: not a shipped file)."""
+    path = Path(path).resolve()
+    if path == shipped_checkpoint().resolve():
+        return DEFAULT_SCENARIO_NAME
+    return next((name for name, file in FAMILY_CHECKPOINTS.items()
+                 if path == shipped_checkpoint(file).resolve()), None)
+
+
+@functools.lru_cache(maxsize=8)
+def _shipped_outcome_fingerprint(name: str) -> str:
+    return scenario_fingerprint(outcome_world(LoadScenario(scenario_name=name)))
+
 
 FORMAT = "grop_drake.fcn_checkpoint/1"
 #: The name of a checkpoint's calibration file, after its stem (:attr:`CheckpointRef.
@@ -261,23 +276,39 @@ class CheckpointRef:
         return cls.from_path(shipped_checkpoint())
 
     def scenario_mismatch(self, scenario: Scenario | str) -> str | None:
-        """A warning when the checkpoint records the scenario it was trained for and that is
-        not ``scenario`` (a model outside its training world can be confidently wrong), else
-        None. A scenario whose only differences are sections that change no image and no
-        label (:func:`~grop_drake.world.scenario_io.outcome_world`: the rivals' parameters, a
-        velocity, the station's settings) is the same world. Checkpoints that record no
-        scenario (older ones, the shipped one) give None.
+        """A warning when ``scenario`` is not the world the checkpoint was trained in (a model
+        outside its training world can be confidently wrong), else None.
+
+        The training world is the scenario the checkpoint records, and for a shipped
+        checkpoint its shipped world (``banquet`` for ``fcn_small``, each family's for
+        :data:`FAMILY_CHECKPOINTS`). A scenario whose only differences are
+        sections that change no image and no label
+        (:func:`~grop_drake.world.scenario_io.outcome_world`: the rivals' parameters, a
+        velocity, the station's settings) is the same world. Other checkpoints that record no
+        scenario give None.
 
         Args:
             scenario: The run's scenario, or its fingerprint.
         """
-        trained = self.load()[1].get("scenario_sha256")
+        # A shipped file is judged by its shipped world: the digest it records was taken when
+        # it was trained, and the scenario schema has gained fields since.
+        family = _shipped_family(self.path)
+        trained = None if family else self.load()[1].get("scenario_sha256")
+        if not trained and (family is None or isinstance(scenario, str)):
+            return None
         if isinstance(scenario, str):
             same, current = {scenario}, scenario
         else:
             current = scenario_fingerprint(scenario)
             same = {current, scenario_fingerprint(outcome_world(scenario))}
-        if not trained or trained in same:
+        if family is not None:
+            if _shipped_outcome_fingerprint(family) in same:
+                return None
+            return (f"warning: checkpoint {self.path.name} was trained in the shipped world "
+                    f"{family!r}, not in this scenario (sha256 {current[:12]}...): its "
+                    f"feasibility predictions may be far off here; train one for it "
+                    f"(collect_dataset, then train_fcn) or pass --checkpoint")
+        if trained in same:
             return None
         return (f"warning: checkpoint {self.path.name} was trained in another scenario "
                 f"(sha256 {trained[:12]}..., this run's is {current[:12]}...): its "

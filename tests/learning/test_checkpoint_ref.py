@@ -100,3 +100,19 @@ def test_a_run_warns_only_where_the_images_or_labels_differ(tiny_checkpoint, tmp
     assert "trained in another scenario" in ref.scenario_mismatch(
         dataclasses.replace(scenario, robot_start=[-1.2, -2.3, -1.5]))
     assert ref.scenario_mismatch(scenario_fingerprint(scenario)) is None
+
+
+def test_the_shipped_checkpoints_warn_outside_their_shipped_world():
+    """A variant of the default world planned with the shipped network says so (before: it
+    silently used fcn_small); each family's own checkpoint in its own world does not."""
+    from grop_drake.world.scenario_io import with_overrides
+
+    for name in ("banquet", *FAMILY_CHECKPOINTS):
+        scenario = LoadScenario(scenario_name=name)
+        assert CheckpointRef.shipped(scenario).scenario_mismatch(scenario) is None, name
+    default = LoadScenario()
+    noisier = with_overrides(default, {"noise": {"sigma_xy": 0.1}})
+    warning = CheckpointRef.shipped(noisier).scenario_mismatch(noisier)
+    assert "fcn_small.pt was trained in the shipped world 'banquet'" in warning
+    fitted = with_overrides(default, {"baselines": {"irm_clearance": 0.06}})
+    assert CheckpointRef.shipped(fitted).scenario_mismatch(fitted) is None
