@@ -95,11 +95,12 @@ def test_demo_executes_in_closed_loop_and_saves_the_plan_first(tmp_path, capsys)
 
 
 def test_demo_r_is_the_success_bonus_of_the_plan_it_picks(checkpoint, tmp_path):
-    """--R is wired into U = R*F - C (issue 19: the demo had no --R)."""
+    """--R is wired into U = R*F - C (the plan is what this checks: it executes by the
+    kinematic replay; the physics execution is the test above's)."""
     for R in (0.0, 500.0):
         out = tmp_path / f"R{R:g}"
         assert demo.main(["--checkpoint", str(checkpoint), "--out", str(out), "--seed", "1",
-                          "--no_html", "--R", str(R)]) == 0
+                          "--no_html", "--R", str(R), "--execution", "kinematic"]) == 0
         summary = json.loads((out / "summary.json").read_text())
         best = summary["best"]
         assert summary["R"] == R
