@@ -155,7 +155,8 @@ def test_every_package_is_in_the_wheel():
              for p in PACKAGE.rglob("__init__.py")}
     assert found <= listed, f"packages missing from pyproject.toml: {sorted(found - listed)}"
     assert config["package-dir"] == {"grop_drake.models": "models/sdf",
-                                     "grop_drake.experiments": "experiments"}
+                                     "grop_drake.experiments": "experiments",
+                                     "grop_drake.examples": "examples"}
 
 
 #: The imports kept light on purpose, and what it buys (measured on the 2-core machine):
