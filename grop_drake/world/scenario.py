@@ -28,7 +28,7 @@ __all__ = ["BaselineParams", "CameraParams", "EnvironmentParams", "FloorClutterP
            "LabelGridParams", "ManipulationParams", "NavigationParams",
            "NoiseModel", "POSTURES", "Scenario", "ScenarioError",
            "SimulationParams", "SIMULATED_OBJECTS", "TabletopParams", "TargetParams",
-           "DEFAULT_SCENARIO_NAME"]
+           "world_aligned", "DEFAULT_SCENARIO_NAME"]
 
 DEFAULT_SCENARIO_NAME = "banquet"
 #: The seated people's postures (``environment.posture_weights``; the person model of each is
@@ -414,6 +414,13 @@ def _pose(name: str, pose) -> None:
            f"pose {name!r} must be 3 finite numbers [x, y, theta], got {pose!r}")
 
 
+def world_aligned(R) -> bool:
+    """Whether a rotation matrix keeps each world axis on itself (|R| = I within 1e-6): the
+    only table poses whose sides and label grid lie in world axes (yaw 0 or 180 deg)."""
+    return all(abs(abs(R[i][j]) - (1.0 if i == j else 0.0)) <= 1e-6
+               for i in range(3) for j in range(3))
+
+
 def _table_welds(scenario: "Scenario") -> None:
     """Refuses a table welded with a yaw other than 0 or 180 deg (or tilted) at load time.
 
@@ -430,8 +437,7 @@ def _table_welds(scenario: "Scenario") -> None:
         if model not in tables:
             continue
         R = weld.X_PC.GetDeterministicValue().rotation().matrix()
-        if not all(abs(abs(R[i][j]) - (1.0 if i == j else 0.0)) <= 1e-6
-                   for i in range(3) for j in range(3)):
+        if not world_aligned(R):
             yaw = math.degrees(math.atan2(R[1][0], R[0][0]))
             raise ScenarioError(
                 f"directives: table {model!r} is welded rotated (yaw {yaw:.1f} deg, or "

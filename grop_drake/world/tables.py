@@ -31,7 +31,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from grop_drake.errors import UserError
 from grop_drake.resources import AddGropPackage, MakeParser, resolve_model_uri
-from grop_drake.world.scenario import Scenario, ScenarioError
+from grop_drake.world.scenario import Scenario, ScenarioError, world_aligned
 from grop_drake.world.scenario_io import dump_scenario, scenario_from_yaml
 
 __all__ = ["MAX_INCLUDE_DEPTH", "AddWorld", "ModelError", "TableGeometry", "check_directives",
@@ -238,7 +238,7 @@ def _table_geometry(scenario_yaml: str, model: str) -> TableGeometry:
             # Only 0 or 180 deg of yaw: the sides (north/south = long edges) and the label
             # grid are laid out in world axes, so a table turned by 90 deg would silently get
             # its short ends as "north"/"south"; refuse it and say how to express it instead.
-            if not np.allclose(np.abs(R), np.eye(3), atol=1e-6):
+            if not world_aligned(R):
                 yaw = math.degrees(math.atan2(R[1, 0], R[0, 0]))
                 raise ScenarioError(
                     f"table {model!r} is rotated (yaw {yaw:.1f} deg, or tilted); only yaw 0 "
